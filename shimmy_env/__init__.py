@@ -1,0 +1,24 @@
+"""shimmy_env: nose-wheel landing-gear shimmy with torsional free play.
+
+* :mod:`shimmy_env.physics` - the 3-DOF model, Newmark-beta integrator, stability analysis.
+* ``gymnasium.make("NLGShimmy-v0")`` - the semi-active shimmy-damper environment
+  (registered on import of this package, or as ``"shimmy_env:NLGShimmy-v0"``).
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+__version__ = "0.1.0"
+
+ENV_ID = "NLGShimmy-v0"
+
+if ENV_ID not in registry:
+    register(
+        id=ENV_ID,
+        entry_point="shimmy_env.envs.nlg_env:NLGShimmyEnv",
+        vector_entry_point="shimmy_env.envs.vector:NLGShimmyVectorEnv",
+        max_episode_steps=1000,
+    )
+
+__all__ = ["ENV_ID", "__version__"]
