@@ -58,15 +58,6 @@ N_REC = len(REC_NAMES)
 _JIT = {"fastmath": {"contract"}, "cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
 
 
-@nb.njit(inline="always", **_JIT)
-def _region(theta: float, fp: float) -> int:
-    if theta > fp:
-        return 1
-    if theta < -fp:
-        return -1
-    return 0
-
-
 @nb.njit(**_JIT)
 def _equilibrium(coef, b, V, csh, y, th, vy, vt, D, out):  # type: ignore[no-untyped-def]
     """Accelerations (y'', theta'') from eqs. (1)-(2) at a given state (M a = r)."""
@@ -95,60 +86,45 @@ def _equilibrium(coef, b, V, csh, y, th, vy, vt, D, out):  # type: ignore[no-unt
     out[1] = (m * r2 - mLcg * r1) / det
 
 
+#: Rows of the per-element step-map table (see :func:`_maps_into`).
+N_MAP = 33
+#: Elements per block of the block-major driver, and the row stride of the work array.
+#: A compile-time stride lets LLVM prove the rows disjoint and vectorise over elements.
+BK = 64
+#: Work-array rows before the maps: state (7), window statistics (5), alive, fail step.
+_MAP0 = 14
+_WK_LEN = (_MAP0 + N_MAP) * BK
+
+
+@nb.njit(inline="always", **_JIT)
+def _put_column(wk, j, i, r1, r2, r2K, S11, S12, S21, S22, S22K, inv0, invK):  # type: ignore[no-untyped-def]
+    """Column i of the maps: a1 = S^-1 r inside the gap (r2) and outside (r2K, with the
+    K_theta theta1 term of M_theta moved to the left)."""
+    wk[(_MAP0 + i) * BK + j] = (S22 * r1 - S12 * r2) * inv0
+    wk[(_MAP0 + 7 + i) * BK + j] = (S11 * r2 - S21 * r1) * inv0
+    wk[(_MAP0 + 14 + i) * BK + j] = (S22K * r1 - S12 * r2K) * invK
+    wk[(_MAP0 + 21 + i) * BK + j] = (S11 * r2K - S21 * r1) * invK
+
+
 @nb.njit(**_JIT)
-def _step_maps(m, I, mLcg, L, K_S, C_S, C_t, K_th, K_D, C_D, fp, V, h, P0, PK, qK):  # type: ignore[no-untyped-def]
-    """Linear maps from the start-of-step vector s = (y, theta, y', theta', Delta, y'', theta'')
-    to the end-of-step accelerations a1 = (y''1, theta''1), one per free-play region type.
+def _maps_into(coef, b, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
+    """Write the linear step maps of element ``b`` (speed V, damper csh) into slot j of wk.
+
+    Map row r of slot j is ``wk[(_MAP0 + r) * BK + j]``.
+
+    The maps take the start-of-step vector s = (y, theta, y', theta', Delta, y'', theta'')
+    to the end-of-step accelerations a1 = (y''1, theta''1), one map per free-play region
+    type: rows 0-13 inside the gap (M_theta = 0, a1 = P0 s), rows 14-27 outside
+    (a1 = PK s +- qK, rows 28-29 = qK), row 30 = h V / 2, rows 31-32 = L, theta_fp.
 
     Derivation: with the Newmark predictors (a1 = 0)
     ``yh = y + h y' + h^2/4 y''``, ``vyh = y' + h/2 y''`` (same for theta) and
-    ``Delta1 = Dh + b (y''1 + (L + h V/2) theta''1)``, ``Dh = Delta + (yh - y) + L (thh - theta)
-    + h V/2 (theta + thh)`` (trapezoid on eq. 5), eqs. (1)-(2) at t1 read ``S_r a1 = r``
-    with ``r`` linear in s.  ``S_r`` differs between regions only by K_theta h^2/4 in its
-    (theta, theta) entry; outside the gap the moment K_theta (theta1 -+ theta_fp) adds
-    the constant ``+- K_theta theta_fp`` to r.
+    ``Delta1 = Dh + h^2/4 (y''1 + (L + h V/2) theta''1)`` with
+    ``Dh = Delta + (yh - y) + L (thh - theta) + h V/2 (theta + thh)`` (trapezoid on eq. 5),
+    eqs. (1)-(2) at t1 read ``S_r a1 = r`` with ``r`` linear in s.  S_r differs between
+    regions only by K_theta h^2/4 in its (theta, theta) entry; outside the gap the moment
+    K_theta (theta1 -+ theta_fp) adds the constant +- K_theta theta_fp to r.
     """
-    bb = 0.25 * h * h
-    gg = 0.5 * h
-    hV2 = 0.5 * h * V
-    # predictor rows (coefficients on s)
-    e_yh = np.array([1.0, 0.0, h, 0.0, 0.0, bb, 0.0])
-    e_thh = np.array([0.0, 1.0, 0.0, h, 0.0, 0.0, bb])
-    e_vyh = np.array([0.0, 0.0, 1.0, 0.0, 0.0, gg, 0.0])
-    e_vth = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, gg])
-    e_Dh = np.array([0.0, 2.0 * hV2, h, L * h + hV2 * h, 1.0, bb, L * bb + hV2 * bb])
-    e_Ddh = V * e_thh + e_vyh + L * e_vth  # eq. (5) at the predictor
-    e_FNh = K_D * e_Dh + C_D * e_Ddh  # eq. (4)
-    r1 = -(C_S * e_vyh + K_S * e_yh + e_FNh)
-    r2 = -(C_t * e_vth + L * e_FNh)
-    # F_N1 = FNh + fa_y y''1 + fa_t theta''1
-    fa_y = K_D * bb + C_D * gg
-    fa_t = K_D * bb * (L + hV2) + C_D * (V * bb + L * gg)
-    S11 = m + C_S * gg + K_S * bb + fa_y
-    S12 = mLcg + fa_t
-    S21 = mLcg + L * fa_y
-    S22 = I + C_t * gg + L * fa_t
-    # region inside the gap: M_theta = 0
-    inv = 1.0 / (S11 * S22 - S12 * S21)
-    for j in range(7):
-        P0[0, j] = (S22 * r1[j] - S12 * r2[j]) * inv
-        P0[1, j] = (S11 * r2[j] - S21 * r1[j]) * inv
-    # outside: M_theta = K_theta (thh + bb theta''1 - reg theta_fp)
-    S22K = S22 + K_th * bb
-    invK = 1.0 / (S11 * S22K - S12 * S21)
-    for j in range(7):
-        r2K = r2[j] - K_th * e_thh[j]
-        PK[0, j] = (S22K * r1[j] - S12 * r2K) * invK
-        PK[1, j] = (S11 * r2K - S21 * r1[j]) * invK
-    qK[0] = (-S12 * K_th * fp) * invK
-    qK[1] = (S11 * K_th * fp) * invK
-
-
-@nb.njit(**_JIT)
-def _integrate_element(
-    b, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
-    theta_limit, y_limit,
-):  # type: ignore[no-untyped-def]
     m = coef[b, 0]
     I = coef[b, 1]  # noqa: E741
     L = coef[b, 2]
@@ -156,70 +132,156 @@ def _integrate_element(
     K_S = coef[b, 4]
     C_S = coef[b, 5]
     K_th = coef[b, 6]
+    C_t = coef[b, 7] + csh
     K_D = coef[b, 8]
     C_D = coef[b, 9]
+    fp = coef[b, 10]
+    bb = 0.25 * h * h
+    gg = 0.5 * h
+    hV2 = 0.5 * h * V
+    # F_N1 = FNh + fa_y y''1 + fa_t theta''1   (eq. 4 with eq. 5 at t1)
+    fa_y = K_D * bb + C_D * gg
+    fa_t = K_D * bb * (L + hV2) + C_D * (V * bb + L * gg)
+    S11 = m + C_S * gg + K_S * bb + fa_y
+    S12 = mLcg + fa_t
+    S21 = mLcg + L * fa_y
+    S22 = I + C_t * gg + L * fa_t
+    S22K = S22 + K_th * bb
+    inv0 = 1.0 / (S11 * S22 - S12 * S21)
+    invK = 1.0 / (S11 * S22K - S12 * S21)
+    # r = R s for eqs. (1)-(2) at the predictor; column i of R is the response to s_i.
+    # FN_i: coefficient of s_i in FNh = K_Delta Dh + C_Delta (V thh + vyh + L vth) (eqs. 4-5)
+    FN1 = K_D * 2.0 * hV2 + C_D * V
+    FN2 = K_D * h + C_D
+    FN3 = K_D * (L * h + hV2 * h) + C_D * (V * h + L)
+    FN5 = K_D * bb + C_D * gg
+    FN6 = K_D * (L * bb + hV2 * bb) + C_D * (V * bb + L * gg)
+    # eq. (1): r1 = -(C_S vyh + K_S yh + FNh); eq. (2): r2 = -(C_t vth + L FNh)
+    _put_column(wk, j, 0, -K_S, 0.0, 0.0, S11, S12, S21, S22, S22K, inv0, invK)
+    _put_column(wk, j, 1, -FN1, -L * FN1, -L * FN1 - K_th, S11, S12, S21, S22, S22K, inv0, invK)
+    _put_column(wk, j, 2, -(C_S + K_S * h + FN2), -L * FN2, -L * FN2, S11, S12, S21, S22, S22K, inv0, invK)
+    _put_column(wk, j, 3, -FN3, -(C_t + L * FN3), -(C_t + L * FN3) - K_th * h, S11, S12, S21, S22, S22K,
+                inv0, invK)
+    _put_column(wk, j, 4, -K_D, -L * K_D, -L * K_D, S11, S12, S21, S22, S22K, inv0, invK)
+    _put_column(wk, j, 5, -(C_S * gg + K_S * bb + FN5), -L * FN5, -L * FN5, S11, S12, S21, S22, S22K,
+                inv0, invK)
+    _put_column(wk, j, 6, -FN6, -(C_t * gg + L * FN6), -(C_t * gg + L * FN6) - K_th * bb, S11, S12, S21,
+                S22, S22K, inv0, invK)
+    wk[(_MAP0 + 28) * BK + j] = (-S12 * K_th * fp) * invK
+    wk[(_MAP0 + 29) * BK + j] = (S11 * K_th * fp) * invK
+    wk[(_MAP0 + 30) * BK + j] = hV2
+    wk[(_MAP0 + 31) * BK + j] = L
+    wk[(_MAP0 + 32) * BK + j] = fp
+
+
+@nb.njit(inline="always", **_JIT)
+def _accel_map(wk, r, j, y, th, vy, vt, D, ay, at):  # type: ignore[no-untyped-def]
+    """Map rows r..r+13 of slot j applied to s: (y''1, theta''1)."""
+    o = (_MAP0 + r) * BK + j
+    a1 = ((wk[o] * y + wk[o + BK] * th) + (wk[o + 2 * BK] * vy + wk[o + 3 * BK] * vt)) + (
+        (wk[o + 4 * BK] * D + wk[o + 5 * BK] * ay) + wk[o + 6 * BK] * at)
+    o += 7 * BK
+    a2 = ((wk[o] * y + wk[o + BK] * th) + (wk[o + 2 * BK] * vy + wk[o + 3 * BK] * vt)) + (
+        (wk[o + 4 * BK] * D + wk[o + 5 * BK] * ay) + wk[o + 6 * BK] * at)
+    return a1, a2
+
+
+@nb.njit(inline="always", **_JIT)
+def _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, branchless):  # type: ignore[no-untyped-def]
+    """One Newmark-beta substep of one element (maps in slot j of wk); returns the new
+    (y, theta, y', theta', Delta, y'', theta'').
+
+    The end-of-step equilibrium is solved exactly in the consistent free-play region.
+    The step equation is monotone and continuous in theta1, so exactly one region's
+    linear solution lands in its own region.  ``branchless=False`` (latency-bound single
+    runs) solves for the region of the predictor and moves to the region the solution
+    landed in (monotone: at most three solves, one almost always); ``branchless=True``
+    (blocks of independent elements) forms the two outer candidates, which share PK s
+    and differ by +-qK, and selects the consistent one.  Both give the same result.
+    """
+    L = wk[(_MAP0 + 31) * BK + j]
+    fp = wk[(_MAP0 + 32) * BK + j]
+    q0 = wk[(_MAP0 + 28) * BK + j]
+    q1 = wk[(_MAP0 + 29) * BK + j]
+    thh = th + h * vt + bb * at  # Newmark predictor of theta1
+    if branchless:
+        ay0, at0 = _accel_map(wk, 0, j, y, th, vy, vt, D, ay, at)
+        ayK, atK = _accel_map(wk, 14, j, y, th, vy, vt, D, ay, at)
+        plus = thh + bb * (atK + q1) > fp  # theta1 > theta_fp is consistent
+        minus = thh + bb * (atK - q1) < -fp  # theta1 < -theta_fp is consistent
+        sgn = 1.0 if plus else -1.0
+        outside = plus | minus
+        ay1 = ayK + sgn * q0 if outside else ay0
+        at1 = atK + sgn * q1 if outside else at0
+    else:
+        reg = 1 if thh > fp else (-1 if thh < -fp else 0)
+        ay1 = 0.0
+        at1 = 0.0
+        for _it in range(3):
+            if reg == 0:
+                ay1, at1 = _accel_map(wk, 0, j, y, th, vy, vt, D, ay, at)
+            else:
+                ayK, atK = _accel_map(wk, 14, j, y, th, vy, vt, D, ay, at)
+                ay1 = ayK + reg * q0
+                at1 = atK + reg * q1
+            t1 = thh + bb * at1
+            new_reg = 1 if t1 > fp else (-1 if t1 < -fp else 0)
+            if new_reg == reg:
+                break
+            reg = new_reg
+    y1 = y + h * vy + bb * (ay + ay1)
+    th1 = thh + bb * at1
+    vy1 = vy + gg * (ay + ay1)
+    vt1 = vt + gg * (at + at1)
+    # trapezoidal rule on eq. (5), exact with the Newmark velocity update
+    D1 = D + (y1 - y) + L * (th1 - th) + wk[(_MAP0 + 30) * BK + j] * (th + th1)
+    return y1, th1, vy1, vt1, D1, ay1, at1
+
+
+@nb.njit(inline="always", **_JIT)
+def _ok(y, th, vy, vt, D, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+    """State inside the bounds and finite (comparisons with NaN are False)."""
+    return (abs(th) <= theta_limit) & (abs(y) <= y_limit) & (abs(D) < 1e300) & (abs(vy) < 1e300) & (
+        abs(vt) < 1e300)
+
+
+@nb.njit(**_JIT)
+def _integrate_element(
+    b, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
+    theta_limit, y_limit,
+):  # type: ignore[no-untyped-def]
+    """Element-major driver: all windows of element b (latency-bound, records samples)."""
+    L = coef[b, 2]
     fp = coef[b, 10]
     bb = 0.25 * h * h  # Newmark beta h^2
     gg = 0.5 * h  # Newmark gamma h
     n_win = V.shape[1]
     n_rec = rec.shape[1]
     acc = np.empty(2)
-
+    wk = np.zeros(_WK_LEN)
     y = x[b, 0]
     th = x[b, 1]
     vy = x[b, 2]
     vt = x[b, 3]
     D = x[b, 4]
+    ay = 0.0
+    at = 0.0
     fail_step[b] = -1
     k = 0  # substeps completed in this call
-    P0 = np.empty((2, 7))  # region |theta1| <= theta_fp: a1 = P0 @ s
-    PK = np.empty((2, 7))  # regions |theta1| > theta_fp: a1 = PK @ s + reg * qK
-    qK = np.empty(2)
     for w in range(n_win):
-        Vw = V[b, w]
-        C_t = coef[b, 7] + csh[b, w]
         # Accelerations re-derived from equilibrium with this window's V and C_Sh.
-        _equilibrium(coef, b, Vw, csh[b, w], y, th, vy, vt, D, acc)
+        _equilibrium(coef, b, V[b, w], csh[b, w], y, th, vy, vt, D, acc)
         ay = acc[0]
         at = acc[1]
-        hV2 = 0.5 * h * Vw
-        _step_maps(m, I, mLcg, L, K_S, C_S, C_t, K_th, K_D, C_D, fp, Vw, h, P0, PK, qK)
-        p00, p01, p02, p03, p04, p05, p06 = P0[0, 0], P0[0, 1], P0[0, 2], P0[0, 3], P0[0, 4], P0[0, 5], P0[0, 6]
-        p10, p11, p12, p13, p14, p15, p16 = P0[1, 0], P0[1, 1], P0[1, 2], P0[1, 3], P0[1, 4], P0[1, 5], P0[1, 6]
-        k00, k01, k02, k03, k04, k05, k06 = PK[0, 0], PK[0, 1], PK[0, 2], PK[0, 3], PK[0, 4], PK[0, 5], PK[0, 6]
-        k10, k11, k12, k13, k14, k15, k16 = PK[1, 0], PK[1, 1], PK[1, 2], PK[1, 3], PK[1, 4], PK[1, 5], PK[1, 6]
-        q0 = qK[0]
-        q1 = qK[1]
-
+        _maps_into(coef, b, V[b, w], csh[b, w], h, wk, 0)
         s_y = 0.0
         s_t = 0.0
         s_D = 0.0
         s_a = 0.0
         s_int = 0.0
         for _ in range(n_sub):
-            thh = th + h * vt + bb * at  # Newmark predictor of theta1 (a1 = 0)
-            reg = _region(thh, fp)
-            ay1 = 0.0
-            at1 = 0.0
-            for _it in range(3):
-                if reg == 0:
-                    ay1 = ((p00 * y + p01 * th) + (p02 * vy + p03 * vt)) + ((p04 * D + p05 * ay) + p06 * at)
-                    at1 = ((p10 * y + p11 * th) + (p12 * vy + p13 * vt)) + ((p14 * D + p15 * ay) + p16 * at)
-                else:
-                    ay1 = ((k00 * y + k01 * th) + (k02 * vy + k03 * vt)) + ((k04 * D + k05 * ay) + (k06 * at + reg * q0))
-                    at1 = ((k10 * y + k11 * th) + (k12 * vy + k13 * vt)) + ((k14 * D + k15 * ay) + (k16 * at + reg * q1))
-                new_reg = _region(thh + bb * at1, fp)
-                if new_reg == reg:
-                    break
-                reg = new_reg
-            y1 = y + h * vy + bb * (ay + ay1)
-            th1 = thh + bb * at1
-            vy1 = vy + gg * (ay + ay1)
-            vt1 = vt + gg * (at + at1)
-            # trapezoidal rule on eq. (5), exact with the Newmark velocity update
-            D1 = D + (y1 - y) + L * (th1 - th) + hV2 * (th + th1)
-            if not (abs(th1) <= theta_limit and abs(y1) <= y_limit and abs(D1) < 1e300
-                    and abs(vy1) < 1e300 and abs(vt1) < 1e300):
+            y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, 0, h, bb, gg, False)
+            if not _ok(y1, th1, vy1, vt1, D1, theta_limit, y_limit):
                 fail_step[b] = k
                 break
             s_int += gg * (vt * vt + vt1 * vt1)
@@ -237,16 +299,16 @@ def _integrate_element(
             s_D = max(s_D, abs(D))
             s_a = max(s_a, abs(hub))
             if k >= rec_start and n_rec > 0:
-                j = k - rec_start
-                if j % rec_every == 0:
-                    j //= rec_every
-                    if j < n_rec:
-                        rec[b, j, 0] = y
-                        rec[b, j, 1] = th
-                        rec[b, j, 2] = vy
-                        rec[b, j, 3] = vt
-                        rec[b, j, 4] = D
-                        rec[b, j, 5] = hub
+                jr = k - rec_start
+                if jr % rec_every == 0:
+                    jr //= rec_every
+                    if jr < n_rec:
+                        rec[b, jr, 0] = y
+                        rec[b, jr, 1] = th
+                        rec[b, jr, 2] = vy
+                        rec[b, jr, 3] = vt
+                        rec[b, jr, 4] = D
+                        rec[b, jr, 5] = hub
         stats[b, w, 0] = s_y
         stats[b, w, 1] = s_t
         stats[b, w, 2] = s_D
@@ -261,6 +323,96 @@ def _integrate_element(
     x[b, 4] = D
     acc_out[b, 0] = ay
     acc_out[b, 1] = at
+
+
+@nb.njit(**_JIT)
+def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+    """Block-major driver: elements lo..hi-1 (at most BK) advanced together, substep by substep.
+
+    The inner loop runs over a fixed BK slots (unused slots are dead: zero maps, not
+    alive) of one work array with compile-time row stride, and is branch-free, so LLVM
+    vectorises it over elements: throughput-bound instead of latency-bound.  It records
+    no samples.  A failing element is frozen at its last good state by selection.
+    Work rows: 0-6 state (y, theta, y', theta', Delta, y'', theta''), 7-11 window
+    statistics, 12 alive (1/0), 13 failing substep, then the maps.
+    """
+    n = hi - lo
+    bb = 0.25 * h * h
+    gg = 0.5 * h
+    wk = np.zeros(_WK_LEN)
+    acc = np.empty(2)
+    for j in range(n):
+        for c in range(5):
+            wk[c * BK + j] = x[lo + j, c]
+        wk[12 * BK + j] = 1.0
+    for j in range(BK):
+        wk[13 * BK + j] = -1.0
+    n_win = V.shape[1]
+    for w in range(n_win):
+        for j in range(n):
+            b = lo + j
+            _equilibrium(coef, b, V[b, w], csh[b, w], wk[j], wk[BK + j], wk[2 * BK + j], wk[3 * BK + j],
+                         wk[4 * BK + j], acc)
+            wk[5 * BK + j] = acc[0]
+            wk[6 * BK + j] = acc[1]
+            _maps_into(coef, b, V[b, w], csh[b, w], h, wk, j)
+        for j in range(7 * BK, 12 * BK):
+            wk[j] = 0.0
+        for k in range(n_sub):
+            tk = float(w * n_sub + k)
+            for j in range(BK):
+                y = wk[j]
+                th = wk[BK + j]
+                vy = wk[2 * BK + j]
+                vt = wk[3 * BK + j]
+                D = wk[4 * BK + j]
+                ay = wk[5 * BK + j]
+                at = wk[6 * BK + j]
+                y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, True)
+                alive = wk[12 * BK + j] > 0.0
+                ok = _ok(y1, th1, vy1, vt1, D1, theta_limit, y_limit) & alive
+                wk[j] = y1 if ok else y
+                wk[BK + j] = th1 if ok else th
+                wk[2 * BK + j] = vy1 if ok else vy
+                wk[3 * BK + j] = vt1 if ok else vt
+                wk[4 * BK + j] = D1 if ok else D
+                wk[5 * BK + j] = ay1 if ok else ay
+                wk[6 * BK + j] = at1 if ok else at
+                m_y = abs(y1)
+                m_t = abs(th1)
+                m_D = abs(D1)
+                m_a = abs(ay1 + wk[(_MAP0 + 31) * BK + j] * at1)  # hub: y'' + L theta''
+                s_y = wk[7 * BK + j]
+                s_t = wk[8 * BK + j]
+                s_D = wk[9 * BK + j]
+                s_a = wk[10 * BK + j]
+                wk[7 * BK + j] = m_y if (ok & (m_y > s_y)) else s_y
+                wk[8 * BK + j] = m_t if (ok & (m_t > s_t)) else s_t
+                wk[9 * BK + j] = m_D if (ok & (m_D > s_D)) else s_D
+                wk[10 * BK + j] = m_a if (ok & (m_a > s_a)) else s_a
+                wk[11 * BK + j] = wk[11 * BK + j] + (gg * (vt * vt + vt1 * vt1) if ok else 0.0)
+                wk[13 * BK + j] = tk if (alive & (~ok)) else wk[13 * BK + j]
+                wk[12 * BK + j] = 1.0 if ok else 0.0
+        for j in range(n):
+            for c in range(5):
+                stats[lo + j, w, c] = wk[(7 + c) * BK + j]
+    for j in range(n):
+        b = lo + j
+        for c in range(5):
+            x[b, c] = wk[c * BK + j]
+        acc_out[b, 0] = wk[5 * BK + j]
+        acc_out[b, 1] = wk[6 * BK + j]
+        fail_step[b] = int(wk[13 * BK + j])
+
+
+@nb.njit(parallel=True, **_JIT)
+def _run_blocks(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+    B = x.shape[0]
+    nblk = (B + BK - 1) // BK
+    for ib in nb.prange(nblk):
+        lo = ib * BK
+        hi = min(B, lo + BK)
+        _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit)
 
 
 @nb.njit(**_JIT)
@@ -288,8 +440,10 @@ def _equilibrium_batch(x, coef, V, csh, out):  # type: ignore[no-untyped-def]
         out[b, 1] = acc[1]
 
 
-#: Batch size from which the multi-threaded driver is used.
+#: Batch size from which the multi-threaded drivers are used.
 PARALLEL_MIN_BATCH = 64
+#: Batch size from which the block-major driver is used when nothing is recorded.
+BLOCK_MIN_BATCH = 128
 
 
 def run_windows(
@@ -352,9 +506,15 @@ def run_windows(
         acc_out = np.empty((B, 2))
     if fail_step is None:
         fail_step = np.empty(B, dtype=np.int64)
-    run = _run_parallel if (parallel if parallel is not None else B >= PARALLEL_MIN_BATCH) else _run_serial
-    run(x, coef, V, c_sh, float(h), int(n_sub), int(rec_start), int(rec_every), rec, stats, acc_out,
-        fail_step, float(theta_limit), float(y_limit))
+    threaded = parallel if parallel is not None else B >= PARALLEL_MIN_BATCH
+    if rec.shape[1] == 0 and B >= BLOCK_MIN_BATCH and parallel is not False:
+        # many elements, nothing to record: the block-major (vectorised, threaded) driver
+        _run_blocks(x, coef, V, c_sh, float(h), int(n_sub), stats, acc_out, fail_step,
+                    float(theta_limit), float(y_limit))
+    else:
+        run = _run_parallel if threaded else _run_serial
+        run(x, coef, V, c_sh, float(h), int(n_sub), int(rec_start), int(rec_every), rec, stats, acc_out,
+            fail_step, float(theta_limit), float(y_limit))
     return stats, acc_out, fail_step
 
 
