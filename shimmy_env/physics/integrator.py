@@ -252,7 +252,6 @@ def _integrate_element(
 ):  # type: ignore[no-untyped-def]
     """Element-major driver: all windows of element b (latency-bound, records samples)."""
     L = coef[b, 2]
-    fp = coef[b, 10]
     bb = 0.25 * h * h  # Newmark beta h^2
     gg = 0.5 * h  # Newmark gamma h
     n_win = V.shape[1]

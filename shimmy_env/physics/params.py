@@ -194,6 +194,23 @@ class NLGParams:
             rows.append((f.name, md.get("symbol", ""), md.get("unit", ""), md.get("doc", ""), f.default))
         return rows
 
+    @classmethod
+    def markdown_table(cls) -> str:
+        """The parameter table of the README (generated from the fields; a test keeps them equal)."""
+        base = cls()
+        lines = ["| field | paper symbol | unit | baseline | meaning |", "|---|---|---|---|---|"]
+        for name, sym, unit, doc, default in cls.field_table():
+            lines.append(f"| `{name}` | {sym} | {unit} | {default:g} | {doc} |" if isinstance(default, float)
+                         else f"| `{name}` | {sym} | {unit} | `{default}` | {doc} |")
+        lines.append("")
+        lines.append("| derived | value | unit |")
+        lines.append("|---|---|---|")
+        units = {"I": "kg m^2", "omega_s": "rad/s", "omega_theta": "rad/s", "K_theta": "N m/rad",
+                 "C_S": "N s/m", "C_theta": "N m s/rad"}
+        for k, v in base.derived().items():
+            lines.append(f"| `{k}` | {v:.6g} | {units[k]} |")
+        return "\n".join(lines)
+
     def derived(self) -> dict[str, float]:
         """The derived quantities in SI units, keyed by code name."""
         return {

@@ -96,7 +96,9 @@ class BatchResult:
         """Runs that left the state bounds."""
         return self.fail_step >= 0
 
-    def block_envelope(self, block_s: float = 0.25, channel: int = 1) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def block_envelope(
+        self, block_s: float = 0.25, channel: int = 1
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Envelope (max over blocks of ~``block_s``) of a statistics channel, shape (B, nb)."""
         W = self.window_t.size
         win = float(self.window_t[0])

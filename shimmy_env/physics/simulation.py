@@ -129,7 +129,9 @@ def simulate_batch(
     if coef.shape[0] == 1 and B > 1:
         coef = np.repeat(coef, B, axis=0)
 
-    def per_run(name: str, val: ArrayLike | None, default: NDArray[np.float64], low: float, unit: str) -> NDArray[np.float64]:
+    def per_run(
+        name: str, val: ArrayLike | None, default: NDArray[np.float64], low: float, unit: str
+    ) -> NDArray[np.float64]:
         arr = default if val is None else np.asarray(val, dtype=float)
         arr = np.broadcast_to(np.atleast_1d(arr), (B,)).astype(float)
         bad = ~np.isfinite(arr) | (arr < low)

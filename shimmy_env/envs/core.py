@@ -1,0 +1,871 @@
+"""The batched core of ``NLGShimmy-v0``: all per-step environment logic, written once.
+
+:class:`NLGShimmyCore` holds ``B`` independent episodes of the free-play NLG model and
+implements everything an environment step does *around* the physics: the action ->
+damper mapping, the actuator lag and rate limit, the speed profile, runway disturbances,
+the call of the physics kernel (:func:`shimmy_env.physics.integrator.run_windows`, one
+window of ``n_sub`` substeps per control step), the observation, reward and termination,
+and the episode sampling at reset.
+
+* the single environment :class:`~shimmy_env.envs.nlg_env.NLGShimmyEnv` is this core with B = 1,
+* the Gymnasium vector environment :class:`~shimmy_env.envs.vector.NLGShimmyVectorEnv` is
+  this core with B = ``num_envs`` (next-step autoreset),
+* the SB3 adapter :class:`~shimmy_env.envs.sb3_vec.NLGShimmySB3VecEnv` is this core with
+  same-step autoreset.
+
+There are no model equations here.  Per step, the logic around the kernel runs in two
+small numba functions over the batch (:func:`_pre_step`, :func:`_post_step`), so a
+step costs three compiled calls whatever B is, and no Python loop runs over the batch
+except in resets.
+
+Random numbers
+--------------
+Episode sampling at reset draws ``rng.random(5)`` from each episode's own
+``numpy.random.Generator`` (the one seeded by ``reset(seed=...)``; in a batch, env i has
+its own generator), so env i of a batch seeded ``s`` reproduces a single env seeded
+``s + i``.  Per-step noise (sensor noise, runway disturbances) comes from a counter-based
+generator (splitmix64 of a 53-bit key drawn at reset, the step index and a channel), so
+it is identical in a single env and in any batch, and costs no Python call per step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numba as nb
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from ..physics.analysis import G0
+from ..physics.integrator import equilibrium_accel, run_windows
+from ..physics.model import pack_coefficients, paper_initial_state
+from ..physics.params import KMH, NLGParams, preset
+from ..physics.simulation import DEFAULT_DTAU
+from .observation import SENSOR_OBS_NAMES, STATE_OBS_NAMES, ObservationCodec
+
+__all__ = [
+    "NLGShimmyCore",
+    "RewardWeights",
+    "SensorNoise",
+    "INFO_KEYS",
+    "REWARD_TERM_KEYS",
+    "OPTION_KEYS",
+    "SPEED_PROFILES",
+    "THETA_REF_FLOOR",
+    "resolve_params",
+]
+
+#: Smallest free play used to normalise the swivel angle in the reward [rad]
+#: (theta_ref = max(theta_fp, THETA_REF_FLOOR), so theta_fp = 0, the linear model, works).
+THETA_REF_FLOOR = 1e-5
+
+#: Per-step ``info`` entries (besides ``reward_terms``), in the order of the output rows.
+INFO_KEYS = (
+    "C_Sh",  # applied damper coefficient over the step [N m s/rad]
+    "C_Sh_command",  # commanded coefficient (after clipping, before actuator lag) [N m s/rad]
+    "damper_moment",  # C_Sh * theta' at the end of the step [N m]
+    "damper_power",  # mean power dissipated by the damper over the step [W], >= 0
+    "theta_absmax_rad",  # max |theta| over the step [rad]
+    "theta_absmax_rel",  # max |theta| / theta_ref over the step [-]
+    "hub_accel_absmax_g",  # max |hub lateral acceleration| over the step [g]
+    "speed_kmh",  # forward speed over the step [km/h]
+    "time_s",  # episode time at the end of the step [s]
+    "failed",  # 1.0 if the step ended in physical failure
+)
+#: Entries of ``info["reward_terms"]`` (signed contributions; they sum to the reward).
+REWARD_TERM_KEYS = ("oscillation", "acceleration", "effort", "failure")
+#: Keys accepted in ``reset(options=...)``.
+OPTION_KEYS = (
+    "speed_kmh",
+    "free_play_rad",
+    "ic_scale",
+    "initial_state",
+    "params",
+    "speed_profile",
+    "profile_accel_mps2",
+    "c_sh_init",
+)
+#: Named speed profiles.
+SPEED_PROFILES = ("constant", "takeoff", "landing")
+
+# Output rows of the post-step kernel: reward, terminated, INFO_KEYS, REWARD_TERM_KEYS.
+_O_REW = 0
+_O_TERM = 1
+_O_INFO = 2
+_O_TERMS = _O_INFO + len(INFO_KEYS)
+N_OUT = _O_TERMS + len(REWARD_TERM_KEYS)
+
+# Per-env float columns of E.
+_E_CCMD, _E_CAPP, _E_THREF, _E_V, _E_PROF, _E_L = range(6)
+_N_E = 6
+# Per-env int columns of K.
+_K_KEY, _K_STEP = 0, 1
+
+# Configuration vector (constants of the run), indices.
+(_C_CMIN, _C_CMAX, _C_ALPHA, _C_MAXDC, _C_T, _C_PDIST, _C_SYD, _C_STD, _C_WOSC, _C_WACC,
+ _C_WEFF, _C_DEAD, _C_CAP, _C_AREF, _C_PEN, _C_HOR, _C_NACC, _C_NTH, _C_NTD, _C_VREF,
+ _C_VOBS, _C_MODE, _C_X0) = range(23)
+# Codec channels, in this order, at _C_X0 .. _C_X0 + 5 (x0) and _C_X0 + 6 .. + 11 (asinh(x_max/x0)).
+_CODEC_CH = ("y", "theta", "y_dot", "theta_dot", "Delta", "hub_accel")
+_N_CFG = _C_X0 + 2 * len(_CODEC_CH)
+
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
+
+
+# ---------------------------------------------------------------------------- numba kernels
+@nb.njit(inline="always", **_JIT)
+def _hash_uniform(key, k, ch):  # type: ignore[no-untyped-def]
+    """Uniform [0, 1) from (key, step k, channel ch): splitmix64 finaliser."""
+    z = (np.uint64(key) + np.uint64(k) * np.uint64(0x9E3779B97F4A7C15)
+         + np.uint64(ch) * np.uint64(0xD1B54A32D192ED03))
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@nb.njit(inline="always", **_JIT)
+def _hash_normal(key, k, ch):  # type: ignore[no-untyped-def]
+    """Standard normal from (key, k, ch) by Box-Muller on two hashed uniforms."""
+    u1 = 1.0 - _hash_uniform(key, k, 2 * ch)  # (0, 1]
+    u2 = _hash_uniform(key, k, 2 * ch + 1)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@nb.njit(inline="always", **_JIT)
+def _enc(cfg, ch, v):  # type: ignore[no-untyped-def]
+    """Signed-log observation of channel ch (see ObservationCodec), clipped to [-1, 1]."""
+    s = math.asinh(v / cfg[_C_X0 + ch]) / cfg[_C_X0 + 6 + ch]
+    if s > 1.0:
+        return 1.0
+    if s < -1.0:
+        return -1.0
+    if s != s:  # unreachable for a finite state; keeps the observation finite regardless
+        return 0.0
+    return s
+
+
+@nb.njit(**_JIT)
+def _observe_row(b, cfg, E, K, x, acc, obs):  # type: ignore[no-untyped-def]
+    """Observation of env b (state or sensor mode) into obs[b]."""
+    v = E[b, _E_V] / cfg[_C_VREF]
+    v = min(max(v, 0.0), cfg[_C_VOBS])
+    c = E[b, _E_CAPP] / cfg[_C_CMAX]
+    if cfg[_C_MODE] == 0.0:
+        for i in range(5):
+            obs[b, i] = _enc(cfg, i, x[b, i])
+        obs[b, 5] = v
+        obs[b, 6] = c
+    else:
+        key = K[b, _K_KEY]
+        k = K[b, _K_STEP]
+        hub = acc[b, 0] + E[b, _E_L] * acc[b, 1]
+        th = x[b, 1]
+        td = x[b, 3]
+        if cfg[_C_NACC] > 0.0:
+            hub += cfg[_C_NACC] * _hash_normal(key, k, 3)
+        if cfg[_C_NTH] > 0.0:
+            th += cfg[_C_NTH] * _hash_normal(key, k, 4)
+        if cfg[_C_NTD] > 0.0:
+            td += cfg[_C_NTD] * _hash_normal(key, k, 5)
+        obs[b, 0] = _enc(cfg, 5, hub)
+        obs[b, 1] = _enc(cfg, 1, th)
+        obs[b, 2] = _enc(cfg, 3, td)
+        obs[b, 3] = v
+        obs[b, 4] = c
+
+
+@nb.njit(**_JIT)
+def _observe_rows(rows, cfg, E, K, x, acc, obs):  # type: ignore[no-untyped-def]
+    for b in rows:
+        _observe_row(b, cfg, E, K, x, acc, obs)
+
+
+@nb.njit(**_JIT)
+def _pre_step(action, cfg, E, K, prof, x, V, csh):  # type: ignore[no-untyped-def]
+    """Action -> applied damper, speed profile, runway disturbance, for every env.
+
+    Returns the index of the first non-finite action (nothing is changed then), or -1.
+    """
+    B = x.shape[0]
+    for b in range(B):
+        if not np.isfinite(action[b]):
+            return b
+    c_min = cfg[_C_CMIN]
+    c_max = cfg[_C_CMAX]
+    alpha = cfg[_C_ALPHA]
+    max_dc = cfg[_C_MAXDC]
+    p_dist = cfg[_C_PDIST]
+    n_prof = prof.shape[1]
+    for b in range(B):
+        a = float(action[b])
+        a = min(max(a, -1.0), 1.0)  # out-of-range actions are clipped
+        c_cmd = c_min + 0.5 * (a + 1.0) * (c_max - c_min)
+        c_old = E[b, _E_CAPP]
+        c_new = c_cmd if alpha >= 1.0 else c_old + alpha * (c_cmd - c_old)  # first-order lag
+        if c_new - c_old > max_dc:  # rate limit
+            c_new = c_old + max_dc
+        elif c_old - c_new > max_dc:
+            c_new = c_old - max_dc
+        c_new = min(max(c_new, c_min), c_max)
+        E[b, _E_CCMD] = c_cmd
+        E[b, _E_CAPP] = c_new
+        csh[b, 0] = c_new
+        k = K[b, _K_STEP]
+        if E[b, _E_PROF] != 0.0:
+            vv = prof[b, min(k, n_prof - 1)]
+            V[b, 0] = vv
+            E[b, _E_V] = vv
+        if p_dist > 0.0:
+            key = K[b, _K_KEY]
+            if _hash_uniform(key, k, 12) < p_dist:  # lateral runway impulse before this step
+                x[b, 2] += cfg[_C_SYD] * _hash_normal(key, k, 0)
+                x[b, 3] += cfg[_C_STD] * _hash_normal(key, k, 1)
+    return -1
+
+
+@nb.njit(**_JIT)
+def _post_step(cfg, E, K, x, stats, acc, fail, obs, out):  # type: ignore[no-untyped-def]
+    """Reward, termination, info values and observation of every env after its window."""
+    B = x.shape[0]
+    w_osc = cfg[_C_WOSC]
+    w_acc = cfg[_C_WACC]
+    w_eff = cfg[_C_WEFF]
+    dead = cfg[_C_DEAD]
+    cap = cfg[_C_CAP]
+    T = cfg[_C_T]
+    for b in range(B):
+        K[b, _K_STEP] += 1
+        k = K[b, _K_STEP]
+        c = E[b, _E_CAPP]
+        th_max = stats[b, 0, 1]
+        a_g = stats[b, 0, 3] / G0
+        rho = th_max / E[b, _E_THREF]
+        osc = (rho - dead) / (cap - dead)
+        osc = min(max(osc, 0.0), 1.0)
+        acc_t = a_g / cfg[_C_AREF]
+        if not acc_t <= 1.0:  # also catches NaN / inf
+            acc_t = 1.0
+        eff = c / cfg[_C_CMAX]
+        failed = fail[b] >= 0
+        pen = 0.0
+        if failed:
+            pen = cfg[_C_PEN]
+            if pen < 0.0:  # automatic: the worst cost of the remaining horizon
+                pen = (w_osc + w_acc + w_eff) * max(cfg[_C_HOR] - k, 1.0)
+        t_osc = -w_osc * osc
+        t_acc = -w_acc * acc_t
+        t_eff = -w_eff * eff
+        out[_O_REW, b] = ((t_osc + t_acc) + t_eff) - pen
+        out[_O_TERM, b] = 1.0 if failed else 0.0
+        power = c * stats[b, 0, 4] / T
+        if not power <= 1e300:
+            power = 1e300
+        out[_O_INFO + 0, b] = c
+        out[_O_INFO + 1, b] = E[b, _E_CCMD]
+        out[_O_INFO + 2, b] = c * x[b, 3]
+        out[_O_INFO + 3, b] = power
+        out[_O_INFO + 4, b] = th_max
+        out[_O_INFO + 5, b] = rho
+        out[_O_INFO + 6, b] = a_g if a_g <= 1e300 else 1e300
+        out[_O_INFO + 7, b] = E[b, _E_V] * 3.6
+        out[_O_INFO + 8, b] = k * T
+        out[_O_INFO + 9, b] = 1.0 if failed else 0.0
+        out[_O_TERMS + 0, b] = t_osc
+        out[_O_TERMS + 1, b] = t_acc
+        out[_O_TERMS + 2, b] = t_eff
+        out[_O_TERMS + 3, b] = -pen
+        _observe_row(b, cfg, E, K, x, acc, obs)
+
+
+# ---------------------------------------------------------------------------- configuration
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights and shape constants of the ``NLGShimmy-v0`` reward (see the env docstring).
+
+    Per step::
+
+        rho    = max|theta|_step / theta_ref,   theta_ref = max(theta_fp, 1e-5 rad)
+        osc    = clip((rho - deadband) / (cap - deadband), 0, 1)
+        acc    = min(max|hub accel|_step [g] / accel_ref_g, 1)
+        effort = C_Sh / c_max
+        r      = -(oscillation * osc + acceleration * acc + effort * effort) - failure_term
+
+    so ``-(oscillation + acceleration + effort) <= r <= 0`` on every non-terminal step.
+
+    Parameters
+    ----------
+    oscillation : float
+        Weight of the scale-invariant oscillation term [-], >= 0.
+    acceleration : float
+        Weight of the hub-acceleration term [-], >= 0.
+    effort : float
+        Weight of the damping-effort term C_Sh / c_max [-], >= 0.
+    deadband : float
+        rho below which the oscillation term is 0 [-] (0.25: the wheel stays well inside
+        the free-play gap, the "suppressed" criterion), in [0, cap).
+    cap : float
+        rho at which the oscillation term saturates at 1 [-], > deadband.
+    accel_ref_g : float
+        Hub acceleration at which the acceleration term saturates [g], > 0.
+    failure_penalty : float or None
+        Penalty subtracted on the step of a physical failure [-], >= 0.  ``None``
+        (default) uses ``(oscillation + acceleration + effort) * max(failure_horizon - k, 1)``
+        with k the steps taken: failing is never cheaper than the worst possible
+        remainder of the episode.
+    failure_horizon : int
+        Horizon of the automatic failure penalty [steps], >= 1 (the default time limit).
+    """
+
+    oscillation: float = 1.0
+    acceleration: float = 0.1
+    effort: float = 0.2
+    deadband: float = 0.25
+    cap: float = 3.0
+    accel_ref_g: float = 1.0
+    failure_penalty: float | None = None
+    failure_horizon: int = 1000
+
+    def __post_init__(self) -> None:
+        for name in ("oscillation", "acceleration", "effort", "deadband"):
+            _check_real(f"RewardWeights.{name}", getattr(self, name), 0.0, math.inf, "-")
+        _check_real("RewardWeights.cap", self.cap, 0.0, math.inf, "-", lo_strict=True)
+        if not self.cap > self.deadband:
+            raise ValueError(f"RewardWeights.cap = {self.cap!r} must exceed deadband = {self.deadband!r}")
+        _check_real("RewardWeights.accel_ref_g", self.accel_ref_g, 0.0, math.inf, "g", lo_strict=True)
+        if self.failure_penalty is not None:
+            _check_real("RewardWeights.failure_penalty", self.failure_penalty, 0.0, math.inf, "-")
+        if isinstance(self.failure_horizon, bool) or not isinstance(self.failure_horizon, (int, np.integer)) \
+                or self.failure_horizon < 1:
+            raise ValueError(f"RewardWeights.failure_horizon = {self.failure_horizon!r} must be an integer >= 1")
+
+    @property
+    def total(self) -> float:
+        """Sum of the three term weights: the per-step reward lies in [-total, 0]."""
+        return float(self.oscillation + self.acceleration + self.effort)
+
+    @classmethod
+    def from_any(cls, value: RewardWeights | Mapping[str, Any] | None) -> RewardWeights:
+        """A RewardWeights from itself, a mapping of its fields (e.g. from YAML) or None."""
+        if value is None:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            names = {f.name for f in fields(cls)}
+            bad = sorted(set(value) - names)
+            if bad:
+                raise ValueError(f"unknown reward field(s) {bad}: allowed {sorted(names)}")
+            return cls(**dict(value))
+        raise ValueError(f"reward = {value!r} must be a RewardWeights, a mapping of its fields, or None")
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Standard deviations of the Gaussian sensor noise in ``observation_mode="sensor"``.
+
+    Parameters
+    ----------
+    hub_accel_g : float
+        Hub lateral acceleration noise [g], >= 0.
+    theta_rad : float
+        Swivel angle noise [rad], >= 0.
+    theta_dot_radps : float
+        Swivel rate noise [rad/s], >= 0.
+    """
+
+    hub_accel_g: float = 0.0
+    theta_rad: float = 0.0
+    theta_dot_radps: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _check_real(f"SensorNoise.{f.name}", getattr(self, f.name), 0.0, 1e6, "")
+
+    @classmethod
+    def from_any(cls, value: SensorNoise | Mapping[str, Any] | None) -> SensorNoise:
+        """A SensorNoise from itself, a mapping of its fields, or None (noise-free)."""
+        if value is None:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            names = {f.name for f in fields(cls)}
+            bad = sorted(set(value) - names)
+            if bad:
+                raise ValueError(f"unknown sensor_noise field(s) {bad}: allowed {sorted(names)}")
+            return cls(**dict(value))
+        raise ValueError(f"sensor_noise = {value!r} must be a SensorNoise, a mapping of its fields, or None")
+
+
+def _check_real(name: str, value: Any, lo: float, hi: float, unit: str, *, lo_strict: bool = False,
+                hi_strict: bool = False) -> float:
+    """float(value) if it is a real number in the range, else ValueError naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} = {value!r} must be a real number")
+    v = float(value)
+    lo_ok = v > lo if lo_strict else v >= lo
+    hi_ok = v < hi if hi_strict else v <= hi
+    if math.isnan(v) or not (lo_ok and hi_ok):
+        rng = f"{'(' if lo_strict else '['}{lo:g}, {hi:g}{')' if hi_strict else ']'}"
+        raise ValueError(f"{name} = {value!r} {unit} is out of range: must be in {rng}".replace("  ", " "))
+    return v
+
+
+def _check_range(name: str, value: Any, lo: float, hi: float, unit: str, *, positive: bool = False) -> tuple[float, float]:
+    try:
+        a, b = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r} must be a pair (low, high)") from None
+    a = _check_real(f"{name}[0]", a, lo, hi, unit, lo_strict=positive)
+    b = _check_real(f"{name}[1]", b, lo, hi, unit, lo_strict=positive)
+    if a > b:
+        raise ValueError(f"{name} = {value!r}: low must be <= high")
+    return a, b
+
+
+def resolve_params(value: NLGParams | str | Mapping[str, Any] | None, base: NLGParams | None = None) -> NLGParams:
+    """Parameters from an NLGParams, a preset name, a mapping of field overrides (applied
+    to ``base``, default the baseline preset) or None (``base``)."""
+    base = preset("baseline") if base is None else base
+    if value is None:
+        return base
+    if isinstance(value, NLGParams):
+        return value
+    if isinstance(value, str):
+        return preset(value)
+    if isinstance(value, Mapping):
+        overrides = dict(value)
+        if "preset" in overrides:
+            base = preset(str(overrides.pop("preset")))
+        names = {f.name for f in fields(NLGParams)}
+        bad = sorted(set(overrides) - names)
+        if bad:
+            raise ValueError(f"unknown NLGParams field(s) {bad}: allowed {sorted(names)} (and 'preset')")
+        try:
+            return base.replace(**overrides)
+        except TypeError as e:  # NLGParams raises TypeError for a non-number
+            raise ValueError(str(e)) from None
+    raise ValueError(f"params = {value!r} must be an NLGParams, a preset name, a mapping of fields, or None")
+
+
+SpeedProfile = str | Callable[[float], float] | tuple[Sequence[float], Sequence[float]] | None
+
+
+# ---------------------------------------------------------------------------- the core
+class NLGShimmyCore:
+    """B episodes of ``NLGShimmy-v0`` advanced together (see the module docstring).
+
+    The constructor arguments are those of :class:`~shimmy_env.envs.nlg_env.NLGShimmyEnv`
+    (documented there) plus ``num_envs``.
+
+    Attributes
+    ----------
+    num_envs : int
+    codec : ObservationCodec
+    c_min, c_max : float
+        Damper range [N m s/rad].
+    control_period_s, substep_s : float
+        Control period and integrator substep [s]; ``n_sub`` substeps per step.
+    observation_space, action_space : gymnasium.spaces.Box
+        Spaces of one env.
+    rngs : list of numpy.random.Generator
+        Per-env generators (set by :meth:`seed_rows`).
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        params: NLGParams | str | Mapping[str, Any] | None = None,
+        c_min: float = 0.0,
+        c_max: float = 200.0,
+        control_period_s: float = 2e-3,
+        dtau: float = DEFAULT_DTAU,
+        actuator_tau_s: float = 0.0,
+        rate_limit: float = math.inf,
+        observation_mode: str = "state",
+        sensor_noise: SensorNoise | Mapping[str, Any] | None = None,
+        reward: RewardWeights | Mapping[str, Any] | None = None,
+        speed_range_kmh: tuple[float, float] = (10.0, 300.0),
+        free_play_range_rad: tuple[float, float] = (5e-4, 1e-2),
+        ic_scale_range: tuple[float, float] = (0.05, 5.0),
+        random_ic_sign: bool = True,
+        speed_profile: SpeedProfile = None,
+        profile_accel_mps2: float | None = None,
+        max_speed_kmh: float = 400.0,
+        theta_limit_rad: float = 0.5,
+        y_limit_m: float | None = None,
+        disturbance_rate_hz: float = 0.0,
+        disturbance_y_dot_mps: float = 0.05,
+        disturbance_theta_dot_radps: float = 0.5,
+        profile_steps: int = 1000,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs = {num_envs!r} must be an integer >= 1")
+        B = self.num_envs = int(num_envs)
+        self.base_params = resolve_params(params)
+        p = self.base_params
+        self.c_min = _check_real("c_min", c_min, 0.0, 1e7, "N m s/rad")
+        self.c_max = _check_real("c_max", c_max, 0.0, 1e7, "N m s/rad", lo_strict=True)
+        if not self.c_max > self.c_min:
+            raise ValueError(f"c_max = {c_max!r} must exceed c_min = {c_min!r} N m s/rad")
+        self.control_period_s = _check_real("control_period_s", control_period_s, 0.0, 1.0, "s", lo_strict=True)
+        self.dtau = _check_real("dtau", dtau, 0.0, 1.0, "", lo_strict=True)
+        # Substep: the paper's step dtau / omega_s, shortened so a whole number of
+        # substeps fills the control period (h <= paper's step).
+        h_max = self.dtau / p.omega_s
+        self.n_sub = max(1, int(math.ceil(self.control_period_s / h_max - 1e-9)))
+        if self.n_sub > 100_000:
+            raise ValueError(f"control_period_s = {control_period_s!r} s needs {self.n_sub} substeps (> 100000)")
+        self.substep_s = self.control_period_s / self.n_sub
+        self.actuator_tau_s = _check_real("actuator_tau_s", actuator_tau_s, 0.0, 1e3, "s")
+        self.rate_limit = _check_real("rate_limit", rate_limit, 0.0, math.inf, "N m s/rad per s", lo_strict=True)
+        if observation_mode not in ("state", "sensor"):
+            raise ValueError(f"observation_mode = {observation_mode!r} must be 'state' or 'sensor'")
+        self.observation_mode = observation_mode
+        self.sensor_noise = SensorNoise.from_any(sensor_noise)
+        self.reward_weights = RewardWeights.from_any(reward)
+        self.max_speed_kmh = _check_real("max_speed_kmh", max_speed_kmh, 0.0, 2000.0, "km/h", lo_strict=True)
+        self.speed_range_kmh = _check_range("speed_range_kmh", speed_range_kmh, 0.0, self.max_speed_kmh, "km/h")
+        self.theta_limit_rad = _check_real("theta_limit_rad", theta_limit_rad, 1e-4, 1.0, "rad")
+        self.free_play_range_rad = _check_range("free_play_range_rad", free_play_range_rad, 0.0,
+                                                0.5 * self.theta_limit_rad, "rad", positive=True)
+        self.ic_scale_range = _check_range("ic_scale_range", ic_scale_range, 0.0, 1e3, "", positive=True)
+        if not isinstance(random_ic_sign, (bool, np.bool_)):
+            raise ValueError(f"random_ic_sign = {random_ic_sign!r} must be a bool")
+        self.random_ic_sign = bool(random_ic_sign)
+        self.y_limit_m = (p.L * self.theta_limit_rad if y_limit_m is None
+                          else _check_real("y_limit_m", y_limit_m, 0.0, 10.0, "m", lo_strict=True))
+        self.disturbance_rate_hz = _check_real("disturbance_rate_hz", disturbance_rate_hz, 0.0, 1e4, "Hz")
+        self.disturbance_y_dot_mps = _check_real("disturbance_y_dot_mps", disturbance_y_dot_mps, 0.0, 100.0, "m/s")
+        self.disturbance_theta_dot_radps = _check_real("disturbance_theta_dot_radps", disturbance_theta_dot_radps,
+                                                       0.0, 1000.0, "rad/s")
+        if isinstance(profile_steps, bool) or not isinstance(profile_steps, (int, np.integer)) \
+                or not 1 <= profile_steps <= 10_000_000:
+            raise ValueError(f"profile_steps = {profile_steps!r} must be an integer in [1, 1e7]")
+        self.profile_steps = int(profile_steps)
+        self.profile_accel_mps2 = (None if profile_accel_mps2 is None else
+                                   _check_real("profile_accel_mps2", profile_accel_mps2, 0.0, 1e4, "m/s^2"))
+        self.speed_profile = speed_profile
+        if speed_profile is not None:  # validate now (raises ValueError on a bad spec)
+            self._profile(speed_profile, 0.5 * sum(self.speed_range_kmh) * KMH, profile_accel_mps2)
+
+        self.codec = ObservationCodec(L=p.L, c_max=self.c_max, theta_max=self.theta_limit_rad)
+        self._v_obs_max = self.max_speed_kmh * KMH / self.codec.V_ref
+        if observation_mode == "state":
+            n_obs = len(STATE_OBS_NAMES)
+        else:
+            n_obs = len(SENSOR_OBS_NAMES)
+        low = -np.ones(n_obs, dtype=np.float32)
+        high = np.ones(n_obs, dtype=np.float32)
+        low[-2:] = 0.0
+        high[-2] = np.float32(self._v_obs_max)
+        self.n_obs = n_obs
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+
+        self._cfg = self._build_cfg()
+        self._base_coef = pack_coefficients(p)[0]
+        self._base_ic = paper_initial_state(p)
+        # state of the batch
+        self.x = np.zeros((B, 5))
+        self.coef = np.repeat(self._base_coef[None], B, axis=0)
+        self.V = np.zeros((B, 1))
+        self.csh = np.full((B, 1), self.c_min)
+        self.E = np.zeros((B, _N_E))
+        self.E[:, _E_THREF] = 1.0
+        self.E[:, _E_L] = p.L
+        self.E[:, _E_CAPP] = self.c_min
+        self.K = np.zeros((B, 2), dtype=np.int64)
+        self.stats = np.zeros((B, 1, 5))
+        self.acc = np.zeros((B, 2))
+        self.fail = np.full(B, -1, dtype=np.int64)
+        self._prof = np.zeros((B, 1))
+        self._obs = np.zeros((B, n_obs), dtype=np.float32)
+        self.episode_params: list[NLGParams | None] = [None] * B  # None: base_params
+        self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(B)]
+        self.ic_scale = np.zeros(B)
+        self.started = False
+
+    # ------------------------------------------------------------------ config vector
+    def _build_cfg(self) -> NDArray[np.float64]:
+        cfg = np.zeros(_N_CFG)
+        T = self.control_period_s
+        rw = self.reward_weights
+        cfg[_C_CMIN] = self.c_min
+        cfg[_C_CMAX] = self.c_max
+        cfg[_C_ALPHA] = 1.0 if self.actuator_tau_s == 0.0 else -math.expm1(-T / self.actuator_tau_s)
+        cfg[_C_MAXDC] = self.rate_limit * T if math.isfinite(self.rate_limit) else 1e300
+        cfg[_C_T] = T
+        cfg[_C_PDIST] = -math.expm1(-self.disturbance_rate_hz * T)
+        cfg[_C_SYD] = self.disturbance_y_dot_mps
+        cfg[_C_STD] = self.disturbance_theta_dot_radps
+        cfg[_C_WOSC] = rw.oscillation
+        cfg[_C_WACC] = rw.acceleration
+        cfg[_C_WEFF] = rw.effort
+        cfg[_C_DEAD] = rw.deadband
+        cfg[_C_CAP] = rw.cap
+        cfg[_C_AREF] = rw.accel_ref_g
+        cfg[_C_PEN] = -1.0 if rw.failure_penalty is None else rw.failure_penalty
+        cfg[_C_HOR] = rw.failure_horizon
+        cfg[_C_NACC] = self.sensor_noise.hub_accel_g * G0
+        cfg[_C_NTH] = self.sensor_noise.theta_rad
+        cfg[_C_NTD] = self.sensor_noise.theta_dot_radps
+        cfg[_C_VREF] = self.codec.V_ref
+        cfg[_C_VOBS] = self._v_obs_max
+        cfg[_C_MODE] = 0.0 if self.observation_mode == "state" else 1.0
+        sc = self.codec.scales()
+        for i, ch in enumerate(_CODEC_CH):
+            x0, xm = sc[ch]
+            cfg[_C_X0 + i] = x0
+            cfg[_C_X0 + 6 + i] = math.asinh(xm / x0)
+        return cfg
+
+    # ------------------------------------------------------------------ seeding / reset
+    def seed_rows(self, rows: Sequence[int], seeds: Sequence[int | None]) -> None:
+        """Give env ``rows[j]`` a fresh generator seeded ``seeds[j]`` (None: OS entropy),
+        exactly as :meth:`gymnasium.Env.reset` seeds ``np_random``."""
+        from gymnasium.utils import seeding
+
+        for i, s in zip(rows, seeds):
+            self.rngs[i] = seeding.np_random(s)[0]
+
+    def _profile(self, spec: SpeedProfile, v0: float, accel: float | None) -> NDArray[np.float64] | None:
+        """Speeds [m/s] at the start of steps 0 .. profile_steps-1, or None (constant)."""
+        if spec is None or (isinstance(spec, str) and spec == "constant"):
+            return None
+        t = np.arange(self.profile_steps) * self.control_period_s
+        vmax = self.max_speed_kmh * KMH
+        if isinstance(spec, str):
+            if spec == "takeoff":  # takeoff roll: constant acceleration up to the range top
+                a = 2.5 if accel is None else accel
+                v_top = max(self.speed_range_kmh[1] * KMH, v0)
+                return np.minimum(v0 + a * t, v_top)
+            if spec == "landing":  # landing rollout: constant deceleration down to rest
+                a = 3.0 if accel is None else accel
+                return np.maximum(v0 - a * t, 0.0)
+            raise ValueError(f"speed_profile = {spec!r}: named profiles are {SPEED_PROFILES}")
+        if callable(spec):
+            try:
+                v = np.array([float(spec(float(tk))) for tk in t]) * KMH
+            except (TypeError, ValueError) as e:
+                raise ValueError(f"speed_profile callable failed: {e}") from None
+        else:
+            try:
+                ts, vs = (np.asarray(a_, dtype=float) for a_ in spec)  # type: ignore[misc]
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"speed_profile = {spec!r} must be a name {SPEED_PROFILES}, a callable t [s] -> "
+                    "V [km/h], or a table (times_s, speeds_kmh)") from None
+            if ts.ndim != 1 or ts.shape != vs.shape or ts.size < 1 or not np.all(np.isfinite(ts)) \
+                    or np.any(np.diff(ts) <= 0):
+                raise ValueError("speed_profile table needs 1-D times_s (finite, strictly increasing) and "
+                                 f"speeds_kmh of the same length; got shapes {ts.shape}, {vs.shape}")
+            v = np.interp(t, ts, vs) * KMH
+        bad = ~np.isfinite(v) | (v < 0) | (v > vmax * (1 + 1e-12))
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise ValueError(f"speed_profile gives V = {v[i] / KMH!r} km/h at t = {t[i]:g} s: "
+                             f"must be in [0, {self.max_speed_kmh:g}]")
+        return v
+
+    def _option_array(self, options: Mapping[str, Any], name: str, n: int, lo: float, hi: float,
+                      unit: str) -> NDArray[np.float64] | None:
+        if name not in options or options[name] is None:
+            return None
+        arr = np.asarray(options[name], dtype=float) if not isinstance(options[name], bool) else None
+        if arr is None or arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != n):
+            raise ValueError(f"options[{name!r}] = {options[name]!r} must be a number or {n} numbers")
+        arr = np.broadcast_to(arr, (n,)).astype(float)
+        bad = ~np.isfinite(arr) | (arr < lo) | (arr > hi)
+        if np.any(bad):
+            raise ValueError(f"options[{name!r}] = {arr[bad][0]!r} {unit} is out of range: must be in "
+                             f"[{lo:g}, {hi:g}]")
+        return arr
+
+    def reset_rows(self, rows: NDArray[np.intp] | Sequence[int], options: Mapping[str, Any] | None = None
+                   ) -> NDArray[np.float32]:
+        """Start new episodes in envs ``rows``; returns their observations (n, n_obs).
+
+        Draws ``rng.random(5)`` from each env's generator (speed, free play, IC scale, IC
+        sign, noise key), then applies ``options`` (see the env docstring).
+        """
+        rows = np.asarray(rows, dtype=np.intp)
+        n = rows.size
+        if options is None:
+            options = {}
+        elif not isinstance(options, Mapping):
+            raise ValueError(f"options = {options!r} must be a dict")
+        elif options:
+            bad = sorted(set(options) - set(OPTION_KEYS) - {"reset_mask"})
+            if bad:
+                raise ValueError(f"unknown reset option(s) {bad}: allowed {list(OPTION_KEYS)}")
+        U = np.empty((n, 5))
+        for j, i in enumerate(rows.tolist()):
+            U[j] = self.rngs[i].random(5)
+        lo, hi = self.speed_range_kmh
+        speed_kmh = lo + U[:, 0] * (hi - lo)
+        f0, f1 = self.free_play_range_rad
+        fp = np.exp(math.log(f0) + U[:, 1] * (math.log(f1) - math.log(f0)))
+        s0, s1 = self.ic_scale_range
+        scale = np.exp(math.log(s0) + U[:, 2] * (math.log(s1) - math.log(s0)))
+        if self.random_ic_sign:
+            scale = np.where(U[:, 3] < 0.5, -scale, scale)
+        key = (U[:, 4] * 9007199254740992.0).astype(np.int64)
+
+        # options
+        ep_params: NLGParams | None = None
+        if options:
+            v = self._option_array(options, "speed_kmh", n, 0.0, self.max_speed_kmh, "km/h")
+            if v is not None:
+                speed_kmh = v
+            v = self._option_array(options, "free_play_rad", n, 0.0, 0.5 * self.theta_limit_rad, "rad")
+            if v is not None:
+                fp = v
+            v = self._option_array(options, "ic_scale", n, -1e3, 1e3, "")
+            if v is not None:
+                scale = v
+            if options.get("params") is not None:
+                ep_params = resolve_params(options["params"], self.base_params)
+        coef_rows = self._base_coef[None] if ep_params is None else pack_coefficients(ep_params)
+        ic = self._base_ic if ep_params is None else paper_initial_state(ep_params)
+        x0 = scale[:, None] * ic[None]
+        if options.get("initial_state") is not None:
+            x0 = self._initial_state(options["initial_state"], n)
+            scale = np.full(n, np.nan)
+        c0 = np.full(n, self.c_min)
+        if options.get("c_sh_init") is not None:
+            c0 = np.broadcast_to(self._option_array(options, "c_sh_init", n, self.c_min, self.c_max,
+                                                    "N m s/rad"), (n,))
+        profile_spec = options.get("speed_profile", self.speed_profile) if options else self.speed_profile
+        accel = options.get("profile_accel_mps2", self.profile_accel_mps2) if options else self.profile_accel_mps2
+        if accel is not None:
+            accel = _check_real("profile_accel_mps2", accel, 0.0, 1e4, "m/s^2")
+
+        # write the new episodes
+        self.x[rows] = x0
+        self.coef[rows] = coef_rows
+        self.coef[rows, 10] = fp
+        self.E[rows, _E_THREF] = np.maximum(fp, THETA_REF_FLOOR)
+        self.E[rows, _E_L] = coef_rows[0, 2]
+        self.E[rows, _E_CCMD] = c0
+        self.E[rows, _E_CAPP] = c0
+        self.csh[rows, 0] = c0
+        V0 = speed_kmh * KMH
+        self.E[rows, _E_PROF] = 0.0
+        if profile_spec is not None and not (isinstance(profile_spec, str) and profile_spec == "constant"):
+            if self._prof.shape[1] != self.profile_steps:
+                self._prof = np.zeros((self.num_envs, self.profile_steps))
+            for j, i in enumerate(rows.tolist()):
+                prof = self._profile(profile_spec, float(V0[j]), accel)
+                assert prof is not None
+                self._prof[i] = prof
+                V0[j] = prof[0]
+            self.E[rows, _E_PROF] = 1.0
+        self.V[rows, 0] = V0
+        self.E[rows, _E_V] = V0
+        self.K[rows, _K_KEY] = key
+        self.K[rows, _K_STEP] = 0
+        self.fail[rows] = -1
+        self.stats[rows] = 0.0
+        self.ic_scale[rows] = scale
+        for i in rows.tolist():
+            self.episode_params[i] = ep_params
+        self.acc[rows] = equilibrium_accel(self.x[rows], self.coef[rows], self.V[rows, 0], self.csh[rows, 0])
+        _observe_rows(rows, self._cfg, self.E, self.K, self.x, self.acc, self._obs)
+        self.started = True
+        return self._obs[rows]
+
+    def _initial_state(self, value: Any, n: int) -> NDArray[np.float64]:
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            arr = np.zeros(0)
+        if arr.shape not in ((5,), (n, 5)) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"options['initial_state'] = {value!r} must be 5 finite numbers "
+                             "[y (m), theta (rad), y' (m/s), theta' (rad/s), Delta (m)]"
+                             + (f" or an array ({n}, 5)" if n > 1 else ""))
+        arr = np.broadcast_to(arr, (n, 5))
+        if np.any(np.abs(arr[:, 1]) >= self.theta_limit_rad) or np.any(np.abs(arr[:, 0]) >= self.y_limit_m) \
+                or np.any(np.abs(arr) > 1e6):
+            raise ValueError(f"options['initial_state'] = {value!r} is out of range: need |theta| < "
+                             f"{self.theta_limit_rad:g} rad, |y| < {self.y_limit_m:g} m, all |x| <= 1e6")
+        return arr.copy()
+
+    def reset_info(self, rows: NDArray[np.intp] | Sequence[int]) -> dict[str, NDArray[np.float64]]:
+        """What was drawn for envs ``rows`` at their last reset (arrays)."""
+        rows = np.asarray(rows, dtype=np.intp)
+        return {
+            "speed_kmh": self.V[rows, 0] / KMH,
+            "free_play_rad": self.coef[rows, 10].copy(),
+            "ic_scale": self.ic_scale[rows].copy(),
+            "C_Sh": self.csh[rows, 0].copy(),
+        }
+
+    def fill_reset_out(self, rows: NDArray[np.intp], out: NDArray[np.float64]) -> None:
+        """Output rows for envs just (auto)reset: zero reward and terms, current C_Sh, speed."""
+        out[:, rows] = 0.0
+        c = self.E[rows, _E_CAPP]
+        out[_O_INFO + 0, rows] = c
+        out[_O_INFO + 1, rows] = self.E[rows, _E_CCMD]
+        out[_O_INFO + 2, rows] = c * self.x[rows, 3]
+        out[_O_INFO + 7, rows] = self.E[rows, _E_V] * 3.6
+
+    # ------------------------------------------------------------------ step
+    def step(self, action: Any) -> tuple[NDArray[np.float32], NDArray[np.float64]]:
+        """Advance every env by one control period.
+
+        Parameters
+        ----------
+        action : array_like, B values in [-1, 1] (shape (B,) or (B, 1))
+            Out-of-range values are clipped; NaN or inf raises ValueError.
+
+        Returns
+        -------
+        obs : ndarray (B, n_obs) float32
+            A fresh array.
+        out : ndarray (N_OUT, B) float64
+            A fresh array; row 0 reward, row 1 terminated (1.0 / 0.0), then
+            :data:`INFO_KEYS` and :data:`REWARD_TERM_KEYS`.
+        """
+        if type(action) is not np.ndarray or action.dtype.kind != "f":
+            try:
+                action = np.asarray(action, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"action = {action!r} must be {self.num_envs} real number(s)") from None
+        if action.ndim != 1:
+            action = action.reshape(-1)
+        if action.shape[0] != self.num_envs:
+            raise ValueError(f"action has {action.shape[0]} values; expected {self.num_envs} (shape "
+                             f"({self.num_envs}, 1))")
+        bad = _pre_step(action, self._cfg, self.E, self.K, self._prof, self.x, self.V, self.csh)
+        if bad >= 0:
+            raise ValueError(f"action[{bad}] = {action[bad]!r} is not finite: actions must be real numbers "
+                             "in [-1, 1] (finite out-of-range values are clipped)")
+        run_windows(self.x, self.coef, self.V, self.csh, self.substep_s, self.n_sub, stats=self.stats,
+                    acc_out=self.acc, fail_step=self.fail, theta_limit=self.theta_limit_rad,
+                    y_limit=self.y_limit_m)
+        obs = np.empty((self.num_envs, self.n_obs), dtype=np.float32)
+        out = np.empty((N_OUT, self.num_envs))
+        _post_step(self._cfg, self.E, self.K, self.x, self.stats, self.acc, self.fail, obs, out)
+        return obs, out
+
+    # ------------------------------------------------------------------ views
+    @property
+    def steps(self) -> NDArray[np.int64]:
+        """Steps taken in each env's current episode (a view)."""
+        return self.K[:, _K_STEP]
+
+    def params_of(self, i: int) -> NLGParams:
+        """NLGParams of env i's current episode (theta_fp = its free play)."""
+        base = self.episode_params[i] or self.base_params
+        return base.replace(theta_fp=float(self.coef[i, 10]))
+
+    def c_applied(self) -> NDArray[np.float64]:
+        """Applied damper coefficients [N m s/rad] (copy)."""
+        return self.csh[:, 0].copy()
