@@ -7,18 +7,25 @@
 
 from __future__ import annotations
 
-from gymnasium.envs.registration import register, registry
-
 __version__ = "0.1.0"
 
 ENV_ID = "NLGShimmy-v0"
 
-if ENV_ID not in registry:
-    register(
-        id=ENV_ID,
-        entry_point="shimmy_env.envs.nlg_env:NLGShimmyEnv",
-        vector_entry_point="shimmy_env.envs.vector:NLGShimmyVectorEnv",
-        max_episode_steps=1000,
-    )
+
+def _register() -> None:
+    try:
+        from gymnasium.envs.registration import register, registry
+    except ImportError:  # the physics works without gymnasium
+        return
+    if ENV_ID not in registry:
+        register(
+            id=ENV_ID,
+            entry_point="shimmy_env.envs.nlg_env:NLGShimmyEnv",
+            vector_entry_point="shimmy_env.envs.vector:NLGShimmyVectorEnv",
+            max_episode_steps=1000,
+        )
+
+
+_register()
 
 __all__ = ["ENV_ID", "__version__"]

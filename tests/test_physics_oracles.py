@@ -366,7 +366,7 @@ class PiecewiseReference:
             ext = lambda t, x: x[3]  # noqa: E731
             ext.terminal, ext.direction = True, ext_dir
             events.append(ext)
-            sol = solve_ivp(lambda t, x: A @ x + f, (t, t_end), x, method="DOP853", rtol=rtol,
+            sol = solve_ivp(lambda t, x, A=A, f=f: A @ x + f, (t, t_end), x, method="DOP853", rtol=rtol,
                             atol=1e-12 * scale, events=events, dense_output=True)
             assert sol.success, sol.message
             self.segments.append((t, float(sol.t[-1]), sol.sol))
@@ -396,7 +396,7 @@ class PiecewiseReference:
         return out
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def reference(v_kmh: float, fp: float, C_Sh: float, t_end: float) -> PiecewiseReference:
     return PiecewiseReference(NLGParams(theta_fp=fp, C_Sh=C_Sh), v_kmh * KPH, t_end)
 
@@ -522,9 +522,13 @@ def test_window_length_does_not_change_the_solution() -> None:
         last = b.window_t > 1.0 + 1e-9
         last_ref = ref.window_t > 1.0 + 1e-9
         assert _rel(b.window_stats[:, last, 1].max(axis=1), ref.window_stats[:, last_ref, 1].max(axis=1)) < 1e-12
-    # chunked runs (the progress-bar path splits the windows into chunks)
-    pytest.importorskip("tqdm")
-    chunked = simulate_batch(p, V, 2.0, C_Sh=cs, theta_fp=fp, dt=1e-4, window_s=0.01, progress=True)
+    # chunked runs (the progress-callback path splits the windows into chunks)
+    calls: list[tuple[float, float]] = []
+    chunked = simulate_batch(p, V, 2.0, C_Sh=cs, theta_fp=fp, dt=1e-4, window_s=0.01,
+                             progress=lambda done, total: calls.append((done, total)))
+    assert len(calls) > 10
+    assert all(b[0] > a[0] for a, b in zip(calls, calls[1:]))
+    assert calls[-1][0] == pytest.approx(calls[-1][1]) == pytest.approx(2.0)
     assert _rel(chunked.final_state, ref.final_state) < 1e-12
     assert _rel(chunked.window_stats, ref.window_stats) < 1e-12
     assert _rel(chunked.tail, ref.tail) < 1e-12

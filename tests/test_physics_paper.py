@@ -101,20 +101,62 @@ def test_two_limit_cycles_coexist_at_170_kmh() -> None:
     """Notes 4.3: between ~158 and 178 km/h the paper IC lands on the small LCO and a 10x
     larger IC on the large one."""
     x0 = paper_initial_state(P)
-    b = simulate_batch(P, 170 * KMH, 20.0, initial_state=np.stack([x0, 10 * x0]))
+    b = simulate_batch(P, [170 * KMH, 170 * KMH], 20.0, initial_state=np.stack([x0, 10 * x0]))
     small, large = (m.theta_amplitude_rad / FP for m in b.steady_state())
     assert 1.0 < small < 1.3, small
     assert large > 2.0, large
 
 
-def test_no_divergence_below_linear_critical_speed() -> None:
-    """Notes 4.1: while the linear system is stable every free-play response stays bounded."""
-    x0 = paper_initial_state(P)
-    b = simulate_batch(P, np.array([200.0, 240.0, 260.0]) * KMH, 20.0, initial_state=x0, theta_limit=0.1)
-    assert not b.failed.any()
-    assert np.all(b.linear_growth_rate < 0)
-    for m in b.steady_state():
-        assert m.theta_amplitude_rad < 20 * FP
+def _linear_system(p: NLGParams, V: float) -> tuple[np.ndarray, np.ndarray]:
+    """Steering-locked linear state matrix (eqs. 1-5, written out here) and the column
+    through which a steering moment u enters: x' = A x + b u."""
+    I = p.I_cg + p.m * p.L_cg**2  # noqa: E741
+    w_s = math.sqrt(p.K_S / p.m)
+    K_t, C_S, C_t = I * (p.Omega * w_s) ** 2, 2 * p.Cbar_S * p.m * w_s, 2 * p.Cbar_theta * I * p.Omega * w_s
+    FN = np.array([0.0, p.C_Delta * V, p.C_Delta, p.C_Delta * p.L, p.K_Delta])
+    rows = np.vstack([-(np.array([p.K_S, 0, C_S, 0, 0]) + FN),
+                      -(np.array([0, K_t, 0, C_t + p.C_Sh, 0]) + p.L * FN)])
+    M = np.array([[p.m, p.m * p.L_cg], [p.m * p.L_cg, I]])
+    A = np.zeros((5, 5))
+    A[0, 2] = A[1, 3] = 1.0
+    A[2:4] = np.linalg.solve(M, rows)
+    A[4] = [0.0, V, 1.0, p.L, 0.0]
+    b = np.zeros(5)
+    b[2:4] = np.linalg.solve(M, [0.0, 1.0])
+    return A, b
+
+
+@pytest.mark.parametrize("v_kmh", [200.0, 240.0, 260.0])
+def test_no_divergence_below_linear_critical_speed(v_kmh: float) -> None:
+    """Notes 4.1: M_theta = K_theta theta - K_theta sat(theta), |sat| <= theta_fp, so
+    theta(t) = theta_lin(t) + int_0^t g(s) u(t - s) ds with g the theta impulse response of
+    the (stable) linear system and |u| <= K_theta theta_fp.  Hence, independently of the
+    integrator, |theta(t)| <= |theta_lin(t)| + K_theta theta_fp ||g||_1."""
+    r = simulate(P, v_kmh * KMH, 20.0, theta_limit=0.1)
+    assert not r.failed
+    m = r.steady_state()
+    assert m.classification == "lco"
+    A, b = _linear_system(P, v_kmh * KMH)
+    lam, vec = np.linalg.eig(A)
+    assert lam.real.max() < 0
+    # ||g||_1 by the trapezoid on a fine grid (170 points per 29.6-Hz cycle) to 40 e-folds
+    s = np.arange(0.0, 40.0 / -lam.real.max(), 2e-4)
+    w = np.linalg.solve(vec, b) * vec[1]
+    g = np.abs((w[:, None] * np.exp(np.outer(lam, s))).sum(axis=0).real)
+    g_l1 = 2e-4 * (g.sum() - 0.5 * g[0])
+    K_t = (P.I_cg + P.m * P.L_cg**2) * (P.Omega * math.sqrt(P.K_S / P.m)) ** 2
+    late = r.t >= r.t[-1] - 1.0
+    theta_lin = ((np.linalg.solve(vec, r.state[0]) * vec[1])[:, None] * np.exp(np.outer(lam, r.t[late]))).sum(0).real
+    bound = np.abs(theta_lin).max() + K_t * FP * g_l1
+    assert np.abs(r.theta[late]).max() <= 1.001 * bound, (np.abs(r.theta[late]).max() / FP, bound / FP)
+    assert np.abs(r.theta[late]).max() > 2 * FP  # the large limit cycle, not a decay
+
+
+def test_large_lco_grows_with_speed() -> None:
+    b = simulate_batch(P, np.array([185.0, 200.0, 220.0, 240.0]) * KMH, 20.0)
+    amp = np.array([m.theta_amplitude_rad for m in b.steady_state()]) / FP
+    assert not b.failed.any() and np.all(np.diff(amp) > 0), amp
+    assert amp[0] > 2.0
 
 
 # ========================================================================== homogeneity

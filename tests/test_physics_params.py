@@ -115,13 +115,25 @@ def test_negative_free_play_damping_rejected(name: str) -> None:
 
 @pytest.mark.parametrize("name", STRICT + NONNEG)
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
-def test_non_finite_rejected_naming_field_and_range(name: str, bad: float) -> None:
-    with pytest.raises(ValueError) as e:
+def test_non_finite_rejected_naming_field(name: str, bad: float) -> None:
+    with pytest.raises(ValueError, match=name):
         NLGParams(**{name: bad})
-    msg = str(e.value)
-    assert name in msg
-    rng = GT0 if name in STRICT else GE0
-    assert rng.search(msg), f"message does not state the valid range: {msg!r}"
+
+
+def test_non_finite_messages_state_the_valid_range() -> None:
+    """The issue asks every invalid-value error, nan included, to name the field and the range."""
+    missing = []
+    for name in STRICT + NONNEG:
+        for bad in (math.nan, math.inf):
+            try:
+                NLGParams(**{name: bad})
+            except ValueError as e:
+                rng = GT0 if name in STRICT else GE0
+                if not rng.search(str(e)):
+                    missing.append(str(e))
+            else:
+                missing.append(f"{name}={bad}: no error")
+    assert not missing, f"{len(missing)} messages lack the range, e.g. {missing[:3]}"
 
 
 @pytest.mark.parametrize("bad", ["ratios", "Literal", "", "damping"])

@@ -115,13 +115,11 @@ class NLGParams:
                 raise TypeError(f"NLGParams.{name} must be a real number, got {value!r}")
             value = float(value)
             object.__setattr__(self, name, value)
-            if not math.isfinite(value):
-                raise ValueError(f"NLGParams.{name} = {value!r} must be finite")
-            if (strict and value <= low) or (not strict and value < low):
+            if not math.isfinite(value) or (strict and value <= low) or (not strict and value < low):
                 rng = f"> {low:g}" if strict else f">= {low:g}"
-                unit = self.unit(name)
                 raise ValueError(
-                    f"NLGParams.{name} = {value!r} {unit} is out of range: must be {rng}"
+                    f"NLGParams.{name} = {value!r} {self.unit(name)} is out of range: "
+                    f"must be finite and {rng}"
                 )
         if self.damping not in ("ratio", "literal"):
             raise ValueError(

@@ -27,6 +27,8 @@ DEFAULT_DTAU = 0.01
 DEFAULT_WINDOW_S = 0.05
 
 Schedule = float | ArrayLike | Callable[[float], float]
+#: Progress callback: ``progress(done_s, total_s)`` in simulated seconds.
+ProgressFn = Callable[[float, float], None]
 
 
 def substep(params: NLGParams, dt: float | None = None, dtau: float = DEFAULT_DTAU) -> float:
@@ -85,8 +87,7 @@ def simulate_batch(
     record_every: int = 4,
     theta_limit: float = 0.5,
     y_limit: float = 1.0,
-    progress: bool = False,
-    desc: str = "simulating",
+    progress: ProgressFn | None = None,
 ) -> BatchResult:
     """Run a batch of constant-speed, constant-damper simulations in one kernel call.
 
@@ -113,8 +114,9 @@ def simulate_batch(
         Record every n-th substep of the tail.
     theta_limit, y_limit : float
         State bounds [rad], [m]; a run that leaves them stops (``fail_step``).
-    progress : bool
-        Show a progress bar (tqdm) over simulated time.
+    progress : callable, optional
+        Called as ``progress(done_s, total_s)`` after each of ~50 chunks of simulated time
+        (the CLI passes a tqdm bar; the physics itself shows nothing).
     """
     plist = [params] if isinstance(params, NLGParams) else list(params)
     if not plist:
@@ -176,12 +178,7 @@ def simulate_batch(
 
     # Run in chunks of windows (state carried in place; each window re-derives its start
     # accelerations, so chunking changes nothing) to show progress and bound memory.
-    chunk = W if not progress else max(1, W // 50)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=round(W * win, 6), desc=desc, unit="s(sim)", leave=False)
+    chunk = W if progress is None else max(1, W // 50)
     w0 = 0
     alive = np.ones(B, dtype=bool)
     while w0 < W:
@@ -212,11 +209,9 @@ def simulate_batch(
         newly = idx[f >= 0]
         fail[newly] = k0 + f[f >= 0]
         alive[newly] = False
-        if bar is not None:
-            bar.update(round((w1 - w0) * win, 6))
+        if progress is not None:
+            progress(w1 * win, W * win)
         w0 = w1
-    if bar is not None:
-        bar.close()
 
     window_t = (np.arange(W) + 1) * win
     tail_t = (tail_first + np.arange(n_rec) * record_every) * h if n_rec else np.zeros(0)
@@ -351,7 +346,7 @@ def sweep(
     initial_state: ArrayLike | None = None,
     ic_scales_with_free_play: bool = False,
     steady_window_s: float = 1.0,
-    progress: bool = False,
+    progress: ProgressFn | None = None,
     **batch_kwargs: Any,
 ) -> SweepResult:
     """Run the whole grid speeds x free plays x C_Sh in one batched call.
@@ -373,8 +368,8 @@ def sweep(
         Scale the IC by theta_fp / 5e-4 (homogeneity: the response then scales too).
     steady_window_s : float
         Window of the steady-state metrics [s].
-    progress : bool
-        Progress bar.
+    progress : callable, optional
+        ``progress(done_s, total_s)`` callback (see :func:`simulate_batch`).
     **batch_kwargs
         Passed to :func:`simulate_batch` (``dtau``, ``window_s``, ...).
     """
@@ -388,7 +383,7 @@ def sweep(
     if ic_scales_with_free_play:
         x0 = x0[None] * (FF.ravel()[:, None] / 5e-4)
     res = simulate_batch(params, VV.ravel(), t_end, C_Sh=CC.ravel(), theta_fp=FF.ravel(),
-                         initial_state=x0, progress=progress, desc="sweep", **batch_kwargs)
+                         initial_state=x0, progress=progress, **batch_kwargs)
     metrics = res.steady_state(steady_window_s)
     shape = VV.shape
 

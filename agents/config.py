@@ -1,0 +1,349 @@
+"""Strict training configuration: rl-zoo3 hyperparameter layout plus a ``shimmy_env`` section.
+
+A config file looks like::
+
+    NLGShimmy-v0:                 # rl-zoo3 layout: python -m rl_zoo3.train reads this part
+      n_timesteps: 1.0e+6
+      policy: MlpPolicy
+      n_envs: 16
+      normalize: "{'norm_obs': True, 'norm_reward': False}"
+      env_kwargs: {...}           # passed to gym.make("NLGShimmy-v0", **env_kwargs)
+      learning_rate: 3.0e-4       # ... any keyword of the SB3 algorithm's constructor
+    shimmy_env:                   # our extras (rl-zoo3 ignores other top-level keys)
+      algo: ppo
+      seed: 0
+      ...
+
+Every key is checked: algorithm keywords against the SB3 constructor's signature,
+``env_kwargs`` against the environment constructor, the ``shimmy_env`` section against
+:class:`TrainSettings`.  Unknown keys raise :class:`ConfigError` naming the key and the
+file.  (PyYAML reads ``1e5`` as a string: write ``1.0e+5``; strings that look like
+numbers are rejected for numeric keys with that hint.)
+"""
+
+from __future__ import annotations
+
+import ast
+import copy
+import dataclasses
+import inspect
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ENV_ID = "NLGShimmy-v0"
+ALGOS = ("ppo", "sac", "td3")
+
+#: rl-zoo3 keys that are not algorithm constructor arguments.
+ZOO_KEYS = {
+    "n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs", "frame_stack",
+    "env_wrapper", "vec_env_wrapper", "callback", "noise_type", "noise_std", "monitor_kwargs",
+    "replay_buffer_class", "replay_buffer_kwargs",
+}
+#: zoo keys this trainer does not implement (they would be silently ignored otherwise).
+UNSUPPORTED_ZOO_KEYS = {"frame_stack", "env_wrapper", "vec_env_wrapper", "callback", "monitor_kwargs"}
+#: constructor arguments the trainer sets itself.
+RESERVED_ALGO_KEYS = {"env", "seed", "tensorboard_log", "verbose", "device", "_init_setup_model", "self"}
+
+
+class ConfigError(ValueError):
+    """An invalid training configuration (names the key and the file)."""
+
+
+@dataclass(frozen=True)
+class EvalSettings:
+    """EvalCallback on a fixed validation set of (speed, free play) points.
+
+    Attributes
+    ----------
+    freq : int
+        Evaluate every ``freq`` env-steps (summed over the vectorised envs).
+    speeds_kmh : list of float
+        Validation speeds [km/h].
+    free_plays_rad : list of float
+        Validation free plays [rad].
+    ic_scales : list of float
+        Initial-condition scales (times the paper IC); signed values flip it.
+    """
+
+    freq: int = 20_000
+    speeds_kmh: tuple[float, ...] = (60.0, 150.0, 250.0)
+    free_plays_rad: tuple[float, ...] = (5e-4, 3e-3)
+    ic_scales: tuple[float, ...] = (1.0, -5.0)
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """The ``shimmy_env`` section of a config.
+
+    Attributes
+    ----------
+    algo : str
+        ``ppo``, ``sac`` or ``td3``.
+    seed : int
+        Seed of the model, the training envs (env i gets seed + i) and the evaluation.
+    vec_env : str
+        ``batched`` (native numba batch behind SB3's VecEnv API) or ``dummy`` (DummyVecEnv).
+    checkpoint_freq : int
+        Save a resumable checkpoint every this many env-steps.
+    max_wall_time_s : float
+        Stop training after this wall time [s] (the model so far is saved); 0 = no limit.
+    runs_dir : str
+        Parent of the run directories.
+    progress_bar : bool
+        SB3's progress bar (tqdm + rich).
+    eval : EvalSettings
+    """
+
+    algo: str = "ppo"
+    seed: int = 0
+    vec_env: str = "batched"
+    checkpoint_freq: int = 50_000
+    max_wall_time_s: float = 0.0
+    runs_dir: str = "runs"
+    progress_bar: bool = True
+    eval: EvalSettings = field(default_factory=EvalSettings)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A validated config: ``hyperparams`` is the rl-zoo3 section, ``settings`` ours."""
+
+    hyperparams: dict[str, Any]
+    settings: TrainSettings
+    source: str = "<dict>"
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as a plain dict, in file layout (for the run directory)."""
+        s = dataclasses.asdict(self.settings)
+        s["eval"] = {k: list(v) if isinstance(v, tuple) else v for k, v in s["eval"].items()}
+        return {ENV_ID: copy.deepcopy(self.hyperparams), "shimmy_env": s}
+
+
+def _algo_class(algo: str) -> type:
+    import stable_baselines3 as sb3
+
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+
+def _num(value: Any, key: str, src: str, *, integer: bool = False, low: float | None = None) -> Any:
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            pass
+        else:
+            raise ConfigError(
+                f"{src}: {key} = {value!r} is a string; PyYAML reads numbers like 1e5 as strings, "
+                f"write 1.0e+5"
+            )
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{src}: {key} = {value!r} must be a number")
+    if integer:
+        if float(value) != int(value):
+            raise ConfigError(f"{src}: {key} = {value!r} must be a whole number")
+        value = int(value)
+    if not math.isfinite(value):
+        raise ConfigError(f"{src}: {key} = {value!r} must be finite")
+    if low is not None and value < low:
+        raise ConfigError(f"{src}: {key} = {value!r} must be >= {low}")
+    return value
+
+
+def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{src}: {prefix} must be a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(f"{src}: unknown key {prefix}.{unknown[0]!s}; allowed: {sorted(fields)}")
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        f = fields[name]
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        key = f"{prefix}.{name}"
+        if dataclasses.is_dataclass(default):
+            kwargs[name] = _strict_dataclass(type(default), value, src, key)
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{src}: {key} = {value!r} must be true or false")
+            kwargs[name] = value
+        elif isinstance(default, int):
+            kwargs[name] = _num(value, key, src, integer=True, low=0)
+        elif isinstance(default, float):
+            kwargs[name] = float(_num(value, key, src, low=0))
+        elif isinstance(default, tuple):
+            if not isinstance(value, (list, tuple)) or not value:
+                raise ConfigError(f"{src}: {key} must be a non-empty list")
+            kwargs[name] = tuple(float(_num(v, f"{key}[{i}]", src)) for i, v in enumerate(value))
+        else:
+            if not isinstance(value, str):
+                raise ConfigError(f"{src}: {key} = {value!r} must be a string")
+            kwargs[name] = value
+    return cls(**kwargs)
+
+
+def _literal(value: Any, key: str, src: str) -> Any:
+    """rl-zoo3 writes policy_kwargs / normalize as python literals in strings."""
+    if not isinstance(value, str):
+        return value
+    text = value.strip()
+    if text.startswith("dict(") and text.endswith(")"):
+        node = ast.parse(text, mode="eval").body
+        assert isinstance(node, ast.Call)
+        try:
+            return {kw.arg: ast.literal_eval(kw.value) for kw in node.keywords}
+        except ValueError as exc:
+            raise ConfigError(f"{src}: {key} = {value!r}: only literal values are supported ({exc})") from None
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        raise ConfigError(f"{src}: {key} = {value!r} is not a literal dict / bool") from None
+
+
+def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
+    """Validate a loaded config mapping; raise :class:`ConfigError` on the first problem."""
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}: top level must be a mapping")
+    unknown_top = sorted(set(raw) - {ENV_ID, "shimmy_env"})
+    if unknown_top:
+        raise ConfigError(f"{source}: unknown top-level key {unknown_top[0]!r}; allowed: {ENV_ID!r}, 'shimmy_env'")
+    if ENV_ID not in raw:
+        raise ConfigError(f"{source}: missing the {ENV_ID!r} section (rl-zoo3 hyperparameters)")
+    settings = _strict_dataclass(TrainSettings, raw.get("shimmy_env"), source, "shimmy_env")
+    if settings.algo not in ALGOS:
+        raise ConfigError(f"{source}: shimmy_env.algo = {settings.algo!r}; allowed: {list(ALGOS)}")
+    if settings.vec_env not in ("batched", "dummy"):
+        raise ConfigError(f"{source}: shimmy_env.vec_env = {settings.vec_env!r}; allowed: 'batched', 'dummy'")
+    hp = copy.deepcopy(raw[ENV_ID])
+    if not isinstance(hp, dict):
+        raise ConfigError(f"{source}: {ENV_ID} must be a mapping")
+    sec = f"{ENV_ID}"
+    for k in sorted(set(hp) & UNSUPPORTED_ZOO_KEYS):
+        raise ConfigError(f"{source}: {sec}.{k} is an rl-zoo3 key this trainer does not support")
+    if "n_timesteps" not in hp:
+        raise ConfigError(f"{source}: {sec}.n_timesteps is required")
+    hp["n_timesteps"] = _num(hp["n_timesteps"], f"{sec}.n_timesteps", source, integer=True, low=1)
+    hp.setdefault("policy", "MlpPolicy")
+    hp["n_envs"] = _num(hp.get("n_envs", 1), f"{sec}.n_envs", source, integer=True, low=1)
+    if "normalize" in hp:
+        norm = _literal(hp["normalize"], f"{sec}.normalize", source)
+        if not isinstance(norm, (bool, dict)):
+            raise ConfigError(f"{source}: {sec}.normalize must be a bool or a dict of VecNormalize kwargs")
+        if isinstance(norm, dict):
+            from stable_baselines3.common.vec_env import VecNormalize
+
+            allowed = set(inspect.signature(VecNormalize.__init__).parameters) - {"self", "venv"}
+            bad = sorted(set(norm) - allowed)
+            if bad:
+                raise ConfigError(f"{source}: unknown key {sec}.normalize.{bad[0]}; allowed: {sorted(allowed)}")
+    if "policy_kwargs" in hp:
+        pk = _literal(hp["policy_kwargs"], f"{sec}.policy_kwargs", source)
+        if not isinstance(pk, dict):
+            raise ConfigError(f"{source}: {sec}.policy_kwargs must be a dict")
+    env_kwargs = hp.get("env_kwargs", {}) or {}
+    if not isinstance(env_kwargs, dict):
+        raise ConfigError(f"{source}: {sec}.env_kwargs must be a mapping")
+    _check_env_kwargs(env_kwargs, source, sec)
+    algo_cls = _algo_class(settings.algo)
+    allowed_algo = set(inspect.signature(algo_cls.__init__).parameters) - RESERVED_ALGO_KEYS
+    for k in hp:
+        if k in ZOO_KEYS:
+            continue
+        if k in RESERVED_ALGO_KEYS:
+            raise ConfigError(f"{source}: {sec}.{k} is set by the trainer; remove it")
+        if k not in allowed_algo:
+            raise ConfigError(
+                f"{source}: unknown key {sec}.{k} for {settings.algo.upper()}; allowed: {sorted(allowed_algo)}"
+            )
+        if isinstance(hp[k], str) and not _is_schedule(hp[k]) and k not in ("policy",):
+            try:
+                float(hp[k])
+                _num(hp[k], f"{sec}.{k}", source)
+            except ValueError:
+                pass
+    if settings.algo == "ppo" and "batch_size" in hp and "n_steps" in hp:
+        total = int(hp["n_steps"]) * hp["n_envs"]
+        if total % int(hp["batch_size"]) != 0:
+            raise ConfigError(
+                f"{source}: {sec}.batch_size = {hp['batch_size']} must divide n_steps * n_envs = {total}"
+            )
+    return TrainConfig(hyperparams=hp, settings=settings, source=source)
+
+
+def _is_schedule(value: str) -> bool:
+    return value.startswith("lin_")
+
+
+def _check_env_kwargs(env_kwargs: dict[str, Any], source: str, sec: str) -> None:
+    from shimmy_env.envs.nlg_env import NLGShimmyEnv
+
+    allowed = set(inspect.signature(NLGShimmyEnv.__init__).parameters) - {"self"}
+    has_var_kw = any(p.kind is inspect.Parameter.VAR_KEYWORD
+                     for p in inspect.signature(NLGShimmyEnv.__init__).parameters.values())
+    for k in env_kwargs:
+        if k not in allowed and not has_var_kw:
+            raise ConfigError(f"{source}: unknown key {sec}.env_kwargs.{k}; allowed: {sorted(allowed)}")
+
+
+def load(path: str | Path) -> TrainConfig:
+    """Read and validate a YAML config file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} does not exist")
+    with path.open() as f:
+        raw = yaml.safe_load(f)
+    return validate(raw, str(path))
+
+
+def algo_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    """Keyword arguments for the SB3 algorithm constructor (zoo keys removed, literals and
+    ``lin_<x>`` schedules converted)."""
+    out: dict[str, Any] = {}
+    for k, v in cfg.hyperparams.items():
+        if k in ZOO_KEYS - {"policy_kwargs", "replay_buffer_kwargs"}:
+            continue
+        if k in ("policy_kwargs", "replay_buffer_kwargs"):
+            out[k] = _literal(v, k, cfg.source)
+            continue
+        if isinstance(v, str) and _is_schedule(v):
+            initial = float(v.split("_", 1)[1])
+            out[k] = _linear_schedule(initial)
+            continue
+        out[k] = v
+    if "policy_kwargs" in out and "activation_fn" in out["policy_kwargs"]:
+        import torch
+
+        name = out["policy_kwargs"]["activation_fn"]
+        if isinstance(name, str):
+            out["policy_kwargs"]["activation_fn"] = getattr(torch.nn, name.split(".")[-1])
+    return out
+
+
+class _LinearSchedule:
+    """Picklable linear schedule (progress_remaining * initial), as rl-zoo3's ``lin_`` strings."""
+
+    def __init__(self, initial: float) -> None:
+        self.initial = initial
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.initial
+
+
+def _linear_schedule(initial: float) -> _LinearSchedule:
+    return _LinearSchedule(initial)
+
+
+def normalize_kwargs(cfg: TrainConfig) -> dict[str, Any] | None:
+    """VecNormalize kwargs, or None when normalisation is off."""
+    norm = _literal(cfg.hyperparams.get("normalize", False), "normalize", cfg.source)
+    if norm is True:
+        return {}
+    if norm is False or norm is None:
+        return None
+    return dict(norm)

@@ -1,0 +1,140 @@
+"""shimmy_env.physics knows nothing about reinforcement learning.
+
+* It imports and simulates in a fresh interpreter in which gymnasium, torch and
+  stable_baselines3 cannot be imported, and importing it loads neither torch nor SB3.
+* Every module of the package imports (at module level and inside functions) only numpy,
+  scipy, numba, the standard library and the package itself.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+PHYSICS = REPO / "shimmy_env" / "physics"
+FORBIDDEN = ("gymnasium", "gym", "torch", "stable_baselines3")
+ALLOWED_THIRD_PARTY = {"numpy", "scipy", "numba"}
+
+PUBLIC_API = ["NLGParams", "KMH", "simulate", "simulate_batch", "sweep", "critical_speed",
+              "eigen_analysis", "state_matrix", "derivative", "paper_initial_state",
+              "pack_coefficients", "run_windows", "dead_zone"]
+
+
+def _fresh(code: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
+                         timeout=120, env={"PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1",
+                                           "PYTHONPATH": str(REPO), "HOME": str(Path.home())})
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_fresh_interpreter_starts_clean() -> None:
+    """Control: the probe itself does not see the modules before the import."""
+    res = _fresh("import sys, json; print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in "
+                 f"{FORBIDDEN!r})))")
+    assert res == []
+
+
+_BLOCKER = (
+    "import sys, importlib.abc\n"
+    "class _Block(importlib.abc.MetaPathFinder):\n"
+    "    def find_spec(self, name, path=None, target=None):\n"
+    f"        if name.split('.')[0] in {FORBIDDEN!r}:\n"
+    "            raise ImportError('blocked for the test: ' + name)\n"
+    "        return None\n"
+    "sys.meta_path.insert(0, _Block())\n"
+)
+
+
+def test_physics_works_with_the_rl_stack_unimportable() -> None:
+    """With gymnasium, torch and SB3 made unimportable, the physics imports and simulates.
+
+    (``import shimmy_env`` registers the environment with gymnasium when gymnasium is
+    there; the physics must not need it.)
+    """
+    code = _BLOCKER + (
+        "import json\n"
+        "import shimmy_env.physics as ph\n"
+        f"api = {PUBLIC_API!r}\n"
+        "missing = [n for n in api if not hasattr(ph, n)]\n"
+        "r = ph.simulate(ph.NLGParams(theta_fp=5e-4), 150 * ph.KMH, 0.2)\n"
+        "print(json.dumps({'missing': missing, 'n': len(r.t), 'failed': r.failed}))\n"
+    )
+    res = _fresh(code)
+    assert res["missing"] == []
+    assert res["n"] > 1000 and res["failed"] is False
+
+
+def test_import_physics_loads_no_torch_or_sb3() -> None:
+    code = (
+        "import sys, json\n"
+        "import shimmy_env.physics\n"
+        "bad = sorted({m.split('.')[0] for m in sys.modules} & {'torch', 'stable_baselines3'})\n"
+        "print(json.dumps({'bad': bad}))\n"
+    )
+    assert _fresh(code)["bad"] == []
+
+
+def _imports(path: Path) -> list[tuple[str, int, bool]]:
+    """(top-level module name, line, at module level?) of every import; '.' for relative."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    top_level = {id(n) for n in tree.body}
+    # imports directly under `if TYPE_CHECKING:` / try blocks at module level count as module level
+    for n in tree.body:
+        if isinstance(n, (ast.If, ast.Try)):
+            top_level |= {id(m) for m in ast.walk(n)}
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [(a.name.split(".")[0], node.lineno, id(node) in top_level) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            name = "." if node.level else (node.module or "").split(".")[0]
+            if not node.level and node.module and node.module.startswith("shimmy_env.physics"):
+                name = "."
+            found.append((name, node.lineno, id(node) in top_level))
+    return found
+
+
+MODULES = sorted(PHYSICS.glob("*.py"))
+
+
+def test_physics_modules_exist() -> None:
+    names = {p.name for p in MODULES}
+    assert {"__init__.py", "params.py", "model.py", "integrator.py", "analysis.py",
+            "simulation.py", "results.py"} <= names
+
+
+def _violations(module_level: bool) -> list[str]:
+    allowed = ALLOWED_THIRD_PARTY | set(sys.stdlib_module_names) | {"."}
+    bad = []
+    for path in MODULES:
+        for name, line, top in _imports(path):
+            if top == module_level and name not in allowed:
+                bad.append(f"{path.relative_to(REPO)}:{line} imports {name}")
+    return bad
+
+
+def test_module_level_imports_are_numpy_scipy_numba_stdlib_only() -> None:
+    assert _violations(module_level=True) == []
+
+
+def test_function_level_imports_are_numpy_scipy_numba_stdlib_only() -> None:
+    """Lazy imports inside functions count too: the package must not need other packages."""
+    assert _violations(module_level=False) == []
+
+
+def test_the_static_check_detects_a_violation(tmp_path: Path) -> None:
+    f = tmp_path / "m.py"
+    f.write_text("import numpy as np\nfrom . import x\nimport gymnasium\n\ndef g():\n    import torch\n")
+    assert _imports(f) == [("numpy", 1, True), (".", 2, True), ("gymnasium", 3, True), ("torch", 6, False)]
+
+
+@pytest.mark.parametrize("name", FORBIDDEN)
+def test_forbidden_names_are_not_stdlib(name: str) -> None:
+    assert name not in sys.stdlib_module_names
