@@ -82,7 +82,29 @@ def save(fig: Figure, path: str | Path | None, *, dpi: int = 130) -> Figure:
 
 
 def _decimate(n: int, max_points: int) -> slice:
+    """Plain stride keeping at most ``max_points`` of ``n`` samples."""
     return slice(None, None, max(1, int(math.ceil(n / max_points))))
+
+
+def _band(ax: Any, t: NDArray[np.float64], x: NDArray[np.float64], max_points: int, *, color: str = "#1f4e79",
+          lw: float = 0.6) -> None:
+    """Draw a long oscillating signal: the line itself if short enough, else the band
+    between its minimum and maximum in each of ~max_points/2 time buckets (the exact
+    envelope at plot resolution, without the moire of a strided line)."""
+    n = x.size
+    if n <= max_points:
+        ax.plot(t, x, lw=lw, color=color)
+        return
+    k = int(math.ceil(n / (max_points // 2)))
+    nb = n // k
+    tb = t[: nb * k].reshape(nb, k)
+    xb = x[: nb * k].reshape(nb, k)
+    tc = tb.mean(axis=1)
+    lo = np.nanmin(xb, axis=1)
+    hi = np.nanmax(xb, axis=1)
+    ax.fill_between(tc, lo, hi, color=color, lw=0, alpha=0.9)
+    ax.plot(tc, lo, lw=0.4, color=color)
+    ax.plot(tc, hi, lw=0.4, color=color)
 
 
 def _finite_pos(a: ArrayLike) -> NDArray[np.float64]:
@@ -99,14 +121,17 @@ def plot_time_history(
     *,
     title: str | None = None,
     phase_window_s: float = 1.0,
+    zoom_s: float = 0.2,
     max_points: int = 40_000,
 ) -> Figure:
     """Time histories of one run, paper Fig. 2 / Fig. 4 style.
 
-    Panels: strut lateral displacement y [mm], swivel angle theta [mrad] (with the
+    Left column: strut lateral displacement y [mm], swivel angle theta [mrad] (with the
     free-play band +-theta_fp), tire deflection Delta [mm] and hub lateral acceleration
-    [g] against time [s]; phase planes (y, y') and (theta, theta') with the whole run faint
-    and the last ``phase_window_s`` seconds bold (the steady orbit).
+    [g] against time [s] over the whole run.  Right column: y and theta over the last
+    ``zoom_s`` seconds (the waveform), and the phase planes (y, y') and (theta, theta')
+    with the whole run faint and the last ``phase_window_s`` seconds bold (the steady
+    orbit).
 
     Parameters
     ----------
@@ -118,44 +143,57 @@ def plot_time_history(
         Figure title; default built from the speed, free play and C_Sh.
     phase_window_s : float
         Length of the bold final stretch of the phase planes [s].
+    zoom_s : float
+        Length of the zoomed final stretch [s].
     max_points : int
-        Lines are decimated to at most this many points (time histories of 20 s at the
-        paper's step have ~3e5 samples).
+        Whole-run lines are reduced to at most this many points (min/max per bucket, so
+        the plotted band is the true envelope; 20 s at the paper's step is ~3e5 samples).
     """
     p = result.params
     t = result.t
-    sl = _decimate(t.size, max_points)
-    fig = Figure(figsize=(12, 8.5), layout="constrained")
-    axs = fig.subplots(3, 2)
+    sl = _decimate(t.size, 2 * max_points)
+    fig = Figure(figsize=(13, 11), layout="constrained")
+    axs = fig.subplots(4, 2)
     V_kmh = float(result.V[-1]) * 3.6 if result.V.size else math.nan
     c_sh = float(result.C_Sh[-1]) if result.C_Sh.size else p.C_Sh
     if title is None:
         fp = f"θ_fp = {p.theta_fp:g} rad" if p.theta_fp > 0 else "linear (θ_fp = 0)"
         title = f"NLG time response: V = {V_kmh:g} km/h, {fp}, C_Sh = {c_sh:g} N m s/rad"
         if result.failed:
-            title += "  [left the state bounds: diverged]"
+            title += f"  [left the state bounds at t = {t[-1]:.3g} s: diverged]"
     fig.suptitle(title)
+    fp_mrad = p.theta_fp * 1e3
     series = [
         (axs[0, 0], result.y * 1e3, "y [mm]", "Strut lateral displacement y"),
         (axs[1, 0], result.theta * 1e3, "θ [mrad]", "Wheel swivel angle θ"),
         (axs[2, 0], result.Delta * 1e3, "Δ [mm]", "Tire lateral deflection Δ"),
-        (axs[0, 1], result.hub_accel / G0, "hub acceleration [g]", "Hub lateral acceleration ÿ + L θ̈"),
+        (axs[3, 0], result.hub_accel / G0, "hub acceleration [g]", "Hub lateral acceleration ÿ + L θ̈"),
     ]
     for ax, data, ylabel, ttl in series:
-        ax.plot(t[sl], data[sl], lw=0.6, color="#1f4e79")
+        _band(ax, t, data, max_points)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(ylabel)
+        ax.set_title(ttl)
+        ax.grid(alpha=0.3)
+    zoom = t >= t[-1] - zoom_s
+    for ax, data, ylabel, ttl in (
+        (axs[0, 1], result.y * 1e3, "y [mm]", f"y, last {zoom_s:g} s"),
+        (axs[1, 1], result.theta * 1e3, "θ [mrad]", f"θ, last {zoom_s:g} s"),
+    ):
+        ax.plot(t[zoom], data[zoom], lw=1.0, color="#1f4e79")
         ax.set_xlabel("t [s]")
         ax.set_ylabel(ylabel)
         ax.set_title(ttl)
         ax.grid(alpha=0.3)
     if p.theta_fp > 0:
-        ax = axs[1, 0]
-        ax.axhspan(-p.theta_fp * 1e3, p.theta_fp * 1e3, color="#ff7f00", alpha=0.25, lw=0,
-                   label=f"free play ±{p.theta_fp:g} rad")
-        ax.legend(loc="upper right", fontsize=8)
+        for ax in (axs[1, 0], axs[1, 1]):
+            ax.axhspan(-fp_mrad, fp_mrad, color="#ff7f00", alpha=0.25, lw=0,
+                       label=f"free play ±{p.theta_fp:g} rad")
+            ax.legend(loc="upper right", fontsize=8)
     tail = t >= t[-1] - phase_window_s
     for ax, x, v, xl, vl, ttl in (
-        (axs[1, 1], result.y * 1e3, result.y_dot, "y [mm]", "ẏ [m/s]", "Phase plane of y"),
-        (axs[2, 1], result.theta * 1e3, result.theta_dot, "θ [mrad]", "θ̇ [rad/s]", "Phase plane of θ"),
+        (axs[2, 1], result.y * 1e3, result.y_dot, "y [mm]", "ẏ [m/s]", "Phase plane of y"),
+        (axs[3, 1], result.theta * 1e3, result.theta_dot, "θ [mrad]", "θ̇ [rad/s]", "Phase plane of θ"),
     ):
         ax.plot(x[sl], v[sl], lw=0.4, color="#9ecae1", label="whole run")
         ax.plot(x[tail], v[tail], lw=1.2, color="#08306b", label=f"last {phase_window_s:g} s")
@@ -166,7 +204,7 @@ def plot_time_history(
         ax.legend(loc="upper right", fontsize=8)
     if p.theta_fp > 0:
         for s in (-1, 1):
-            axs[2, 1].axvline(s * p.theta_fp * 1e3, color="#ff7f00", lw=0.8, ls="--")
+            axs[3, 1].axvline(s * fp_mrad, color="#ff7f00", lw=0.8, ls="--")
     return save(fig, path)
 
 
@@ -175,7 +213,7 @@ def plot_time_responses(
     path: str | Path | None = None,
     *,
     title: str = "Time responses",
-    max_points: int = 20_000,
+    max_points: int = 40_000,
 ) -> Figure:
     """Compact comparison of several runs (paper Fig. 2 / Fig. 4): one row per run with
     y [mm], theta [mrad] and Delta [mm] against t [s], and a phase plane of y.
@@ -198,7 +236,7 @@ def plot_time_responses(
         for j, (data, lab) in enumerate(((r.y * 1e3, "y [mm]"), (r.theta * 1e3, "θ [mrad]"),
                                          (r.Delta * 1e3, "Δ [mm]"))):
             ax = axs[i, j]
-            ax.plot(r.t[sl], data[sl], lw=0.5, color="#1f4e79")
+            _band(ax, r.t, data, max_points, lw=0.5)
             ax.set_ylabel(lab)
             ax.grid(alpha=0.3)
             ax.set_title(f"V = {V_kmh:g} km/h: {lab.split()[0]}", fontsize=9)
@@ -229,9 +267,10 @@ def plot_metric_vs_speed(
     title: str = "",
     log: bool = True,
     ylim: tuple[float, float] | None = None,
-    vlines: Mapping[str, float] | None = None,
+    vlines: Mapping[str, float | tuple[float, str]] | None = None,
     hlines: Mapping[str, float] | None = None,
     diverged: Mapping[str, ArrayLike] | None = None,
+    points: Mapping[str, tuple[ArrayLike, ArrayLike]] | None = None,
     legend_title: str | None = None,
     ax: Any = None,
 ) -> Figure:
@@ -250,10 +289,14 @@ def plot_metric_vs_speed(
         Logarithmic y axis (the accelerations span decades).
     ylim : (float, float), optional
         y limits; values below the lower limit (decayed runs) sit off the axis.
-    vlines, hlines : mapping label -> float, optional
-        Reference lines at a speed [km/h] / a metric value.
+    vlines : mapping label -> float or (float, colour), optional
+        Reference lines at a speed [km/h] (black unless a colour is given).
+    hlines : mapping label -> float, optional
+        Reference lines at a metric value.
     diverged : mapping label -> bool array_like, shape (n,), optional
         Speeds at which a curve's run diverged; drawn as x markers on the top edge.
+    points : mapping label -> (speeds [km/h], values), optional
+        Reference points (e.g. the values the paper quotes), drawn as black stars.
     legend_title : str, optional
     ax : matplotlib Axes, optional
         Draw into this axes instead of a new figure (``path`` is then ignored).
@@ -283,7 +326,11 @@ def plot_metric_vs_speed(
     if ylim is not None:
         ax.set_ylim(*ylim)
     for j, (lab, v) in enumerate((vlines or {}).items()):
-        ax.axvline(v, color="k", ls=("--", ":", "-.")[j % 3], lw=1.0, label=lab)
+        x, col = (v if isinstance(v, tuple) else (v, "k"))
+        ax.axvline(x, color=col, ls=("--", ":", "-.")[j % 3] if col == "k" else "--", lw=1.0, label=lab)
+    for j, (lab, (px, py)) in enumerate((points or {}).items()):
+        ax.plot(np.atleast_1d(px), np.atleast_1d(py), ("*", "P", "D")[j % 3], ms=11, color="k",
+                mfc="gold", zorder=5, label=lab)
     for j, (lab, v) in enumerate((hlines or {}).items()):
         ax.axhline(v, color="0.4", ls=(":", "--", "-.")[j % 3], lw=1.0, label=lab)
     if diverged is not None and any(np.any(np.asarray(d, dtype=bool)) for d in diverged.values()):
@@ -302,7 +349,7 @@ def plot_sweep_hub_accel(
     path: str | Path | None = None,
     *,
     by: str = "free_play",
-    ylim: tuple[float, float] | None = (1e-3, None),  # type: ignore[assignment]
+    y_floor_g: float = 1e-3,
 ) -> Figure:
     """Peak hub lateral acceleration [g] against speed from a sweep, one panel per value
     of the other grid axis.
@@ -314,8 +361,8 @@ def plot_sweep_hub_accel(
     by : {"free_play", "c_sh"}
         ``"free_play"``: one curve per theta_fp, one panel per C_Sh (paper Fig. 7);
         ``"c_sh"``: one curve per C_Sh, one panel per theta_fp (paper Fig. 9).
-    ylim : (float, float or None), optional
-        y limits [g]; ``None`` as the upper limit autoscales.
+    y_floor_g : float
+        Lower y limit [g]; decayed runs fall below it.  The upper limit autoscales.
     """
     if by not in ("free_play", "c_sh"):
         raise ValueError(f"by = {by!r}: must be 'free_play' or 'c_sh'")
@@ -338,14 +385,11 @@ def plot_sweep_hub_accel(
             divs = {f"C_Sh = {c:g} N m s/rad": div[:, k, j] for j, c in enumerate(sweep.c_sh)}
             ttl = f"Peak hub lateral acceleration, θ_fp = {pv:g} rad"
         finite = hub[np.isfinite(hub) & (hub > 0)]
-        lo, hi = (ylim if ylim is not None else (None, None))
-        if hi is None and finite.size:
-            hi = float(finite.max()) * 2.0
-        plot_metric_vs_speed(V, curves, ax=axs[k], title=ttl, diverged=divs,
-                             ylim=(lo, hi) if lo is not None else None)
+        hi = max(float(finite.max()) * 3.0, 10 * y_floor_g) if finite.size else 1.0
+        plot_metric_vs_speed(V, curves, ax=axs[k], title=ttl, diverged=divs, ylim=(y_floor_g, hi))
     for ax in axs[n:]:
         ax.set_visible(False)
-    fig.suptitle(f"Sweep over forward speed ({sweep.t_end:g} s per run, metrics over the last 1 s); "
+    fig.suptitle(f"Sweep over forward speed ({sweep.t_end:.3g} s per run, metrics over the last 1 s); "
                  "decayed runs fall below the axis")
     return save(fig, path)
 
@@ -375,7 +419,7 @@ def map_categories(classification: ArrayLike, theta_over_fp: ArrayLike, large_ra
     return out
 
 
-def _category_image(ax: Any, x_edges: NDArray[np.float64], y_edges: NDArray[np.float64], codes: NDArray[np.int64]) -> None:
+def _category_image(ax: Any, x_edges: ArrayLike, y_edges: ArrayLike, codes: ArrayLike) -> None:
     cmap = ListedColormap([CLASS_STYLE[c][0] for c in MAP_CATEGORIES])
     norm = BoundaryNorm(np.arange(len(MAP_CATEGORIES) + 1) - 0.5, cmap.N)
     ax.pcolormesh(x_edges, y_edges, codes, cmap=cmap, norm=norm, shading="flat")
@@ -426,7 +470,7 @@ def plot_classification_map(sweep: SweepResult, path: str | Path | None = None, 
     ax.set_yticks(np.arange(len(rows)), labels)
     ax.set_xlabel("forward speed V [km/h]")
     ax.set_ylabel("θ_fp [rad], C_Sh [N m s/rad]")
-    ax.set_title(f"Response classification ({sweep.t_end:g} s runs; large LCO: θ > {large_ratio:g} θ_fp)")
+    ax.set_title(f"Response classification ({sweep.t_end:.3g} s runs; large LCO: θ > {large_ratio:g} θ_fp)")
     _category_legend(ax, set(np.unique(img).tolist()))
     return save(fig, path)
 
@@ -472,6 +516,10 @@ def plot_stability_map(
     ax = fig.subplots()
     _category_image(ax, _edges(V), _edges(fp, log=True), codes.T)
     ax.set_yscale("log")
+    ax.set_yticks(fp, [f"{x:g}" for x in fp])
+    ax.minorticks_off()
+    for a, b in zip(fp[:-1], fp[1:]):
+        ax.axhline(math.sqrt(a * b), color="w", lw=0.5, alpha=0.6)  # row boundaries
     extra = []
     if v_cr_free_kmh is not None and math.isfinite(v_cr_free_kmh):
         ax.axvline(v_cr_free_kmh, color="k", ls=":", lw=1.6)
@@ -505,6 +553,8 @@ def plot_linear_damping(
     v_cr_kmh: float | None = None,
     v_cr_paper_kmh: float | None = 265.0,
     c_sh: float = 50.0,
+    zeta_lim: tuple[float, float] | None = None,
+    note: str | None = None,
 ) -> Figure:
     """Effective damping of the linear system against speed (paper Fig. 3).
 
@@ -523,11 +573,15 @@ def plot_linear_damping(
         Critical speed of the model and the paper's [km/h].
     c_sh : float
         Damper coefficient for the title [N m s/rad].
+    zeta_lim : (float, float), optional
+        y limits of the damping panel [-].
+    note : str, optional
+        Text drawn in the lower left of the damping panel.
     """
     V = np.asarray(speeds_kmh, dtype=float)
     two = mode_frequency is not None
     fig = Figure(figsize=(12 if two else 9, 5.2), layout="constrained")
-    axs = np.atleast_1d(fig.subplots(1, 2 if two else 1))
+    axs = fig.subplots(1, 2 if two else 1, squeeze=False)[0]
     ax = axs[0]
     for i, (lab, z) in enumerate(mode_damping.items()):
         ax.plot(V, np.asarray(z, dtype=float), lw=1.6, color=f"C{i}", label=f"eigenvalues: {lab}")
@@ -539,11 +593,16 @@ def plot_linear_damping(
         ax.axvline(v_cr_kmh, color="C3", ls="--", lw=1.0, label=f"model V_cr = {v_cr_kmh:.2f} km/h")
     if v_cr_paper_kmh is not None:
         ax.axvline(v_cr_paper_kmh, color="0.5", ls=":", lw=1.2, label=f"paper V_cr = {v_cr_paper_kmh:g} km/h")
+    if zeta_lim is not None:
+        ax.set_ylim(*zeta_lim)
+    if note:
+        ax.text(0.02, 0.03, note, transform=ax.transAxes, fontsize=8, va="bottom",
+                bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
     ax.set_xlabel("forward speed V [km/h]")
     ax.set_ylabel("damping ratio ζ [-]")
     ax.set_title(f"Linear system (θ_fp = 0), C_Sh = {c_sh:g} N m s/rad: effective damping")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper right")
     if two:
         ax2 = axs[1]
         for i, (lab, f) in enumerate(mode_frequency.items()):  # type: ignore[union-attr]

@@ -71,7 +71,7 @@ REF_VCR_FREE = {50.0: 63.31, 100.0: 134.64, 150.0: 224.58, 200.0: 337.37}
 #: Limit-cycle amplitude above which a limit cycle counts as "large" [theta / theta_fp].
 LARGE_LCO_RATIO = 1.5
 #: State bounds for runs whose growth rate is wanted beyond the physical range [rad], [m].
-_UNBOUNDED = {"theta_limit": 1e200, "y_limit": 1e200}
+_BIG = 1e200
 
 
 @dataclass(frozen=True)
@@ -201,7 +201,9 @@ def _zeta_eff(rate: NDArray[np.float64], freq: NDArray[np.float64]) -> NDArray[n
     return out
 
 
-def _oscillatory_modes(params: NLGParams, V_mps: float, steering_free: bool = False) -> tuple[NDArray[np.complex128], NDArray[np.float64]]:
+def _oscillatory_modes(
+    params: NLGParams, V_mps: float, steering_free: bool = False
+) -> tuple[NDArray[np.complex128], NDArray[np.float64]]:
     """Oscillatory eigenvalues (Im > 0) sorted by frequency, and their damping ratios."""
     m = eigen_analysis(params, V_mps, steering_free=steering_free)
     sel = m.eigenvalues.imag > 1e-9
@@ -353,7 +355,7 @@ def run_validation(
     done = step("linear-system simulations (Figs. 2, 3)")
     g = "Linear system, time domain (θ_fp = 0)"
     V_lin = np.arange(10.0, 350.0 + 1e-9, 10.0)
-    lin = sweep(p0, V_lin * KMH, [0.0], [50.0], t_end=t_end, dtau=dtau, **_UNBOUNDED)
+    lin = sweep(p0, V_lin * KMH, [0.0], [50.0], t_end=t_end, dtau=dtau, theta_limit=_BIG, y_limit=_BIG)
     lin_cls = lin.classification[:, 0, 0]
     lin_zeta = _zeta_eff(lin.growth_rate_per_s[:, 0, 0], lin.frequency_hz[:, 0, 0])
     i260 = int(np.argmin(np.abs(V_lin - 260)))
@@ -376,7 +378,7 @@ def run_validation(
     # ------------------------------------------------------------------ 3. free play, fp = 5e-4
     done = step("free-play sweep θ_fp = 5e-4, C_Sh = 50 (Figs. 5, 6)")
     g = "Free play θ_fp = 5e-4 rad, C_Sh = 50, paper IC (Figs. 4-6)"
-    s5 = sweep(pf, V_grid * KMH, [fp0], [50.0], t_end=t_end, dtau=dtau, **_UNBOUNDED)
+    s5 = sweep(pf, V_grid * KMH, [fp0], [50.0], t_end=t_end, dtau=dtau, theta_limit=_BIG, y_limit=_BIG)
     cls5 = s5.classification[:, 0, 0]
     ratio5 = s5.theta_amplitude_rad[:, 0, 0] / fp0
     zeta5 = _zeta_eff(s5.growth_rate_per_s[:, 0, 0], s5.frequency_hz[:, 0, 0])
@@ -455,7 +457,10 @@ def run_validation(
         f"≤ 260 km/h: {n_div_sub} diverge; ≥ 270 km/h: "
         f"{int(np.sum(c7[sup] == 'diverge'))}/{c7[sup].size} diverge",
         "all decay/lco at ≤ 260 km/h, all diverge at ≥ 270 km/h", bounded and grows,
-        note="θ stays below the 0.5 rad state bound up to 260 km/h for θ_fp ≤ 1e-2"))
+        note="θ stays below the 0.5 rad state bound up to 260 km/h for θ_fp ≤ 1e-2. The paper's Fig. 8 "
+             "claim that the divergence speed falls toward the steering-free V_cr for large free play shows "
+             "here only as the large LCO reaching the 0.5 rad state bound earlier (θ_fp = 2e-2, 3e-2 in the "
+             "stability map); below the linear V_cr every response is bounded"))
     done()
 
     # ------------------------------------------------------------------ 5. Fig. 9
@@ -548,17 +553,23 @@ def run_validation(
             r4, title="Fig. 4 analogue: free play θ_fp = 5e-4 rad, C_Sh = 50 N m s/rad (θ panel: free-play band)"),
             "fig4_free_play_time_responses.png")
         put("fig3", pl_.plot_linear_damping(
-            V_fine, {"lateral mode (≈29.6 Hz)": z_lat, "torsional mode (≈91 Hz)": z_tor}, sim_speeds_kmh=V_lin,
+            V_fine, {"lateral mode (≈29.6 Hz, least damped)": z_lat}, sim_speeds_kmh=V_lin,
             sim_damping=lin_zeta, mode_frequency={"lateral mode": f_lat, "torsional mode": f_tor},
-            v_cr_kmh=v50), "fig3_linear_damping.png")
+            v_cr_kmh=v50, zeta_lim=(-0.015, 0.04),
+            note=f"torsional mode (≈91 Hz): ζ ≈ {np.nanmean(z_tor):.2f}, off scale\n"
+                 "simulation < 90 km/h: the slowest mode is non-oscillatory (no ζ)"),
+            "fig3_linear_damping.png")
         cls_mask = np.where(cls5 == "diverge", np.nan, 1.0)
         put("fig5", pl_.plot_steady_amplitudes(
             V_grid, s5.y_amplitude_m[:, 0, 0] * cls_mask, s5.theta_amplitude_rad[:, 0, 0] * cls_mask,
             s5.delta_amplitude_m[:, 0, 0] * cls_mask, s5.hub_accel_peak_g[:, 0, 0] * cls_mask,
-            theta_fp=fp0, vlines={"steering-free V_cr": vsf[50.0].speed_kmh, "small→large LCO jump": v_jump,
-                                  "linear V_cr": v50}), "fig5_steady_amplitudes.png")
+            theta_fp=fp0, vlines={f"steering-free V_cr {vsf[50.0].speed_kmh:.1f} km/h": vsf[50.0].speed_kmh,
+                                  f"small→large LCO jump {v_jump:g} km/h": v_jump,
+                                  f"linear V_cr {v50:.1f} km/h": v50}), "fig5_steady_amplitudes.png")
+        f5 = s5.frequency_hz[:, 0, 0].copy()
+        f5[f5 < 1.0] = np.nan  # non-oscillatory decay
         put("fig6", pl_.plot_free_play_damping(
-            V_grid, zeta5, s5.frequency_hz[:, 0, 0], cls5, theta_fp=fp0, f_steering_free_hz=f_sf,
+            V_grid, zeta5, f5, cls5, theta_fp=fp0, f_steering_free_hz=f_sf,
             ref_speeds_kmh=V_fine,
             ref_frequency={"steering-free eigenmode (K_θ = 0)": f_free, "locked lateral eigenmode": f_lat},
             zone_kmh=(lo, hi)), "fig6_free_play_damping.png")
@@ -568,9 +579,10 @@ def run_validation(
         put("fig7", pl_.plot_metric_vs_speed(
             V_grid, curves, title="Fig. 7 analogue: peak hub lateral acceleration, C_Sh = 50 N m s/rad "
             f"({t_end:g} s, last 1 s)", ylim=(1e-2, 1e4), diverged=divs,
-            vlines={f"steering-free V_cr {vsf[50.0].speed_kmh:.1f}": vsf[50.0].speed_kmh,
-                    f"linear V_cr {v50:.1f}": v50},
-            hlines={"paper: 0.12 g / 1.25 g at 150 km/h": 0.12, "_1.25": 1.25}), "fig7_free_play_hub_accel.png")
+            vlines={f"steering-free V_cr {vsf[50.0].speed_kmh:.1f} km/h": vsf[50.0].speed_kmh,
+                    f"linear V_cr {v50:.1f} km/h": v50},
+            points={"paper: 0.12 g (5e-4), 1.25 g (5e-3) at 150 km/h": ([150.0, 150.0], [0.12, 1.25])}),
+            "fig7_free_play_hub_accel.png")
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio7 = s7.theta_amplitude_rad[:, :, 0] / np.asarray(MAP_FREE_PLAYS)[None, :]
         put("fig8", pl_.plot_stability_map(
@@ -582,8 +594,11 @@ def run_validation(
                  for k, c in enumerate(FIG9_C_SH)}
         put("fig9", pl_.plot_metric_vs_speed(
             V_grid, curves9, title="Fig. 9 analogue: peak hub lateral acceleration, θ_fp = 5e-4 rad "
-            f"({t_end:g} s, last 1 s)", ylim=(1e-2, 1e4), diverged=divs9,
-            vlines={f"linear V_cr (C_Sh=50) {v50:.1f}": v50}), "fig9_damper_hub_accel.png")
+            f"({t_end:g} s, last 1 s)", ylim=(1e-4, 1e4), diverged=divs9,
+            vlines={f"linear V_cr, C_Sh = {c:g}: {vcr[c].speed_kmh:.1f} km/h": (vcr[c].speed_kmh, f"C{k}")
+                    for k, c in enumerate(FIG9_C_SH) if vcr[c].speed_kmh <= V_grid[-1]},
+            points={"paper: 0.12 g (C_Sh 50), 0.001 g (C_Sh 150) at 150 km/h": ([150.0, 150.0], [0.12, 1e-3])}),
+            "fig9_damper_hub_accel.png")
     done()
     rep.runtime_s = round(time.perf_counter() - t_start, 3)
     return rep

@@ -1,0 +1,201 @@
+"""Physics benchmarks: integrator throughput, speed-up over LSODA, the paper's Fig. 7 sweep.
+
+Run::
+
+    OMP_NUM_THREADS=1 python benchmarks/bench_physics.py [--check] [--json]
+
+(a) One long simulation (paper case: theta_fp = 5e-4 rad, V = 150 km/h, C_Sh = 50 N m s/rad,
+    paper IC, d tau = 0.01, ~20 s simulated) through
+    :func:`shimmy_env.physics.run_windows` with ``parallel=False`` (one core): Newmark
+    substeps per second, best of ``--repeats`` after a warm-up.  The same interval is then
+    integrated by ``scipy.integrate.solve_ivp(method="LSODA")`` with a plain scalar Python
+    right-hand side of eqs. (1)-(5) (rtol 1e-8, atol 1e-12, no dense output), and the wall-time ratio
+    LSODA / Newmark is reported, with the two solutions' steady amplitudes as a sanity check.
+(b) The paper's Fig. 7 sweep: V = 10...350 km/h step 5, theta_fp = 5e-4, 1e-3, 2e-3, 5e-3,
+    1e-2 rad, C_Sh = 50, 20 s each (345 runs), through :func:`shimmy_env.physics.sweep`
+    (batched, threaded), wall time including the steady-state analysis; best of 3 after
+    a warm-up (the cold first call, which loads the numba cache, is printed too).
+
+Targets: >= 80 M substeps/s, >= 500x LSODA, Fig. 7 sweep < 5 s on 2 cores.  ``--check``
+exits with status 1 if one is missed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+TARGET_MSTEPS = 80.0  # M substeps/s, one core
+TARGET_RATIO = 500.0  # LSODA wall time / Newmark wall time
+TARGET_SWEEP_S = 5.0  # Fig. 7 sweep wall time [s]
+
+
+def bench_newmark(t_sim: float, repeats: int) -> dict[str, float]:
+    """Newmark substeps/s of one run on one core; returns timings [s] and amplitudes."""
+    from shimmy_env.physics import KMH, NLGParams, pack_coefficients, paper_initial_state, run_windows
+
+    p = NLGParams(theta_fp=5e-4)
+    V = 150 * KMH
+    h = p.dt_from_dtau(0.01)
+    n_sub = int(round(0.05 / h))  # 0.05 s statistics windows, as the simulation front ends use
+    W = int(math.ceil(t_sim / (n_sub * h)))
+    coef = pack_coefficients(p)
+    Vw = np.full((1, W), V)
+    Cw = np.full((1, W), 50.0)
+
+    def once() -> tuple[float, np.ndarray]:
+        x = paper_initial_state(p)[None].copy()
+        stats = np.zeros((1, W, 5))
+        t0 = time.perf_counter()
+        run_windows(x, coef, Vw, Cw, h, n_sub, stats=stats, parallel=False)
+        return time.perf_counter() - t0, stats
+
+    once()  # warm-up (JIT / cache load)
+    best = math.inf
+    stats = None
+    for _ in range(repeats):
+        dt, stats = once()
+        best = min(best, dt)
+    n = W * n_sub
+    last = int(round(1.0 / (n_sub * h)))
+    return {
+        "t_sim_s": W * n_sub * h, "substeps": n, "best_s": best, "msteps_per_s": n / best / 1e6,
+        "theta_amp_last_1s": float(stats[0, -last:, 1].max()), "y_amp_last_1s": float(stats[0, -last:, 0].max()),
+    }
+
+
+def bench_lsoda(t_sim: float, rtol: float, atol: float, repeats: int = 2) -> dict[str, float]:
+    """LSODA on the same run with a plain (non-vectorised) Python right-hand side (best of
+    ``repeats``)."""
+    from scipy.integrate import solve_ivp
+
+    from shimmy_env.physics import KMH, NLGParams, paper_initial_state
+
+    p = NLGParams(theta_fp=5e-4)
+    V = 150 * KMH
+    m, I, L, mLcg = p.m, p.I, p.L, p.m * p.L_cg  # noqa: E741
+    K_S, C_S, K_th, C_t = p.K_S, p.C_S, p.K_theta, p.C_theta + 50.0
+    K_D, C_D, fp = p.K_Delta, p.C_Delta, p.theta_fp
+    det = m * I - mLcg * mLcg
+
+    def rhs(t: float, x: np.ndarray) -> list[float]:
+        y, th, vy, vt, D = x.tolist()  # Python floats: faster scalar arithmetic than numpy scalars
+        if th > fp:
+            M = K_th * (th - fp)
+        elif th < -fp:
+            M = K_th * (th + fp)
+        else:
+            M = 0.0
+        Dd = V * th + vy + L * vt  # eq. (5)
+        FN = K_D * D + C_D * Dd  # eq. (4)
+        r1 = -(C_S * vy + K_S * y + FN)
+        r2 = -(C_t * vt + M + L * FN)
+        return [vy, vt, (I * r1 - mLcg * r2) / det, (m * r2 - mLcg * r1) / det, Dd]
+
+    x0 = paper_initial_state(p)
+    tt = np.linspace(t_sim - 1.0, t_sim, 20_001)
+    wall = math.inf
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        # t_eval only over the last second (for the amplitude check): no dense output elsewhere
+        sol = solve_ivp(rhs, (0.0, t_sim), x0, method="LSODA", rtol=rtol, atol=atol, t_eval=tt)
+        wall = min(wall, time.perf_counter() - t0)
+    if not sol.success:
+        raise RuntimeError(f"LSODA failed: {sol.message}")
+    xs = sol.y
+    return {"wall_s": wall, "nfev": int(sol.nfev), "theta_amp_last_1s": float(np.abs(xs[1]).max()),
+            "y_amp_last_1s": float(np.abs(xs[0]).max())}
+
+
+def bench_fig7(repeats: int = 3) -> dict[str, float]:
+    """Wall time of the paper's Fig. 7 sweep (345 runs x 20 s) including the analysis."""
+    import numba
+
+    from shimmy_env.physics import KMH, NLGParams, sweep
+
+    p = NLGParams()
+    V = np.arange(10.0, 350.0 + 1e-9, 5.0) * KMH
+    fps = [5e-4, 1e-3, 2e-3, 5e-3, 1e-2]
+
+    def once() -> tuple[float, object]:
+        t0 = time.perf_counter()
+        r = sweep(p, V, fps, [50.0], t_end=20.0)
+        return time.perf_counter() - t0, r
+
+    cold, _ = once()
+    times = []
+    res = None
+    for _ in range(repeats):
+        dt, res = once()
+        times.append(dt)
+    hub = res.hub_accel_peak_g  # type: ignore[attr-defined]
+    i150 = int(np.argmin(np.abs(V / KMH - 150)))
+    return {"runs": V.size * len(fps), "cold_s": cold, "best_s": min(times), "median_s": float(np.median(times)),
+            "threads": numba.get_num_threads(), "hub_150_fp5e-4_g": float(hub[i150, 0, 0]),
+            "hub_150_fp5e-3_g": float(hub[i150, 3, 0])}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--check", action="store_true", help="exit 1 if a target is missed")
+    ap.add_argument("--repeats", type=int, default=7, help="repeats of the single-run timing (best is kept)")
+    ap.add_argument("--t-sim", type=float, default=20.0, help="simulated time of the single run [s]")
+    ap.add_argument("--rtol", type=float, default=1e-8, help="LSODA relative tolerance")
+    ap.add_argument("--atol", type=float, default=1e-12, help="LSODA absolute tolerance")
+    ap.add_argument("--lsoda-repeats", type=int, default=2, help="repeats of the LSODA timing (best is kept)")
+    ap.add_argument("--json", action="store_true", help="also print the raw numbers as JSON")
+    a = ap.parse_args(argv)
+
+    print(f"python {platform.python_version()}, {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} CPUs, OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}")
+    print(f"(a) single run: theta_fp = 5e-4 rad, V = 150 km/h, C_Sh = 50, paper IC, dtau = 0.01, "
+          f"{a.t_sim:g} s simulated, one core ...", flush=True)
+    nm = bench_newmark(a.t_sim, a.repeats)
+    print(f"    Newmark: {nm['substeps']} substeps in {nm['best_s'] * 1e3:.2f} ms (best of {a.repeats}) "
+          f"= {nm['msteps_per_s']:.1f} M substeps/s", flush=True)
+    ls = bench_lsoda(nm["t_sim_s"], a.rtol, a.atol, a.lsoda_repeats)
+    ratio = ls["wall_s"] / nm["best_s"]
+    d_theta = abs(nm["theta_amp_last_1s"] / ls["theta_amp_last_1s"] - 1.0)
+    d_y = abs(nm["y_amp_last_1s"] / ls["y_amp_last_1s"] - 1.0)
+    print(f"    LSODA (rtol {a.rtol:g}, atol {a.atol:g}, scalar Python RHS): {ls['wall_s']:.3f} s "
+          f"(best of {a.lsoda_repeats}), "
+          f"{ls['nfev']} RHS calls -> ratio {ratio:.0f}x", flush=True)
+    print(f"    agreement of the last-1-s amplitudes: theta {d_theta:.1e}, y {d_y:.1e} (relative)")
+    print("(b) Fig. 7 sweep: 69 speeds x 5 free plays x C_Sh 50, 20 s each, with analysis ...", flush=True)
+    f7 = bench_fig7()
+    print(f"    cold first call {f7['cold_s']:.2f} s; warm best {f7['best_s']:.2f} s, median {f7['median_s']:.2f} s "
+          f"({f7['runs']} runs, {f7['threads']} numba threads); hub at 150 km/h: "
+          f"{f7['hub_150_fp5e-4_g']:.4f} g (5e-4), {f7['hub_150_fp5e-3_g']:.4f} g (5e-3)")
+
+    rows = [
+        ("Newmark substeps/s, 1 core", f"{nm['msteps_per_s']:.1f} M/s", f">= {TARGET_MSTEPS:g} M/s",
+         nm["msteps_per_s"] >= TARGET_MSTEPS),
+        ("speed-up vs LSODA (same interval)", f"{ratio:.0f}x", f">= {TARGET_RATIO:g}x", ratio >= TARGET_RATIO),
+        ("Fig. 7 sweep wall time (warm)", f"{f7['best_s']:.2f} s", f"< {TARGET_SWEEP_S:g} s",
+         f7["best_s"] < TARGET_SWEEP_S),
+    ]
+    w = max(len(r[0]) for r in rows)
+    print()
+    print(f"{'benchmark':<{w}}  {'measured':>12}  {'target':>12}  verdict")
+    print(f"{'-' * w}  {'-' * 12}  {'-' * 12}  -------")
+    for name, val, tgt, ok in rows:
+        print(f"{name:<{w}}  {val:>12}  {tgt:>12}  {'PASS' if ok else 'FAIL'}")
+    if a.json:
+        print(json.dumps({"newmark": nm, "lsoda": ls, "ratio": ratio, "fig7": f7,
+                          "passed": all(r[3] for r in rows)}, indent=2))
+    missed = [r[0] for r in rows if not r[3]]
+    if a.check and missed:
+        print(f"missed: {', '.join(missed)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
