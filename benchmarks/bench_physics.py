@@ -71,9 +71,14 @@ def bench_newmark(t_sim: float, repeats: int) -> dict[str, float]:
     }
 
 
-def bench_lsoda(t_sim: float, rtol: float, atol: float, repeats: int = 2) -> dict[str, float]:
-    """LSODA on the same run with a plain (non-vectorised) Python right-hand side (best of
-    ``repeats``)."""
+def bench_lsoda(t_sim: float, rtol: float, atol: float, repeats: int = 2, rhs_kind: str = "scalar"
+                ) -> dict[str, float]:
+    """LSODA on the same run (best of ``repeats``).
+
+    ``rhs_kind="scalar"``: a hand-written right-hand side on Python floats (the fastest a
+    pure-Python RHS gets); ``"numpy"``: the library's numpy reference RHS
+    :func:`shimmy_env.physics.derivative` (matrices and a 2x2 solve per call, what a user
+    writing the model in numpy would integrate)."""
     from scipy.integrate import solve_ivp
 
     from shimmy_env.physics import KMH, NLGParams, paper_initial_state
@@ -98,6 +103,12 @@ def bench_lsoda(t_sim: float, rtol: float, atol: float, repeats: int = 2) -> dic
         r1 = -(C_S * vy + K_S * y + FN)
         r2 = -(C_t * vt + M + L * FN)
         return [vy, vt, (I * r1 - mLcg * r2) / det, (m * r2 - mLcg * r1) / det, Dd]
+
+    if rhs_kind == "numpy":
+        from shimmy_env.physics import derivative
+
+        def rhs(t: float, x: np.ndarray) -> list[float]:  # noqa: F811
+            return derivative(x, p, V, 50.0)  # type: ignore[return-value]
 
     x0 = paper_initial_state(p)
     tt = np.linspace(t_sim - 1.0, t_sim, 20_001)
@@ -162,11 +173,15 @@ def main(argv: list[str] | None = None) -> int:
           f"= {nm['msteps_per_s']:.1f} M substeps/s", flush=True)
     ls = bench_lsoda(nm["t_sim_s"], a.rtol, a.atol, a.lsoda_repeats)
     ratio = ls["wall_s"] / nm["best_s"]
+    lsn = bench_lsoda(nm["t_sim_s"], a.rtol, a.atol, 1, rhs_kind="numpy")
+    ratio_np = lsn["wall_s"] / nm["best_s"]
     d_theta = abs(nm["theta_amp_last_1s"] / ls["theta_amp_last_1s"] - 1.0)
     d_y = abs(nm["y_amp_last_1s"] / ls["y_amp_last_1s"] - 1.0)
     print(f"    LSODA (rtol {a.rtol:g}, atol {a.atol:g}, scalar Python RHS): {ls['wall_s']:.3f} s "
           f"(best of {a.lsoda_repeats}), "
           f"{ls['nfev']} RHS calls -> ratio {ratio:.0f}x", flush=True)
+    print(f"    LSODA (same tolerances, the library's numpy RHS physics.derivative): {lsn['wall_s']:.3f} s, "
+          f"{lsn['nfev']} RHS calls -> ratio {ratio_np:.0f}x", flush=True)
     print(f"    agreement of the last-1-s amplitudes: theta {d_theta:.1e}, y {d_y:.1e} (relative)")
     print("(b) Fig. 7 sweep: 69 speeds x 5 free plays x C_Sh 50, 20 s each, with analysis ...", flush=True)
     f7 = bench_fig7()
@@ -177,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = [
         ("Newmark substeps/s, 1 core", f"{nm['msteps_per_s']:.1f} M/s", f">= {TARGET_MSTEPS:g} M/s",
          nm["msteps_per_s"] >= TARGET_MSTEPS),
-        ("speed-up vs LSODA (same interval)", f"{ratio:.0f}x", f">= {TARGET_RATIO:g}x", ratio >= TARGET_RATIO),
+        ("speed-up vs LSODA, scalar-float RHS", f"{ratio:.0f}x", f">= {TARGET_RATIO:g}x", ratio >= TARGET_RATIO),
+        ("speed-up vs LSODA, numpy RHS", f"{ratio_np:.0f}x", f">= {TARGET_RATIO:g}x", ratio_np >= TARGET_RATIO),
         ("Fig. 7 sweep wall time (warm)", f"{f7['best_s']:.2f} s", f"< {TARGET_SWEEP_S:g} s",
          f7["best_s"] < TARGET_SWEEP_S),
     ]
@@ -188,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, val, tgt, ok in rows:
         print(f"{name:<{w}}  {val:>12}  {tgt:>12}  {'PASS' if ok else 'FAIL'}")
     if a.json:
-        print(json.dumps({"newmark": nm, "lsoda": ls, "ratio": ratio, "fig7": f7,
+        print(json.dumps({"newmark": nm, "lsoda": ls, "ratio": ratio, "lsoda_numpy": lsn, "ratio_numpy": ratio_np, "fig7": f7,
                           "passed": all(r[3] for r in rows)}, indent=2))
     missed = [r[0] for r in rows if not r[3]]
     if a.check and missed:
