@@ -281,13 +281,12 @@ def _is_schedule(value: str) -> bool:
 
 
 def _check_env_kwargs(env_kwargs: dict[str, Any], source: str, sec: str) -> None:
-    from shimmy_env.envs.nlg_env import NLGShimmyEnv
+    """env_kwargs must be keywords of the environment (its core's constructor + render_mode)."""
+    from shimmy_env.envs.core import NLGShimmyCore
 
-    allowed = set(inspect.signature(NLGShimmyEnv.__init__).parameters) - {"self"}
-    has_var_kw = any(p.kind is inspect.Parameter.VAR_KEYWORD
-                     for p in inspect.signature(NLGShimmyEnv.__init__).parameters.values())
+    allowed = (set(inspect.signature(NLGShimmyCore.__init__).parameters) - {"self", "num_envs"}) | {"render_mode"}
     for k in env_kwargs:
-        if k not in allowed and not has_var_kw:
+        if k not in allowed:
             raise ConfigError(f"{source}: unknown key {sec}.env_kwargs.{k}; allowed: {sorted(allowed)}")
 
 

@@ -94,18 +94,24 @@ def build_train_env(cfg: TrainConfig, seed: int):  # type: ignore[no-untyped-def
 def build_eval_env(cfg: TrainConfig, seed: int):  # type: ignore[no-untyped-def]
     """Single-env DummyVecEnv cycling through :func:`validation_points` (normalised if training is)."""
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     import shimmy_env  # noqa: F401
 
     env_kwargs = dict(cfg.hyperparams.get("env_kwargs") or {})
     points = validation_points(cfg)
 
+    batched = cfg.settings.vec_env == "batched"
+
     def make() -> gym.Env:  # type: ignore[type-arg]
-        return Monitor(FixedPointsCycle(gym.make(ENV_ID, **env_kwargs), points))
+        env = FixedPointsCycle(gym.make(ENV_ID, **env_kwargs), points)
+        return env if batched else Monitor(env)
 
     venv = DummyVecEnv([make])
     venv.seed(seed + 10_000)
+    if batched:
+        # same wrapper stack as the training env, so VecNormalize statistics can be synced
+        venv = VecMonitor(venv)
     norm = cfgmod.normalize_kwargs(cfg)
     if norm is not None:
         venv = VecNormalize(venv, training=False, norm_reward=False,

@@ -13,6 +13,10 @@ Subcommands
     The paper's checks as a markdown table (PASS/FAIL) plus the paper-style figures.
 ``params``
     The parameter set (paper Table 1) with units and derived quantities.
+``evaluate``
+    Damping controllers (passive, speed-scheduled, on-off, clipped-optimal, saved SB3
+    models) over a grid of speeds x free plays x initial conditions in the batched
+    environment; tidy CSV, summary JSON, markdown report and plots.
 
 Units on the command line: speeds in km/h, free play in rad, C_Sh in N m s/rad, times in
 s; ``--initial-state`` and ``--param`` values are SI.
@@ -25,6 +29,7 @@ Examples
     shimmy-env simulate --speed 120 --free-play 2e-3 --c-sh 50 --t-end 20 --json --plot run.png
     shimmy-env sweep --speeds 10:350:5 --free-play 5e-4,1e-3 --c-sh 50,100 --out sweep_out
     shimmy-env validate --out validation
+    shimmy-env evaluate --controllers passive:50,passive:150,scheduled,onoff,clipped --speeds 60,140,220 --json
 
 Bad arguments exit with status 2 and one line on stderr naming the bad value.
 """
@@ -245,6 +250,10 @@ def build_parser() -> argparse.ArgumentParser:
                        description="The parameters (paper Table 1) with units and the derived quantities.")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_params)
+
+    from .evaluation import add_cli as _add_evaluate
+
+    _add_evaluate(sub)
     return parser
 
 
