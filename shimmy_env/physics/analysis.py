@@ -104,7 +104,7 @@ def eigen_analysis(
     params: NLGParams, V: float, *, C_Sh: float | None = None, steering_free: bool = False
 ) -> ModalResult:
     """Eigenvalues, frequencies and damping ratios of the linear model at speed ``V`` [m/s]."""
-    lam = np.linalg.eigvals(state_matrix(params, V, C_Sh=C_Sh, steering_free=steering_free))
+    lam = np.linalg.eigvals(state_matrix(params, V, C_Sh=C_Sh, steering_free=steering_free)).astype(np.complex128)
     order = np.argsort(-lam.real, kind="stable")
     lam = lam[order]
     mag = np.abs(lam)
@@ -177,15 +177,15 @@ def dominant_frequency(x: ArrayLike, dt: float) -> float:
     fit of the log spectrum around the peak.  Returns nan for a (numerically) constant
     signal or fewer than 8 samples.
     """
-    x = np.asarray(x, dtype=float)
-    n = x.size
-    if n < 8 or not np.all(np.isfinite(x)):
+    sig: NDArray[np.float64] = np.asarray(x, dtype=np.float64)
+    n = sig.size
+    if n < 8 or not np.all(np.isfinite(sig)):
         return math.nan
-    x = x - x.mean()
-    if not np.any(np.abs(x) > 1e-300) or np.max(np.abs(x)) == 0.0:
+    sig = sig - sig.mean()
+    if not np.any(np.abs(sig) > 1e-300):
         return math.nan
     nfft = 1 << int(math.ceil(math.log2(8 * n)))
-    spec = np.abs(np.fft.rfft(x * np.hanning(n), nfft))
+    spec = np.abs(np.fft.rfft(sig * np.hanning(n), nfft))
     k = int(np.argmax(spec[1:])) + 1
     if spec[k] <= 0.0:
         return math.nan

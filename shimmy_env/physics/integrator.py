@@ -40,6 +40,8 @@ follows.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba as nb
 import numpy as np
 from numpy.typing import NDArray
@@ -55,7 +57,8 @@ N_STATS = len(STAT_NAMES)
 REC_NAMES = ("y", "theta", "y_dot", "theta_dot", "Delta", "hub_accel")
 N_REC = len(REC_NAMES)
 
-_JIT = {"fastmath": {"contract"}, "cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
+_JIT: dict[str, Any] = {"fastmath": {"contract"}, "cache": True, "nogil": True, "error_model": "numpy",
+                        "boundscheck": False}
 
 
 @nb.njit(**_JIT)

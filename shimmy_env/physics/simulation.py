@@ -213,8 +213,8 @@ def simulate_batch(
             progress(w1 * win, W * win)
         w0 = w1
 
-    window_t = (np.arange(W) + 1) * win
-    tail_t = (tail_first + np.arange(n_rec) * record_every) * h if n_rec else np.zeros(0)
+    window_t = ((np.arange(W) + 1) * win).astype(np.float64)
+    tail_t = ((tail_first + np.arange(n_rec) * record_every) * h).astype(np.float64) if n_rec else np.zeros(0)
     # A failed run's records after its failure were never written: keep them out of sight.
     for i in np.flatnonzero(fail >= 0):
         wf = int(fail[i] // n_sub)
@@ -321,7 +321,7 @@ def simulate(
     w_idx = np.minimum((np.maximum(k_all - 1, 0)) // n_sub, W - 1)
     if fail[0] >= 0:
         stats[0, int(fail[0] // n_sub) + 1:] = 0.0
-    window_t = (np.arange(W) + 1) * win
+    window_t = ((np.arange(W) + 1) * win).astype(np.float64)
     tail_sel = t >= t[-1] - 1.0 - 0.5 * h
     batch = BatchResult(
         dt=h, window_t=window_t, window_stats=stats,
