@@ -14,9 +14,17 @@ and the episode sampling at reset.
   same-step autoreset.
 
 There are no model equations here.  Per step, the logic around the kernel runs in two
-small numba functions over the batch (:func:`_pre_step`, :func:`_post_step`), so a
-step costs three compiled calls whatever B is, and no Python loop runs over the batch
-except in resets.
+small numba functions over the batch (:func:`_pre_step`: action, actuator, speed
+profile, disturbances; :func:`_post_step`: reward, termination, info values,
+observation), so a step costs three compiled calls whatever B is, and no Python loop
+runs over the batch except in resets.
+
+Performance notes (the single env must step faster than CartPole through ``gym.make``):
+the compiled entry points of the kernels are bound once (skipping numba's per-call type
+dispatch; the physics through :func:`shimmy_env.physics.integrator.bind_windows`),
+the observation's asinh is a branch-free polynomial that vectorises over the batch, the
+output rows are padded apart (4 KiB-aliasing), and batches >= 512 run the post-step
+kernel threaded.
 
 Random numbers
 --------------
@@ -38,10 +46,13 @@ from typing import Any
 import numba as nb
 import numpy as np
 from gymnasium import spaces
+from llvmlite import ir as llvm_ir
+from numba import types as nbtypes
+from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 from ..physics.analysis import G0
-from ..physics.integrator import equilibrium_accel, run_windows
+from ..physics.integrator import equilibrium_accel
 from ..physics.model import pack_coefficients, paper_initial_state
 from ..physics.params import KMH, NLGParams, preset
 from ..physics.simulation import DEFAULT_DTAU
@@ -99,24 +110,80 @@ _O_INFO = 2
 _O_TERMS = _O_INFO + len(INFO_KEYS)
 N_OUT = _O_TERMS + len(REWARD_TERM_KEYS)
 
-# Per-env float columns of E.
-_E_CCMD, _E_CAPP, _E_THREF, _E_V, _E_PROF, _E_L = range(6)
-_N_E = 6
-# Per-env int columns of K.
-_K_KEY, _K_STEP = 0, 1
+# Per-env columns of E: commanded and applied C_Sh, theta_ref, V, profile flag, caster L,
+# noise key (an integer < 2^53, exact in float64), steps taken in the episode.
+_E_CCMD, _E_CAPP, _E_THREF, _E_V, _E_PROF, _E_L, _E_KEY, _E_STEP = range(8)
+_N_E = 8
 
 # Configuration vector (constants of the run), indices.
 (_C_CMIN, _C_CMAX, _C_ALPHA, _C_MAXDC, _C_T, _C_PDIST, _C_SYD, _C_STD, _C_WOSC, _C_WACC,
  _C_WEFF, _C_DEAD, _C_CAP, _C_AREF, _C_PEN, _C_HOR, _C_NACC, _C_NTH, _C_NTD, _C_VREF,
- _C_VOBS, _C_MODE, _C_X0) = range(23)
+ _C_VOBS, _C_MODE, _C_TLIM, _C_X0) = range(24)
 # Codec channels, in this order, at _C_X0 .. _C_X0 + 5 (x0) and _C_X0 + 6 .. + 11 (asinh(x_max/x0)).
 _CODEC_CH = ("y", "theta", "y_dot", "theta_dot", "Delta", "hub_accel")
 _N_CFG = _C_X0 + 2 * len(_CODEC_CH)
 
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
+_F32 = np.dtype(np.float32)
+_F64 = np.dtype(np.float64)
+
+_JIT: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
 
 
 # ---------------------------------------------------------------------------- numba kernels
+@intrinsic
+def _f2i(typingctx, x):  # type: ignore[no-untyped-def]
+    """Bit pattern of a float64 as int64 (no conversion)."""
+    if isinstance(x, nbtypes.Float) and x.bitwidth == 64:
+        def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+            return builder.bitcast(args[0], llvm_ir.IntType(64))
+        return nbtypes.int64(nbtypes.float64), codegen
+    return None
+
+
+@intrinsic
+def _i2f(typingctx, x):  # type: ignore[no-untyped-def]
+    """float64 with the given int64 bit pattern."""
+    if isinstance(x, nbtypes.Integer) and x.bitwidth == 64:
+        def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+            return builder.bitcast(args[0], llvm_ir.DoubleType())
+        return nbtypes.float64(x), codegen
+    return None
+
+
+@nb.njit(inline="always", **_JIT)
+def _asinh(v):  # type: ignore[no-untyped-def]
+    """asinh(v), branch-free so that loops over it vectorise (libm's asinh does not).
+
+    ``log(t + sqrt(t^2 + 1))`` with the logarithm from the exponent bits and an atanh
+    series of the mantissa (|z| <= 0.172, 10 terms); ``t - t^3/6`` below 1e-4; |v| is
+    capped at 1e100 (far beyond any observation's saturation).  Error < 1e-13 absolute
+    and relative, far below the float32 resolution of the observation.
+    """
+    t = min(abs(v), 1e100)
+    u = t + math.sqrt(t * t + 1.0)
+    bits = _f2i(u)
+    e = (bits >> 52) - 1023
+    m = _i2f((bits & 0xFFFFFFFFFFFFF) | 0x3FF0000000000000)  # mantissa in [1, 2)
+    big = m > 1.4142135623730951
+    m = 0.5 * m if big else m
+    e = e + 1 if big else e
+    z = (m - 1.0) / (m + 1.0)
+    z2 = z * z
+    p = 1.0 / 19.0
+    p = p * z2 + 1.0 / 17.0
+    p = p * z2 + 1.0 / 15.0
+    p = p * z2 + 1.0 / 13.0
+    p = p * z2 + 1.0 / 11.0
+    p = p * z2 + 1.0 / 9.0
+    p = p * z2 + 1.0 / 7.0
+    p = p * z2 + 1.0 / 5.0
+    p = p * z2 + 1.0 / 3.0
+    p = p * z2 + 1.0
+    r = e * 0.6931471805599453 + 2.0 * z * p
+    r = t * (1.0 - t * t * (1.0 / 6.0)) if t < 1e-4 else r
+    return r if v >= 0.0 else -r
+
+
 @nb.njit(inline="always", **_JIT)
 def _hash_uniform(key, k, ch):  # type: ignore[no-untyped-def]
     """Uniform [0, 1) from (key, step k, channel ch): splitmix64 finaliser."""
@@ -136,57 +203,65 @@ def _hash_normal(key, k, ch):  # type: ignore[no-untyped-def]
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@nb.njit(inline="always", **_JIT)
-def _enc(cfg, ch, v):  # type: ignore[no-untyped-def]
-    """Signed-log observation of channel ch (see ObservationCodec), clipped to [-1, 1]."""
-    s = math.asinh(v / cfg[_C_X0 + ch]) / cfg[_C_X0 + 6 + ch]
-    if s > 1.0:
-        return 1.0
-    if s < -1.0:
-        return -1.0
-    if s != s:  # unreachable for a finite state; keeps the observation finite regardless
-        return 0.0
-    return s
-
-
 @nb.njit(**_JIT)
-def _observe_row(b, cfg, E, K, x, acc, obs):  # type: ignore[no-untyped-def]
-    """Observation of env b (state or sensor mode) into obs[b]."""
-    v = E[b, _E_V] / cfg[_C_VREF]
-    v = min(max(v, 0.0), cfg[_C_VOBS])
-    c = E[b, _E_CAPP] / cfg[_C_CMAX]
-    if cfg[_C_MODE] == 0.0:
+def _encode_obs(cfg, E, x, acc, obs, rows, lo, hi):  # type: ignore[no-untyped-def]
+    """Observations of envs ``rows`` (if not empty; else envs lo..hi-1) into obs[b].
+
+    Staged over the batch: physical value / x0 of every log channel into a buffer, one
+    vectorised asinh pass, then the scaled and clipped observation.
+    """
+    all_rows = rows.shape[0] == 0
+    n = hi - lo if all_rows else rows.shape[0]
+    state = cfg[_C_MODE] == 0.0
+    nch = 5 if state else 3
+    buf = np.empty(nch * n)
+    if state:
         for i in range(5):
-            obs[b, i] = _enc(cfg, i, x[b, i])
-        obs[b, 5] = v
-        obs[b, 6] = c
+            inv = 1.0 / cfg[_C_X0 + i]
+            for j in range(n):
+                b = lo + j if all_rows else rows[j]
+                buf[i * n + j] = x[b, i] * inv
     else:
-        key = K[b, _K_KEY]
-        k = K[b, _K_STEP]
-        hub = acc[b, 0] + E[b, _E_L] * acc[b, 1]
-        th = x[b, 1]
-        td = x[b, 3]
-        if cfg[_C_NACC] > 0.0:
-            hub += cfg[_C_NACC] * _hash_normal(key, k, 3)
-        if cfg[_C_NTH] > 0.0:
-            th += cfg[_C_NTH] * _hash_normal(key, k, 4)
-        if cfg[_C_NTD] > 0.0:
-            td += cfg[_C_NTD] * _hash_normal(key, k, 5)
-        obs[b, 0] = _enc(cfg, 5, hub)
-        obs[b, 1] = _enc(cfg, 1, th)
-        obs[b, 2] = _enc(cfg, 3, td)
-        obs[b, 3] = v
-        obs[b, 4] = c
+        n_acc = cfg[_C_NACC]
+        n_th = cfg[_C_NTH]
+        n_td = cfg[_C_NTD]
+        for j in range(n):
+            b = lo + j if all_rows else rows[j]
+            key = np.int64(E[b, _E_KEY])
+            k = np.int64(E[b, _E_STEP])
+            hub = acc[b, 0] + E[b, _E_L] * acc[b, 1]  # hub lateral acceleration y'' + L theta''
+            th = x[b, 1]
+            td = x[b, 3]
+            if n_acc > 0.0:
+                hub += n_acc * _hash_normal(key, k, 3)
+            if n_th > 0.0:
+                th += n_th * _hash_normal(key, k, 4)
+            if n_td > 0.0:
+                td += n_td * _hash_normal(key, k, 5)
+            buf[j] = hub / cfg[_C_X0 + 5]
+            buf[n + j] = th / cfg[_C_X0 + 1]
+            buf[2 * n + j] = td / cfg[_C_X0 + 3]
+    for j in range(nch * n):  # vectorised
+        buf[j] = _asinh(buf[j])
+    inv_v = 1.0 / cfg[_C_VREF]
+    v_max = cfg[_C_VOBS]
+    inv_c = 1.0 / cfg[_C_CMAX]
+    for i in range(nch):
+        ch = i if state else (5, 1, 3)[i]
+        invA = 1.0 / cfg[_C_X0 + 6 + ch]
+        for j in range(n):
+            b = lo + j if all_rows else rows[j]
+            s = buf[i * n + j] * invA
+            s = min(max(s, -1.0), 1.0)
+            obs[b, i] = s if s == s else 0.0  # (NaN is unreachable for a finite state)
+    for j in range(n):
+        b = lo + j if all_rows else rows[j]
+        obs[b, nch] = min(max(E[b, _E_V] * inv_v, 0.0), v_max)
+        obs[b, nch + 1] = E[b, _E_CAPP] * inv_c
 
 
 @nb.njit(**_JIT)
-def _observe_rows(rows, cfg, E, K, x, acc, obs):  # type: ignore[no-untyped-def]
-    for b in rows:
-        _observe_row(b, cfg, E, K, x, acc, obs)
-
-
-@nb.njit(**_JIT)
-def _pre_step(action, cfg, E, K, prof, x, V, csh):  # type: ignore[no-untyped-def]
+def _pre_step(action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
     """Action -> applied damper, speed profile, runway disturbance, for every env.
 
     Returns the index of the first non-finite action (nothing is changed then), or -1.
@@ -201,27 +276,25 @@ def _pre_step(action, cfg, E, K, prof, x, V, csh):  # type: ignore[no-untyped-de
     max_dc = cfg[_C_MAXDC]
     p_dist = cfg[_C_PDIST]
     n_prof = prof.shape[1]
+    ideal = alpha >= 1.0
     for b in range(B):
-        a = float(action[b])
-        a = min(max(a, -1.0), 1.0)  # out-of-range actions are clipped
+        a = min(max(float(action[b]), -1.0), 1.0)  # out-of-range actions are clipped
         c_cmd = c_min + 0.5 * (a + 1.0) * (c_max - c_min)
         c_old = E[b, _E_CAPP]
-        c_new = c_cmd if alpha >= 1.0 else c_old + alpha * (c_cmd - c_old)  # first-order lag
-        if c_new - c_old > max_dc:  # rate limit
-            c_new = c_old + max_dc
-        elif c_old - c_new > max_dc:
-            c_new = c_old - max_dc
+        c_new = c_cmd if ideal else c_old + alpha * (c_cmd - c_old)  # first-order lag
+        c_new = min(max(c_new, c_old - max_dc), c_old + max_dc)  # rate limit
         c_new = min(max(c_new, c_min), c_max)
         E[b, _E_CCMD] = c_cmd
         E[b, _E_CAPP] = c_new
         csh[b, 0] = c_new
-        k = K[b, _K_STEP]
+    for b in range(B):
+        k = np.int64(E[b, _E_STEP])
         if E[b, _E_PROF] != 0.0:
             vv = prof[b, min(k, n_prof - 1)]
             V[b, 0] = vv
             E[b, _E_V] = vv
         if p_dist > 0.0:
-            key = K[b, _K_KEY]
+            key = np.int64(E[b, _E_KEY])
             if _hash_uniform(key, k, 12) < p_dist:  # lateral runway impulse before this step
                 x[b, 2] += cfg[_C_SYD] * _hash_normal(key, k, 0)
                 x[b, 3] += cfg[_C_STD] * _hash_normal(key, k, 1)
@@ -229,57 +302,131 @@ def _pre_step(action, cfg, E, K, prof, x, V, csh):  # type: ignore[no-untyped-de
 
 
 @nb.njit(**_JIT)
-def _post_step(cfg, E, K, x, stats, acc, fail, obs, out):  # type: ignore[no-untyped-def]
-    """Reward, termination, info values and observation of every env after its window."""
-    B = x.shape[0]
+def _post_range(lo, hi, cfg, E, x, stats, acc, fail, obs, out, flags):  # type: ignore[no-untyped-def]
+    """Reward, termination, info values and observation of envs lo..hi-1 after their window.
+
+    flags[0, b] = terminated (physical failure), flags[1, b] = truncated (steps taken >=
+    the time limit cfg[_C_TLIM], if > 0).  Returns the number of envs that ended.
+    """
     w_osc = cfg[_C_WOSC]
     w_acc = cfg[_C_WACC]
     w_eff = cfg[_C_WEFF]
+    w_sum = (w_osc + w_acc + w_eff)
     dead = cfg[_C_DEAD]
-    cap = cfg[_C_CAP]
+    inv_span = 1.0 / (cfg[_C_CAP] - dead)
+    inv_g = 1.0 / (G0 * cfg[_C_AREF])
+    inv_cmax = 1.0 / cfg[_C_CMAX]
+    pen_fixed = cfg[_C_PEN]
+    horizon = cfg[_C_HOR]
+    t_lim = cfg[_C_TLIM]
     T = cfg[_C_T]
-    for b in range(B):
-        K[b, _K_STEP] += 1
-        k = K[b, _K_STEP]
+    inv_T = 1.0 / T
+    n_done = 0
+    for b in range(lo, hi):
+        k = E[b, _E_STEP] + 1.0
+        E[b, _E_STEP] = k
         c = E[b, _E_CAPP]
         th_max = stats[b, 0, 1]
-        a_g = stats[b, 0, 3] / G0
+        a_max = stats[b, 0, 3]
         rho = th_max / E[b, _E_THREF]
-        osc = (rho - dead) / (cap - dead)
-        osc = min(max(osc, 0.0), 1.0)
-        acc_t = a_g / cfg[_C_AREF]
-        if not acc_t <= 1.0:  # also catches NaN / inf
-            acc_t = 1.0
-        eff = c / cfg[_C_CMAX]
+        osc = min(max((rho - dead) * inv_span, 0.0), 1.0)
+        acc_t = a_max * inv_g
+        acc_t = acc_t if acc_t <= 1.0 else 1.0  # (also maps NaN / inf to 1)
+        eff = c * inv_cmax
         failed = fail[b] >= 0
-        pen = 0.0
-        if failed:
-            pen = cfg[_C_PEN]
-            if pen < 0.0:  # automatic: the worst cost of the remaining horizon
-                pen = (w_osc + w_acc + w_eff) * max(cfg[_C_HOR] - k, 1.0)
+        truncated = (t_lim > 0.0) & (k >= t_lim)
+        pen_auto = w_sum * max(horizon - k, 1.0)
+        pen = (pen_fixed if pen_fixed >= 0.0 else pen_auto) if failed else 0.0
         t_osc = -w_osc * osc
         t_acc = -w_acc * acc_t
         t_eff = -w_eff * eff
         out[_O_REW, b] = ((t_osc + t_acc) + t_eff) - pen
-        out[_O_TERM, b] = 1.0 if failed else 0.0
-        power = c * stats[b, 0, 4] / T
-        if not power <= 1e300:
-            power = 1e300
+        f = 1.0 if failed else 0.0
+        out[_O_TERM, b] = f
+        flags[0, b] = failed
+        flags[1, b] = truncated
+        n_done += 1 if (failed | truncated) else 0
+        power = c * stats[b, 0, 4] * inv_T
+        a_g = a_max * (1.0 / G0)
         out[_O_INFO + 0, b] = c
         out[_O_INFO + 1, b] = E[b, _E_CCMD]
         out[_O_INFO + 2, b] = c * x[b, 3]
-        out[_O_INFO + 3, b] = power
+        out[_O_INFO + 3, b] = power if power <= 1e300 else 1e300
         out[_O_INFO + 4, b] = th_max
         out[_O_INFO + 5, b] = rho
         out[_O_INFO + 6, b] = a_g if a_g <= 1e300 else 1e300
         out[_O_INFO + 7, b] = E[b, _E_V] * 3.6
         out[_O_INFO + 8, b] = k * T
-        out[_O_INFO + 9, b] = 1.0 if failed else 0.0
+        out[_O_INFO + 9, b] = f
         out[_O_TERMS + 0, b] = t_osc
         out[_O_TERMS + 1, b] = t_acc
         out[_O_TERMS + 2, b] = t_eff
         out[_O_TERMS + 3, b] = -pen
-        _observe_row(b, cfg, E, K, x, acc, obs)
+    _encode_obs(cfg, E, x, acc, obs, _NO_ROWS, lo, hi)
+    return n_done
+
+
+_NO_ROWS = np.zeros(0, dtype=np.intp)
+
+
+@nb.njit(**_JIT)
+def _post_step(cfg, E, x, stats, acc, fail, obs_flat, out, flags):  # type: ignore[no-untyped-def]
+    """:func:`_post_range` over the whole batch (serial); obs_flat is (B * n_obs,)."""
+    B = x.shape[0]
+    obs = obs_flat.reshape((B, obs_flat.shape[0] // B))
+    return _post_range(0, B, cfg, E, x, stats, acc, fail, obs, out, flags)
+
+
+#: Envs per task of the threaded post-step kernel.
+POST_BLOCK = 256
+#: Batch size from which the post-step kernel runs threaded (read at construction).
+#: Off by default: it saves ~7 us per step at 1024 envs on an idle 2-core machine, but on
+#: a loaded one every parallel region can stall for a scheduler time slice (~7 ms
+#: measured with numba's omp layer), so one region per step (the physics) is the robust
+#: choice.  Set to e.g. 512 to enable.
+POST_PARALLEL_MIN_BATCH = 2**62
+
+
+@nb.njit(parallel=True, **_JIT)
+def _post_step_parallel(cfg, E, x, stats, acc, fail, obs_flat, out, flags):  # type: ignore[no-untyped-def]
+    """:func:`_post_range` over blocks of POST_BLOCK envs, threaded (large batches)."""
+    B = x.shape[0]
+    obs = obs_flat.reshape((B, obs_flat.shape[0] // B))
+    nblk = (B + POST_BLOCK - 1) // POST_BLOCK
+    n_done = 0
+    for ib in nb.prange(nblk):
+        lo = ib * POST_BLOCK
+        n_done += _post_range(lo, min(B, lo + POST_BLOCK), cfg, E, x, stats, acc, fail, obs, out, flags)
+    return n_done
+
+
+def _compiled(kernel: Any, *args: Any) -> Any:
+    """The compiled entry point of a numba kernel for the types of ``args``.
+
+    Calling it skips the dispatcher's per-call type resolution (about 0.3 us of the
+    single env's step budget); only the types of ``args`` are used (nothing is run).
+    The caller must then always pass arguments of exactly those types.  Falls back to
+    the dispatcher if numba's internals differ.
+    """
+    try:
+        sig = tuple(nb.typeof(a) for a in args)
+        kernel.compile(sig)
+        return kernel.overloads[sig].entry_point
+    except Exception:  # pragma: no cover - numba internals changed: use the dispatcher
+        return kernel
+
+
+def _physics_stepper(x: NDArray[np.float64], coef: NDArray[np.float64], V: NDArray[np.float64],
+                     csh: NDArray[np.float64], h: float, n_sub: int, stats: NDArray[np.float64],
+                     acc: NDArray[np.float64], fail: NDArray[np.int64], theta_limit: float,
+                     y_limit: float) -> Callable[[], Any]:
+    """A zero-argument callable that advances the batch by one window (the physics'
+    :func:`~shimmy_env.physics.integrator.bind_windows`, which binds the compiled driver
+    to these buffers so the per-step call costs no argument handling)."""
+    from ..physics.integrator import bind_windows
+
+    return bind_windows(x, coef, V, csh, h, n_sub, stats=stats, acc_out=acc, fail_step=fail,
+                        theta_limit=theta_limit, y_limit=y_limit)
 
 
 # ---------------------------------------------------------------------------- configuration
@@ -293,18 +440,19 @@ class RewardWeights:
         osc    = clip((rho - deadband) / (cap - deadband), 0, 1)
         acc    = min(max|hub accel|_step [g] / accel_ref_g, 1)
         effort = C_Sh / c_max
-        r      = -(oscillation * osc + acceleration * acc + effort * effort) - failure_term
+        r      = -(w_osc * osc + w_acc * acc + w_eff * effort) - failure_term
 
-    so ``-(oscillation + acceleration + effort) <= r <= 0`` on every non-terminal step.
+    with (w_osc, w_acc, w_eff) = (oscillation, acceleration, effort), so
+    ``-(w_osc + w_acc + w_eff) <= r <= 0`` on every non-terminal step.
 
     Parameters
     ----------
     oscillation : float
-        Weight of the scale-invariant oscillation term [-], >= 0.
+        Weight w_osc of the scale-invariant oscillation term [-], in [0, 1e6].
     acceleration : float
-        Weight of the hub-acceleration term [-], >= 0.
+        Weight w_acc of the hub-acceleration term [-], in [0, 1e6].
     effort : float
-        Weight of the damping-effort term C_Sh / c_max [-], >= 0.
+        Weight w_eff of the damping-effort term C_Sh / c_max [-], in [0, 1e6].
     deadband : float
         rho below which the oscillation term is 0 [-] (0.25: the wheel stays well inside
         the free-play gap, the "suppressed" criterion), in [0, cap).
@@ -332,13 +480,15 @@ class RewardWeights:
 
     def __post_init__(self) -> None:
         for name in ("oscillation", "acceleration", "effort", "deadband"):
-            _check_real(f"RewardWeights.{name}", getattr(self, name), 0.0, math.inf, "-")
-        _check_real("RewardWeights.cap", self.cap, 0.0, math.inf, "-", lo_strict=True)
+            _check_real(f"RewardWeights.{name}", getattr(self, name), 0.0, 1e6, "-")
+        _check_real("RewardWeights.cap", self.cap, 0.0, 1e6, "-", lo_strict=True)
         if not self.cap > self.deadband:
             raise ValueError(f"RewardWeights.cap = {self.cap!r} must exceed deadband = {self.deadband!r}")
-        _check_real("RewardWeights.accel_ref_g", self.accel_ref_g, 0.0, math.inf, "g", lo_strict=True)
+        _check_real("RewardWeights.accel_ref_g", self.accel_ref_g, 0.0, 1e6, "g", lo_strict=True)
         if self.failure_penalty is not None:
-            _check_real("RewardWeights.failure_penalty", self.failure_penalty, 0.0, math.inf, "-")
+            _check_real("RewardWeights.failure_penalty", self.failure_penalty, 0.0, 1e12, "-")
+        if isinstance(self.failure_horizon, (int, np.integer)) and self.failure_horizon > 10**9:
+            raise ValueError(f"RewardWeights.failure_horizon = {self.failure_horizon!r} must be <= 1e9")
         if isinstance(self.failure_horizon, bool) or not isinstance(self.failure_horizon, (int, np.integer)) \
                 or self.failure_horizon < 1:
             raise ValueError(f"RewardWeights.failure_horizon = {self.failure_horizon!r} must be an integer >= 1")
@@ -416,7 +566,8 @@ def _check_real(name: str, value: Any, lo: float, hi: float, unit: str, *, lo_st
     return v
 
 
-def _check_range(name: str, value: Any, lo: float, hi: float, unit: str, *, positive: bool = False) -> tuple[float, float]:
+def _check_range(name: str, value: Any, lo: float, hi: float, unit: str, *,
+                 positive: bool = False) -> tuple[float, float]:
     try:
         a, b = value
     except (TypeError, ValueError):
@@ -581,16 +732,28 @@ class NLGShimmyCore:
         self.E[:, _E_THREF] = 1.0
         self.E[:, _E_L] = p.L
         self.E[:, _E_CAPP] = self.c_min
-        self.K = np.zeros((B, 2), dtype=np.int64)
         self.stats = np.zeros((B, 1, 5))
         self.acc = np.zeros((B, 2))
         self.fail = np.full(B, -1, dtype=np.int64)
         self._prof = np.zeros((B, 1))
         self._obs = np.zeros((B, n_obs), dtype=np.float32)
         self.episode_params: list[NLGParams | None] = [None] * B  # None: base_params
+        self._params_cache: dict[int, NLGParams] = {}
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(B)]
         self.ic_scale = np.zeros(B)
         self.started = False
+        self._obs_size = B * n_obs
+        self._flags_shape = (2, B)
+        post = _post_step_parallel if B >= POST_PARALLEL_MIN_BATCH else _post_step
+        self._post = _compiled(post, self._cfg, self.E, self.x, self.stats, self.acc, self.fail,
+                               np.empty(B * n_obs, dtype=np.float32), self.new_out(), self.new_flags())
+        self._post_args = (self._cfg, self.E, self.x, self.stats, self.acc, self.fail)
+        advance = _physics_stepper(self.x, self.coef, self.V, self.csh, self.substep_s, self.n_sub,
+                                   self.stats, self.acc, self.fail, self.theta_limit_rad, self.y_limit_m)
+        # the physics call as (callable, args) so that step() makes a single call
+        self._adv = getattr(advance, "entry", advance)
+        self._adv_args = getattr(advance, "args", ())
+        self._set_pre_args()
 
     # ------------------------------------------------------------------ config vector
     def _build_cfg(self) -> NDArray[np.float64]:
@@ -716,7 +879,7 @@ class NLGShimmyCore:
         scale = np.exp(math.log(s0) + U[:, 2] * (math.log(s1) - math.log(s0)))
         if self.random_ic_sign:
             scale = np.where(U[:, 3] < 0.5, -scale, scale)
-        key = (U[:, 4] * 9007199254740992.0).astype(np.int64)
+        key = np.floor(U[:, 4] * 9007199254740992.0)  # 53-bit integer
 
         # options
         ep_params: NLGParams | None = None
@@ -739,15 +902,19 @@ class NLGShimmyCore:
             x0 = self._initial_state(options["initial_state"], n)
             scale = np.full(n, np.nan)
         c0 = np.full(n, self.c_min)
-        if options.get("c_sh_init") is not None:
-            c0 = np.broadcast_to(self._option_array(options, "c_sh_init", n, self.c_min, self.c_max,
-                                                    "N m s/rad"), (n,))
+        c_opt = self._option_array(options, "c_sh_init", n, self.c_min, self.c_max, "N m s/rad")
+        if c_opt is not None:
+            c0 = c_opt
         profile_spec = options.get("speed_profile", self.speed_profile) if options else self.speed_profile
         accel = options.get("profile_accel_mps2", self.profile_accel_mps2) if options else self.profile_accel_mps2
         if accel is not None:
             accel = _check_real("profile_accel_mps2", accel, 0.0, 1e4, "m/s^2")
+        V0 = speed_kmh * KMH
+        profiles = None
+        if profile_spec is not None and not (isinstance(profile_spec, str) and profile_spec == "constant"):
+            profiles = [self._profile(profile_spec, float(v0), accel) for v0 in V0]
 
-        # write the new episodes
+        # everything is validated: write the new episodes
         self.x[rows] = x0
         self.coef[rows] = coef_rows
         self.coef[rows, 10] = fp
@@ -756,28 +923,29 @@ class NLGShimmyCore:
         self.E[rows, _E_CCMD] = c0
         self.E[rows, _E_CAPP] = c0
         self.csh[rows, 0] = c0
-        V0 = speed_kmh * KMH
         self.E[rows, _E_PROF] = 0.0
-        if profile_spec is not None and not (isinstance(profile_spec, str) and profile_spec == "constant"):
+        if profiles is not None:
             if self._prof.shape[1] != self.profile_steps:
                 self._prof = np.zeros((self.num_envs, self.profile_steps))
+                self._set_pre_args()
             for j, i in enumerate(rows.tolist()):
-                prof = self._profile(profile_spec, float(V0[j]), accel)
+                prof = profiles[j]
                 assert prof is not None
                 self._prof[i] = prof
                 V0[j] = prof[0]
             self.E[rows, _E_PROF] = 1.0
         self.V[rows, 0] = V0
         self.E[rows, _E_V] = V0
-        self.K[rows, _K_KEY] = key
-        self.K[rows, _K_STEP] = 0
+        self.E[rows, _E_KEY] = key
+        self.E[rows, _E_STEP] = 0.0
         self.fail[rows] = -1
         self.stats[rows] = 0.0
         self.ic_scale[rows] = scale
         for i in rows.tolist():
             self.episode_params[i] = ep_params
+            self._params_cache.pop(i, None)
         self.acc[rows] = equilibrium_accel(self.x[rows], self.coef[rows], self.V[rows, 0], self.csh[rows, 0])
-        _observe_rows(rows, self._cfg, self.E, self.K, self.x, self.acc, self._obs)
+        _encode_obs(self._cfg, self.E, self.x, self.acc, self._obs, rows, 0, 0)
         self.started = True
         return self._obs[rows]
 
@@ -817,54 +985,111 @@ class NLGShimmyCore:
         out[_O_INFO + 7, rows] = self.E[rows, _E_V] * 3.6
 
     # ------------------------------------------------------------------ step
-    def step(self, action: Any) -> tuple[NDArray[np.float32], NDArray[np.float64]]:
+    def step(self, action: Any, out: NDArray[np.float64] | None = None,
+             flags: NDArray[np.bool_] | None = None
+             ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], int]:
         """Advance every env by one control period.
 
         Parameters
         ----------
         action : array_like, B values in [-1, 1] (shape (B,) or (B, 1))
             Out-of-range values are clipped; NaN or inf raises ValueError.
+        out, flags : ndarray, optional
+            Arrays from :meth:`new_out` / :meth:`new_flags` to fill instead of fresh ones.
 
         Returns
         -------
-        obs : ndarray (B, n_obs) float32
-            A fresh array.
+        obs : ndarray (B * n_obs,) float32
+            A fresh flat array: ``obs.reshape(B, n_obs)`` are the observations.
         out : ndarray (N_OUT, B) float64
-            A fresh array; row 0 reward, row 1 terminated (1.0 / 0.0), then
-            :data:`INFO_KEYS` and :data:`REWARD_TERM_KEYS`.
+            Row 0 reward, row 1 terminated (1.0 / 0.0), then :data:`INFO_KEYS` and
+            :data:`REWARD_TERM_KEYS`.
+        flags : ndarray (2, B) bool
+            Row 0 terminated, row 1 truncated (steps >= :attr:`time_limit`, if set).
+        n_done : int
+            Number of envs whose episode ended in this step.
         """
-        if type(action) is not np.ndarray or action.dtype.kind != "f":
-            try:
-                action = np.asarray(action, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise ValueError(f"action = {action!r} must be {self.num_envs} real number(s)") from None
-        if action.ndim != 1:
-            action = action.reshape(-1)
+        pre = self._pre_by_dtype.get(action.dtype) if type(action) is np.ndarray else None
+        if pre is None or action.ndim != 1:
+            action = self._as_action(action)
+            pre = self._pre_by_dtype.get(action.dtype, _pre_step)
         if action.shape[0] != self.num_envs:
             raise ValueError(f"action has {action.shape[0]} values; expected {self.num_envs} (shape "
                              f"({self.num_envs}, 1))")
-        bad = _pre_step(action, self._cfg, self.E, self.K, self._prof, self.x, self.V, self.csh)
-        if bad >= 0:
+        if pre(action, *self._pre_args) >= 0:
+            bad = int(np.flatnonzero(~np.isfinite(action))[0])
             raise ValueError(f"action[{bad}] = {action[bad]!r} is not finite: actions must be real numbers "
                              "in [-1, 1] (finite out-of-range values are clipped)")
-        run_windows(self.x, self.coef, self.V, self.csh, self.substep_s, self.n_sub, stats=self.stats,
-                    acc_out=self.acc, fail_step=self.fail, theta_limit=self.theta_limit_rad,
-                    y_limit=self.y_limit_m)
-        obs = np.empty((self.num_envs, self.n_obs), dtype=np.float32)
-        out = np.empty((N_OUT, self.num_envs))
-        _post_step(self._cfg, self.E, self.K, self.x, self.stats, self.acc, self.fail, obs, out)
-        return obs, out
+        self._adv(*self._adv_args)
+        obs = np.empty(self._obs_size, _F32)
+        if out is None:
+            out = self.new_out()
+        if flags is None:
+            flags = np.empty(self._flags_shape, np.bool_)
+        n_done = self._post(*self._post_args, obs, out, flags)
+        return obs, out, flags, n_done
+
+    def new_flags(self) -> NDArray[np.bool_]:
+        """An uninitialised (2, B) bool array for :meth:`step`."""
+        return np.empty(self._flags_shape, dtype=np.bool_)
+
+    @property
+    def time_limit(self) -> int:
+        """Steps after which :meth:`step` flags truncation (0: never; the single env
+        leaves truncation to Gymnasium's TimeLimit wrapper)."""
+        return int(self._cfg[_C_TLIM])
+
+    @time_limit.setter
+    def time_limit(self, steps: int) -> None:
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+            raise ValueError(f"time_limit = {steps!r} must be an integer >= 0")
+        self._cfg[_C_TLIM] = float(steps)
+
+    def _as_action(self, action: Any) -> NDArray[np.floating]:
+        try:
+            a = np.asarray(action)
+            if a.dtype.kind not in "fiu":
+                raise TypeError
+            if a.dtype not in (_F32, _F64):  # ints, float16, longdouble, non-native byte order
+                a = a.astype(np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action = {action!r} must be {self.num_envs} real number(s)") from None
+        return a.reshape(-1)
+
+    def _set_pre_args(self) -> None:
+        self._pre_args = (self._cfg, self.E, self._prof, self.x, self.V, self.csh)
+        # compiled entry points for 1-D float32 / float64 actions of any layout ('A')
+        rest = tuple(nb.typeof(a) for a in self._pre_args)
+        self._pre_by_dtype = {}
+        for dt, nbt in ((_F32, nbtypes.float32), (_F64, nbtypes.float64)):
+            sig = (nbtypes.Array(nbt, 1, "A"),) + rest
+            try:
+                _pre_step.compile(sig)
+                self._pre_by_dtype[dt] = _pre_step.overloads[sig].entry_point
+            except Exception:  # pragma: no cover - numba internals changed
+                self._pre_by_dtype[dt] = _pre_step
+
+    def new_out(self) -> NDArray[np.float64]:
+        """An uninitialised (N_OUT, B) output array for :meth:`step`.
+
+        Its rows are contiguous but padded apart: with B a multiple of 512, rows exactly
+        4 KiB apart alias in the L1 cache and make the kernel's 16 row streams ~10x slower.
+        """
+        return np.empty((N_OUT, self.num_envs + 8))[:, : self.num_envs]
 
     # ------------------------------------------------------------------ views
     @property
-    def steps(self) -> NDArray[np.int64]:
-        """Steps taken in each env's current episode (a view)."""
-        return self.K[:, _K_STEP]
+    def steps(self) -> NDArray[np.float64]:
+        """Steps taken in each env's current episode (a float view; exact integers)."""
+        return self.E[:, _E_STEP]
 
     def params_of(self, i: int) -> NLGParams:
-        """NLGParams of env i's current episode (theta_fp = its free play)."""
-        base = self.episode_params[i] or self.base_params
-        return base.replace(theta_fp=float(self.coef[i, 10]))
+        """NLGParams of env i's current episode (theta_fp = its free play); cached per episode."""
+        cached = self._params_cache.get(i)
+        if cached is None:
+            base = self.episode_params[i] or self.base_params
+            cached = self._params_cache[i] = base.replace(theta_fp=float(self.coef[i, 10]))
+        return cached
 
     def c_applied(self) -> NDArray[np.float64]:
         """Applied damper coefficients [N m s/rad] (copy)."""

@@ -94,7 +94,8 @@ class ObservationCodec:
         x0, A = self._x0_A(names)
         return x0 * np.sinh(np.asarray(s, dtype=float) * A)
 
-    def encode_state(self, x: NDArray[np.float64], V: NDArray[np.float64], c_sh: NDArray[np.float64]) -> NDArray[np.float32]:
+    def encode_state(self, x: NDArray[np.float64], V: NDArray[np.float64],
+                     c_sh: NDArray[np.float64]) -> NDArray[np.float32]:
         """State-mode observation from states ``x`` (..., 5), V [m/s] and C_Sh [N m s/rad]."""
         x = np.asarray(x, dtype=float)
         out = np.empty(x.shape[:-1] + (7,), dtype=np.float32)
@@ -103,15 +104,34 @@ class ObservationCodec:
         out[..., 6] = np.asarray(c_sh) / self.c_max
         return out
 
+    def encode_sensor(self, hub_accel: NDArray[np.float64], theta: NDArray[np.float64],
+                      theta_dot: NDArray[np.float64], V: NDArray[np.float64],
+                      c_sh: NDArray[np.float64]) -> NDArray[np.float32]:
+        """Sensor-mode observation from hub lateral acceleration [m/s^2], theta [rad],
+        theta' [rad/s], V [m/s] and C_Sh [N m s/rad] (noise-free)."""
+        phys = np.stack(np.broadcast_arrays(np.asarray(hub_accel, dtype=float), np.asarray(theta, dtype=float),
+                                            np.asarray(theta_dot, dtype=float)), axis=-1)
+        out = np.empty(phys.shape[:-1] + (5,), dtype=np.float32)
+        out[..., :3] = self.encode_log(phys, SENSOR_OBS_NAMES[:3])
+        out[..., 3] = np.asarray(V) / self.V_ref
+        out[..., 4] = np.asarray(c_sh) / self.c_max
+        return out
+
     def decode(self, obs: NDArray[np.floating], mode: str = "state") -> dict[str, NDArray[np.float64]]:
-        """Physical values (SI) from an observation (or a batch, last axis = entries)."""
-        obs = np.asarray(obs, dtype=float)
+        """Physical values (SI) from an observation (or a batch, last axis = entries).
+
+        ``mode="state"`` gives y, theta, y_dot, theta_dot, Delta, V, C_Sh;
+        ``mode="sensor"`` gives hub_accel, theta, theta_dot, V, C_Sh.
+        """
+        if mode not in ("state", "sensor"):
+            raise ValueError(f"mode = {mode!r} must be 'state' or 'sensor'")
+        o = np.asarray(obs, dtype=np.float64)
         names = STATE_OBS_NAMES if mode == "state" else SENSOR_OBS_NAMES
-        if obs.shape[-1] != len(names):
-            raise ValueError(f"observation has {obs.shape[-1]} entries; mode {mode!r} has {len(names)}")
+        if o.shape[-1] != len(names):
+            raise ValueError(f"observation has {o.shape[-1]} entries; mode {mode!r} has {len(names)}")
         n_log = len(names) - 2
-        phys = self.decode_log(obs[..., :n_log], names[:n_log])
+        phys = self.decode_log(o[..., :n_log], names[:n_log])
         out = {n: phys[..., i] for i, n in enumerate(names[:n_log])}
-        out["V"] = obs[..., n_log] * self.V_ref
-        out["C_Sh"] = obs[..., n_log + 1] * self.c_max
+        out["V"] = o[..., n_log] * self.V_ref
+        out["C_Sh"] = o[..., n_log + 1] * self.c_max
         return out

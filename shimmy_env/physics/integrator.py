@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 
 from .model import N_COEF, N_STATE
 
-__all__ = ["run_windows", "N_STATS", "N_REC", "STAT_NAMES", "REC_NAMES", "equilibrium_accel"]
+__all__ = ["run_windows", "bind_windows", "N_STATS", "N_REC", "STAT_NAMES", "REC_NAMES", "equilibrium_accel"]
 
 #: Channels of the per-window statistics array.
 STAT_NAMES = ("y_absmax", "theta_absmax", "Delta_absmax", "hub_accel_absmax", "theta_dot_sq_int")
@@ -521,6 +521,65 @@ def run_windows(
 
 
 _EMPTY_REC = np.empty((1, 0, N_REC))
+
+
+def _entry_point(kernel: Any, args: tuple[Any, ...]) -> Any:
+    """The compiled entry point of a numba dispatcher for the types of ``args``.
+
+    Calling it skips the dispatcher's per-call type resolution; the caller must always
+    pass arguments of exactly these types.  Falls back to the dispatcher itself.
+    """
+    try:
+        sig = tuple(nb.typeof(a) for a in args)
+        kernel.compile(sig)
+        return kernel.overloads[sig].entry_point
+    except Exception:  # pragma: no cover - numba internals changed: use the dispatcher
+        return kernel
+
+
+def bind_windows(
+    x: NDArray[np.float64],
+    coef: NDArray[np.float64],
+    V: NDArray[np.float64],
+    c_sh: NDArray[np.float64],
+    h: float,
+    n_sub: int,
+    *,
+    stats: NDArray[np.float64],
+    acc_out: NDArray[np.float64],
+    fail_step: NDArray[np.int64],
+    theta_limit: float = 0.5,
+    y_limit: float = 1.0,
+) -> Any:
+    """A zero-argument callable equivalent to ``run_windows(x, coef, V, c_sh, h, n_sub, stats=...,
+    acc_out=..., fail_step=..., theta_limit=..., y_limit=...)`` on these very arrays.
+
+    For a loop that calls the kernel many times on the same buffers (an environment's
+    step): the driver is chosen once and the compiled entry point is bound to the
+    arguments, removing the per-call argument handling (about 1 us, as much as 32
+    substeps of one element).  The arrays are used in place: update their contents
+    (e.g. ``c_sh[:] = ...``), never rebind them.  Recording is not supported.
+    """
+    for name, a, dt in (("x", x, np.float64), ("coef", coef, np.float64), ("V", V, np.float64),
+                        ("c_sh", c_sh, np.float64), ("stats", stats, np.float64),
+                        ("acc_out", acc_out, np.float64), ("fail_step", fail_step, np.int64)):
+        if a.dtype != dt or not a.flags.c_contiguous:
+            raise ValueError(f"bind_windows: {name} must be a C-contiguous {np.dtype(dt).name} array")
+    B = x.shape[0]
+    h, n_sub, tl, yl = float(h), int(n_sub), float(theta_limit), float(y_limit)
+    args: tuple[Any, ...]
+    if B >= BLOCK_MIN_BATCH:
+        args = (x, coef, V, c_sh, h, n_sub, stats, acc_out, fail_step, tl, yl)
+        fn = _entry_point(_run_blocks, args)
+    else:
+        drv = _run_parallel if B >= PARALLEL_MIN_BATCH else _run_serial
+        args = (x, coef, V, c_sh, h, n_sub, 1, 1, _EMPTY_REC, stats, acc_out, fail_step, tl, yl)
+        fn = _entry_point(drv, args)
+
+    def step() -> None:
+        fn(*args)
+
+    return step
 
 
 def equilibrium_accel(

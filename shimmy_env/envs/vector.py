@@ -1,0 +1,247 @@
+"""Native Gymnasium vector environment of ``NLGShimmy-v0`` (the batched core, B = num_envs).
+
+``gym.make_vec("NLGShimmy-v0", num_envs=1024, vectorization_mode="vector_entry_point")``
+builds :class:`NLGShimmyVectorEnv`: all envs advance in one call of the physics kernel
+per step.  Autoreset is ``AutoresetMode.NEXT_STEP`` (as Gymnasium's own vector envs):
+the step after an episode ends resets that env, returns its first observation with
+reward 0, terminated = truncated = False, and ignores its action.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from ..physics.params import KMH, NLGParams
+from .core import _O_INFO, _O_REW, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, NLGShimmyCore
+from .observation import ObservationCodec
+
+__all__ = ["NLGShimmyVectorEnv"]
+
+
+class NLGShimmyVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]):
+    """``num_envs`` independent ``NLGShimmy-v0`` episodes stepped together.
+
+    Same model, spaces, reward, options and constructor arguments as
+    :class:`~shimmy_env.envs.nlg_env.NLGShimmyEnv` (see its docstring), plus:
+
+    Parameters
+    ----------
+    num_envs : int
+        Number of environments.
+    max_episode_steps : int
+        Truncation horizon [steps] (``gym.make_vec`` passes the registered 1000).
+    render_mode : {None, "rgb_array"}
+        Renders env 0.
+    **kwargs
+        Constructor arguments of the single env.
+
+    Seeding: ``reset(seed=s)`` seeds env i with ``s + i`` (or ``seed[i]`` for a list), so
+    env i reproduces a single env reset with seed ``s + i`` under the same actions.
+    ``reset(options=...)`` applies the single-env options to every env; the scalar
+    options (``speed_kmh``, ``free_play_rad``, ``ic_scale``, ``c_sh_init``) may also be
+    arrays of ``num_envs`` values, ``initial_state`` a (num_envs, 5) array, and
+    ``reset_mask`` (bool, num_envs) resets only the selected envs.
+
+    Step ``info`` holds arrays of the single env's info keys (``C_Sh``, ...,
+    ``reward_terms`` as a dict of arrays), each with its Gymnasium ``_key`` mask (all
+    True).  For an env that was autoreset in this step the reward terms are 0.
+    Attributes ``codec``, ``c_min``, ``c_max``, ``speeds_mps``, ``free_plays_rad``,
+    ``states`` and ``c_sh`` mirror the single env's views, per env.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, max_episode_steps: int = 1000, render_mode: str | None = None,
+                 **kwargs: Any) -> None:
+        if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) \
+                or max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be an integer >= 1")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r} must be None or 'rgb_array'")
+        self.core = NLGShimmyCore(num_envs, **kwargs)
+        self.num_envs = self.core.num_envs
+        self.max_episode_steps = int(max_episode_steps)
+        self.core.time_limit = self.max_episode_steps
+        self.render_mode = render_mode
+        self.single_observation_space = self.core.observation_space
+        self.single_action_space = self.core.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._no_done = np.zeros(self.num_envs, dtype=bool)
+        self._no_done.flags.writeable = False
+        self._prev_done = self._no_done
+        self._any_prev_done = False
+        self._seeded = False
+        self._true = np.ones(self.num_envs, dtype=bool)
+        self._true.flags.writeable = False
+        self._render_env: Any = None
+        self._info_keys = INFO_KEYS
+        self._obs_shape = (self.num_envs, self.core.n_obs)
+        self._masks = {"_" + k: self._true for k in (*INFO_KEYS, "reward_terms")}
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        core = self.core
+        n = self.num_envs
+        if seed is not None or not self._seeded:
+            if seed is None:
+                seeds: list[int | None] = [None] * n
+            elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+                seeds = [int(seed) + i for i in range(n)]
+            elif isinstance(seed, Sequence) and len(seed) == n:
+                seeds = list(seed)
+            else:
+                raise ValueError(f"seed = {seed!r} must be None, an int or {n} ints")
+            core.seed_rows(range(n), seeds)
+            self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
+            self._seeded = True
+        opts = dict(options) if options else {}
+        mask = opts.pop("reset_mask", None)
+        if mask is None:
+            rows = np.arange(n)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (n,) or mask.dtype != bool:
+                raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},)")
+            rows = np.flatnonzero(mask)
+        if rows.size:
+            core.reset_rows(rows, opts)
+        if self._any_prev_done:  # envs reset now need no autoreset any more
+            self._prev_done[rows] = False
+            self._any_prev_done = bool(self._prev_done.any())
+        if self._render_env is not None and 0 in rows:
+            self._render_env.reset_history()
+            self._render_env.record()
+        info: dict[str, Any] = {}
+        for k, v in core.reset_info(np.arange(n)).items():
+            info[k] = v
+            info["_" + k] = self._true
+        return core._obs.copy(), info
+
+    def step(self, actions: NDArray[np.float32]) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        core = self.core
+        obs_flat, out, flags, n_done = core.step(actions)
+        obs = obs_flat.reshape(self._obs_shape)
+        terminated = flags[0]
+        truncated = flags[1]
+        if self._any_prev_done:  # NEXT_STEP autoreset of the envs that ended last step
+            rows = np.flatnonzero(self._prev_done)
+            obs[rows] = core.reset_rows(rows)
+            core.fill_reset_out(rows, out)
+            terminated[rows] = False
+            truncated[rows] = False
+            if self._render_env is not None and rows[0] == 0:
+                self._render_env.reset_history()
+            n_done = int(np.count_nonzero(terminated | truncated))
+        self._any_prev_done = n_done > 0
+        self._prev_done = (terminated | truncated) if n_done else self._no_done
+        rows_out = list(out)  # row views
+        info = dict(zip(self._info_keys, rows_out[_O_INFO:_O_TERMS]))
+        info.update(self._masks)
+        info["reward_terms"] = dict(zip(REWARD_TERM_KEYS, rows_out[_O_TERMS:]))
+        if self._render_env is not None:
+            self._render_env.record()
+        return obs, out[_O_REW], terminated, truncated, info
+
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+        """Frame of env 0 (a 1-tuple), in ``render_mode="rgb_array"``."""
+        if self.render_mode is None:
+            return None
+        if self._render_env is None:
+            self._render_env = _RenderEnv0(self.core)
+            self._render_env.record()
+        return (self._render_env.frame(),)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._render_env is not None:
+            self._render_env.close()
+            self._render_env = None
+
+    # ------------------------------------------------------------------ views
+    @property
+    def codec(self) -> ObservationCodec:
+        """The observation codec shared by all envs."""
+        return self.core.codec
+
+    @property
+    def c_min(self) -> float:
+        """Lower damper bound [N m s/rad]."""
+        return self.core.c_min
+
+    @property
+    def c_max(self) -> float:
+        """Upper damper bound [N m s/rad]."""
+        return self.core.c_max
+
+    @property
+    def observation_mode(self) -> str:
+        """``"state"`` or ``"sensor"``."""
+        return self.core.observation_mode
+
+    @property
+    def speeds_mps(self) -> NDArray[np.float64]:
+        """Current forward speed of every env [m/s] (copy)."""
+        return self.core.V[:, 0].copy()
+
+    @property
+    def free_plays_rad(self) -> NDArray[np.float64]:
+        """Free play of every env's episode [rad] (copy)."""
+        return self.core.coef[:, 10].copy()
+
+    @property
+    def states(self) -> NDArray[np.float64]:
+        """Physical states (num_envs, 5) [y, theta, y', theta', Delta] in SI (copy)."""
+        return self.core.x.copy()
+
+    @property
+    def c_sh(self) -> NDArray[np.float64]:
+        """Applied damper coefficients [N m s/rad] (copy)."""
+        return self.core.c_applied()
+
+    def params_of(self, i: int) -> NLGParams:
+        """NLGParams of env i's current episode."""
+        return self.core.params_of(i)
+
+    @property
+    def control_period_s(self) -> float:
+        """Control period [s]."""
+        return self.core.control_period_s
+
+
+class _RenderEnv0:
+    """Rendering of env 0 of a batch (history of its recent steps)."""
+
+    def __init__(self, core: NLGShimmyCore) -> None:
+        from collections import deque
+
+        from .nlg_env import _RENDER_HISTORY
+        from .render import ShimmyRenderer
+
+        self.core = core
+        self.renderer = ShimmyRenderer(c_max=core.c_max)
+        self.history: Any = deque(maxlen=_RENDER_HISTORY)
+
+    def reset_history(self) -> None:
+        self.history.clear()
+
+    def record(self) -> None:
+        c = self.core
+        self.history.append((float(c.steps[0]) * c.control_period_s, float(c.x[0, 0]), float(c.x[0, 1]),
+                             float(c.csh[0, 0])))
+
+    def frame(self) -> NDArray[np.uint8]:
+        c = self.core
+        return self.renderer.draw(self.history, theta_fp=float(c.coef[0, 10]), L=float(c.coef[0, 2]),
+                                  speed_kmh=float(c.V[0, 0]) / KMH,
+                                  time_s=float(c.steps[0]) * c.control_period_s)
+
+    def close(self) -> None:
+        self.renderer.close()
