@@ -204,8 +204,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, val, tgt, ok in rows:
         print(f"{name:<{w}}  {val:>12}  {tgt:>12}  {'PASS' if ok else 'FAIL'}")
     if a.json:
-        print(json.dumps({"newmark": nm, "lsoda": ls, "ratio": ratio, "lsoda_numpy": lsn, "ratio_numpy": ratio_np, "fig7": f7,
-                          "passed": all(r[3] for r in rows)}, indent=2))
+        print(json.dumps({"newmark": nm, "lsoda": ls, "ratio": ratio, "lsoda_numpy": lsn, "ratio_numpy": ratio_np,
+                          "fig7": f7, "passed": all(r[3] for r in rows)}, indent=2))
     missed = [r[0] for r in rows if not r[3]]
     if a.check and missed:
         print(f"missed: {', '.join(missed)}", file=sys.stderr)
