@@ -1,0 +1,24 @@
+"""The README's generated parts are what the code generates."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from shimmy_env.physics import NLGParams
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_parameter_table_matches_the_dataclass() -> None:
+    text = README.read_text()
+    m = re.search(r"<!-- params-table -->\n(.*?)\n<!-- /params-table -->", text, re.S)
+    assert m, "README lacks the params-table block"
+    assert m.group(1).strip() == NLGParams.markdown_table().strip()
+
+
+def test_readme_shows_the_two_commands_and_ci_calls_the_test_one() -> None:
+    text = README.read_text()
+    assert "make demo" in text and "make test" in text
+    ci = (README.parent / ".ci" / "run").read_text()
+    assert re.search(r"^make test\b", ci, re.M)
