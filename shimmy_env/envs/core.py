@@ -52,7 +52,7 @@ from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 from ..physics.analysis import G0
-from ..physics.integrator import equilibrium_accel
+from ..physics.integrator import entry_point, equilibrium_accel
 from ..physics.model import pack_coefficients, paper_initial_state
 from ..physics.params import KMH, NLGParams, preset
 from ..physics.simulation import DEFAULT_DTAU
@@ -401,19 +401,9 @@ def _post_step_parallel(cfg, E, x, stats, acc, fail, obs_flat, out, flags):  # t
 
 
 def _compiled(kernel: Any, *args: Any) -> Any:
-    """The compiled entry point of a numba kernel for the types of ``args``.
-
-    Calling it skips the dispatcher's per-call type resolution (about 0.3 us of the
-    single env's step budget); only the types of ``args`` are used (nothing is run).
-    The caller must then always pass arguments of exactly those types.  Falls back to
-    the dispatcher if numba's internals differ.
-    """
-    try:
-        sig = tuple(nb.typeof(a) for a in args)
-        kernel.compile(sig)
-        return kernel.overloads[sig].entry_point
-    except Exception:  # pragma: no cover - numba internals changed: use the dispatcher
-        return kernel
+    """The compiled entry point of a numba kernel for the types of ``args`` (skips the
+    dispatcher's per-call type resolution; see :func:`shimmy_env.physics.integrator.entry_point`)."""
+    return entry_point(kernel, args)
 
 
 def _physics_stepper(x: NDArray[np.float64], coef: NDArray[np.float64], V: NDArray[np.float64],
@@ -608,6 +598,33 @@ SpeedProfile = str | Callable[[float], float] | tuple[Sequence[float], Sequence[
 
 
 # ---------------------------------------------------------------------------- the core
+class CoreViews:
+    """Read-only views shared by the single env, the vector env and the SB3 adapter
+    (each holds its :class:`NLGShimmyCore` as ``self.core``)."""
+
+    core: NLGShimmyCore
+
+    @property
+    def codec(self) -> ObservationCodec:
+        """The observation codec (``codec.decode(obs, mode)`` gives SI values)."""
+        return self.core.codec
+
+    @property
+    def c_min(self) -> float:
+        """Lower damper bound [N m s/rad]."""
+        return self.core.c_min
+
+    @property
+    def c_max(self) -> float:
+        """Upper damper bound [N m s/rad]."""
+        return self.core.c_max
+
+    @property
+    def observation_mode(self) -> str:
+        """``"state"`` or ``"sensor"``."""
+        return self.core.observation_mode
+
+
 class NLGShimmyCore:
     """B episodes of ``NLGShimmy-v0`` advanced together (see the module docstring).
 

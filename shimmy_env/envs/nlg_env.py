@@ -11,8 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..physics.params import KMH, NLGParams
-from .core import _O_INFO, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, NLGShimmyCore
-from .observation import ObservationCodec
+from .core import _O_INFO, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, CoreViews, NLGShimmyCore
 
 __all__ = ["NLGShimmyEnv"]
 
@@ -32,7 +31,7 @@ def _make_info_builder() -> Any:
 _info = _make_info_builder()
 
 
-class NLGShimmyEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     r"""Semi-active shimmy damper of a nose-wheel landing gear with torsional free play.
 
     ## Description
@@ -274,26 +273,6 @@ class NLGShimmyEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                               float(core.csh[0, 0])))
 
     # ------------------------------------------------------------------ views
-    @property
-    def codec(self) -> ObservationCodec:
-        """The observation codec (``codec.decode(obs, mode)`` gives SI values)."""
-        return self.core.codec
-
-    @property
-    def c_min(self) -> float:
-        """Lower damper bound [N m s/rad]."""
-        return self.core.c_min
-
-    @property
-    def c_max(self) -> float:
-        """Upper damper bound [N m s/rad]."""
-        return self.core.c_max
-
-    @property
-    def observation_mode(self) -> str:
-        """``"state"`` or ``"sensor"``."""
-        return self.core.observation_mode
-
     @property
     def params(self) -> NLGParams:
         """This episode's parameters (``theta_fp`` = the episode's free play)."""

@@ -22,7 +22,7 @@ from gymnasium.utils import seeding
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from .core import _O_INFO, _O_REW, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, NLGShimmyCore
+from .core import _O_INFO, _O_REW, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, CoreViews, NLGShimmyCore
 
 __all__ = ["NLGShimmySB3VecEnv"]
 
@@ -36,7 +36,7 @@ _PER_ENV = {
 }
 
 
-class NLGShimmySB3VecEnv(VecEnv):
+class NLGShimmySB3VecEnv(CoreViews, VecEnv):
     """``num_envs`` ``NLGShimmy-v0`` episodes as an SB3 ``VecEnv``.
 
     Parameters
@@ -190,21 +190,6 @@ class NLGShimmySB3VecEnv(VecEnv):
         return list(self._get_indices(indices))
 
     # ------------------------------------------------------------------ views
-    @property
-    def codec(self) -> Any:
-        """The observation codec."""
-        return self.core.codec
-
-    @property
-    def c_min(self) -> float:
-        """Lower damper bound [N m s/rad]."""
-        return self.core.c_min
-
-    @property
-    def c_max(self) -> float:
-        """Upper damper bound [N m s/rad]."""
-        return self.core.c_max
-
     @property
     def np_random(self) -> np.random.Generator:
         """Generator of env 0 (for API symmetry; each env has its own)."""

@@ -19,13 +19,12 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from ..physics.params import KMH, NLGParams
-from .core import _O_INFO, _O_REW, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, NLGShimmyCore
-from .observation import ObservationCodec
+from .core import _O_INFO, _O_REW, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, CoreViews, NLGShimmyCore
 
 __all__ = ["NLGShimmyVectorEnv"]
 
 
-class NLGShimmyVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]):
+class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]):
     """``num_envs`` independent ``NLGShimmy-v0`` episodes stepped together.
 
     Same model, spaces, reward, options and constructor arguments as
@@ -166,26 +165,6 @@ class NLGShimmyVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDA
             self._render_env = None
 
     # ------------------------------------------------------------------ views
-    @property
-    def codec(self) -> ObservationCodec:
-        """The observation codec shared by all envs."""
-        return self.core.codec
-
-    @property
-    def c_min(self) -> float:
-        """Lower damper bound [N m s/rad]."""
-        return self.core.c_min
-
-    @property
-    def c_max(self) -> float:
-        """Upper damper bound [N m s/rad]."""
-        return self.core.c_max
-
-    @property
-    def observation_mode(self) -> str:
-        """``"state"`` or ``"sensor"``."""
-        return self.core.observation_mode
-
     @property
     def speeds_mps(self) -> NDArray[np.float64]:
         """Current forward speed of every env [m/s] (copy)."""

@@ -48,7 +48,8 @@ from numpy.typing import NDArray
 
 from .model import N_COEF, N_STATE
 
-__all__ = ["run_windows", "bind_windows", "N_STATS", "N_REC", "STAT_NAMES", "REC_NAMES", "equilibrium_accel"]
+__all__ = ["run_windows", "bind_windows", "entry_point", "N_STATS", "N_REC", "STAT_NAMES", "REC_NAMES",
+           "equilibrium_accel"]
 
 #: Channels of the per-window statistics array.
 STAT_NAMES = ("y_absmax", "theta_absmax", "Delta_absmax", "hub_accel_absmax", "theta_dot_sq_int")
@@ -523,7 +524,7 @@ def run_windows(
 _EMPTY_REC = np.empty((1, 0, N_REC))
 
 
-def _entry_point(kernel: Any, args: tuple[Any, ...]) -> Any:
+def entry_point(kernel: Any, args: tuple[Any, ...]) -> Any:
     """The compiled entry point of a numba dispatcher for the types of ``args``.
 
     Calling it skips the dispatcher's per-call type resolution; the caller must always
@@ -570,11 +571,11 @@ def bind_windows(
     args: tuple[Any, ...]
     if B >= BLOCK_MIN_BATCH:
         args = (x, coef, V, c_sh, h, n_sub, stats, acc_out, fail_step, tl, yl)
-        fn = _entry_point(_run_blocks, args)
+        fn = entry_point(_run_blocks, args)
     else:
         drv = _run_parallel if B >= PARALLEL_MIN_BATCH else _run_serial
         args = (x, coef, V, c_sh, h, n_sub, 1, 1, _EMPTY_REC, stats, acc_out, fail_step, tl, yl)
-        fn = _entry_point(drv, args)
+        fn = entry_point(drv, args)
 
     def step() -> None:
         fn(*args)
