@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, TypeVar
 
 import numba as nb
 import numpy as np
@@ -491,17 +491,7 @@ class RewardWeights:
     @classmethod
     def from_any(cls, value: RewardWeights | Mapping[str, Any] | None) -> RewardWeights:
         """A RewardWeights from itself, a mapping of its fields (e.g. from YAML) or None."""
-        if value is None:
-            return cls()
-        if isinstance(value, cls):
-            return value
-        if isinstance(value, Mapping):
-            names = {f.name for f in fields(cls)}
-            bad = sorted(set(value) - names)
-            if bad:
-                raise ValueError(f"unknown reward field(s) {bad}: allowed {sorted(names)}")
-            return cls(**dict(value))
-        raise ValueError(f"reward = {value!r} must be a RewardWeights, a mapping of its fields, or None")
+        return _dataclass_from_any(cls, value, "reward")
 
 
 @dataclass(frozen=True)
@@ -529,17 +519,25 @@ class SensorNoise:
     @classmethod
     def from_any(cls, value: SensorNoise | Mapping[str, Any] | None) -> SensorNoise:
         """A SensorNoise from itself, a mapping of its fields, or None (noise-free)."""
-        if value is None:
-            return cls()
-        if isinstance(value, cls):
-            return value
-        if isinstance(value, Mapping):
-            names = {f.name for f in fields(cls)}
-            bad = sorted(set(value) - names)
-            if bad:
-                raise ValueError(f"unknown sensor_noise field(s) {bad}: allowed {sorted(names)}")
-            return cls(**dict(value))
-        raise ValueError(f"sensor_noise = {value!r} must be a SensorNoise, a mapping of its fields, or None")
+        return _dataclass_from_any(cls, value, "sensor_noise")
+
+
+_DC = TypeVar("_DC")
+
+
+def _dataclass_from_any(cls: type[_DC], value: Any, arg: str) -> _DC:
+    """``cls`` from an instance, a mapping of its fields (unknown keys are errors) or None."""
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, Mapping):
+        names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+        bad = sorted(set(value) - names)
+        if bad:
+            raise ValueError(f"unknown {arg} field(s) {bad}: allowed {sorted(names)}")
+        return cls(**dict(value))
+    raise ValueError(f"{arg} = {value!r} must be a {cls.__name__}, a mapping of its fields, or None")
 
 
 def _check_real(name: str, value: Any, lo: float, hi: float, unit: str, *, lo_strict: bool = False,
