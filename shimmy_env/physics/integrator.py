@@ -16,11 +16,12 @@ Scheme (``PHYSICS_NOTES.md`` section 5)
 * Total equilibrium at the end of every step: eqs. (1)-(2) hold at t1 with the free-play
   moment M_theta(theta1).  The system is linear inside each free-play region
   (theta < -theta_fp, |theta| <= theta_fp, theta > theta_fp), so each region's step is
-  an exact 2x2 linear solve.  The region is guessed from the predictor and corrected:
-  because the step equation is a monotone, continuous, piecewise-linear function of
-  theta1, the region of each trial solution moves monotonically toward the consistent
-  one, so at most three solves are ever needed and the result is exact (no O(h) error
-  at gap crossings, no iteration tolerance).
+  an exact linear solve: the in-gap solution is a fixed 2x7 map of the start-of-step
+  vector, and the outer regions' solutions are rank-1 (Sherman-Morrison) updates of it,
+  because K_theta changes one entry of the step matrix.  The step equation is a
+  monotone, continuous, piecewise-linear function of theta1, so exactly one region's
+  solution lands in its own region; it is selected exactly (no O(h) error at gap
+  crossings, no iteration tolerance).
 * Forward speed V and damper C_Sh are held constant over a *window* of ``n_sub``
   substeps (zero-order hold) and may change between windows (the environment's control
   period, a speed profile).  At each window start the accelerations are re-derived from
@@ -91,7 +92,7 @@ def _equilibrium(coef, b, V, csh, y, th, vy, vt, D, out):  # type: ignore[no-unt
 
 
 #: Rows of the per-element step-map table (see :func:`_maps_into`).
-N_MAP = 33
+N_MAP = 23
 #: Elements per block of the block-major driver, and the row stride of the work array.
 #: A compile-time stride lets LLVM prove the rows disjoint and vectorise over elements.
 BK = 64
@@ -101,33 +102,30 @@ _WK_LEN = (_MAP0 + N_MAP) * BK
 
 
 @nb.njit(inline="always", **_JIT)
-def _put_column(wk, j, i, r1, r2, r2K, S11, S12, S21, S22, S22K, inv0, invK):  # type: ignore[no-untyped-def]
-    """Column i of the maps: a1 = S^-1 r inside the gap (r2) and outside (r2K, with the
-    K_theta theta1 term of M_theta moved to the left)."""
+def _put_column(wk, j, i, r1, r2, S11, S12, S21, S22, inv0):  # type: ignore[no-untyped-def]
+    """Column i of the in-gap map P0 = S0^-1 R."""
     wk[(_MAP0 + i) * BK + j] = (S22 * r1 - S12 * r2) * inv0
     wk[(_MAP0 + 7 + i) * BK + j] = (S11 * r2 - S21 * r1) * inv0
-    wk[(_MAP0 + 14 + i) * BK + j] = (S22K * r1 - S12 * r2K) * invK
-    wk[(_MAP0 + 21 + i) * BK + j] = (S11 * r2K - S21 * r1) * invK
 
 
 @nb.njit(**_JIT)
 def _maps_into(coef, b, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
     """Write the linear step maps of element ``b`` (speed V, damper csh) into slot j of wk.
 
-    Map row r of slot j is ``wk[(_MAP0 + r) * BK + j]``.
-
-    The maps take the start-of-step vector s = (y, theta, y', theta', Delta, y'', theta'')
-    to the end-of-step accelerations a1 = (y''1, theta''1), one map per free-play region
-    type: rows 0-13 inside the gap (M_theta = 0, a1 = P0 s), rows 14-27 outside
-    (a1 = PK s +- qK, rows 28-29 = qK), row 30 = h V / 2, rows 31-32 = L, theta_fp.
+    Map row r of slot j is ``wk[(_MAP0 + r) * BK + j]``: rows 0-13 the in-gap map P0
+    (a1 = P0 s, s = (y, theta, y', theta', Delta, y'', theta'')), rows 14-19 the
+    outer-region update (below), 20 h V / 2, 21 L, 22 theta_fp.
 
     Derivation: with the Newmark predictors (a1 = 0)
     ``yh = y + h y' + h^2/4 y''``, ``vyh = y' + h/2 y''`` (same for theta) and
     ``Delta1 = Dh + h^2/4 (y''1 + (L + h V/2) theta''1)`` with
     ``Dh = Delta + (yh - y) + L (thh - theta) + h V/2 (theta + thh)`` (trapezoid on eq. 5),
-    eqs. (1)-(2) at t1 read ``S_r a1 = r`` with ``r`` linear in s.  S_r differs between
-    regions only by K_theta h^2/4 in its (theta, theta) entry; outside the gap the moment
-    K_theta (theta1 -+ theta_fp) adds the constant +- K_theta theta_fp to r.
+    eqs. (1)-(2) at t1 read ``S0 a1 = R s`` inside the gap (M_theta = 0).  Outside,
+    M_theta = K_theta (theta1 - reg theta_fp) with theta1 = thh + h^2/4 theta''1 adds
+    ``k e2 e2^T`` to S0 and ``-K_theta (thh - reg theta_fp) e2`` to the right side: a
+    rank-1 change, so (Sherman-Morrison) ``aK = a0 - uK g`` with ``uK = (S0 + k e2 e2^T)^-1 e2``
+    and ``g = k theta''0 + K_theta (thh - reg theta_fp)``, where a0 = P0 s is the in-gap
+    solution.  Check: (S0 + k e2 e2^T)(a0 - uK g) = R s + k theta''0 e2 - g e2.
     """
     m = coef[b, 0]
     I = coef[b, 1]  # noqa: E741
@@ -150,9 +148,9 @@ def _maps_into(coef, b, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
     S12 = mLcg + fa_t
     S21 = mLcg + L * fa_y
     S22 = I + C_t * gg + L * fa_t
-    S22K = S22 + K_th * bb
+    k = K_th * bb
     inv0 = 1.0 / (S11 * S22 - S12 * S21)
-    invK = 1.0 / (S11 * S22K - S12 * S21)
+    invK = 1.0 / (S11 * (S22 + k) - S12 * S21)
     # r = R s for eqs. (1)-(2) at the predictor; column i of R is the response to s_i.
     # FN_i: coefficient of s_i in FNh = K_Delta Dh + C_Delta (V thh + vyh + L vth) (eqs. 4-5)
     FN1 = K_D * 2.0 * hV2 + C_D * V
@@ -161,27 +159,32 @@ def _maps_into(coef, b, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
     FN5 = K_D * bb + C_D * gg
     FN6 = K_D * (L * bb + hV2 * bb) + C_D * (V * bb + L * gg)
     # eq. (1): r1 = -(C_S vyh + K_S yh + FNh); eq. (2): r2 = -(C_t vth + L FNh)
-    _put_column(wk, j, 0, -K_S, 0.0, 0.0, S11, S12, S21, S22, S22K, inv0, invK)
-    _put_column(wk, j, 1, -FN1, -L * FN1, -L * FN1 - K_th, S11, S12, S21, S22, S22K, inv0, invK)
-    _put_column(wk, j, 2, -(C_S + K_S * h + FN2), -L * FN2, -L * FN2, S11, S12, S21, S22, S22K, inv0, invK)
-    _put_column(wk, j, 3, -FN3, -(C_t + L * FN3), -(C_t + L * FN3) - K_th * h, S11, S12, S21, S22, S22K,
-                inv0, invK)
-    _put_column(wk, j, 4, -K_D, -L * K_D, -L * K_D, S11, S12, S21, S22, S22K, inv0, invK)
-    _put_column(wk, j, 5, -(C_S * gg + K_S * bb + FN5), -L * FN5, -L * FN5, S11, S12, S21, S22, S22K,
-                inv0, invK)
-    _put_column(wk, j, 6, -FN6, -(C_t * gg + L * FN6), -(C_t * gg + L * FN6) - K_th * bb, S11, S12, S21,
-                S22, S22K, inv0, invK)
-    wk[(_MAP0 + 28) * BK + j] = (-S12 * K_th * fp) * invK
-    wk[(_MAP0 + 29) * BK + j] = (S11 * K_th * fp) * invK
-    wk[(_MAP0 + 30) * BK + j] = hV2
-    wk[(_MAP0 + 31) * BK + j] = L
-    wk[(_MAP0 + 32) * BK + j] = fp
+    _put_column(wk, j, 0, -K_S, 0.0, S11, S12, S21, S22, inv0)
+    _put_column(wk, j, 1, -FN1, -L * FN1, S11, S12, S21, S22, inv0)
+    _put_column(wk, j, 2, -(C_S + K_S * h + FN2), -L * FN2, S11, S12, S21, S22, inv0)
+    _put_column(wk, j, 3, -FN3, -(C_t + L * FN3), S11, S12, S21, S22, inv0)
+    _put_column(wk, j, 4, -K_D, -L * K_D, S11, S12, S21, S22, inv0)
+    _put_column(wk, j, 5, -(C_S * gg + K_S * bb + FN5), -L * FN5, S11, S12, S21, S22, inv0)
+    _put_column(wk, j, 6, -FN6, -(C_t * gg + L * FN6), S11, S12, S21, S22, inv0)
+    # outside the gap: a1 = a0 - uK g, uK = (S0 + k e2 e2^T)^-1 e2, g = k theta''0 + K_theta (thh - reg fp);
+    # stored expanded so that theta''1 = ct0 theta''0 + ctt thh + ctr reg (one FMA after a0)
+    uy = -S12 * invK
+    ut = S11 * invK
+    wk[(_MAP0 + 14) * BK + j] = 1.0 - ut * k  # ct0
+    wk[(_MAP0 + 15) * BK + j] = -ut * K_th  # ctt
+    wk[(_MAP0 + 16) * BK + j] = ut * K_th * fp  # ctr
+    wk[(_MAP0 + 17) * BK + j] = -uy * k  # cy0
+    wk[(_MAP0 + 18) * BK + j] = -uy * K_th  # cyt
+    wk[(_MAP0 + 19) * BK + j] = uy * K_th * fp  # cyr
+    wk[(_MAP0 + 20) * BK + j] = hV2
+    wk[(_MAP0 + 21) * BK + j] = L
+    wk[(_MAP0 + 22) * BK + j] = fp
 
 
 @nb.njit(inline="always", **_JIT)
-def _accel_map(wk, r, j, y, th, vy, vt, D, ay, at):  # type: ignore[no-untyped-def]
-    """Map rows r..r+13 of slot j applied to s: (y''1, theta''1)."""
-    o = (_MAP0 + r) * BK + j
+def _accel_map(wk, j, y, th, vy, vt, D, ay, at):  # type: ignore[no-untyped-def]
+    """The in-gap map P0 of slot j applied to s: (y''1, theta''1)."""
+    o = _MAP0 * BK + j
     a1 = ((wk[o] * y + wk[o + BK] * th) + (wk[o + 2 * BK] * vy + wk[o + 3 * BK] * vt)) + (
         (wk[o + 4 * BK] * D + wk[o + 5 * BK] * ay) + wk[o + 6 * BK] * at)
     o += 7 * BK
@@ -197,48 +200,50 @@ def _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, branchless):  # type: i
 
     The end-of-step equilibrium is solved exactly in the consistent free-play region.
     The step equation is monotone and continuous in theta1, so exactly one region's
-    linear solution lands in its own region.  ``branchless=False`` (latency-bound single
-    runs) solves for the region of the predictor and moves to the region the solution
-    landed in (monotone: at most three solves, one almost always); ``branchless=True``
-    (blocks of independent elements) forms the two outer candidates, which share PK s
-    and differ by +-qK, and selects the consistent one.  Both give the same result.
+    linear solution lands in its own region.  The in-gap solution a0 is one 2x7 map; an
+    outer region's solution is a0 - uK g (rank-1 update, see :func:`_maps_into`).
+    ``branchless=False`` (latency-bound single runs) starts from the region of the
+    predictor and moves to the region the solution lands in (monotone: at most three
+    tries, one almost always); ``branchless=True`` (blocks of independent elements)
+    forms both outer candidates and selects the consistent one.  Same result.
     """
-    L = wk[(_MAP0 + 31) * BK + j]
-    fp = wk[(_MAP0 + 32) * BK + j]
-    q0 = wk[(_MAP0 + 28) * BK + j]
-    q1 = wk[(_MAP0 + 29) * BK + j]
+    o = (_MAP0 + 14) * BK + j
+    ct0 = wk[o]
+    ctt = wk[o + BK]
+    ctr = wk[o + 2 * BK]
+    cy0 = wk[o + 3 * BK]
+    cyt = wk[o + 4 * BK]
+    cyr = wk[o + 5 * BK]
+    hV2 = wk[o + 6 * BK]
+    L = wk[o + 7 * BK]
+    fp = wk[o + 8 * BK]
     thh = th + h * vt + bb * at  # Newmark predictor of theta1
+    ay0, at0 = _accel_map(wk, j, y, th, vy, vt, D, ay, at)
+    atK = ct0 * at0 + ctt * thh  # outer-region theta''1 without the +-theta_fp term
     if branchless:
-        ay0, at0 = _accel_map(wk, 0, j, y, th, vy, vt, D, ay, at)
-        ayK, atK = _accel_map(wk, 14, j, y, th, vy, vt, D, ay, at)
-        plus = thh + bb * (atK + q1) > fp  # theta1 > theta_fp is consistent
-        minus = thh + bb * (atK - q1) < -fp  # theta1 < -theta_fp is consistent
-        sgn = 1.0 if plus else -1.0
+        plus = thh + bb * (atK + ctr) > fp  # theta1 > theta_fp is consistent
+        minus = thh + bb * (atK - ctr) < -fp  # theta1 < -theta_fp is consistent
+        reg = 1.0 if plus else (-1.0 if minus else 0.0)
         outside = plus | minus
-        ay1 = ayK + sgn * q0 if outside else ay0
-        at1 = atK + sgn * q1 if outside else at0
+        at1 = atK + reg * ctr if outside else at0
+        ay1 = ay0 + ((cy0 * at0 + cyt * thh) + reg * cyr) if outside else ay0
     else:
-        reg = 1 if thh > fp else (-1 if thh < -fp else 0)
-        ay1 = 0.0
-        at1 = 0.0
+        r = 1 if thh > fp else (-1 if thh < -fp else 0)
+        at1 = at0
         for _it in range(3):
-            if reg == 0:
-                ay1, at1 = _accel_map(wk, 0, j, y, th, vy, vt, D, ay, at)
-            else:
-                ayK, atK = _accel_map(wk, 14, j, y, th, vy, vt, D, ay, at)
-                ay1 = ayK + reg * q0
-                at1 = atK + reg * q1
+            at1 = at0 if r == 0 else atK + r * ctr
             t1 = thh + bb * at1
-            new_reg = 1 if t1 > fp else (-1 if t1 < -fp else 0)
-            if new_reg == reg:
+            new_r = 1 if t1 > fp else (-1 if t1 < -fp else 0)
+            if new_r == r:
                 break
-            reg = new_reg
+            r = new_r
+        ay1 = ay0 if r == 0 else ay0 + ((cy0 * at0 + cyt * thh) + r * cyr)
     y1 = y + h * vy + bb * (ay + ay1)
     th1 = thh + bb * at1
     vy1 = vy + gg * (ay + ay1)
     vt1 = vt + gg * (at + at1)
     # trapezoidal rule on eq. (5), exact with the Newmark velocity update
-    D1 = D + (y1 - y) + L * (th1 - th) + wk[(_MAP0 + 30) * BK + j] * (th + th1)
+    D1 = D + (y1 - y) + L * (th1 - th) + hV2 * (th + th1)
     return y1, th1, vy1, vt1, D1, ay1, at1
 
 
@@ -384,7 +389,7 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
                 m_y = abs(y1)
                 m_t = abs(th1)
                 m_D = abs(D1)
-                m_a = abs(ay1 + wk[(_MAP0 + 31) * BK + j] * at1)  # hub: y'' + L theta''
+                m_a = abs(ay1 + wk[(_MAP0 + 21) * BK + j] * at1)  # hub: y'' + L theta''
                 s_y = wk[7 * BK + j]
                 s_t = wk[8 * BK + j]
                 s_D = wk[9 * BK + j]
