@@ -63,32 +63,24 @@ _JIT: dict[str, Any] = {"fastmath": {"contract"}, "cache": True, "nogil": True, 
                         "boundscheck": False}
 
 
-@nb.njit(**_JIT)
-def _equilibrium(coef, b, V, csh, y, th, vy, vt, D, out):  # type: ignore[no-untyped-def]
-    """Accelerations (y'', theta'') from eqs. (1)-(2) at a given state (M a = r)."""
-    m = coef[b, 0]
-    I = coef[b, 1]  # noqa: E741
-    L = coef[b, 2]
-    mLcg = m * coef[b, 3]
-    K_S = coef[b, 4]
-    C_S = coef[b, 5]
-    K_th = coef[b, 6]
-    C_t = coef[b, 7] + csh
-    K_D = coef[b, 8]
-    C_D = coef[b, 9]
-    fp = coef[b, 10]
-    if th > fp:
-        Mth = K_th * (th - fp)
-    elif th < -fp:
-        Mth = K_th * (th + fp)
-    else:
-        Mth = 0.0
+@nb.njit(inline="always", **_JIT)
+def _coefs(coef, b):  # type: ignore[no-untyped-def]
+    """Row b of the packed coefficients as a tuple (see ``model.COEF_NAMES``)."""
+    return (coef[b, 0], coef[b, 1], coef[b, 2], coef[b, 3], coef[b, 4], coef[b, 5], coef[b, 6], coef[b, 7],
+            coef[b, 8], coef[b, 9], coef[b, 10])
+
+
+@nb.njit(inline="always", **_JIT)
+def _equilibrium(c, V, csh, y, th, vy, vt, D):  # type: ignore[no-untyped-def]
+    """Accelerations (y'', theta'') from eqs. (1)-(2) at a given state (M a = r); c = coefficients."""
+    m, I, L, L_cg, K_S, C_S, K_th, C_th, K_D, C_D, fp = c  # noqa: E741
+    mLcg = m * L_cg
+    Mth = K_th * (th - min(max(th, -fp), fp))  # eq. (3): K_theta times the dead zone
     FN = K_D * D + C_D * (V * th + vy + L * vt)  # eqs. (4)-(5)
     r1 = -(C_S * vy + K_S * y + FN)
-    r2 = -(C_t * vt + Mth + L * FN)
+    r2 = -((C_th + csh) * vt + Mth + L * FN)
     det = m * I - mLcg * mLcg
-    out[0] = (I * r1 - mLcg * r2) / det
-    out[1] = (m * r2 - mLcg * r1) / det
+    return (I * r1 - mLcg * r2) / det, (m * r2 - mLcg * r1) / det
 
 
 #: Rows of the per-element step-map table (see :func:`_maps_into`).
@@ -96,8 +88,10 @@ N_MAP = 23
 #: Elements per block of the block-major driver, and the row stride of the work array.
 #: A compile-time stride lets LLVM prove the rows disjoint and vectorise over elements.
 BK = 64
-#: Work-array rows before the maps: state (7), window statistics (5), alive, fail step.
-_MAP0 = 14
+#: Work-array rows before the maps: state (7), window statistics (5), alive, fail step,
+#: coefficients (11), V, C_Sh.
+_COEF0 = 14
+_MAP0 = _COEF0 + N_COEF + 2
 _WK_LEN = (_MAP0 + N_MAP) * BK
 
 
@@ -108,9 +102,9 @@ def _put_column(wk, j, i, r1, r2, S11, S12, S21, S22, inv0):  # type: ignore[no-
     wk[(_MAP0 + 7 + i) * BK + j] = (S11 * r2 - S21 * r1) * inv0
 
 
-@nb.njit(**_JIT)
-def _maps_into(coef, b, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
-    """Write the linear step maps of element ``b`` (speed V, damper csh) into slot j of wk.
+@nb.njit(inline="always", **_JIT)
+def _maps_into(c, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
+    """Write the linear step maps for coefficients c (speed V, damper csh) into slot j of wk.
 
     Map row r of slot j is ``wk[(_MAP0 + r) * BK + j]``: rows 0-13 the in-gap map P0
     (a1 = P0 s, s = (y, theta, y', theta', Delta, y'', theta'')), rows 14-19 the
@@ -127,17 +121,9 @@ def _maps_into(coef, b, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
     and ``g = k theta''0 + K_theta (thh - reg theta_fp)``, where a0 = P0 s is the in-gap
     solution.  Check: (S0 + k e2 e2^T)(a0 - uK g) = R s + k theta''0 e2 - g e2.
     """
-    m = coef[b, 0]
-    I = coef[b, 1]  # noqa: E741
-    L = coef[b, 2]
-    mLcg = m * coef[b, 3]
-    K_S = coef[b, 4]
-    C_S = coef[b, 5]
-    K_th = coef[b, 6]
-    C_t = coef[b, 7] + csh
-    K_D = coef[b, 8]
-    C_D = coef[b, 9]
-    fp = coef[b, 10]
+    m, I, L, L_cg, K_S, C_S, K_th, C_th, K_D, C_D, fp = c  # noqa: E741
+    mLcg = m * L_cg
+    C_t = C_th + csh
     bb = 0.25 * h * h
     gg = 0.5 * h
     hV2 = 0.5 * h * V
@@ -265,7 +251,7 @@ def _integrate_element(
     gg = 0.5 * h  # Newmark gamma h
     n_win = V.shape[1]
     n_rec = rec.shape[1]
-    acc = np.empty(2)
+    c = _coefs(coef, b)
     wk = np.zeros(_WK_LEN)
     y = x[b, 0]
     th = x[b, 1]
@@ -278,10 +264,8 @@ def _integrate_element(
     k = 0  # substeps completed in this call
     for w in range(n_win):
         # Accelerations re-derived from equilibrium with this window's V and C_Sh.
-        _equilibrium(coef, b, V[b, w], csh[b, w], y, th, vy, vt, D, acc)
-        ay = acc[0]
-        at = acc[1]
-        _maps_into(coef, b, V[b, w], csh[b, w], h, wk, 0)
+        ay, at = _equilibrium(c, V[b, w], csh[b, w], y, th, vy, vt, D)
+        _maps_into(c, V[b, w], csh[b, w], h, wk, 0)
         s_y = 0.0
         s_t = 0.0
         s_D = 0.0
@@ -342,28 +326,40 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
     vectorises it over elements: throughput-bound instead of latency-bound.  It records
     no samples.  A failing element is frozen at its last good state by selection.
     Work rows: 0-6 state (y, theta, y', theta', Delta, y'', theta''), 7-11 window
-    statistics, 12 alive (1/0), 13 failing substep, then the maps.
+    statistics, 12 alive (1/0), 13 failing substep, 14-24 coefficients, 25 V, 26 C_Sh,
+    then the maps.
     """
     n = hi - lo
     bb = 0.25 * h * h
     gg = 0.5 * h
     wk = np.zeros(_WK_LEN)
-    acc = np.empty(2)
-    for j in range(n):
-        for c in range(5):
-            wk[c * BK + j] = x[lo + j, c]
-        wk[12 * BK + j] = 1.0
     for j in range(BK):
+        # dead slots (j >= n) repeat element lo: finite, never written out
+        b = lo + j if j < n else lo
+        for c in range(5):
+            wk[c * BK + j] = x[b, c]
+        for c in range(N_COEF):
+            wk[(_COEF0 + c) * BK + j] = coef[b, c]
+        wk[12 * BK + j] = 1.0 if j < n else 0.0
         wk[13 * BK + j] = -1.0
     n_win = V.shape[1]
     for w in range(n_win):
-        for j in range(n):
-            b = lo + j
-            _equilibrium(coef, b, V[b, w], csh[b, w], wk[j], wk[BK + j], wk[2 * BK + j], wk[3 * BK + j],
-                         wk[4 * BK + j], acc)
-            wk[5 * BK + j] = acc[0]
-            wk[6 * BK + j] = acc[1]
-            _maps_into(coef, b, V[b, w], csh[b, w], h, wk, j)
+        for j in range(BK):
+            b = lo + j if j < n else lo
+            wk[(_COEF0 + N_COEF) * BK + j] = V[b, w]
+            wk[(_COEF0 + N_COEF + 1) * BK + j] = csh[b, w]
+        # per-window set-up of all slots: equilibrium accelerations and step maps
+        # (branch-free, constant trip count: vectorised over the slots)
+        for j in range(BK):
+            o = _COEF0 * BK + j
+            cj = (wk[o], wk[o + BK], wk[o + 2 * BK], wk[o + 3 * BK], wk[o + 4 * BK], wk[o + 5 * BK],
+                  wk[o + 6 * BK], wk[o + 7 * BK], wk[o + 8 * BK], wk[o + 9 * BK], wk[o + 10 * BK])
+            Vj = wk[o + 11 * BK]
+            cs = wk[o + 12 * BK]
+            ay, at = _equilibrium(cj, Vj, cs, wk[j], wk[BK + j], wk[2 * BK + j], wk[3 * BK + j], wk[4 * BK + j])
+            wk[5 * BK + j] = ay
+            wk[6 * BK + j] = at
+            _maps_into(cj, Vj, cs, h, wk, j)
         for j in range(7 * BK, 12 * BK):
             wk[j] = 0.0
         for k in range(n_sub):
@@ -441,11 +437,9 @@ def _run_parallel(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, a
 
 @nb.njit(**_JIT)
 def _equilibrium_batch(x, coef, V, csh, out):  # type: ignore[no-untyped-def]
-    acc = np.empty(2)
     for b in range(x.shape[0]):
-        _equilibrium(coef, b, V[b], csh[b], x[b, 0], x[b, 1], x[b, 2], x[b, 3], x[b, 4], acc)
-        out[b, 0] = acc[0]
-        out[b, 1] = acc[1]
+        out[b, 0], out[b, 1] = _equilibrium(_coefs(coef, b), V[b], csh[b], x[b, 0], x[b, 1], x[b, 2], x[b, 3],
+                                            x[b, 4])
 
 
 #: Batch size from which the multi-threaded drivers are used.
