@@ -44,7 +44,8 @@ ZOO_KEYS = {
     "replay_buffer_class", "replay_buffer_kwargs",
 }
 #: zoo keys this trainer does not implement (they would be silently ignored otherwise).
-UNSUPPORTED_ZOO_KEYS = {"frame_stack", "env_wrapper", "vec_env_wrapper", "callback", "monitor_kwargs"}
+UNSUPPORTED_ZOO_KEYS = {"frame_stack", "env_wrapper", "vec_env_wrapper", "callback", "monitor_kwargs",
+                        "replay_buffer_class"}
 #: constructor arguments the trainer sets itself.
 RESERVED_ALGO_KEYS = {"env", "seed", "tensorboard_log", "verbose", "device", "_init_setup_model", "self"}
 
@@ -87,6 +88,14 @@ class TrainSettings:
         Seed of the model, the training envs (env i gets seed + i) and the evaluation.
     vec_env : str
         ``batched`` (native numba batch behind SB3's VecEnv API) or ``dummy`` (DummyVecEnv).
+    max_episode_steps : int
+        Training (and validation) episode length [control steps of 2 ms]; the evaluation
+        grid uses 2500 (5 s).
+    init_action : float or None
+        Initial mean action of the policy in [-1, 1] (the output bias; the weights of the
+        last layer are scaled down so the initial policy is nearly constant): 1.0 starts
+        from the passive C_max damper, which suppresses everywhere, and lets the effort
+        term pull the damping down.  None: the algorithm's own initialisation (mean 0).
     checkpoint_freq : int
         Save a resumable checkpoint every this many env-steps.
     max_wall_time_s : float
@@ -101,6 +110,8 @@ class TrainSettings:
     algo: str = "ppo"
     seed: int = 0
     vec_env: str = "batched"
+    max_episode_steps: int = 1000
+    init_action: float | None = None
     checkpoint_freq: int = 50_000
     max_wall_time_s: float = 0.0
     runs_dir: str = "runs"
@@ -165,9 +176,15 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
     kwargs: dict[str, Any] = {}
     for name, value in data.items():
         f = fields[name]
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc,operator]
         key = f"{prefix}.{name}"
-        if dataclasses.is_dataclass(default):
+        if name == "init_action":
+            if value is not None:
+                value = float(_num(value, key, src))
+                if not -1.0 <= value <= 1.0:
+                    raise ConfigError(f"{src}: {key} = {value!r} must be in [-1, 1] (or null)")
+            kwargs[name] = value
+        elif dataclasses.is_dataclass(default):
             kwargs[name] = _strict_dataclass(type(default), value, src, key)
         elif isinstance(default, bool):
             if not isinstance(value, bool):
@@ -246,12 +263,18 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
         pk = _literal(hp["policy_kwargs"], f"{sec}.policy_kwargs", source)
         if not isinstance(pk, dict):
             raise ConfigError(f"{source}: {sec}.policy_kwargs must be a dict")
+    if "noise_type" in hp and hp["noise_type"] not in ("normal", "ornstein-uhlenbeck"):
+        raise ConfigError(f"{source}: {sec}.noise_type = {hp['noise_type']!r}; allowed: 'normal', 'ornstein-uhlenbeck'")
+    if "noise_std" in hp:
+        hp["noise_std"] = float(_num(hp["noise_std"], f"{sec}.noise_std", source, low=0))
+    if ("noise_type" in hp or "noise_std" in hp) and settings.algo == "ppo":
+        raise ConfigError(f"{source}: {sec}.noise_type / noise_std are for off-policy algorithms (sac, td3)")
     env_kwargs = hp.get("env_kwargs", {}) or {}
     if not isinstance(env_kwargs, dict):
         raise ConfigError(f"{source}: {sec}.env_kwargs must be a mapping")
     _check_env_kwargs(env_kwargs, source, sec)
     algo_cls = _algo_class(settings.algo)
-    allowed_algo = set(inspect.signature(algo_cls.__init__).parameters) - RESERVED_ALGO_KEYS
+    allowed_algo = set(inspect.signature(algo_cls.__init__).parameters) - RESERVED_ALGO_KEYS  # type: ignore[misc]
     for k in hp:
         if k in ZOO_KEYS:
             continue
@@ -264,9 +287,9 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
         if isinstance(hp[k], str) and not _is_schedule(hp[k]) and k not in ("policy",):
             try:
                 float(hp[k])
-                _num(hp[k], f"{sec}.{k}", source)
             except ValueError:
-                pass
+                continue
+            _num(hp[k], f"{sec}.{k}", source)  # a number written as a string: ConfigError with the hint
     if settings.algo == "ppo" and "batch_size" in hp and "n_steps" in hp:
         total = int(hp["n_steps"]) * hp["n_envs"]
         if total % int(hp["batch_size"]) != 0:
@@ -336,6 +359,21 @@ class _LinearSchedule:
 
 def _linear_schedule(initial: float) -> _LinearSchedule:
     return _LinearSchedule(initial)
+
+
+def action_noise(cfg: TrainConfig, n_actions: int = 1) -> Any:
+    """The rl-zoo3 ``noise_type`` / ``noise_std`` keys as an SB3 action-noise object (or None)."""
+    kind = cfg.hyperparams.get("noise_type")
+    if kind is None:
+        return None
+    import numpy as np
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    std = float(cfg.hyperparams.get("noise_std", 0.1))
+    mean, sigma = np.zeros(n_actions), std * np.ones(n_actions)
+    if kind == "normal":
+        return NormalActionNoise(mean, sigma)
+    return OrnsteinUhlenbeckActionNoise(mean, sigma)
 
 
 def normalize_kwargs(cfg: TrainConfig) -> dict[str, Any] | None:

@@ -79,12 +79,14 @@ def build_train_env(cfg: TrainConfig, seed: int):  # type: ignore[no-untyped-def
     if cfg.settings.vec_env == "batched":
         from shimmy_env.envs.sb3_vec import NLGShimmySB3VecEnv
 
-        venv = NLGShimmySB3VecEnv(num_envs=n_envs, seed=seed, **env_kwargs)
+        venv: Any = NLGShimmySB3VecEnv(num_envs=n_envs, max_episode_steps=cfg.settings.max_episode_steps, seed=seed,
+                                  **env_kwargs)
         venv = VecMonitor(venv)
     else:
         import shimmy_env  # noqa: F401  (registers the env)
 
-        venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
+        venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed,
+                            env_kwargs={**env_kwargs, "max_episode_steps": cfg.settings.max_episode_steps})
     norm = cfgmod.normalize_kwargs(cfg)
     if norm is not None:
         venv = VecNormalize(venv, **norm)
@@ -104,10 +106,11 @@ def build_eval_env(cfg: TrainConfig, seed: int):  # type: ignore[no-untyped-def]
     batched = cfg.settings.vec_env == "batched"
 
     def make() -> gym.Env:  # type: ignore[type-arg]
-        env = FixedPointsCycle(gym.make(ENV_ID, **env_kwargs), points)
+        env = FixedPointsCycle(gym.make(ENV_ID, max_episode_steps=cfg.settings.max_episode_steps, **env_kwargs),
+                               points)
         return env if batched else Monitor(env)
 
-    venv = DummyVecEnv([make])
+    venv: Any = DummyVecEnv([make])
     venv.seed(seed + 10_000)
     if batched:
         # same wrapper stack as the training env, so VecNormalize statistics can be synced
@@ -183,6 +186,27 @@ def _plot_learning_curve(run_dir: Path) -> Path | None:
 
 
 # ----------------------------------------------------------------------------- training
+def _init_action(model: Any, a0: float) -> None:
+    """Make the initial policy's mean action ~``a0`` (output bias; last-layer weights x 0.01)."""
+    import torch
+
+    a0 = float(np.clip(a0, -1.0, 1.0))
+    with torch.no_grad():
+        if hasattr(model.policy, "action_net"):  # PPO / A2C: Gaussian mean, clipped to the box
+            layers = [model.policy.action_net]
+            bias = a0
+        else:  # SAC / TD3: tanh-squashed output
+            bias = float(np.arctanh(np.clip(a0, -0.95, 0.95)))
+            mu = model.actor.mu
+            layers = [m for m in (mu if isinstance(mu, torch.nn.Sequential) else [mu])
+                      if isinstance(m, torch.nn.Linear)][-1:]
+        for lin in layers:
+            lin.weight.mul_(0.01)
+            lin.bias.fill_(bias)
+        if hasattr(model, "actor_target"):
+            model.actor_target.load_state_dict(model.actor.state_dict())
+
+
 def main(
     config: str | Path | TrainConfig | dict[str, Any] | None = None,
     *,
@@ -251,11 +275,14 @@ def main(
         with (run_path / "config.yaml").open("w") as f:
             yaml.safe_dump(cfg.to_dict(), f, sort_keys=False)
 
-    AlgoCls = cfgmod._algo_class(algo)
+    AlgoCls: Any = cfgmod._algo_class(algo)
     venv = build_train_env(cfg, settings.seed)
     eval_env, n_eval = build_eval_env(cfg, settings.seed)
     kwargs = cfgmod.algo_kwargs(cfg)
     policy = kwargs.pop("policy", "MlpPolicy")
+    noise = cfgmod.action_noise(cfg, int(np.prod(venv.action_space.shape)))
+    if noise is not None:
+        kwargs["action_noise"] = noise
     if ckpt is not None:
         path, start_steps = ckpt
         vn = path.with_name(f"ckpt_vecnormalize_{start_steps}_steps.pkl")
@@ -269,6 +296,9 @@ def main(
     else:
         model = AlgoCls(policy, venv, seed=settings.seed, device="cpu", verbose=0,
                         tensorboard_log=str(run_path / "tb"), **kwargs)
+
+        if settings.init_action is not None:
+            _init_action(model, settings.init_action)
 
     n_envs = int(hp["n_envs"])
     off_policy = algo in ("sac", "td3")

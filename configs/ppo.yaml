@@ -1,15 +1,29 @@
-# PPO on NLGShimmy-v0: the default config (make demo, pretrained/).
+# PPO on NLGShimmy-v0: the default config (pretrained/ppo_default, make demo).
 # rl-zoo3 layout: python -m rl_zoo3.train --algo ppo --env NLGShimmy-v0 --gym-packages shimmy_env --conf-file configs/ppo.yaml
 # Numbers in YAML: write 1.0e+6, not 1e6 (PyYAML reads 1e6 as a string).
+#
+# Tuning notes (default evaluation grid, 900 episodes; see pretrained/README.md):
+# * reward: the oscillation term must dominate wherever the wheel is outside the band,
+#   the effort term decides only inside it.  oscillation 10 with cap 20 (rho = 20 theta_fp
+#   saturates) keeps a gradient on large limit cycles (the paper IC x 5 starts at rho ~ 20-30;
+#   with the env's cap 3 the reward is flat there and PPO never learned to leave them);
+#   deadband 0.05 (< the 0.25 suppression criterion) because the policy does not observe
+#   theta_fp and must keep small free plays well inside the band.
+# * shimmy_env.init_action: 1.0 starts PPO from the passive C_max damper (suppresses
+#   everywhere) so the effort term pulls damping down from a safe policy (v5 -> v7 in the
+#   notes: 89.6 % -> 94.6 % suppression at 6e6 steps).
+# * 32 batched envs x 256 steps, gamma 0.99 (0.995 was no better), 2 s training episodes.
+# * 6e6 steps (~4 min here): 18e6 steps with a linearly decaying learning rate was not better
+#   (93.4 % vs 97.7 % suppression on the grid at effort 0.263 vs 0.280).
 NLGShimmy-v0:
-  n_timesteps: 1.0e+6
+  n_timesteps: 6.0e+6
   policy: MlpPolicy
   n_envs: 32
   normalize: "{'norm_obs': True, 'norm_reward': False}"
-  n_steps: 128
-  batch_size: 1024
+  n_steps: 256
+  batch_size: 2048
   n_epochs: 10
-  gamma: 0.98
+  gamma: 0.99
   gae_lambda: 0.95
   learning_rate: 3.0e-4
   clip_range: 0.2
@@ -17,17 +31,21 @@ NLGShimmy-v0:
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
   env_kwargs:
     reward:
-      oscillation: 1.0
+      oscillation: 10.0
       acceleration: 0.0
       effort: 0.3
+      deadband: 0.05
+      cap: 20.0
 shimmy_env:
   algo: ppo
   seed: 0
   vec_env: batched
-  checkpoint_freq: 100000
-  max_wall_time_s: 900.0
+  max_episode_steps: 1000
+  init_action: 1.0
+  checkpoint_freq: 1000000
+  max_wall_time_s: 880.0
   eval:
-    freq: 100000
-    speeds_kmh: [60.0, 150.0, 250.0]
-    free_plays_rad: [5.0e-4, 3.0e-3]
+    freq: 1000000
+    speeds_kmh: [10.0, 150.0, 300.0]
+    free_plays_rad: [5.0e-4, 1.0e-2]
     ic_scales: [1.0, -5.0]

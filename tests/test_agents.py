@@ -1,0 +1,179 @@
+"""Training infrastructure: smoke training per algorithm config, resume, config validation,
+rl-zoo3 compatibility, the shipped policy."""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from agents import config as cfgmod  # noqa: E402
+from agents.config import ConfigError  # noqa: E402
+from agents.train import latest_checkpoint, main  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIGS = ROOT / "configs"
+PRETRAINED = ROOT / "pretrained" / "ppo_default" / "model.zip"
+
+
+def _raw(name: str) -> dict:
+    return yaml.safe_load((CONFIGS / f"{name}.yaml").read_text())
+
+
+def _tiny(name: str, n_timesteps: int = 256, checkpoint_freq: int = 128) -> dict:
+    """A config file's content shrunk to a few hundred steps (same keys, same env kwargs)."""
+    raw = copy.deepcopy(_raw(name))
+    hp = raw["NLGShimmy-v0"]
+    hp["n_timesteps"] = n_timesteps
+    hp["n_envs"] = 2
+    if name.startswith("ppo"):
+        hp["n_steps"] = 64
+        hp["batch_size"] = 64
+        hp["n_epochs"] = 1
+    else:
+        hp["learning_starts"] = 50
+        hp["buffer_size"] = 2000
+        hp["batch_size"] = 32
+    s = raw["shimmy_env"]
+    s.update(checkpoint_freq=checkpoint_freq, progress_bar=False, max_episode_steps=100, max_wall_time_s=0.0)
+    s["eval"] = {"freq": 128, "speeds_kmh": [150.0], "free_plays_rad": [1.0e-3], "ic_scales": [1.0]}
+    return raw
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_config_files_validate(algo: str) -> None:
+    cfg = cfgmod.load(CONFIGS / f"{algo}.yaml")
+    assert cfg.settings.algo == algo
+    assert cfg.hyperparams["n_timesteps"] >= 100_000
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_smoke_training(algo: str, tmp_path: Path) -> None:
+    run = main(_tiny(algo), run_dir=tmp_path / "run")
+    for f in ("model.zip", "config.yaml", "meta.json", "vecnormalize.pkl"):
+        assert (run / f).is_file(), f
+    meta = json.loads((run / "meta.json").read_text())
+    assert meta["algo"] == algo and meta["num_timesteps"] >= 256
+    assert meta["git_sha"] and meta["versions"]["stable-baselines3"] != "not installed"
+    assert meta["torch_threads"] == 1
+    assert latest_checkpoint(run) is not None
+    assert (run / "tb").is_dir() and (run / "eval" / "evaluations.npz").is_file()
+    # the resolved config is itself a valid config
+    assert cfgmod.load(run / "config.yaml").settings.algo == algo
+
+
+def test_resume_from_checkpoint(tmp_path: Path) -> None:
+    run = main(_tiny("ppo", n_timesteps=256), run_dir=tmp_path / "run")
+    ckpt = latest_checkpoint(run)
+    assert ckpt is not None and ckpt[1] == 256
+    run2 = main(resume=run, n_timesteps=512, progress_bar=False)
+    assert run2 == run
+    meta = json.loads((run / "meta.json").read_text())
+    assert len(meta["sessions"]) == 2
+    assert meta["sessions"][1]["started_from_steps"] == 256
+    assert meta["num_timesteps"] == 512
+    assert latest_checkpoint(run)[1] == 512  # type: ignore[index]
+
+
+def test_config_unknown_key_named() -> None:
+    raw = _raw("ppo")
+    raw["NLGShimmy-v0"]["learning_rat"] = 1e-3
+    with pytest.raises(ConfigError, match="learning_rat"):
+        cfgmod.validate(raw)
+    raw = _raw("ppo")
+    raw["shimmy_env"]["eval"]["sped"] = [1.0]
+    with pytest.raises(ConfigError, match=r"shimmy_env\.eval\.sped"):
+        cfgmod.validate(raw)
+    raw = _raw("ppo")
+    raw["NLGShimmy-v0"]["env_kwargs"]["speed_rang_kmh"] = [10.0, 20.0]
+    with pytest.raises(ConfigError, match="speed_rang_kmh"):
+        cfgmod.validate(raw)
+    raw = _raw("ppo")
+    raw["extra"] = {}
+    with pytest.raises(ConfigError, match="extra"):
+        cfgmod.validate(raw)
+
+
+def test_config_string_number_rejected_with_hint() -> None:
+    raw = _raw("ppo")
+    raw["NLGShimmy-v0"]["n_timesteps"] = "1e5"
+    with pytest.raises(ConfigError, match=r"1\.0e\+5"):
+        cfgmod.validate(raw)
+    raw = _raw("ppo")
+    raw["NLGShimmy-v0"]["learning_rate"] = "3e-4"
+    with pytest.raises(ConfigError, match="string"):
+        cfgmod.validate(raw)
+
+
+def test_config_bad_algo_and_missing_file(tmp_path: Path) -> None:
+    raw = _raw("ppo")
+    raw["shimmy_env"]["algo"] = "dqn"
+    with pytest.raises(ConfigError, match="dqn"):
+        cfgmod.validate(raw)
+    with pytest.raises(ConfigError, match="does not exist"):
+        cfgmod.load(tmp_path / "nope.yaml")
+    raw = _raw("ppo")
+    raw["NLGShimmy-v0"]["batch_size"] = 1000  # does not divide n_steps * n_envs
+    with pytest.raises(ConfigError, match="batch_size"):
+        cfgmod.validate(raw)
+
+
+def test_cli_reports_config_error(tmp_path: Path) -> None:
+    from agents.train import cli
+
+    bad = tmp_path / "bad.yaml"
+    raw = _raw("ppo")
+    raw["shimmy_env"]["speling"] = 1
+    bad.write_text(yaml.safe_dump(raw))
+    assert cli(["--config", str(bad)]) == 2
+
+
+def test_evaluate_wrapper_argv(tmp_path: Path) -> None:
+    from agents.evaluate import BASELINES, build_argv
+
+    (tmp_path / "model.zip").write_bytes(b"")
+    argv = build_argv([tmp_path], ["--json"], out="x")
+    assert argv[:2] == ["evaluate", "--controllers"]
+    assert argv[2:2 + len(BASELINES)] == list(BASELINES)
+    assert argv[2 + len(BASELINES)] == str(tmp_path / "model.zip")
+    assert argv[-3:] == ["--out", "x", "--json"]
+    with pytest.raises(FileNotFoundError):
+        build_argv([tmp_path / "missing"])
+
+
+@pytest.mark.parametrize("algo", ["ppo", "td3"])
+def test_rl_zoo3_accepts_config(algo: str, tmp_path: Path) -> None:
+    pytest.importorskip("rl_zoo3")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", "NLGShimmy-v0", "--gym-packages",
+         "shimmy_env", "--conf-file", str(CONFIGS / f"{algo}.yaml"), "-n", "2000", "--log-folder", str(tmp_path),
+         "--eval-freq", "-1", "--n-eval-envs", "1", "--seed", "0"],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert list(tmp_path.rglob("NLGShimmy-v0.zip")), proc.stdout[-2000:]
+
+
+@pytest.mark.skipif(not PRETRAINED.is_file(), reason="no shipped policy")
+def test_shipped_policy_suppresses_where_passive_50_does_not() -> None:
+    from shimmy_env.evaluation import EvalGrid, evaluate
+
+    # pretrained/eval: passive 50 fails at every one of these points, the policy suppresses them
+    # (its failures are the +-5 x paper IC at theta_fp <= 1e-3 and V >= 230 km/h; see pretrained/README.md)
+    grid = EvalGrid(speeds_kmh=(100.0, 200.0), free_plays_rad=(5e-4, 1e-2), ic_scales=(1.0, -5.0),
+                    passive_sweep=(50.0,), t_end_s=5.0)
+    name = str(PRETRAINED)
+    res = evaluate(["passive:50", name], grid, traces=False)
+    p50 = res.episodes.select("passive:50")
+    pol = res.episodes.select(name)
+    assert not p50["suppressed"].astype(bool).any()
+    assert pol["suppressed"].astype(bool).all()
+    assert res.summaries[name].mean_effort < 0.451  # below the clipped-optimal baseline's grid mean
