@@ -22,3 +22,14 @@ def test_readme_shows_the_two_commands_and_ci_calls_the_test_one() -> None:
     assert "make demo" in text and "make test" in text
     ci = (README.parent / ".ci" / "run").read_text()
     assert re.search(r"^make test\b", ci, re.M)
+
+
+def test_results_table_comes_from_the_shipped_report() -> None:
+    import json
+
+    from agents.readme_results import DEFAULT, results_table
+
+    text = README.read_text()
+    m = re.search(r"<!-- results-table -->\n(.*?)\n<!-- /results-table -->", text, re.S)
+    assert m, "README lacks the results-table block"
+    assert m.group(1).strip() == results_table(json.loads(DEFAULT.read_text())).strip()
