@@ -314,6 +314,31 @@ def main(
         def _on_step(self) -> bool:
             return not (self.limit_s > 0 and time.perf_counter() - self.t0 > self.limit_s)
 
+    class ProgressLines(BaseCallback):
+        """Plain progress lines on stderr when there is no terminal for SB3's progress bar
+        (a logged ``make demo``, CI): about every 10 % of the run."""
+
+        def __init__(self, total: int) -> None:
+            super().__init__()
+            self.total = total
+            self.every = max(1, total // 10)
+            self.next = 0
+            self.t0 = time.perf_counter()
+
+        def _on_step(self) -> bool:
+            done = self.model.num_timesteps - start_steps
+            if done >= self.next:
+                el = time.perf_counter() - self.t0
+                rate = done / el if el > 0 else 0.0
+                print(f"[train] {self.model.num_timesteps:,} / {start_steps + self.total:,} env-steps, "
+                      f"{el:.0f} s, {rate:,.0f} env-steps/s", file=sys.stderr, flush=True)
+                self.next += self.every
+            return True
+
+    total = int(hp["n_timesteps"])
+    remaining = max(0, total - start_steps)
+    show_bar = settings.progress_bar and sys.stderr.isatty()
+    extra = [] if show_bar or not settings.progress_bar else [ProgressLines(remaining)]
     callbacks = CallbackList([
         CheckpointCallback(save_freq=max(1, settings.checkpoint_freq // n_envs),
                            save_path=str(run_path / "checkpoints"), name_prefix="ckpt",
@@ -322,15 +347,14 @@ def main(
                      log_path=str(run_path / "eval"), best_model_save_path=str(run_path / "best"),
                      deterministic=True, verbose=0),
         WallTime(settings.max_wall_time_s),
+        *extra,
     ])
-    total = int(hp["n_timesteps"])
-    remaining = max(0, total - start_steps)
     t0 = time.perf_counter()
     steps0 = model.num_timesteps
     status = "completed"
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=callbacks, progress_bar=settings.progress_bar,
+            model.learn(total_timesteps=remaining, callback=callbacks, progress_bar=show_bar,
                         reset_num_timesteps=ckpt is None, tb_log_name="run")
     except KeyboardInterrupt:
         status = "interrupted"
