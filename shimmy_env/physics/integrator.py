@@ -243,16 +243,19 @@ def _ok(y, th, vy, vt, D, theta_limit, y_limit):  # type: ignore[no-untyped-def]
 @nb.njit(**_JIT)
 def _integrate_element(
     b, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
-    theta_limit, y_limit,
+    theta_limit, y_limit, wk,
 ):  # type: ignore[no-untyped-def]
-    """Element-major driver: all windows of element b (latency-bound, records samples)."""
+    """Element-major driver: all windows of element b (latency-bound, records samples).
+
+    ``wk`` is a work array of ``_WK_LEN`` floats (only slot 0 of the map rows is used; it
+    is written before it is read), passed in so a caller stepping often allocates nothing.
+    """
     L = coef[b, 2]
     bb = 0.25 * h * h  # Newmark beta h^2
     gg = 0.5 * h  # Newmark gamma h
     n_win = V.shape[1]
     n_rec = rec.shape[1]
     c = _coefs(coef, b)
-    wk = np.zeros(_WK_LEN)
     y = x[b, 0]
     th = x[b, 1]
     vy = x[b, 2]
@@ -421,18 +424,19 @@ def _run_blocks(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limi
 
 @nb.njit(**_JIT)
 def _run_serial(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
-                theta_limit, y_limit):  # type: ignore[no-untyped-def]
+                theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
     for b in range(x.shape[0]):
         _integrate_element(b, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats,
-                           acc_out, fail_step, theta_limit, y_limit)
+                           acc_out, fail_step, theta_limit, y_limit, wk)
 
 
 @nb.njit(parallel=True, **_JIT)
 def _run_parallel(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
-                  theta_limit, y_limit):  # type: ignore[no-untyped-def]
+                  theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
     for b in nb.prange(x.shape[0]):
+        wk_b = np.empty_like(wk)  # one per element: the iterations run on different threads
         _integrate_element(b, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats,
-                           acc_out, fail_step, theta_limit, y_limit)
+                           acc_out, fail_step, theta_limit, y_limit, wk_b)
 
 
 @nb.njit(**_JIT)
@@ -516,7 +520,7 @@ def run_windows(
     else:
         run = _run_parallel if threaded else _run_serial
         run(x, coef, V, c_sh, float(h), int(n_sub), int(rec_start), int(rec_every), rec, stats, acc_out,
-            fail_step, float(theta_limit), float(y_limit))
+            fail_step, float(theta_limit), float(y_limit), np.empty(_WK_LEN))
     return stats, acc_out, fail_step
 
 
@@ -573,7 +577,9 @@ def bind_windows(
         fn = entry_point(_run_blocks, args)
     else:
         drv = _run_parallel if B >= PARALLEL_MIN_BATCH else _run_serial
-        args = (x, coef, V, c_sh, h, n_sub, 1, 1, _EMPTY_REC, stats, acc_out, fail_step, tl, yl)
+        # the work array is allocated once here and reused by every call
+        args = (x, coef, V, c_sh, h, n_sub, 1, 1, _EMPTY_REC, stats, acc_out, fail_step, tl, yl,
+                np.empty(_WK_LEN))
         fn = entry_point(drv, args)
 
     def step() -> None:
