@@ -555,6 +555,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as e:  # invalid physics input (parameter out of range, ...)
         print(_one_line(f"{PROG} {args.command}: error: {e}"), file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (``shimmy-env ... | head``): not an error
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as e:
         print(_one_line(f"{PROG} {args.command}: error: {e}"), file=sys.stderr)
         return 1
