@@ -54,6 +54,19 @@ def _time_vector(env: gym.vector.VectorEnv, action: Any, n: int) -> float:
     return (time.perf_counter() - t0) / n
 
 
+def _alternate(timer: Any, cp: Any, nlg: Any, a_cp: Any, a_nlg: Any, n: int, rounds: int) -> dict[str, float]:
+    """Time CartPole and NLGShimmy in alternating rounds; median times [us] and ratios."""
+    ratios, t_cp, t_nlg = [], [], []
+    for _ in range(rounds):
+        tc = timer(cp, a_cp, n)
+        tn = timer(nlg, a_nlg, n)
+        t_cp.append(tc)
+        t_nlg.append(tn)
+        ratios.append(tc / tn)
+    return {"cartpole_us": 1e6 * statistics.median(t_cp), "nlg_us": 1e6 * statistics.median(t_nlg),
+            "ratio": statistics.median(ratios), "best_ratio": max(ratios)}
+
+
 def bench_single(rounds: int, n: int) -> dict[str, float]:
     cp = gym.make("CartPole-v1")
     nlg = gym.make("NLGShimmy-v0")
@@ -63,15 +76,7 @@ def bench_single(rounds: int, n: int) -> dict[str, float]:
     a_nlg = np.zeros(1, dtype=np.float32)
     _time_single(cp, a_cp, n // 10)  # warm-up (compiles / loads the numba kernels)
     _time_single(nlg, a_nlg, n // 10)
-    ratios, t_cp, t_nlg = [], [], []
-    for _ in range(rounds):
-        tc = _time_single(cp, a_cp, n)
-        tn = _time_single(nlg, a_nlg, n)
-        t_cp.append(tc)
-        t_nlg.append(tn)
-        ratios.append(tc / tn)
-    return {"cartpole_us": 1e6 * statistics.median(t_cp), "nlg_us": 1e6 * statistics.median(t_nlg),
-            "ratio": statistics.median(ratios), "best_ratio": max(ratios)}
+    return _alternate(_time_single, cp, nlg, a_cp, a_nlg, n, rounds)
 
 
 def bench_vector(rounds: int, n: int, num_envs: int) -> dict[str, float]:
@@ -83,15 +88,7 @@ def bench_vector(rounds: int, n: int, num_envs: int) -> dict[str, float]:
     a_nlg = np.zeros((num_envs, 1), dtype=np.float32)
     _time_vector(cp, a_cp, max(1, n // 10))
     _time_vector(nlg, a_nlg, max(1, n // 10))
-    ratios, t_cp, t_nlg = [], [], []
-    for _ in range(rounds):
-        tc = _time_vector(cp, a_cp, n)
-        tn = _time_vector(nlg, a_nlg, n)
-        t_cp.append(tc)
-        t_nlg.append(tn)
-        ratios.append(tc / tn)
-    return {"cartpole_us": 1e6 * statistics.median(t_cp), "nlg_us": 1e6 * statistics.median(t_nlg),
-            "ratio": statistics.median(ratios), "best_ratio": max(ratios), "num_envs": num_envs}
+    return {**_alternate(_time_vector, cp, nlg, a_cp, a_nlg, n, rounds), "num_envs": num_envs}
 
 
 def main(argv: list[str] | None = None) -> int:

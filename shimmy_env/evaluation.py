@@ -1460,7 +1460,7 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     ``from .evaluation import add_cli as _add_evaluate; _add_evaluate(sub)``; the parser's
     ``func`` default is :func:`run_cli`.
     """
-    from .cli import parse_float_list
+    from .cli import _real, parse_float_list
 
     def floats(what: str, unit: str, low: float) -> Any:
         def conv(text: str) -> list[float]:
@@ -1476,15 +1476,6 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
             raise argparse.ArgumentTypeError(f"invalid value {text!r}: must be an integer >= 1") from None
         if v < 1:
             raise argparse.ArgumentTypeError(f"invalid value {text!r}: must be an integer >= 1")
-        return v
-
-    def pos(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"invalid value {text!r}: must be a number > 0") from None
-        if not (math.isfinite(v) and v > 0):
-            raise argparse.ArgumentTypeError(f"invalid value {text!r}: must be a finite number > 0")
         return v
 
     p = subparsers.add_parser(
@@ -1503,11 +1494,12 @@ def add_cli(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--initial-conditions", type=posint, default=None, metavar="N",
                    help=f"use N of the {len(DEFAULT_IC_SCALES)} ICs (paper IC x "
                         f"{','.join(f'{x:g}' for x in DEFAULT_IC_SCALES)}), chosen from the seed (default all)")
-    p.add_argument("--t-end", type=pos, default=5.0, metavar="S", help="episode length [s] (default 5)")
+    p.add_argument("--t-end", type=_real("t-end", "s", 0.0, strict=True), default=5.0, metavar="S",
+                   help="episode length [s] (default 5)")
     p.add_argument("--seed", type=int, default=0, help="seed (IC choice, env seeds; default 0)")
     p.add_argument("--passive-sweep", type=floats("passive-sweep", "N m s/rad", 0.0), default=None, metavar="LIST",
                    help="passive reference dampers [N m s/rad] (default 21 values from c_min to c_max)")
-    p.add_argument("--control-period", type=pos, default=None, metavar="S",
+    p.add_argument("--control-period", type=_real("control-period", "s", 0.0, strict=True), default=None, metavar="S",
                    help="env control period [s] (default: the env's, 2e-3)")
     p.add_argument("--observation-mode", choices=("state", "sensor"), default=None,
                    help="env observation mode (default state; must match any SB3 model)")
