@@ -44,7 +44,7 @@ ZOO_KEYS = {
     "replay_buffer_class", "replay_buffer_kwargs",
 }
 #: zoo keys this trainer does not implement (they would be silently ignored otherwise).
-UNSUPPORTED_ZOO_KEYS = {"frame_stack", "env_wrapper", "vec_env_wrapper", "callback", "monitor_kwargs",
+UNSUPPORTED_ZOO_KEYS = {"env_wrapper", "vec_env_wrapper", "callback", "monitor_kwargs",
                         "replay_buffer_class"}
 #: constructor arguments the trainer sets itself.
 RESERVED_ALGO_KEYS = {"env", "seed", "tensorboard_log", "verbose", "device", "_init_setup_model", "self"}
@@ -248,6 +248,11 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
     hp["n_timesteps"] = _num(hp["n_timesteps"], f"{sec}.n_timesteps", source, integer=True, low=1)
     hp.setdefault("policy", "MlpPolicy")
     hp["n_envs"] = _num(hp.get("n_envs", 1), f"{sec}.n_envs", source, integer=True, low=1)
+    if "frame_stack" in hp:
+        # rl-zoo3's key: VecFrameStack(n) on top of VecNormalize (the last n observations)
+        hp["frame_stack"] = _num(hp["frame_stack"], f"{sec}.frame_stack", source, integer=True, low=1)
+        if hp["frame_stack"] > 64:
+            raise ConfigError(f"{source}: {sec}.frame_stack = {hp['frame_stack']} must be in [1, 64]")
     if "normalize" in hp:
         norm = _literal(hp["normalize"], f"{sec}.normalize", source)
         if not isinstance(norm, (bool, dict)):

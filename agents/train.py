@@ -69,10 +69,32 @@ def validation_points(cfg: TrainConfig) -> list[dict[str, Any]]:
     return pts
 
 
-def build_train_env(cfg: TrainConfig, seed: int):  # type: ignore[no-untyped-def]
-    """Training VecEnv: the native batched adapter or DummyVecEnv, plus VecNormalize if configured."""
+def frame_stack(cfg: TrainConfig) -> int:
+    """rl-zoo3's ``frame_stack`` (1: no stacking)."""
+    return int(cfg.hyperparams.get("frame_stack", 1) or 1)
+
+
+def _wrap_obs(venv: Any, cfg: TrainConfig, norm: dict[str, Any] | None, vecnormalize: Path | None = None,
+              **norm_overrides: Any) -> Any:
+    """VecNormalize (new, or loaded from ``vecnormalize``) then VecFrameStack, in rl-zoo3's order."""
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
+
+    if norm is not None:
+        if vecnormalize is not None:
+            venv = VecNormalize.load(str(vecnormalize), venv)
+        else:
+            venv = VecNormalize(venv, **{**norm, **norm_overrides})
+    n = frame_stack(cfg)
+    if n > 1:
+        venv = VecFrameStack(venv, n_stack=n)
+    return venv
+
+
+def build_train_env(cfg: TrainConfig, seed: int, vecnormalize: Path | None = None):  # type: ignore[no-untyped-def]
+    """Training VecEnv: the native batched adapter or DummyVecEnv, plus VecNormalize (loaded from
+    ``vecnormalize`` when resuming) and VecFrameStack if configured."""
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecMonitor
 
     env_kwargs = dict(cfg.hyperparams.get("env_kwargs") or {})
     n_envs = int(cfg.hyperparams["n_envs"])
@@ -87,16 +109,13 @@ def build_train_env(cfg: TrainConfig, seed: int):  # type: ignore[no-untyped-def
 
         venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed,
                             env_kwargs={**env_kwargs, "max_episode_steps": cfg.settings.max_episode_steps})
-    norm = cfgmod.normalize_kwargs(cfg)
-    if norm is not None:
-        venv = VecNormalize(venv, **norm)
-    return venv
+    return _wrap_obs(venv, cfg, cfgmod.normalize_kwargs(cfg), vecnormalize)
 
 
 def build_eval_env(cfg: TrainConfig, seed: int):  # type: ignore[no-untyped-def]
     """Single-env DummyVecEnv cycling through :func:`validation_points` (normalised if training is)."""
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     import shimmy_env  # noqa: F401
 
@@ -115,10 +134,7 @@ def build_eval_env(cfg: TrainConfig, seed: int):  # type: ignore[no-untyped-def]
     if batched:
         # same wrapper stack as the training env, so VecNormalize statistics can be synced
         venv = VecMonitor(venv)
-    norm = cfgmod.normalize_kwargs(cfg)
-    if norm is not None:
-        venv = VecNormalize(venv, training=False, norm_reward=False,
-                            **{k: v for k, v in norm.items() if k not in ("training", "norm_reward")})
+    venv = _wrap_obs(venv, cfg, cfgmod.normalize_kwargs(cfg), training=False, norm_reward=False)
     return venv, len(points)
 
 
@@ -236,7 +252,7 @@ def main(
         CheckpointCallback,
         EvalCallback,
     )
-    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env import unwrap_vec_normalize
 
     torch.set_num_threads(1)
     start_steps = 0
@@ -276,7 +292,11 @@ def main(
             yaml.safe_dump(cfg.to_dict(), f, sort_keys=False)
 
     AlgoCls: Any = cfgmod._algo_class(algo)
-    venv = build_train_env(cfg, settings.seed)
+    vn_path = None
+    if ckpt is not None:
+        vn_path = ckpt[0].with_name(f"ckpt_vecnormalize_{ckpt[1]}_steps.pkl")
+        vn_path = vn_path if vn_path.exists() else None
+    venv = build_train_env(cfg, settings.seed, vn_path)
     eval_env, n_eval = build_eval_env(cfg, settings.seed)
     kwargs = cfgmod.algo_kwargs(cfg)
     policy = kwargs.pop("policy", "MlpPolicy")
@@ -285,9 +305,6 @@ def main(
         kwargs["action_noise"] = noise
     if ckpt is not None:
         path, start_steps = ckpt
-        vn = path.with_name(f"ckpt_vecnormalize_{start_steps}_steps.pkl")
-        if isinstance(venv, VecNormalize) and vn.exists():
-            venv = VecNormalize.load(str(vn), venv.venv)
         model = AlgoCls.load(str(path), env=venv, device="cpu")
         rb = path.with_name(f"ckpt_replay_buffer_{start_steps}_steps.pkl")
         if rb.exists() and hasattr(model, "load_replay_buffer"):
@@ -362,8 +379,9 @@ def main(
     wall = time.perf_counter() - t0
     steps = model.num_timesteps - steps0
     model.save(str(run_path / "model.zip"))
-    if isinstance(venv, VecNormalize):
-        venv.save(str(run_path / "vecnormalize.pkl"))
+    vnorm = unwrap_vec_normalize(venv)
+    if vnorm is not None:
+        vnorm.save(str(run_path / "vecnormalize.pkl"))
     meta_path = run_path / "meta.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else {"sessions": []}
     meta.update({

@@ -627,7 +627,11 @@ class SB3Controller:
     """A saved Stable-Baselines3 model (``model.zip``), with ``vecnormalize.pkl`` if present.
 
     The observation is normalised with the saved VecNormalize statistics (no update) before
-    ``model.predict``.  Batches work as for any SB3 model.
+    ``model.predict``.  Batches work as for any SB3 model.  A model trained on stacked frames
+    (rl-zoo3's ``frame_stack``, SB3's ``VecFrameStack`` over VecNormalize) keeps its frame
+    buffer in the recurrent ``state`` that ``predict`` returns: pass it back on the next call,
+    with ``episode_start`` true where an episode begins (the buffer is zeroed there, as
+    ``VecFrameStack`` does on reset).
 
     If a ``config.yaml`` written by the training script (``agents/train.py``) sits next to
     the zip, its ``env_kwargs`` are kept in ``train_env_kwargs`` so that the evaluation can
@@ -673,6 +677,16 @@ class SB3Controller:
             vn.training = False
             self.obs_normalizer = vn
         self.train_env_kwargs: dict[str, Any] | None = _train_env_kwargs(self.path.with_name("config.yaml"))
+        model_shape = tuple(self.model.observation_space.shape or ())
+        fs = _train_frame_stack(self.path.with_name("config.yaml"))
+        if fs is None and self.obs_normalizer is not None and model_shape:  # no config: from the shapes
+            d = int(np.prod(np.shape(self.obs_normalizer.obs_rms.mean)))
+            fs = model_shape[-1] // d if d and model_shape[-1] % d == 0 else 1
+        self.frame_stack = int(fs or 1)
+        if model_shape and model_shape[-1] % self.frame_stack != 0:
+            raise ValueError(f"{self.path}: observation size {model_shape[-1]} is not a multiple of "
+                             f"frame_stack = {self.frame_stack}")
+        self._frame_shape = model_shape[:-1] + (model_shape[-1] // self.frame_stack,) if model_shape else ()
 
     @property
     def spec(self) -> str:
@@ -690,15 +704,35 @@ class SB3Controller:
 
     @property
     def observation_shape(self) -> tuple[int, ...]:
-        """Observation shape the model was trained on."""
-        return tuple(self.model.observation_space.shape or ())
+        """Shape of one env observation the model was trained on (one frame when stacked)."""
+        return self._frame_shape
 
     def predict(self, observation: ArrayLike, state: Any = None, episode_start: NDArray[np.bool_] | None = None,
                 deterministic: bool = True) -> tuple[NDArray[np.float32], Any]:
-        """``model.predict`` on the (VecNormalize-normalised) observation."""
+        """``model.predict`` on the (VecNormalize-normalised, frame-stacked) observation.
+
+        With ``frame_stack > 1`` the returned ``state`` is the frame buffer (n, frame_stack *
+        obs_dim); a ``state`` of None (or of another batch size) starts a new buffer.
+        """
         obs = np.asarray(observation, dtype=np.float32)
         if self.obs_normalizer is not None and getattr(self.obs_normalizer, "norm_obs", True):
             obs = np.asarray(self.obs_normalizer.normalize_obs(obs), dtype=np.float32)
+        if self.frame_stack > 1:
+            single = obs.ndim == 1
+            o = obs[None] if single else obs
+            d = o.shape[-1]
+            buf = state
+            if not (isinstance(buf, np.ndarray) and buf.shape == o.shape[:-1] + (d * self.frame_stack,)):
+                buf = np.zeros(o.shape[:-1] + (d * self.frame_stack,), dtype=np.float32)
+            else:
+                buf = buf.copy()
+                if episode_start is not None:
+                    buf[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
+            # VecFrameStack: shift left by one frame, the newest frame last
+            buf[..., :-d] = buf[..., d:]
+            buf[..., -d:] = o
+            action, _ = self.model.predict(buf[0] if single else buf, deterministic=deterministic)
+            return np.asarray(action, dtype=np.float32), buf
         action, state = self.model.predict(obs, state=state, episode_start=episode_start,
                                            deterministic=deterministic)
         return np.asarray(action, dtype=np.float32), state
@@ -721,6 +755,24 @@ def _train_env_kwargs(path: Path) -> dict[str, Any] | None:
         for sec in data.values():
             if isinstance(sec, Mapping) and isinstance(sec.get("env_kwargs"), Mapping):
                 return dict(sec["env_kwargs"])
+    return None
+
+
+def _train_frame_stack(path: Path) -> int | None:
+    """``frame_stack`` of a training ``config.yaml`` (1 when the config has none), or None without one."""
+    if not path.is_file():
+        return None
+    try:
+        import yaml
+
+        data = yaml.safe_load(path.read_text())
+    except Exception:  # noqa: BLE001 - an unreadable config: fall back to the shapes
+        return None
+    if isinstance(data, Mapping):
+        for sec in data.values():
+            if isinstance(sec, Mapping) and "n_timesteps" in sec:
+                fs = sec.get("frame_stack", 1)
+                return int(fs) if isinstance(fs, (int, float)) and not isinstance(fs, bool) and fs >= 1 else 1
     return None
 
 

@@ -1055,8 +1055,10 @@ def _check_policy(name: str, policy: Any, obs_shape: tuple[int, ...], config: Co
             raise ValueError(f"controller {name!r} was trained in a different env ({'; '.join(bad)}); evaluate "
                              "it with the same settings (EvalGrid.env_kwargs, or --env-kwargs / --control-period / "
                              "--observation-mode on the command line)")
-    space = getattr(getattr(policy, "model", policy), "observation_space", None)
-    shape = tuple(getattr(space, "shape", ()) or ())
+    shape = getattr(policy, "observation_shape", None)
+    if not isinstance(shape, tuple):
+        space = getattr(getattr(policy, "model", policy), "observation_space", None)
+        shape = tuple(getattr(space, "shape", ()) or ())
     if shape and shape != obs_shape:
         raise ValueError(f"controller {name!r} expects observations of shape {shape}, but the evaluation env "
                          f"gives {obs_shape} (set EvalGrid.env_kwargs, e.g. observation_mode, to match its "

@@ -83,6 +83,52 @@ def test_resume_from_checkpoint(tmp_path: Path) -> None:
     assert latest_checkpoint(run)[1] == 512  # type: ignore[index]
 
 
+def test_frame_stack_training_resume_and_evaluation(tmp_path: Path) -> None:
+    """rl-zoo3's frame_stack: VecFrameStack over VecNormalize in training, kept on resume,
+    and reproduced by SB3Controller (the frame buffer is its recurrent state)."""
+    import numpy as np
+
+    from agents.train import build_train_env
+    from shimmy_env.controllers import SB3Controller
+
+    raw = _tiny("ppo", n_timesteps=256)
+    raw["NLGShimmy-v0"]["frame_stack"] = 3
+    run = main(raw, run_dir=tmp_path / "run")
+    run = main(resume=run, n_timesteps=384, progress_bar=False)
+    ctrl = SB3Controller(run / "model.zip")
+    n_obs = 7
+    assert ctrl.frame_stack == 3 and ctrl.observation_shape == (n_obs,)
+    assert ctrl.model.observation_space.shape == (3 * n_obs,)
+    # the same policy inputs as training: VecFrameStack(VecNormalize(env)) with frozen statistics
+    cfg = cfgmod.load(run / "config.yaml")
+    venv = build_train_env(cfg, seed=123, vecnormalize=run / "vecnormalize.pkl")
+    venv.venv.training = False
+    obs = venv.reset()
+    raw_obs = venv.venv.get_original_obs()
+    state, start = None, np.ones(venv.num_envs, dtype=bool)
+    ended = 0
+    for _ in range(130):  # max_episode_steps = 100: crosses an episode boundary
+        ref, _ = ctrl.model.predict(obs, deterministic=True)
+        act, state = ctrl.predict(raw_obs, state, start)
+        np.testing.assert_allclose(act, ref, rtol=1e-5, atol=1e-6)
+        obs, _, done, _ = venv.step(ref)
+        raw_obs = venv.venv.get_original_obs()
+        start = done
+        ended += int(done.sum())
+    assert ended >= 2
+    venv.close()
+
+
+def test_config_frame_stack_validated() -> None:
+    raw = _raw("ppo")
+    raw["NLGShimmy-v0"]["frame_stack"] = 0
+    with pytest.raises(ConfigError, match="frame_stack"):
+        cfgmod.validate(raw)
+    raw["NLGShimmy-v0"]["frame_stack"] = 2.5
+    with pytest.raises(ConfigError, match="frame_stack"):
+        cfgmod.validate(raw)
+
+
 def test_config_unknown_key_named() -> None:
     raw = _raw("ppo")
     raw["NLGShimmy-v0"]["learning_rat"] = 1e-3

@@ -541,3 +541,36 @@ def test_hold_period_does_not_change_a_constant_input_run() -> None:
     assert r1.t.size == r2.t.size == 20001
     assert _rel(r2.state, r1.state) < 1e-12
     assert _rel(r2.hub_accel, r1.hub_accel) < 1e-12
+
+
+@pytest.mark.parametrize("n_sub", [31, 32])  # odd: the block driver's single-substep remainder pass
+def test_block_driver_matches_element_driver(n_sub: int) -> None:
+    """The block-major driver (B >= BLOCK_MIN_BATCH, nothing recorded; vectorised, two
+    substeps per pass) gives the element-major driver's numbers to round-off (the compiler
+    may fuse multiply-adds differently in vector code), failures at the same substep."""
+    from shimmy_env.physics.integrator import BLOCK_MIN_BATCH
+
+    rng = np.random.default_rng(11)
+    p = NLGParams()
+    B = BLOCK_MIN_BATCH + 7  # a partial last block
+    fps = rng.choice([0.0, 5e-4, 1e-3, 1e-2], size=B)
+    coef = pack_coefficients([p.replace(theta_fp=f) for f in fps])
+    W = 12
+    Vw = np.ascontiguousarray(rng.uniform(20, 340, size=(B, W)) * KPH)  # V and C_Sh change per window
+    Cw = np.ascontiguousarray(rng.uniform(0, 200, size=(B, W)))
+    x0 = np.ascontiguousarray(np.tile(paper_initial_state(p), (B, 1)) * rng.uniform(-40, 40, size=(B, 1)))
+    out = []
+    for par in (None, False):  # None: block driver (B >= threshold); False: serial element driver
+        x = x0.copy()
+        stats = np.zeros((B, W, 5))
+        _, acc, fail = run_windows(x, coef, Vw, Cw, 6.4e-5, n_sub, stats=stats, theta_limit=0.03,
+                                   y_limit=0.02, parallel=par)
+        out.append((x, stats, acc.copy(), fail.copy()))
+    (xb, sb, ab, fb), (xs, ss, as_, fs) = out
+    assert 0 < np.count_nonzero(fs >= 0) < B, "need failing and surviving elements"
+    assert np.any(fs % 2 == 1) and np.any((fs >= 0) & (fs % 2 == 0)), "failures on both substeps of a pass"
+    np.testing.assert_array_equal(fb, fs)
+    assert _rel(xb, xs) < 1e-12 and _rel(ab, as_) < 1e-12
+    for b in range(B):  # windows after a failure are not written by the element driver
+        w_end = W if fs[b] < 0 else fs[b] // n_sub + 1
+        assert _rel(sb[b, :w_end], ss[b, :w_end]) < 1e-12, b

@@ -17,14 +17,16 @@ There are no model equations here.  Per step, the logic around the kernel runs i
 small numba functions over the batch (:func:`_pre_step`: action, actuator, speed
 profile, disturbances; :func:`_post_step`: reward, termination, info values,
 observation), so a step costs three compiled calls whatever B is, and no Python loop
-runs over the batch except in resets.
+runs over the batch except in resets.  Batches of at least ``FUSED_MIN_BATCH`` envs run
+the whole step as one threaded kernel instead (:func:`_step_fused`: per block of envs the
+pre-step, the physics' block driver and the post-step, while the block is in cache).
 
 Performance notes (the single env must step faster than CartPole through ``gym.make``):
 the compiled entry points of the kernels are bound once (skipping numba's per-call type
 dispatch; the physics through :func:`shimmy_env.physics.integrator.bind_windows`),
 the observation's asinh is a branch-free polynomial that vectorises over the batch, the
-output rows are padded apart (4 KiB-aliasing), and batches >= 512 run the post-step
-kernel threaded.
+output rows are padded apart (4 KiB-aliasing), per-env quantities are stored one row
+per quantity (``E``, contiguous over envs), and no kernel allocates per step.
 
 Random numbers
 --------------
@@ -52,7 +54,15 @@ from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 from ..physics.analysis import G0
-from ..physics.integrator import entry_point, equilibrium_accel
+from ..physics.integrator import (
+    BK,
+    BLOCK_MIN_BATCH,
+    BLOCK_WORK_LEN,
+    _prefer_wide_vectors,
+    entry_point,
+    equilibrium_accel,
+    integrate_block,
+)
 from ..physics.model import pack_coefficients, paper_initial_state
 from ..physics.params import KMH, NLGParams, preset
 from ..physics.simulation import DEFAULT_DTAU
@@ -110,7 +120,7 @@ _O_INFO = 2
 _O_TERMS = _O_INFO + len(INFO_KEYS)
 N_OUT = _O_TERMS + len(REWARD_TERM_KEYS)
 
-# Per-env columns of E: commanded and applied C_Sh, theta_ref, V, profile flag, caster L,
+# Rows of E (one column per env): commanded and applied C_Sh, theta_ref, V, profile flag, caster L,
 # noise key (an integer < 2^53, exact in float64), steps taken in the episode.
 _E_CCMD, _E_CAPP, _E_THREF, _E_V, _E_PROF, _E_L, _E_KEY, _E_STEP = range(8)
 _N_E = 8
@@ -204,17 +214,19 @@ def _hash_normal(key, k, ch):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(**_JIT)
-def _encode_obs(cfg, E, x, acc, obs, rows, lo, hi):  # type: ignore[no-untyped-def]
+def _encode_obs(cfg, E, x, acc, obs, rows, lo, hi, work):  # type: ignore[no-untyped-def]
     """Observations of envs ``rows`` (if not empty; else envs lo..hi-1) into obs[b].
 
     Staged over the batch: physical value / x0 of every log channel into a buffer, one
-    vectorised asinh pass, then the scaled and clipped observation.
+    vectorised asinh pass, then the scaled and clipped observation.  ``work`` is a scratch
+    array of at least 5 * n floats (passed in: an allocation per call would cost as much
+    as the encoding of a block of envs, and the threaded kernel calls this per block).
     """
     all_rows = rows.shape[0] == 0
     n = hi - lo if all_rows else rows.shape[0]
     state = cfg[_C_MODE] == 0.0
     nch = 5 if state else 3
-    buf = np.empty(nch * n)
+    buf = work[: nch * n]
     if state:
         for i in range(5):
             inv = 1.0 / cfg[_C_X0 + i]
@@ -227,9 +239,9 @@ def _encode_obs(cfg, E, x, acc, obs, rows, lo, hi):  # type: ignore[no-untyped-d
         n_td = cfg[_C_NTD]
         for j in range(n):
             b = lo + j if all_rows else rows[j]
-            key = np.int64(E[b, _E_KEY])
-            k = np.int64(E[b, _E_STEP])
-            hub = acc[b, 0] + E[b, _E_L] * acc[b, 1]  # hub lateral acceleration y'' + L theta''
+            key = np.int64(E[_E_KEY, b])
+            k = np.int64(E[_E_STEP, b])
+            hub = acc[b, 0] + E[_E_L, b] * acc[b, 1]  # hub lateral acceleration y'' + L theta''
             th = x[b, 1]
             td = x[b, 3]
             if n_acc > 0.0:
@@ -256,8 +268,8 @@ def _encode_obs(cfg, E, x, acc, obs, rows, lo, hi):  # type: ignore[no-untyped-d
             obs[b, i] = s if s == s else 0.0  # (NaN is unreachable for a finite state)
     for j in range(n):
         b = lo + j if all_rows else rows[j]
-        obs[b, nch] = min(max(E[b, _E_V] * inv_v, 0.0), v_max)
-        obs[b, nch + 1] = E[b, _E_CAPP] * inv_c
+        obs[b, nch] = min(max(E[_E_V, b] * inv_v, 0.0), v_max)
+        obs[b, nch + 1] = E[_E_CAPP, b] * inv_c
 
 
 @nb.njit(**_JIT)
@@ -270,6 +282,13 @@ def _pre_step(action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
     for b in range(B):
         if not np.isfinite(action[b]):
             return b
+    _pre_range(0, B, action, cfg, E, prof, x, V, csh)
+    return -1
+
+
+@nb.njit(inline="always", **_JIT)
+def _pre_range(lo, hi, action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
+    """:func:`_pre_step` for envs lo..hi-1 (actions known to be finite)."""
     c_min = cfg[_C_CMIN]
     c_max = cfg[_C_CMAX]
     alpha = cfg[_C_ALPHA]
@@ -277,32 +296,31 @@ def _pre_step(action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
     p_dist = cfg[_C_PDIST]
     n_prof = prof.shape[1]
     ideal = alpha >= 1.0
-    for b in range(B):
+    for b in range(lo, hi):
         a = min(max(float(action[b]), -1.0), 1.0)  # out-of-range actions are clipped
         c_cmd = c_min + 0.5 * (a + 1.0) * (c_max - c_min)
-        c_old = E[b, _E_CAPP]
+        c_old = E[_E_CAPP, b]
         c_new = c_cmd if ideal else c_old + alpha * (c_cmd - c_old)  # first-order lag
         c_new = min(max(c_new, c_old - max_dc), c_old + max_dc)  # rate limit
         c_new = min(max(c_new, c_min), c_max)
-        E[b, _E_CCMD] = c_cmd
-        E[b, _E_CAPP] = c_new
+        E[_E_CCMD, b] = c_cmd
+        E[_E_CAPP, b] = c_new
         csh[b, 0] = c_new
-    for b in range(B):
-        k = np.int64(E[b, _E_STEP])
-        if E[b, _E_PROF] != 0.0:
+    for b in range(lo, hi):
+        k = np.int64(E[_E_STEP, b])
+        if E[_E_PROF, b] != 0.0:
             vv = prof[b, min(k, n_prof - 1)]
             V[b, 0] = vv
-            E[b, _E_V] = vv
+            E[_E_V, b] = vv
         if p_dist > 0.0:
-            key = np.int64(E[b, _E_KEY])
+            key = np.int64(E[_E_KEY, b])
             if _hash_uniform(key, k, 12) < p_dist:  # lateral runway impulse before this step
                 x[b, 2] += cfg[_C_SYD] * _hash_normal(key, k, 0)
                 x[b, 3] += cfg[_C_STD] * _hash_normal(key, k, 1)
-    return -1
 
 
 @nb.njit(**_JIT)
-def _post_range(lo, hi, cfg, E, x, stats, acc, fail, obs, out, flags):  # type: ignore[no-untyped-def]
+def _post_range(lo, hi, cfg, E, x, stats, acc, fail, obs, out, flags, work):  # type: ignore[no-untyped-def]
     """Reward, termination, info values and observation of envs lo..hi-1 after their window.
 
     flags[0, b] = terminated (physical failure), flags[1, b] = truncated (steps taken >=
@@ -323,12 +341,12 @@ def _post_range(lo, hi, cfg, E, x, stats, acc, fail, obs, out, flags):  # type: 
     inv_T = 1.0 / T
     n_done = 0
     for b in range(lo, hi):
-        k = E[b, _E_STEP] + 1.0
-        E[b, _E_STEP] = k
-        c = E[b, _E_CAPP]
+        k = E[_E_STEP, b] + 1.0
+        E[_E_STEP, b] = k
+        c = E[_E_CAPP, b]
         th_max = stats[b, 0, 1]
         a_max = stats[b, 0, 3]
-        rho = th_max / E[b, _E_THREF]
+        rho = th_max / E[_E_THREF, b]
         osc = min(max((rho - dead) * inv_span, 0.0), 1.0)
         acc_t = a_max * inv_g
         acc_t = acc_t if acc_t <= 1.0 else 1.0  # (also maps NaN / inf to 1)
@@ -349,20 +367,20 @@ def _post_range(lo, hi, cfg, E, x, stats, acc, fail, obs, out, flags):  # type: 
         power = c * stats[b, 0, 4] * inv_T
         a_g = a_max * (1.0 / G0)
         out[_O_INFO + 0, b] = c
-        out[_O_INFO + 1, b] = E[b, _E_CCMD]
+        out[_O_INFO + 1, b] = E[_E_CCMD, b]
         out[_O_INFO + 2, b] = c * x[b, 3]
         out[_O_INFO + 3, b] = power if power <= 1e300 else 1e300
         out[_O_INFO + 4, b] = th_max
         out[_O_INFO + 5, b] = rho
         out[_O_INFO + 6, b] = a_g if a_g <= 1e300 else 1e300
-        out[_O_INFO + 7, b] = E[b, _E_V] * 3.6
+        out[_O_INFO + 7, b] = E[_E_V, b] * 3.6
         out[_O_INFO + 8, b] = k * T
         out[_O_INFO + 9, b] = f
         out[_O_TERMS + 0, b] = t_osc
         out[_O_TERMS + 1, b] = t_acc
         out[_O_TERMS + 2, b] = t_eff
         out[_O_TERMS + 3, b] = -pen
-    _encode_obs(cfg, E, x, acc, obs, _NO_ROWS, lo, hi)
+    _encode_obs(cfg, E, x, acc, obs, _NO_ROWS, lo, hi, work)
     return n_done
 
 
@@ -374,8 +392,12 @@ def _post_step(cfg, E, x, stats, acc, fail, obs_flat, out, flags):  # type: igno
     """:func:`_post_range` over the whole batch (serial); obs_flat is (B * n_obs,)."""
     B = x.shape[0]
     obs = obs_flat.reshape((B, obs_flat.shape[0] // B))
-    return _post_range(0, B, cfg, E, x, stats, acc, fail, obs, out, flags)
+    return _post_range(0, B, cfg, E, x, stats, acc, fail, obs, out, flags, np.empty(5 * B))
 
+
+#: Batch size from which a step runs as one fused threaded kernel (:func:`_step_fused`):
+#: the physics' block-driver threshold, so the same envs take the block driver either way.
+FUSED_MIN_BATCH = BLOCK_MIN_BATCH
 
 #: Envs per task of the threaded post-step kernel.
 POST_BLOCK = 256
@@ -396,7 +418,38 @@ def _post_step_parallel(cfg, E, x, stats, acc, fail, obs_flat, out, flags):  # t
     n_done = 0
     for ib in nb.prange(nblk):
         lo = ib * POST_BLOCK
-        n_done += _post_range(lo, min(B, lo + POST_BLOCK), cfg, E, x, stats, acc, fail, obs, out, flags)
+        n_done += _post_range(lo, min(B, lo + POST_BLOCK), cfg, E, x, stats, acc, fail, obs, out, flags,
+                              np.empty(5 * POST_BLOCK))
+    return n_done
+
+
+@nb.njit(parallel=True, **_JIT)
+def _step_fused(action, cfg, E, prof, x, V, csh, coef, h, n_sub, stats, acc, fail, theta_limit, y_limit, wk,
+                obs_flat, out, flags):  # type: ignore[no-untyped-def]
+    """A whole env step of a large batch in one threaded region: per block of BK envs the
+    pre-step, the physics (:func:`~shimmy_env.physics.integrator.integrate_block`, the same
+    substeps as every other driver) and the post-step, while the block is in cache.
+
+    ``wk`` is (n_blocks, BLOCK_WORK_LEN + 5 BK): per block the physics' work array, then
+    the observation encoder's scratch (nothing is allocated per step).  Returns the number
+    of envs that ended, or ``-1 - b`` for the first non-finite action ``action[b]``
+    (nothing is changed then).
+    """
+    B = x.shape[0]
+    for b in range(B):
+        if not np.isfinite(action[b]):
+            return -1 - b
+    obs = obs_flat.reshape((B, obs_flat.shape[0] // B))
+    nblk = (B + BK - 1) // BK
+    n_done = 0
+    for ib in nb.prange(nblk):
+        _prefer_wide_vectors()  # the physics block loop is inlined here (see the integrator)
+        lo = ib * BK
+        hi = min(B, lo + BK)
+        _pre_range(lo, hi, action, cfg, E, prof, x, V, csh)
+        integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc, fail, theta_limit, y_limit,
+                        wk[ib, :BLOCK_WORK_LEN])
+        n_done += _post_range(lo, hi, cfg, E, x, stats, acc, fail, obs, out, flags, wk[ib, BLOCK_WORK_LEN:])
     return n_done
 
 
@@ -743,10 +796,10 @@ class NLGShimmyCore:
         self.coef = np.repeat(self._base_coef[None], B, axis=0)
         self.V = np.zeros((B, 1))
         self.csh = np.full((B, 1), self.c_min)
-        self.E = np.zeros((B, _N_E))
-        self.E[:, _E_THREF] = 1.0
-        self.E[:, _E_L] = p.L
-        self.E[:, _E_CAPP] = self.c_min
+        self.E = np.zeros((_N_E, B))  # column-major per env: contiguous per quantity
+        self.E[_E_THREF] = 1.0
+        self.E[_E_L] = p.L
+        self.E[_E_CAPP] = self.c_min
         self.stats = np.zeros((B, 1, 5))
         self.acc = np.zeros((B, 2))
         self.fail = np.full(B, -1, dtype=np.int64)
@@ -768,6 +821,10 @@ class NLGShimmyCore:
         # the physics call as (callable, args) so that step() makes a single call
         self._adv = getattr(advance, "entry", advance)
         self._adv_args = getattr(advance, "args", ())
+        # large batches: the whole step in one threaded kernel (see _step_fused)
+        self.fused = B >= FUSED_MIN_BATCH
+        # per block: the physics' work array, then the observation encoder's scratch
+        self._block_work = np.empty(((B + BK - 1) // BK, BLOCK_WORK_LEN + 5 * BK)) if self.fused else None
         self._set_pre_args()
 
     # ------------------------------------------------------------------ config vector
@@ -933,12 +990,12 @@ class NLGShimmyCore:
         self.x[rows] = x0
         self.coef[rows] = coef_rows
         self.coef[rows, 10] = fp
-        self.E[rows, _E_THREF] = np.maximum(fp, THETA_REF_FLOOR)
-        self.E[rows, _E_L] = coef_rows[0, 2]
-        self.E[rows, _E_CCMD] = c0
-        self.E[rows, _E_CAPP] = c0
+        self.E[_E_THREF, rows] = np.maximum(fp, THETA_REF_FLOOR)
+        self.E[_E_L, rows] = coef_rows[0, 2]
+        self.E[_E_CCMD, rows] = c0
+        self.E[_E_CAPP, rows] = c0
         self.csh[rows, 0] = c0
-        self.E[rows, _E_PROF] = 0.0
+        self.E[_E_PROF, rows] = 0.0
         if profiles is not None:
             if self._prof.shape[1] != self.profile_steps:
                 self._prof = np.zeros((self.num_envs, self.profile_steps))
@@ -948,11 +1005,11 @@ class NLGShimmyCore:
                 assert prof is not None
                 self._prof[i] = prof
                 V0[j] = prof[0]
-            self.E[rows, _E_PROF] = 1.0
+            self.E[_E_PROF, rows] = 1.0
         self.V[rows, 0] = V0
-        self.E[rows, _E_V] = V0
-        self.E[rows, _E_KEY] = key
-        self.E[rows, _E_STEP] = 0.0
+        self.E[_E_V, rows] = V0
+        self.E[_E_KEY, rows] = key
+        self.E[_E_STEP, rows] = 0.0
         self.fail[rows] = -1
         self.stats[rows] = 0.0
         self.ic_scale[rows] = scale
@@ -960,7 +1017,7 @@ class NLGShimmyCore:
             self.episode_params[i] = ep_params
             self._params_cache.pop(i, None)
         self.acc[rows] = equilibrium_accel(self.x[rows], self.coef[rows], self.V[rows, 0], self.csh[rows, 0])
-        _encode_obs(self._cfg, self.E, self.x, self.acc, self._obs, rows, 0, 0)
+        _encode_obs(self._cfg, self.E, self.x, self.acc, self._obs, rows, 0, 0, np.empty(5 * rows.size))
         self.started = True
         return self._obs[rows]
 
@@ -993,11 +1050,11 @@ class NLGShimmyCore:
     def fill_reset_out(self, rows: NDArray[np.intp], out: NDArray[np.float64]) -> None:
         """Output rows for envs just (auto)reset: zero reward and terms, current C_Sh, speed."""
         out[:, rows] = 0.0
-        c = self.E[rows, _E_CAPP]
+        c = self.E[_E_CAPP, rows]
         out[_O_INFO + 0, rows] = c
-        out[_O_INFO + 1, rows] = self.E[rows, _E_CCMD]
+        out[_O_INFO + 1, rows] = self.E[_E_CCMD, rows]
         out[_O_INFO + 2, rows] = c * self.x[rows, 3]
-        out[_O_INFO + 7, rows] = self.E[rows, _E_V] * 3.6
+        out[_O_INFO + 7, rows] = self.E[_E_V, rows] * 3.6
 
     # ------------------------------------------------------------------ step
     def step(self, action: Any, out: NDArray[np.float64] | None = None,
@@ -1024,6 +1081,8 @@ class NLGShimmyCore:
         n_done : int
             Number of envs whose episode ended in this step.
         """
+        if self.fused:
+            return self._step_fused(action, out, flags)
         pre = self._pre_by_dtype.get(action.dtype) if type(action) is np.ndarray else None
         if pre is None or action.ndim != 1:
             action = self._as_action(action)
@@ -1043,6 +1102,44 @@ class NLGShimmyCore:
             flags = np.empty(self._flags_shape, np.bool_)
         n_done = self._post(*self._post_args, obs, out, flags)
         return obs, out, flags, n_done
+
+    def _step_fused(self, action: Any, out: NDArray[np.float64] | None, flags: NDArray[np.bool_] | None
+                    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], int]:
+        """:meth:`step` through :func:`_step_fused` (one compiled call)."""
+        fn = self._fused_by_dtype.get(action.dtype) if type(action) is np.ndarray and action.ndim == 1 else None
+        if fn is None:
+            action = self._as_action(action)
+            fn = self._fused_entry(action.dtype)
+        if action.shape[0] != self.num_envs:
+            raise ValueError(f"action has {action.shape[0]} values; expected {self.num_envs} (shape "
+                             f"({self.num_envs}, 1))")
+        obs = np.empty(self._obs_size, _F32)
+        if out is None:
+            out = self.new_out()
+        if flags is None:
+            flags = np.empty(self._flags_shape, np.bool_)
+        n_done = fn(action, *self._fused_args, obs, out, flags)
+        if n_done < 0:
+            bad = -1 - n_done
+            raise ValueError(f"action[{bad}] = {action[bad]!r} is not finite: actions must be real numbers "
+                             "in [-1, 1] (finite out-of-range values are clipped)")
+        return obs, out, flags, n_done
+
+    def _fused_entry(self, dtype: np.dtype[Any]) -> Any:
+        """Compiled entry point of :func:`_step_fused` for 1-D actions of ``dtype`` (compiled
+        on first use: float32 for most agents, float64 for controllers and numpy users)."""
+        fn = self._fused_by_dtype.get(dtype)
+        if fn is None:
+            nbt = nbtypes.float32 if dtype == _F32 else nbtypes.float64
+            sig = ((nbtypes.Array(nbt, 1, "A"),) + tuple(nb.typeof(a) for a in self._fused_args)
+                   + (nb.typeof(np.empty(1, _F32)), nb.typeof(self.new_out()), nb.typeof(self.new_flags())))
+            try:
+                _step_fused.compile(sig)
+                fn = _step_fused.overloads[sig].entry_point
+            except Exception:  # pragma: no cover - numba internals changed
+                fn = _step_fused
+            self._fused_by_dtype[dtype] = fn
+        return fn
 
     def new_flags(self) -> NDArray[np.bool_]:
         """An uninitialised (2, B) bool array for :meth:`step`."""
@@ -1073,6 +1170,12 @@ class NLGShimmyCore:
 
     def _set_pre_args(self) -> None:
         self._pre_args = (self._cfg, self.E, self._prof, self.x, self.V, self.csh)
+        if self.fused:
+            self._fused_args = self._pre_args + (
+                self.coef, float(self.substep_s), int(self.n_sub), self.stats, self.acc, self.fail,
+                float(self.theta_limit_rad), float(self.y_limit_m), self._block_work)
+            self._fused_by_dtype: dict[np.dtype[Any], Any] = {}
+            return
         # compiled entry points for 1-D float32 / float64 actions of any layout ('A')
         rest = tuple(nb.typeof(a) for a in self._pre_args)
         self._pre_by_dtype = {}
@@ -1096,7 +1199,7 @@ class NLGShimmyCore:
     @property
     def steps(self) -> NDArray[np.float64]:
         """Steps taken in each env's current episode (a float view; exact integers)."""
-        return self.E[:, _E_STEP]
+        return self.E[_E_STEP]
 
     def params_of(self, i: int) -> NLGParams:
         """NLGParams of env i's current episode (theta_fp = its free play); cached per episode."""

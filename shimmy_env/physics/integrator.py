@@ -45,12 +45,14 @@ from typing import Any
 
 import numba as nb
 import numpy as np
+from numba import types as nbtypes
+from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 from .model import N_COEF, N_STATE
 
 __all__ = ["run_windows", "bind_windows", "entry_point", "N_STATS", "N_REC", "STAT_NAMES", "REC_NAMES",
-           "equilibrium_accel"]
+           "equilibrium_accel", "integrate_block", "block_work", "BK", "BLOCK_WORK_LEN", "BLOCK_MIN_BATCH"]
 
 #: Channels of the per-window statistics array.
 STAT_NAMES = ("y_absmax", "theta_absmax", "Delta_absmax", "hub_accel_absmax", "theta_dot_sq_int")
@@ -61,6 +63,35 @@ N_REC = len(REC_NAMES)
 
 _JIT: dict[str, Any] = {"fastmath": {"contract"}, "cache": True, "nogil": True, "error_model": "numpy",
                         "boundscheck": False}
+
+
+#: LLVM function attribute that lets the block driver's loops use 512-bit vectors.
+_WIDE_VECTORS_ATTR = '"prefer-vector-width"="512"'
+
+
+@intrinsic
+def _prefer_wide_vectors(typingctx):  # type: ignore[no-untyped-def]
+    """Mark the enclosing compiled function ``"prefer-vector-width"="512"``.
+
+    LLVM's x86 cost model defaults to 256-bit vectors even on AVX-512 CPUs (a tuning
+    choice against the clock drop of older Xeons); the block driver's substep loop is
+    pure double-precision arithmetic on L1-resident rows, which runs markedly faster 8 wide
+    than 4 wide on this project's benchmark machine.  This is what clang's
+    ``-mprefer-vector-width=512`` does, per function, so the rest of a program's numba code
+    keeps numba's defaults.  On CPUs without AVX-512 the attribute has no effect, and if
+    llvmlite stops accepting it the call is a no-op (results are the same either way:
+    only the vector width of independent per-element lanes changes).
+    """
+    sig = nbtypes.void()
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        try:  # llvmlite's FunctionAttributes accepts only enum attributes through .add()
+            set.add(builder.function.attributes, _WIDE_VECTORS_ATTR)
+        except Exception:  # noqa: BLE001 - an optimisation hint only  # pragma: no cover
+            pass
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 @nb.njit(inline="always", **_JIT)
@@ -93,6 +124,8 @@ BK = 64
 _COEF0 = 14
 _MAP0 = _COEF0 + N_COEF + 2
 _WK_LEN = (_MAP0 + N_MAP) * BK
+#: Length of the work array of one block (:func:`integrate_block`).
+BLOCK_WORK_LEN = _WK_LEN
 
 
 @nb.njit(inline="always", **_JIT)
@@ -320,22 +353,67 @@ def _integrate_element(
     acc_out[b, 1] = at
 
 
+@nb.njit(inline="always", **_JIT)
+def _lane_load(wk, j):  # type: ignore[no-untyped-def]
+    """Slot j of the block's work rows: state (7), window statistics (5), alive, fail step."""
+    return (wk[j], wk[BK + j], wk[2 * BK + j], wk[3 * BK + j], wk[4 * BK + j], wk[5 * BK + j], wk[6 * BK + j],
+            wk[7 * BK + j], wk[8 * BK + j], wk[9 * BK + j], wk[10 * BK + j], wk[11 * BK + j],
+            wk[12 * BK + j], wk[13 * BK + j])
+
+
+@nb.njit(inline="always", **_JIT)
+def _lane_store(wk, j, ln):  # type: ignore[no-untyped-def]
+    for r in range(14):
+        wk[r * BK + j] = ln[r]
+
+
+@nb.njit(inline="always", **_JIT)
+def _lane_substep(ln, wk, j, tk, h, bb, gg, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+    """One branch-free substep of slot j (see :func:`_lane_load` for ``ln``); a failing
+    substep freezes the slot at its last good state, marks it dead and records tk."""
+    y, th, vy, vt, D, ay, at, s_y, s_t, s_D, s_a, s_i, alive_f, f_k = ln
+    y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, True)
+    alive = alive_f > 0.0
+    ok = _ok(y1, th1, vy1, vt1, D1, theta_limit, y_limit) & alive
+    m_y = abs(y1)
+    m_t = abs(th1)
+    m_D = abs(D1)
+    m_a = abs(ay1 + wk[(_MAP0 + 21) * BK + j] * at1)  # hub: y'' + L theta''
+    return (y1 if ok else y, th1 if ok else th, vy1 if ok else vy, vt1 if ok else vt, D1 if ok else D,
+            ay1 if ok else ay, at1 if ok else at,
+            m_y if (ok & (m_y > s_y)) else s_y,
+            m_t if (ok & (m_t > s_t)) else s_t,
+            m_D if (ok & (m_D > s_D)) else s_D,
+            m_a if (ok & (m_a > s_a)) else s_a,
+            s_i + (gg * (vt * vt + vt1 * vt1) if ok else 0.0),
+            1.0 if ok else 0.0,
+            tk if (alive & (~ok)) else f_k)
+
+
 @nb.njit(**_JIT)
-def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit,
+                     wk):  # type: ignore[no-untyped-def]
     """Block-major driver: elements lo..hi-1 (at most BK) advanced together, substep by substep.
+
+    ``wk`` is a work array of ``BLOCK_WORK_LEN`` floats, private to this call (its contents
+    on entry do not matter: every row is written before it is read); callers running
+    blocks in threads give each block its own.
 
     The inner loop runs over a fixed BK slots (unused slots are dead: zero maps, not
     alive) of one work array with compile-time row stride, and is branch-free, so LLVM
     vectorises it over elements: throughput-bound instead of latency-bound.  It records
-    no samples.  A failing element is frozen at its last good state by selection.
+    no samples.  A failing element is frozen at its last good state by selection.  The
+    substep arithmetic is :func:`_substep`'s, so the result equals the element-major
+    driver's to round-off (~1e-15 relative: the compiler may contract multiply-adds
+    differently in the vectorised loop), with failures at the same substep.
     Work rows: 0-6 state (y, theta, y', theta', Delta, y'', theta''), 7-11 window
     statistics, 12 alive (1/0), 13 failing substep, 14-24 coefficients, 25 V, 26 C_Sh,
     then the maps.
     """
+    _prefer_wide_vectors()
     n = hi - lo
     bb = 0.25 * h * h
     gg = 0.5 * h
-    wk = np.zeros(_WK_LEN)
     for j in range(BK):
         # dead slots (j >= n) repeat element lo: finite, never written out
         b = lo + j if j < n else lo
@@ -360,46 +438,28 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
             Vj = wk[o + 11 * BK]
             cs = wk[o + 12 * BK]
             ay, at = _equilibrium(cj, Vj, cs, wk[j], wk[BK + j], wk[2 * BK + j], wk[3 * BK + j], wk[4 * BK + j])
-            wk[5 * BK + j] = ay
-            wk[6 * BK + j] = at
+            alive = wk[12 * BK + j] > 0.0  # a failed element keeps its last good accelerations
+            wk[5 * BK + j] = ay if alive else wk[5 * BK + j]
+            wk[6 * BK + j] = at if alive else wk[6 * BK + j]
             _maps_into(cj, Vj, cs, h, wk, j)
         for j in range(7 * BK, 12 * BK):
             wk[j] = 0.0
-        for k in range(n_sub):
-            tk = float(w * n_sub + k)
+        # Two substeps per pass over the slots: each slot's state, statistics and maps stay
+        # in registers between them (half the memory traffic); the arithmetic of every
+        # substep is unchanged, so the result is the same as one substep per pass.
+        k0 = w * n_sub
+        for k in range(0, n_sub - 1, 2):
+            tk = float(k0 + k)
             for j in range(BK):
-                y = wk[j]
-                th = wk[BK + j]
-                vy = wk[2 * BK + j]
-                vt = wk[3 * BK + j]
-                D = wk[4 * BK + j]
-                ay = wk[5 * BK + j]
-                at = wk[6 * BK + j]
-                y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, True)
-                alive = wk[12 * BK + j] > 0.0
-                ok = _ok(y1, th1, vy1, vt1, D1, theta_limit, y_limit) & alive
-                wk[j] = y1 if ok else y
-                wk[BK + j] = th1 if ok else th
-                wk[2 * BK + j] = vy1 if ok else vy
-                wk[3 * BK + j] = vt1 if ok else vt
-                wk[4 * BK + j] = D1 if ok else D
-                wk[5 * BK + j] = ay1 if ok else ay
-                wk[6 * BK + j] = at1 if ok else at
-                m_y = abs(y1)
-                m_t = abs(th1)
-                m_D = abs(D1)
-                m_a = abs(ay1 + wk[(_MAP0 + 21) * BK + j] * at1)  # hub: y'' + L theta''
-                s_y = wk[7 * BK + j]
-                s_t = wk[8 * BK + j]
-                s_D = wk[9 * BK + j]
-                s_a = wk[10 * BK + j]
-                wk[7 * BK + j] = m_y if (ok & (m_y > s_y)) else s_y
-                wk[8 * BK + j] = m_t if (ok & (m_t > s_t)) else s_t
-                wk[9 * BK + j] = m_D if (ok & (m_D > s_D)) else s_D
-                wk[10 * BK + j] = m_a if (ok & (m_a > s_a)) else s_a
-                wk[11 * BK + j] = wk[11 * BK + j] + (gg * (vt * vt + vt1 * vt1) if ok else 0.0)
-                wk[13 * BK + j] = tk if (alive & (~ok)) else wk[13 * BK + j]
-                wk[12 * BK + j] = 1.0 if ok else 0.0
+                ln = _lane_load(wk, j)
+                ln = _lane_substep(ln, wk, j, tk, h, bb, gg, theta_limit, y_limit)
+                ln = _lane_substep(ln, wk, j, tk + 1.0, h, bb, gg, theta_limit, y_limit)
+                _lane_store(wk, j, ln)
+        if n_sub % 2 == 1:
+            tk = float(k0 + n_sub - 1)
+            for j in range(BK):
+                ln = _lane_substep(_lane_load(wk, j), wk, j, tk, h, bb, gg, theta_limit, y_limit)
+                _lane_store(wk, j, ln)
         for j in range(n):
             for c in range(5):
                 stats[lo + j, w, c] = wk[(7 + c) * BK + j]
@@ -412,14 +472,22 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
         fail_step[b] = int(wk[13 * BK + j])
 
 
+#: The block driver for kernels that compose it with their own per-block work (the
+#: environment fuses its pre- and post-step into the same threaded loop).
+integrate_block = _integrate_block
+
+
 @nb.njit(parallel=True, **_JIT)
-def _run_blocks(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+def _run_blocks(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
+    """Blocks of BK elements in threads; wk is (n_blocks, BLOCK_WORK_LEN)."""
     B = x.shape[0]
     nblk = (B + BK - 1) // BK
     for ib in nb.prange(nblk):
+        _prefer_wide_vectors()  # (the loop body is compiled as its own function)
         lo = ib * BK
         hi = min(B, lo + BK)
-        _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit)
+        _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit,
+                         wk[ib])
 
 
 @nb.njit(**_JIT)
@@ -516,7 +584,7 @@ def run_windows(
     if rec.shape[1] == 0 and B >= BLOCK_MIN_BATCH and parallel is not False:
         # many elements, nothing to record: the block-major (vectorised, threaded) driver
         _run_blocks(x, coef, V, c_sh, float(h), int(n_sub), stats, acc_out, fail_step,
-                    float(theta_limit), float(y_limit))
+                    float(theta_limit), float(y_limit), block_work(B))
     else:
         run = _run_parallel if threaded else _run_serial
         run(x, coef, V, c_sh, float(h), int(n_sub), int(rec_start), int(rec_every), rec, stats, acc_out,
@@ -525,6 +593,11 @@ def run_windows(
 
 
 _EMPTY_REC = np.empty((1, 0, N_REC))
+
+
+def block_work(B: int) -> NDArray[np.float64]:
+    """Work arrays (n_blocks, BLOCK_WORK_LEN) for the block driver over B elements."""
+    return np.empty(((B + BK - 1) // BK, _WK_LEN))
 
 
 def entry_point(kernel: Any, args: tuple[Any, ...]) -> Any:
@@ -573,7 +646,7 @@ def bind_windows(
     h, n_sub, tl, yl = float(h), int(n_sub), float(theta_limit), float(y_limit)
     args: tuple[Any, ...]
     if B >= BLOCK_MIN_BATCH:
-        args = (x, coef, V, c_sh, h, n_sub, stats, acc_out, fail_step, tl, yl)
+        args = (x, coef, V, c_sh, h, n_sub, stats, acc_out, fail_step, tl, yl, block_work(B))
         fn = entry_point(_run_blocks, args)
     else:
         drv = _run_parallel if B >= PARALLEL_MIN_BATCH else _run_serial
