@@ -9,6 +9,7 @@ A config file looks like::
       normalize: "{'norm_obs': True, 'norm_reward': False}"
       env_kwargs: {...}           # passed to gym.make("NLGShimmy-v0", **env_kwargs)
       learning_rate: 3.0e-4       # ... any keyword of the SB3 algorithm's constructor
+      frame_stack: 4              # optional: the policy sees the last 4 observations
     shimmy_env:                   # our extras (rl-zoo3 ignores other top-level keys)
       algo: ppo
       seed: 0
@@ -18,7 +19,11 @@ Every key is checked: algorithm keywords against the SB3 constructor's signature
 ``env_kwargs`` against the environment constructor, the ``shimmy_env`` section against
 :class:`TrainSettings`.  Unknown keys raise :class:`ConfigError` naming the key and the
 file.  (PyYAML reads ``1e5`` as a string: write ``1.0e+5``; strings that look like
-numbers are rejected for numeric keys with that hint.)
+numbers are rejected for numeric keys with that hint.)  Of rl-zoo3's own keys,
+``n_timesteps``, ``policy``, ``n_envs``, ``normalize``, ``env_kwargs``, ``policy_kwargs``,
+``frame_stack`` (VecFrameStack over VecNormalize, as rl-zoo3 does; the evaluation's
+:class:`~shimmy_env.controllers.SB3Controller` stacks frames the same way) and the
+off-policy ``noise_type`` / ``noise_std`` are implemented; the others are refused by name.
 """
 
 from __future__ import annotations

@@ -123,7 +123,9 @@ BK = 64
 #: coefficients (11), V, C_Sh.
 _COEF0 = 14
 _MAP0 = _COEF0 + N_COEF + 2
-_WK_LEN = (_MAP0 + N_MAP) * BK
+#: Then the state (7 rows) and the alive flag at the start of the current window.
+_XS0 = _MAP0 + N_MAP
+_WK_LEN = (_XS0 + 8) * BK
 #: Length of the work array of one block (:func:`integrate_block`).
 BLOCK_WORK_LEN = _WK_LEN
 
@@ -267,10 +269,17 @@ def _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, branchless):  # type: i
 
 
 @nb.njit(inline="always", **_JIT)
-def _ok(y, th, vy, vt, D, theta_limit, y_limit):  # type: ignore[no-untyped-def]
-    """State inside the bounds and finite (comparisons with NaN are False)."""
-    return (abs(th) <= theta_limit) & (abs(y) <= y_limit) & (abs(D) < 1e300) & (abs(vy) < 1e300) & (
-        abs(vt) < 1e300)
+def _ok(y, th, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+    """The new state is inside the bounds (comparisons with NaN are False).
+
+    This also guarantees that the whole new state is finite, given a finite old state:
+    y1 and theta1 carry y''1 and theta''1 (Newmark: x1 = x0 + h x0' + h^2/4 (a0 + a1)), so a
+    non-finite acceleration, velocity update or tire deflection (which enters theta''1
+    through the step map) makes y1 or theta1 non-finite in the same substep, and
+    Delta1 = Delta0 + (y1 - y0) + L (theta1 - theta0) + h V (theta0 + theta1) / 2 is finite
+    when they are.
+    """
+    return (abs(th) <= theta_limit) & (abs(y) <= y_limit)
 
 
 @nb.njit(**_JIT)
@@ -309,7 +318,7 @@ def _integrate_element(
         s_int = 0.0
         for _ in range(n_sub):
             y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, 0, h, bb, gg, False)
-            if not _ok(y1, th1, vy1, vt1, D1, theta_limit, y_limit):
+            if not _ok(y1, th1, theta_limit, y_limit):
                 fail_step[b] = k
                 break
             s_int += gg * (vt * vt + vt1 * vt1)
@@ -369,25 +378,62 @@ def _lane_store(wk, j, ln):  # type: ignore[no-untyped-def]
 
 @nb.njit(inline="always", **_JIT)
 def _lane_substep(ln, wk, j, tk, h, bb, gg, theta_limit, y_limit):  # type: ignore[no-untyped-def]
-    """One branch-free substep of slot j (see :func:`_lane_load` for ``ln``); a failing
-    substep freezes the slot at its last good state, marks it dead and records tk."""
+    """One branch-free substep of slot j (see :func:`_lane_load` for ``ln``).
+
+    No freezing here: a slot that leaves the bounds keeps integrating (its lanes are
+    independent of the others), is marked dead at the first failing substep (tk is
+    recorded), and :func:`_replay_window` recomputes its window afterwards.  The maxima
+    are therefore plain maxima over the substep ends.
+    """
     y, th, vy, vt, D, ay, at, s_y, s_t, s_D, s_a, s_i, alive_f, f_k = ln
     y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, True)
     alive = alive_f > 0.0
-    ok = _ok(y1, th1, vy1, vt1, D1, theta_limit, y_limit) & alive
+    ok = _ok(y1, th1, theta_limit, y_limit)
     m_y = abs(y1)
     m_t = abs(th1)
     m_D = abs(D1)
     m_a = abs(ay1 + wk[(_MAP0 + 21) * BK + j] * at1)  # hub: y'' + L theta''
-    return (y1 if ok else y, th1 if ok else th, vy1 if ok else vy, vt1 if ok else vt, D1 if ok else D,
-            ay1 if ok else ay, at1 if ok else at,
-            m_y if (ok & (m_y > s_y)) else s_y,
-            m_t if (ok & (m_t > s_t)) else s_t,
-            m_D if (ok & (m_D > s_D)) else s_D,
-            m_a if (ok & (m_a > s_a)) else s_a,
-            s_i + (gg * (vt * vt + vt1 * vt1) if ok else 0.0),
-            1.0 if ok else 0.0,
+    return (y1, th1, vy1, vt1, D1, ay1, at1,
+            m_y if m_y > s_y else s_y,
+            m_t if m_t > s_t else s_t,
+            m_D if m_D > s_D else s_D,
+            m_a if m_a > s_a else s_a,
+            s_i + gg * (vt * vt + vt1 * vt1),
+            1.0 if (alive & ok) else 0.0,
             tk if (alive & (~ok)) else f_k)
+
+
+@nb.njit(**_JIT)
+def _replay_window(wk, j, k0, n_sub, h, bb, gg, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+    """Recompute slot j's window from its saved start state, substep by substep, stopping
+    at the first failing substep: the last good state, the statistics up to it and the
+    failing substep index (exactly what the element-major driver does)."""
+    for r in range(7):
+        wk[r * BK + j] = wk[(_XS0 + r) * BK + j]
+    y, th, vy, vt, D, ay, at = (wk[j], wk[BK + j], wk[2 * BK + j], wk[3 * BK + j], wk[4 * BK + j],
+                                wk[5 * BK + j], wk[6 * BK + j])
+    L = wk[(_MAP0 + 21) * BK + j]
+    s_y = 0.0
+    s_t = 0.0
+    s_D = 0.0
+    s_a = 0.0
+    s_i = 0.0
+    fail_k = -1.0  # (the vector loop's verdict is re-derived: they agree but for round-off)
+    for k in range(n_sub):
+        y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, True)
+        if not _ok(y1, th1, theta_limit, y_limit):
+            fail_k = float(k0 + k)
+            break
+        s_i += gg * (vt * vt + vt1 * vt1)
+        y, th, vy, vt, D, ay, at = y1, th1, vy1, vt1, D1, ay1, at1
+        s_y = max(s_y, abs(y))
+        s_t = max(s_t, abs(th))
+        s_D = max(s_D, abs(D))
+        s_a = max(s_a, abs(ay + L * at))
+    for r, v in enumerate((y, th, vy, vt, D, ay, at, s_y, s_t, s_D, s_a, s_i)):
+        wk[r * BK + j] = v
+    wk[12 * BK + j] = 0.0 if fail_k >= 0.0 else 1.0
+    wk[13 * BK + j] = fail_k
 
 
 @nb.njit(**_JIT)
@@ -405,10 +451,13 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
     no samples.  A failing element is frozen at its last good state by selection.  The
     substep arithmetic is :func:`_substep`'s, so the result equals the element-major
     driver's to round-off (~1e-15 relative: the compiler may contract multiply-adds
-    differently in the vectorised loop), with failures at the same substep.
-    Work rows: 0-6 state (y, theta, y', theta', Delta, y'', theta''), 7-11 window
-    statistics, 12 alive (1/0), 13 failing substep, 14-24 coefficients, 25 V, 26 C_Sh,
-    then the maps.
+    differently in the vectorised loop), with failures at the same substep.  Failures
+    are rare (the episode or run ends), so the vector loop does not freeze a failing
+    slot: it only marks it, and the slot's window is then replayed serially
+    (:func:`_replay_window`); dead slots are reset to their frozen state after each
+    window.  Work rows: 0-6 state (y, theta, y', theta', Delta, y'', theta''), 7-11
+    window statistics, 12 alive (1/0), 13 failing substep, 14-24 coefficients, 25 V,
+    26 C_Sh, then the maps, then the state and alive flag at the window start.
     """
     _prefer_wide_vectors()
     n = hi - lo
@@ -444,6 +493,11 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
             _maps_into(cj, Vj, cs, h, wk, j)
         for j in range(7 * BK, 12 * BK):
             wk[j] = 0.0
+        for r in range(7):  # window-start state and alive flag (for the replay / restore)
+            for j in range(BK):
+                wk[(_XS0 + r) * BK + j] = wk[r * BK + j]
+        for j in range(BK):
+            wk[(_XS0 + 7) * BK + j] = wk[12 * BK + j]
         # Two substeps per pass over the slots: each slot's state, statistics and maps stay
         # in registers between them (half the memory traffic); the arithmetic of every
         # substep is unchanged, so the result is the same as one substep per pass.
@@ -460,6 +514,15 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
             for j in range(BK):
                 ln = _lane_substep(_lane_load(wk, j), wk, j, tk, h, bb, gg, theta_limit, y_limit)
                 _lane_store(wk, j, ln)
+        for j in range(BK):
+            if wk[(_XS0 + 7) * BK + j] == 0.0:  # dead before this window: back to its frozen state
+                for r in range(7):
+                    wk[r * BK + j] = wk[(_XS0 + r) * BK + j]
+                for r in range(7, 12):
+                    wk[r * BK + j] = 0.0
+                wk[12 * BK + j] = 0.0
+            elif wk[12 * BK + j] == 0.0:  # failed in this window: replay it exactly
+                _replay_window(wk, j, k0, n_sub, h, bb, gg, theta_limit, y_limit)
         for j in range(n):
             for c in range(5):
                 stats[lo + j, w, c] = wk[(7 + c) * BK + j]
