@@ -9,6 +9,12 @@
 #   with the env's cap 3 the reward is flat there and PPO never learned to leave them);
 #   deadband 0.05 (< the 0.25 suppression criterion) because the policy does not observe
 #   theta_fp and must keep small free plays well inside the band.
+# * acceleration 2 with accel_ref_g 0.1 g: the hub-acceleration term is the one penalty that
+#   does not depend on theta_fp (which the policy cannot observe), so it pushes the absolute
+#   swivel amplitude down at every free play; without it (acceleration 0) the policy kept
+#   ~1e-3 rad oscillations that are harmless at theta_fp = 1e-2 but a large limit cycle at
+#   5e-4, and missed the +-5 x IC points at theta_fp <= 1e-3 above ~230 km/h (97.7 %, effort
+#   0.280); with it 99.8 % at effort 0.405 (pretrained/README.md lists the other attempts).
 # * shimmy_env.init_action: 1.0 starts PPO from the passive C_max damper (suppresses
 #   everywhere) so the effort term pulls damping down from a safe policy (v5 -> v7 in the
 #   notes: 89.6 % -> 94.6 % suppression at 6e6 steps).
@@ -32,7 +38,8 @@ NLGShimmy-v0:
   env_kwargs:
     reward:
       oscillation: 10.0
-      acceleration: 0.0
+      acceleration: 2.0
+      accel_ref_g: 0.1
       effort: 0.3
       deadband: 0.05
       cap: 20.0
