@@ -44,11 +44,12 @@ def rollout(policy: Any, speed_kmh: float, free_play_rad: float, ic_scale: float
                                         "ic_scale": ic_scale})
     core = env.unwrapped.core  # type: ignore[attr-defined]
     th, thd, c = [], [], []
+    state = None  # the policy's recurrent state (a frame-stacked model's frame buffer)
     for k in range(steps):
         # state and command at the decision instant
         th.append(float(core.x[0, 1]))
         thd.append(float(core.x[0, 3]))
-        a, _ = policy.predict(obs[None], None, np.array([k == 0]), True)
+        a, state = policy.predict(obs[None], state, np.array([k == 0]), True)
         obs, _, term, trunc, info = env.step(np.asarray(a)[0])
         c.append(float(info["C_Sh"]))
         if term or trunc:

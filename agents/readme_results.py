@@ -33,7 +33,13 @@ def results_table(summary: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
+    if args and args[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0
     path = Path(args[0]) if args else DEFAULT
+    if not path.is_file():
+        print(f"readme_results: {str(path)!r} does not exist (an evaluation's summary.json)", file=sys.stderr)
+        return 2
     print(results_table(json.loads(path.read_text())))
     return 0
 

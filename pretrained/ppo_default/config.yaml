@@ -15,7 +15,8 @@ NLGShimmy-v0:
   env_kwargs:
     reward:
       oscillation: 10.0
-      acceleration: 0.0
+      acceleration: 2.0
+      accel_ref_g: 0.1
       effort: 0.3
       deadband: 0.05
       cap: 20.0
