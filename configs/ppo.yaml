@@ -15,6 +15,11 @@
 #   ~1e-3 rad oscillations that are harmless at theta_fp = 1e-2 but a large limit cycle at
 #   5e-4, and missed the +-5 x IC points at theta_fp <= 1e-3 above ~230 km/h (97.7 %, effort
 #   0.280); with it 99.8 % at effort 0.405 (pretrained/README.md lists the other attempts).
+# * speed_range_kmh [10, 310]: the grid's top speed (300 km/h) is then inside the training
+#   range rather than at its edge; with [10, 300] the policy held C_Sh ~ 185 instead of 200
+#   at 300 km/h and missed the two +-5 x IC points at theta_fp 5e-4 there (99.8 %); [10, 310]
+#   suppresses all 900 at effort 0.401; [10, 320] also 100 % but at effort 0.513 (more damping
+#   above 300 km/h than the grid needs).
 # * shimmy_env.init_action: 1.0 starts PPO from the passive C_max damper (suppresses
 #   everywhere) so the effort term pulls damping down from a safe policy (v5 -> v7 in the
 #   notes: 89.6 % -> 94.6 % suppression at 6e6 steps).
@@ -36,6 +41,7 @@ NLGShimmy-v0:
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
   env_kwargs:
+    speed_range_kmh: [10.0, 310.0]
     reward:
       oscillation: 10.0
       acceleration: 2.0
