@@ -13,6 +13,9 @@ NLGShimmy-v0:
   ent_coef: 0.0
   policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.0)
   env_kwargs:
+    speed_range_kmh:
+    - 10.0
+    - 310.0
     reward:
       oscillation: 10.0
       acceleration: 2.0
