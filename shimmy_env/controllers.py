@@ -676,9 +676,14 @@ class SB3Controller:
                 vn = pickle.load(f)  # a VecNormalize without its venv: only the statistics are used
             vn.training = False
             self.obs_normalizer = vn
-        self.train_env_kwargs: dict[str, Any] | None = _train_env_kwargs(self.path.with_name("config.yaml"))
+        train = _train_hyperparams(self.path.with_name("config.yaml"))
+        env_kw = train.get("env_kwargs") if train is not None else None
+        self.train_env_kwargs: dict[str, Any] | None = dict(env_kw) if isinstance(env_kw, Mapping) else None
         model_shape = tuple(self.model.observation_space.shape or ())
-        fs = _train_frame_stack(self.path.with_name("config.yaml"))
+        fs: int | None = None
+        if train is not None:
+            f = train.get("frame_stack", 1)
+            fs = int(f) if isinstance(f, (int, float)) and not isinstance(f, bool) and f >= 1 else 1
         if fs is None and self.obs_normalizer is not None and model_shape:  # no config: from the shapes
             d = int(np.prod(np.shape(self.obs_normalizer.obs_rms.mean)))
             fs = model_shape[-1] // d if d and model_shape[-1] % d == 0 else 1
@@ -741,38 +746,21 @@ class SB3Controller:
         return f"SB3Controller({str(self.path)!r}, algo={self.algo!r})"
 
 
-def _train_env_kwargs(path: Path) -> dict[str, Any] | None:
-    """``env_kwargs`` of a training ``config.yaml`` (any top-level section holding them), or None."""
+def _train_hyperparams(path: Path) -> dict[str, Any] | None:
+    """The hyperparameter section (rl-zoo3 layout: ``n_timesteps``, ``env_kwargs``,
+    ``frame_stack``, ...) of a training ``config.yaml``, or None without a readable one."""
     if not path.is_file():
         return None
     try:
         import yaml
 
         data = yaml.safe_load(path.read_text())
-    except Exception:  # noqa: BLE001 - an unreadable config only disables the check
+    except Exception:  # noqa: BLE001 - an unreadable config only disables what it informs
         return None
     if isinstance(data, Mapping):
         for sec in data.values():
-            if isinstance(sec, Mapping) and isinstance(sec.get("env_kwargs"), Mapping):
-                return dict(sec["env_kwargs"])
-    return None
-
-
-def _train_frame_stack(path: Path) -> int | None:
-    """``frame_stack`` of a training ``config.yaml`` (1 when the config has none), or None without one."""
-    if not path.is_file():
-        return None
-    try:
-        import yaml
-
-        data = yaml.safe_load(path.read_text())
-    except Exception:  # noqa: BLE001 - an unreadable config: fall back to the shapes
-        return None
-    if isinstance(data, Mapping):
-        for sec in data.values():
-            if isinstance(sec, Mapping) and "n_timesteps" in sec:
-                fs = sec.get("frame_stack", 1)
-                return int(fs) if isinstance(fs, (int, float)) and not isinstance(fs, bool) and fs >= 1 else 1
+            if isinstance(sec, Mapping) and ("n_timesteps" in sec or "env_kwargs" in sec):
+                return dict(sec)
     return None
 
 

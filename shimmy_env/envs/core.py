@@ -59,6 +59,7 @@ from ..physics.integrator import (
     BLOCK_MIN_BATCH,
     BLOCK_WORK_LEN,
     _prefer_wide_vectors,
+    block_work,
     entry_point,
     equilibrium_accel,
     integrate_block,
@@ -812,19 +813,20 @@ class NLGShimmyCore:
         self.started = False
         self._obs_size = B * n_obs
         self._flags_shape = (2, B)
-        post = _post_step_parallel if B >= POST_PARALLEL_MIN_BATCH else _post_step
-        self._post = _compiled(post, self._cfg, self.E, self.x, self.stats, self.acc, self.fail,
-                               np.empty(B * n_obs, dtype=np.float32), self.new_out(), self.new_flags())
-        self._post_args = (self._cfg, self.E, self.x, self.stats, self.acc, self.fail)
-        advance = _physics_stepper(self.x, self.coef, self.V, self.csh, self.substep_s, self.n_sub,
-                                   self.stats, self.acc, self.fail, self.theta_limit_rad, self.y_limit_m)
-        # the physics call as (callable, args) so that step() makes a single call
-        self._adv = getattr(advance, "entry", advance)
-        self._adv_args = getattr(advance, "args", ())
-        # large batches: the whole step in one threaded kernel (see _step_fused)
+        # large batches: the whole step in one threaded kernel (see _step_fused); smaller
+        # ones: the pre-step, the bound physics call and the post-step kernels
         self.fused = B >= FUSED_MIN_BATCH
-        # per block: the physics' work array, then the observation encoder's scratch
-        self._block_work = np.empty(((B + BK - 1) // BK, BLOCK_WORK_LEN + 5 * BK)) if self.fused else None
+        if self.fused:
+            # per block: the physics' work array, then the observation encoder's scratch
+            self._block_work = block_work(B, extra=5 * BK)
+        else:
+            post = _post_step_parallel if B >= POST_PARALLEL_MIN_BATCH else _post_step
+            self._post = _compiled(post, self._cfg, self.E, self.x, self.stats, self.acc, self.fail,
+                                   np.empty(B * n_obs, dtype=np.float32), self.new_out(), self.new_flags())
+            self._post_args = (self._cfg, self.E, self.x, self.stats, self.acc, self.fail)
+            # the physics call as a zero-argument callable, so that step() makes a single call
+            self._adv = _physics_stepper(self.x, self.coef, self.V, self.csh, self.substep_s, self.n_sub,
+                                         self.stats, self.acc, self.fail, self.theta_limit_rad, self.y_limit_m)
         self._set_pre_args()
 
     # ------------------------------------------------------------------ config vector
@@ -1094,7 +1096,7 @@ class NLGShimmyCore:
             bad = int(np.flatnonzero(~np.isfinite(action))[0])
             raise ValueError(f"action[{bad}] = {action[bad]!r} is not finite: actions must be real numbers "
                              "in [-1, 1] (finite out-of-range values are clipped)")
-        self._adv(*self._adv_args)
+        self._adv()
         obs = np.empty(self._obs_size, _F32)
         if out is None:
             out = self.new_out()

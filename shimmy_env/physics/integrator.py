@@ -282,6 +282,12 @@ def _ok(y, th, theta_limit, y_limit):  # type: ignore[no-untyped-def]
     return (abs(th) <= theta_limit) & (abs(y) <= y_limit)
 
 
+@nb.njit(inline="always", **_JIT)
+def _maxima(s_y, s_t, s_D, s_a, y, th, D, hub):  # type: ignore[no-untyped-def]
+    """Window maxima of |y|, |theta|, |Delta|, |hub acceleration| with an accepted substep end."""
+    return max(s_y, abs(y)), max(s_t, abs(th)), max(s_D, abs(D)), max(s_a, abs(hub))
+
+
 @nb.njit(**_JIT)
 def _integrate_element(
     b, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
@@ -331,10 +337,7 @@ def _integrate_element(
             at = at1
             k += 1
             hub = ay + L * at
-            s_y = max(s_y, abs(y))
-            s_t = max(s_t, abs(th))
-            s_D = max(s_D, abs(D))
-            s_a = max(s_a, abs(hub))
+            s_y, s_t, s_D, s_a = _maxima(s_y, s_t, s_D, s_a, y, th, D, hub)
             if k >= rec_start and n_rec > 0:
                 jr = k - rec_start
                 if jr % rec_every == 0:
@@ -426,10 +429,7 @@ def _replay_window(wk, j, k0, n_sub, h, bb, gg, theta_limit, y_limit):  # type: 
             break
         s_i += gg * (vt * vt + vt1 * vt1)
         y, th, vy, vt, D, ay, at = y1, th1, vy1, vt1, D1, ay1, at1
-        s_y = max(s_y, abs(y))
-        s_t = max(s_t, abs(th))
-        s_D = max(s_D, abs(D))
-        s_a = max(s_a, abs(ay + L * at))
+        s_y, s_t, s_D, s_a = _maxima(s_y, s_t, s_D, s_a, y, th, D, ay + L * at)
     for r, v in enumerate((y, th, vy, vt, D, ay, at, s_y, s_t, s_D, s_a, s_i)):
         wk[r * BK + j] = v
     wk[12 * BK + j] = 0.0 if fail_k >= 0.0 else 1.0
@@ -658,9 +658,10 @@ def run_windows(
 _EMPTY_REC = np.empty((1, 0, N_REC))
 
 
-def block_work(B: int) -> NDArray[np.float64]:
-    """Work arrays (n_blocks, BLOCK_WORK_LEN) for the block driver over B elements."""
-    return np.empty(((B + BK - 1) // BK, _WK_LEN))
+def block_work(B: int, extra: int = 0) -> NDArray[np.float64]:
+    """Work arrays (n_blocks, BLOCK_WORK_LEN + extra) for the block driver over B elements
+    (``extra`` floats per block for a caller's own per-block scratch, after the driver's)."""
+    return np.empty(((B + BK - 1) // BK, _WK_LEN + extra))
 
 
 def entry_point(kernel: Any, args: tuple[Any, ...]) -> Any:
