@@ -574,3 +574,56 @@ def test_block_driver_matches_element_driver(n_sub: int) -> None:
     for b in range(B):  # windows after a failure are not written by the element driver
         w_end = W if fs[b] < 0 else fs[b] // n_sub + 1
         assert _rel(sb[b, :w_end], ss[b, :w_end]) < 1e-12, b
+
+
+def test_block_driver_catches_an_excursion_inside_a_window() -> None:
+    """The block driver checks the bounds once per window (from the window maxima and the
+    end state).  An element that crosses theta_limit mid-window and is back inside by the
+    window's end must still fail at the first substep beyond the bound, keeping the state
+    before it: the oracle is the element driver's recorded trajectory without bounds."""
+    from shimmy_env.physics.integrator import BLOCK_MIN_BATCH
+
+    p = NLGParams(theta_fp=5e-4)
+    B, n_sub, h = BLOCK_MIN_BATCH, 400, 1e-4
+    coef = pack_coefficients([p] * B)
+    Vw = np.full((B, 1), 150 * KPH)
+    Cw = np.full((B, 1), 5.0)
+    x0 = np.ascontiguousarray(np.tile(paper_initial_state(p, 20.0), (B, 1)))
+    # the free trajectory of one element, every substep
+    rec = np.zeros((1, n_sub, 6))
+    run_windows(x0[:1].copy(), coef[:1], Vw[:1], Cw[:1], h, n_sub, rec=rec, rec_start=1, rec_every=1,
+                parallel=False)
+    th = np.abs(rec[0, :, 1])
+    limit = 0.5 * (th.max() + th[-1])
+    assert th.max() > 1.05 * th[-1], "need an excursion that is over by the window's end"
+    k_fail = int(np.argmax(th > limit))  # first substep beyond the bound (0-based)
+    assert 0 < k_fail < n_sub - 1
+    for par in (None, False):  # block driver (B >= threshold) and serial element driver
+        x = x0.copy()
+        _, _, fail = run_windows(x, coef, Vw, Cw, h, n_sub, theta_limit=limit, parallel=par)
+        assert np.all(fail == k_fail), par
+        np.testing.assert_allclose(x, np.tile(rec[0, k_fail - 1, :5], (B, 1)), rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.inf, math.nan, "x"])
+def test_state_bounds_must_be_finite_and_positive(bad: object) -> None:
+    p = NLGParams()
+    x = np.ascontiguousarray(paper_initial_state(p)[None, :])
+    args = (x, pack_coefficients([p]), np.full((1, 1), 30.0), np.full((1, 1), 50.0), 1e-4, 10)
+    with pytest.raises(ValueError, match="theta_limit .* must be a finite number > 0"):
+        run_windows(*args, theta_limit=bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="y_limit .* must be a finite number > 0"):
+        run_windows(*args, y_limit=bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="theta_limit"):
+        simulate_batch(p, np.array([30.0]), 0.01, theta_limit=bad)  # type: ignore[arg-type]
+
+
+def test_block_work_rows_are_cache_line_aligned() -> None:
+    from shimmy_env.physics.integrator import BLOCK_WORK_LEN, block_work
+
+    for B, extra in ((1, 0), (130, 5), (1024, 1344)):
+        wk = block_work(B, extra)
+        assert wk.shape[0] == -(-B // 64) and wk.shape[1] >= BLOCK_WORK_LEN + extra
+        assert wk.flags.c_contiguous and wk.ctypes.data % 64 == 0 and wk.strides[0] % 64 == 0
+    with pytest.raises(ValueError, match="B = 0"):
+        block_work(0)

@@ -276,3 +276,17 @@ def test_fused_step_rejects_non_finite_action_without_change() -> None:
     a[77] = 0.0
     obs, *_ = venv.step(a.astype(np.float64))  # the float64 entry point compiles on demand
     assert np.all(np.isfinite(obs))
+
+
+@pytest.mark.parametrize("B", [4, 130])  # the separate kernels and the fused one
+def test_core_step_fills_an_out_from_new_out_and_rejects_others(B: int) -> None:
+    from shimmy_env.envs.core import NLGShimmyCore
+
+    core = NLGShimmyCore(B)
+    core.reset_rows(np.arange(B))
+    a = np.zeros(B, dtype=np.float32)
+    out = core.new_out()
+    _, out_ret, _, _ = core.step(a, out)
+    assert out_ret is out and np.all(np.isfinite(out)) and np.all(out[0] <= 0.0)  # rewards are <= 0
+    with pytest.raises(ValueError, match="new_out"):
+        core.step(a, np.zeros_like(out))

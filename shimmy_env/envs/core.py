@@ -58,6 +58,9 @@ from ..physics.integrator import (
     BK,
     BLOCK_MIN_BATCH,
     BLOCK_WORK_LEN,
+    WK_FAIL,
+    WK_STATE,
+    WK_STATS,
     _prefer_wide_vectors,
     block_work,
     entry_point,
@@ -115,6 +118,12 @@ OPTION_KEYS = (
 SPEED_PROFILES = ("constant", "takeoff", "landing")
 
 # Output rows of the post-step kernel: reward, terminated, INFO_KEYS, REWARD_TERM_KEYS.
+def _padded(B: int) -> int:
+    """Row length of the (rows, B) arrays the kernels stream through: B + 8, so that their
+    rows are not exactly 4 KiB apart (which aliases in the L1 cache) when B is a multiple of 512."""
+    return B + 8
+
+
 _O_REW = 0
 _O_TERM = 1
 _O_INFO = 2
@@ -214,6 +223,31 @@ def _hash_normal(key, k, ch):  # type: ignore[no-untyped-def]
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
+@nb.njit(inline="always", **_JIT)
+def _encode_state_range(cfg, E, x, obs, lo, n, work):  # type: ignore[no-untyped-def]
+    """:func:`_encode_obs` in state mode for the envs lo..lo+n-1 of a block (the same
+    arithmetic in plain contiguous loops, with unsigned env indices: see :func:`_post_block`)."""
+    for i in range(5):
+        inv = 1.0 / cfg[_C_X0 + i]
+        for j in range(n):
+            work[i * n + j] = x[np.uint64(lo + j), i] * inv
+    for j in range(5 * n):  # vectorised
+        work[j] = _asinh(work[j])
+    for i in range(5):
+        invA = 1.0 / cfg[_C_X0 + 6 + i]
+        for j in range(n):
+            s = work[i * n + j] * invA
+            s = min(max(s, -1.0), 1.0)
+            obs[np.uint64(lo + j), i] = s if s == s else 0.0  # (NaN is unreachable for a finite state)
+    inv_v = 1.0 / cfg[_C_VREF]
+    v_max = cfg[_C_VOBS]
+    inv_c = 1.0 / cfg[_C_CMAX]
+    for j in range(n):
+        b = np.uint64(lo + j)
+        obs[b, 5] = min(max(E[_E_V, b] * inv_v, 0.0), v_max)
+        obs[b, 6] = E[_E_CAPP, b] * inv_c
+
+
 @nb.njit(**_JIT)
 def _encode_obs(cfg, E, x, acc, obs, rows, lo, hi, work):  # type: ignore[no-untyped-def]
     """Observations of envs ``rows`` (if not empty; else envs lo..hi-1) into obs[b].
@@ -297,7 +331,8 @@ def _pre_range(lo, hi, action, cfg, E, prof, x, V, csh):  # type: ignore[no-unty
     p_dist = cfg[_C_PDIST]
     n_prof = prof.shape[1]
     ideal = alpha >= 1.0
-    for b in range(lo, hi):
+    for j in range(hi - lo):
+        b = np.uint64(lo + j)  # (unsigned: no negative-index wraparound, see _post_range)
         a = min(max(float(action[b]), -1.0), 1.0)  # out-of-range actions are clipped
         c_cmd = c_min + 0.5 * (a + 1.0) * (c_max - c_min)
         c_old = E[_E_CAPP, b]
@@ -307,7 +342,8 @@ def _pre_range(lo, hi, action, cfg, E, prof, x, V, csh):  # type: ignore[no-unty
         E[_E_CCMD, b] = c_cmd
         E[_E_CAPP, b] = c_new
         csh[b, 0] = c_new
-    for b in range(lo, hi):
+    for j in range(hi - lo):
+        b = np.uint64(lo + j)
         k = np.int64(E[_E_STEP, b])
         if E[_E_PROF, b] != 0.0:
             vv = prof[b, min(k, n_prof - 1)]
@@ -320,68 +356,133 @@ def _pre_range(lo, hi, action, cfg, E, prof, x, V, csh):  # type: ignore[no-unty
                 x[b, 3] += cfg[_C_STD] * _hash_normal(key, k, 1)
 
 
+@nb.njit(inline="always", **_JIT)
+def _post_work_len(n):  # type: ignore[no-untyped-def]
+    """Scratch floats :func:`_post_range` needs for n envs (its staging rows, and the
+    observation encoder's 5 n)."""
+    return max((N_OUT + 2) * BK, 5 * n)
+
+
+@nb.njit(inline="always", **_JIT)
+def _post_consts(cfg):  # type: ignore[no-untyped-def]
+    """The post-step's constants from the config vector (read once per call)."""
+    w_osc = cfg[_C_WOSC]
+    w_acc = cfg[_C_WACC]
+    w_eff = cfg[_C_WEFF]
+    dead = cfg[_C_DEAD]
+    return (w_osc, w_acc, w_eff, w_osc + w_acc + w_eff, dead, 1.0 / (cfg[_C_CAP] - dead),
+            1.0 / (G0 * cfg[_C_AREF]), 1.0 / cfg[_C_CMAX], cfg[_C_PEN], cfg[_C_HOR], cfg[_C_TLIM], cfg[_C_T],
+            1.0 / cfg[_C_T])
+
+
+@nb.njit(inline="always", **_JIT)
+def _env_values(pc, E, b, dst, j, stride, th_max, a_max, s_int, failed, vt):  # type: ignore[no-untyped-def]
+    """Reward, its terms, the termination row and the info values of env b after its
+    window, into ``dst[r * stride + j]`` for the :data:`N_OUT` output rows r; returns the
+    new step count and whether the time limit truncates the episode.
+
+    th_max, a_max, s_int: the window's max |theta| [rad], max |hub acceleration| [m/s^2]
+    and integral of theta'^2 [rad^2/s]; failed: the env failed in it; vt: theta' at its end.
+    """
+    w_osc, w_acc, w_eff, w_sum, dead, inv_span, inv_g, inv_cmax, pen_fixed, horizon, t_lim, T, inv_T = pc
+    k = E[_E_STEP, b] + 1.0
+    c = E[_E_CAPP, b]
+    rho = th_max / E[_E_THREF, b]
+    osc = min(max((rho - dead) * inv_span, 0.0), 1.0)
+    acc_t = a_max * inv_g
+    acc_t = acc_t if acc_t <= 1.0 else 1.0  # (also maps NaN / inf to 1)
+    eff = c * inv_cmax
+    truncated = (t_lim > 0.0) & (k >= t_lim)
+    pen_auto = w_sum * max(horizon - k, 1.0)
+    pen = (pen_fixed if pen_fixed >= 0.0 else pen_auto) if failed else 0.0
+    t_osc = -w_osc * osc
+    t_acc = -w_acc * acc_t
+    t_eff = -w_eff * eff
+    f = 1.0 if failed else 0.0
+    power = c * s_int * inv_T
+    a_g = a_max * (1.0 / G0)
+    dst[_O_REW * stride + j] = ((t_osc + t_acc) + t_eff) - pen
+    dst[_O_TERM * stride + j] = f
+    dst[(_O_INFO + 0) * stride + j] = c
+    dst[(_O_INFO + 1) * stride + j] = E[_E_CCMD, b]
+    dst[(_O_INFO + 2) * stride + j] = c * vt
+    dst[(_O_INFO + 3) * stride + j] = power if power <= 1e300 else 1e300
+    dst[(_O_INFO + 4) * stride + j] = th_max
+    dst[(_O_INFO + 5) * stride + j] = rho
+    dst[(_O_INFO + 6) * stride + j] = a_g if a_g <= 1e300 else 1e300
+    dst[(_O_INFO + 7) * stride + j] = E[_E_V, b] * 3.6
+    dst[(_O_INFO + 8) * stride + j] = k * T
+    dst[(_O_INFO + 9) * stride + j] = f
+    dst[(_O_TERMS + 0) * stride + j] = t_osc
+    dst[(_O_TERMS + 1) * stride + j] = t_acc
+    dst[(_O_TERMS + 2) * stride + j] = t_eff
+    dst[(_O_TERMS + 3) * stride + j] = -pen
+    return k, truncated
+
+
 @nb.njit(**_JIT)
 def _post_range(lo, hi, cfg, E, x, stats, acc, fail, obs, out, flags, work):  # type: ignore[no-untyped-def]
     """Reward, termination, info values and observation of envs lo..hi-1 after their window.
 
-    flags[0, b] = terminated (physical failure), flags[1, b] = truncated (steps taken >=
-    the time limit cfg[_C_TLIM], if > 0).  Returns the number of envs that ended.
+    ``out`` is the C-contiguous padded (N_OUT, B + pad) output array.  flags[0, b] =
+    terminated (physical failure), flags[1, b] = truncated (steps taken >= the time limit
+    cfg[_C_TLIM], if > 0).  Returns the number of envs that ended.  (Small batches; the
+    fused kernel uses :func:`_post_block`, the same values.)
     """
-    w_osc = cfg[_C_WOSC]
-    w_acc = cfg[_C_WACC]
-    w_eff = cfg[_C_WEFF]
-    w_sum = (w_osc + w_acc + w_eff)
-    dead = cfg[_C_DEAD]
-    inv_span = 1.0 / (cfg[_C_CAP] - dead)
-    inv_g = 1.0 / (G0 * cfg[_C_AREF])
-    inv_cmax = 1.0 / cfg[_C_CMAX]
-    pen_fixed = cfg[_C_PEN]
-    horizon = cfg[_C_HOR]
-    t_lim = cfg[_C_TLIM]
-    T = cfg[_C_T]
-    inv_T = 1.0 / T
+    pc = _post_consts(cfg)
+    out_flat = out.reshape(out.size)
+    stride = out.shape[1]
     n_done = 0
     for b in range(lo, hi):
-        k = E[_E_STEP, b] + 1.0
-        E[_E_STEP, b] = k
-        c = E[_E_CAPP, b]
-        th_max = stats[b, 0, 1]
-        a_max = stats[b, 0, 3]
-        rho = th_max / E[_E_THREF, b]
-        osc = min(max((rho - dead) * inv_span, 0.0), 1.0)
-        acc_t = a_max * inv_g
-        acc_t = acc_t if acc_t <= 1.0 else 1.0  # (also maps NaN / inf to 1)
-        eff = c * inv_cmax
         failed = fail[b] >= 0
-        truncated = (t_lim > 0.0) & (k >= t_lim)
-        pen_auto = w_sum * max(horizon - k, 1.0)
-        pen = (pen_fixed if pen_fixed >= 0.0 else pen_auto) if failed else 0.0
-        t_osc = -w_osc * osc
-        t_acc = -w_acc * acc_t
-        t_eff = -w_eff * eff
-        out[_O_REW, b] = ((t_osc + t_acc) + t_eff) - pen
-        f = 1.0 if failed else 0.0
-        out[_O_TERM, b] = f
+        k, truncated = _env_values(pc, E, b, out_flat, b, stride, stats[b, 0, 1], stats[b, 0, 3], stats[b, 0, 4],
+                                   failed, x[b, 3])
+        E[_E_STEP, b] = k
         flags[0, b] = failed
         flags[1, b] = truncated
         n_done += 1 if (failed | truncated) else 0
-        power = c * stats[b, 0, 4] * inv_T
-        a_g = a_max * (1.0 / G0)
-        out[_O_INFO + 0, b] = c
-        out[_O_INFO + 1, b] = E[_E_CCMD, b]
-        out[_O_INFO + 2, b] = c * x[b, 3]
-        out[_O_INFO + 3, b] = power if power <= 1e300 else 1e300
-        out[_O_INFO + 4, b] = th_max
-        out[_O_INFO + 5, b] = rho
-        out[_O_INFO + 6, b] = a_g if a_g <= 1e300 else 1e300
-        out[_O_INFO + 7, b] = E[_E_V, b] * 3.6
-        out[_O_INFO + 8, b] = k * T
-        out[_O_INFO + 9, b] = f
-        out[_O_TERMS + 0, b] = t_osc
-        out[_O_TERMS + 1, b] = t_acc
-        out[_O_TERMS + 2, b] = t_eff
-        out[_O_TERMS + 3, b] = -pen
     _encode_obs(cfg, E, x, acc, obs, _NO_ROWS, lo, hi, work)
+    return n_done
+
+
+@nb.njit(**_JIT)
+def _post_block(lo, n, cfg, E, x, acc, obs, out, flags, wk, work):  # type: ignore[no-untyped-def]
+    """:func:`_post_range` for the block of envs lo..lo+n-1 (n <= BK) that
+    :func:`~shimmy_env.physics.integrator.integrate_block` has just advanced with work array
+    ``wk``: the window statistics, end theta' and failures are read from its rows
+    (contiguous over the block) instead of the strided (B, ...) arrays.  Same values.
+
+    The values are computed in one loop whose only stores go to the 1-D scratch ``work``
+    (rows BK apart, a compile-time stride, so the compiler can vectorise it), then copied
+    out row by row.  Stored straight into the 2-D outputs, whose row strides are run-time
+    values, the loop needs more alias checks than LLVM accepts: scalar code.  Env indices
+    are cast to unsigned: numba wraps negative signed indices around, and with lo unknown
+    to the compiler that select turns contiguous accesses into gathers and scatters.
+    """
+    _prefer_wide_vectors()
+    pc = _post_consts(cfg)
+    for j in range(n):
+        k, truncated = _env_values(pc, E, np.uint64(lo + j), work, j, BK, wk[(WK_STATS + 1) * BK + j],
+                                   wk[(WK_STATS + 3) * BK + j], wk[(WK_STATS + 4) * BK + j],
+                                   wk[WK_FAIL * BK + j] >= 0.0, wk[(WK_STATE + 3) * BK + j])
+        work[N_OUT * BK + j] = k
+        work[(N_OUT + 1) * BK + j] = 1.0 if truncated else 0.0
+    for r in range(N_OUT):
+        for j in range(n):
+            out[r, np.uint64(lo + j)] = work[r * BK + j]
+    for j in range(n):
+        E[_E_STEP, np.uint64(lo + j)] = work[N_OUT * BK + j]
+    for j in range(n):
+        flags[0, np.uint64(lo + j)] = work[_O_TERM * BK + j] != 0.0
+    for j in range(n):
+        flags[1, np.uint64(lo + j)] = work[(N_OUT + 1) * BK + j] != 0.0
+    n_done = 0
+    for j in range(n):
+        n_done += 1 if (work[_O_TERM * BK + j] + work[(N_OUT + 1) * BK + j]) != 0.0 else 0
+    if cfg[_C_MODE] == 0.0:
+        _encode_state_range(cfg, E, x, obs, lo, n, work)
+    else:
+        _encode_obs(cfg, E, x, acc, obs, _NO_ROWS, lo, lo + n, work)
     return n_done
 
 
@@ -393,7 +494,7 @@ def _post_step(cfg, E, x, stats, acc, fail, obs_flat, out, flags):  # type: igno
     """:func:`_post_range` over the whole batch (serial); obs_flat is (B * n_obs,)."""
     B = x.shape[0]
     obs = obs_flat.reshape((B, obs_flat.shape[0] // B))
-    return _post_range(0, B, cfg, E, x, stats, acc, fail, obs, out, flags, np.empty(5 * B))
+    return _post_range(0, B, cfg, E, x, stats, acc, fail, obs, out, flags, np.empty(_post_work_len(B)))
 
 
 #: Batch size from which a step runs as one fused threaded kernel (:func:`_step_fused`):
@@ -420,7 +521,7 @@ def _post_step_parallel(cfg, E, x, stats, acc, fail, obs_flat, out, flags):  # t
     for ib in nb.prange(nblk):
         lo = ib * POST_BLOCK
         n_done += _post_range(lo, min(B, lo + POST_BLOCK), cfg, E, x, stats, acc, fail, obs, out, flags,
-                              np.empty(5 * POST_BLOCK))
+                              np.empty(_post_work_len(POST_BLOCK)))
     return n_done
 
 
@@ -431,8 +532,8 @@ def _step_fused(action, cfg, E, prof, x, V, csh, coef, h, n_sub, stats, acc, fai
     pre-step, the physics (:func:`~shimmy_env.physics.integrator.integrate_block`, the same
     substeps as every other driver) and the post-step, while the block is in cache.
 
-    ``wk`` is (n_blocks, BLOCK_WORK_LEN + 5 BK): per block the physics' work array, then
-    the observation encoder's scratch (nothing is allocated per step).  Returns the number
+    ``wk`` is (n_blocks, BLOCK_WORK_LEN + _post_work_len(BK)): per block the physics' work array, then
+    the post-step's scratch (nothing is allocated per step).  Returns the number
     of envs that ended, or ``-1 - b`` for the first non-finite action ``action[b]``
     (nothing is changed then).
     """
@@ -450,7 +551,8 @@ def _step_fused(action, cfg, E, prof, x, V, csh, coef, h, n_sub, stats, acc, fai
         _pre_range(lo, hi, action, cfg, E, prof, x, V, csh)
         integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc, fail, theta_limit, y_limit,
                         wk[ib, :BLOCK_WORK_LEN])
-        n_done += _post_range(lo, hi, cfg, E, x, stats, acc, fail, obs, out, flags, wk[ib, BLOCK_WORK_LEN:])
+        n_done += _post_block(lo, hi - lo, cfg, E, x, acc, obs, out, flags, wk[ib, :BLOCK_WORK_LEN],
+                              wk[ib, BLOCK_WORK_LEN:])
     return n_done
 
 
@@ -797,7 +899,11 @@ class NLGShimmyCore:
         self.coef = np.repeat(self._base_coef[None], B, axis=0)
         self.V = np.zeros((B, 1))
         self.csh = np.full((B, 1), self.c_min)
-        self.E = np.zeros((_N_E, B))  # column-major per env: contiguous per quantity
+        # one row per quantity, contiguous over envs; the kernels get the padded base (rows
+        # 8 floats longer than B: rows exactly 4 KiB apart would alias in the L1 cache, and a
+        # C-contiguous array lets the compiler vectorise over envs), users the (_N_E, B) view
+        self._E_full = np.zeros((_N_E, _padded(B)))
+        self.E = self._E_full[:, :B]
         self.E[_E_THREF] = 1.0
         self.E[_E_L] = p.L
         self.E[_E_CAPP] = self.c_min
@@ -813,17 +919,20 @@ class NLGShimmyCore:
         self.started = False
         self._obs_size = B * n_obs
         self._flags_shape = (2, B)
+        self._out_shape = (N_OUT, _padded(B))
+        self._last_out: Any = None
+        self._last_base: Any = None
         # large batches: the whole step in one threaded kernel (see _step_fused); smaller
         # ones: the pre-step, the bound physics call and the post-step kernels
         self.fused = B >= FUSED_MIN_BATCH
         if self.fused:
             # per block: the physics' work array, then the observation encoder's scratch
-            self._block_work = block_work(B, extra=5 * BK)
+            self._block_work = block_work(B, extra=_post_work_len(BK))
         else:
             post = _post_step_parallel if B >= POST_PARALLEL_MIN_BATCH else _post_step
-            self._post = _compiled(post, self._cfg, self.E, self.x, self.stats, self.acc, self.fail,
-                                   np.empty(B * n_obs, dtype=np.float32), self.new_out(), self.new_flags())
-            self._post_args = (self._cfg, self.E, self.x, self.stats, self.acc, self.fail)
+            self._post = _compiled(post, self._cfg, self._E_full, self.x, self.stats, self.acc, self.fail,
+                                   np.empty(B * n_obs, dtype=np.float32), self._new_out_full(), self.new_flags())
+            self._post_args = (self._cfg, self._E_full, self.x, self.stats, self.acc, self.fail)
             # the physics call as a zero-argument callable, so that step() makes a single call
             self._adv = _physics_stepper(self.x, self.coef, self.V, self.csh, self.substep_s, self.n_sub,
                                          self.stats, self.acc, self.fail, self.theta_limit_rad, self.y_limit_m)
@@ -1019,7 +1128,7 @@ class NLGShimmyCore:
             self.episode_params[i] = ep_params
             self._params_cache.pop(i, None)
         self.acc[rows] = equilibrium_accel(self.x[rows], self.coef[rows], self.V[rows, 0], self.csh[rows, 0])
-        _encode_obs(self._cfg, self.E, self.x, self.acc, self._obs, rows, 0, 0, np.empty(5 * rows.size))
+        _encode_obs(self._cfg, self._E_full, self.x, self.acc, self._obs, rows, 0, 0, np.empty(5 * rows.size))
         self.started = True
         return self._obs[rows]
 
@@ -1099,10 +1208,13 @@ class NLGShimmyCore:
         self._adv()
         obs = np.empty(self._obs_size, _F32)
         if out is None:
-            out = self.new_out()
+            full = np.empty(self._out_shape)
+            out = full[:, : self.num_envs]
+        else:
+            full = self._out_base(out)
         if flags is None:
             flags = np.empty(self._flags_shape, np.bool_)
-        n_done = self._post(*self._post_args, obs, out, flags)
+        n_done = self._post(*self._post_args, obs, full, flags)
         return obs, out, flags, n_done
 
     def _step_fused(self, action: Any, out: NDArray[np.float64] | None, flags: NDArray[np.bool_] | None
@@ -1117,10 +1229,13 @@ class NLGShimmyCore:
                              f"({self.num_envs}, 1))")
         obs = np.empty(self._obs_size, _F32)
         if out is None:
-            out = self.new_out()
+            full = np.empty(self._out_shape)
+            out = full[:, : self.num_envs]
+        else:
+            full = self._out_base(out)
         if flags is None:
             flags = np.empty(self._flags_shape, np.bool_)
-        n_done = fn(action, *self._fused_args, obs, out, flags)
+        n_done = fn(action, *self._fused_args, obs, full, flags)
         if n_done < 0:
             bad = -1 - n_done
             raise ValueError(f"action[{bad}] = {action[bad]!r} is not finite: actions must be real numbers "
@@ -1134,7 +1249,7 @@ class NLGShimmyCore:
         if fn is None:
             nbt = nbtypes.float32 if dtype == _F32 else nbtypes.float64
             sig = ((nbtypes.Array(nbt, 1, "A"),) + tuple(nb.typeof(a) for a in self._fused_args)
-                   + (nb.typeof(np.empty(1, _F32)), nb.typeof(self.new_out()), nb.typeof(self.new_flags())))
+                   + (nb.typeof(np.empty(1, _F32)), nb.typeof(self._new_out_full()), nb.typeof(self.new_flags())))
             try:
                 _step_fused.compile(sig)
                 fn = _step_fused.overloads[sig].entry_point
@@ -1171,7 +1286,7 @@ class NLGShimmyCore:
         return a.reshape(-1)
 
     def _set_pre_args(self) -> None:
-        self._pre_args = (self._cfg, self.E, self._prof, self.x, self.V, self.csh)
+        self._pre_args = (self._cfg, self._E_full, self._prof, self.x, self.V, self.csh)
         if self.fused:
             self._fused_args = self._pre_args + (
                 self.coef, float(self.substep_s), int(self.n_sub), self.stats, self.acc, self.fail,
@@ -1194,8 +1309,24 @@ class NLGShimmyCore:
 
         Its rows are contiguous but padded apart: with B a multiple of 512, rows exactly
         4 KiB apart alias in the L1 cache and make the kernel's 16 row streams ~10x slower.
+        It is a view of a C-contiguous (N_OUT, B + 8) array, which is what the kernels fill.
         """
-        return np.empty((N_OUT, self.num_envs + 8))[:, : self.num_envs]
+        return self._new_out_full()[:, : self.num_envs]
+
+    def _new_out_full(self) -> NDArray[np.float64]:
+        return np.empty(self._out_shape)
+
+    def _out_base(self, out: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The padded C-contiguous array behind an ``out`` from :meth:`new_out`."""
+        if out is self._last_out:  # the single env passes the same buffer every step
+            return self._last_base
+        base = out.base
+        if (type(base) is not np.ndarray or base.shape != self._out_shape or base.dtype != np.float64
+                or not base.flags.c_contiguous or out.shape != (N_OUT, self.num_envs)
+                or out.ctypes.data != base.ctypes.data):
+            raise ValueError("out must be an array from new_out() (a view of a padded buffer)")
+        self._last_out, self._last_base = out, base
+        return base
 
     # ------------------------------------------------------------------ views
     @property

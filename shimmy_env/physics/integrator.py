@@ -52,7 +52,8 @@ from numpy.typing import NDArray
 from .model import N_COEF, N_STATE
 
 __all__ = ["run_windows", "bind_windows", "entry_point", "N_STATS", "N_REC", "STAT_NAMES", "REC_NAMES",
-           "equilibrium_accel", "integrate_block", "block_work", "BK", "BLOCK_WORK_LEN", "BLOCK_MIN_BATCH"]
+           "equilibrium_accel", "integrate_block", "block_work", "BK", "BLOCK_WORK_LEN", "BLOCK_MIN_BATCH",
+           "WK_STATE", "WK_STATS", "WK_FAIL"]
 
 #: Channels of the per-window statistics array.
 STAT_NAMES = ("y_absmax", "theta_absmax", "Delta_absmax", "hub_accel_absmax", "theta_dot_sq_int")
@@ -119,13 +120,22 @@ N_MAP = 23
 #: Elements per block of the block-major driver, and the row stride of the work array.
 #: A compile-time stride lets LLVM prove the rows disjoint and vectorise over elements.
 BK = 64
-#: Work-array rows before the maps: state (7), window statistics (5), alive, fail step,
+#: Work-array rows before the maps: state (7), window statistics (5), fail step,
 #: coefficients (11), V, C_Sh.
-_COEF0 = 14
+_FAIL = 12
+#: Rows of a block's work array that hold, after :func:`integrate_block`, the state
+#: (y, theta, y', theta', Delta, y'', theta''; 7 rows), the last window's statistics
+#: (``STAT_NAMES``; 5 rows) and the failing substep (-1: none) of each slot: row r of
+#: slot j is ``wk[r * BK + j]``.  For callers that post-process a block while it is in
+#: cache.
+WK_STATE = 0
+WK_STATS = 7
+WK_FAIL = _FAIL
+_COEF0 = 13
 _MAP0 = _COEF0 + N_COEF + 2
-#: Then the state (7 rows) and the alive flag at the start of the current window.
+#: Then the state (7 rows) at the start of the current window.
 _XS0 = _MAP0 + N_MAP
-_WK_LEN = (_XS0 + 8) * BK
+_WK_LEN = (_XS0 + 7) * BK
 #: Length of the work array of one block (:func:`integrate_block`).
 BLOCK_WORK_LEN = _WK_LEN
 
@@ -142,8 +152,9 @@ def _maps_into(c, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
     """Write the linear step maps for coefficients c (speed V, damper csh) into slot j of wk.
 
     Map row r of slot j is ``wk[(_MAP0 + r) * BK + j]``: rows 0-13 the in-gap map P0
-    (a1 = P0 s, s = (y, theta, y', theta', Delta, y'', theta'')), rows 14-19 the
-    outer-region update (below), 20 h V / 2, 21 L, 22 theta_fp.
+    (a1 = P0 s, s = (y, theta, y', theta', Delta, y'', theta'')), rows 14-18 the
+    outer-region update (below: ct0, ctt, ctr, rho, fpp), 19 h V / 2, 20 unused, 21 L,
+    22 theta_fp.
 
     Derivation: with the Newmark predictors (a1 = 0)
     ``yh = y + h y' + h^2/4 y''``, ``vyh = y' + h/2 y''`` (same for theta) and
@@ -189,15 +200,17 @@ def _maps_into(c, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
     _put_column(wk, j, 6, -FN6, -(C_t * gg + L * FN6), S11, S12, S21, S22, inv0)
     # outside the gap: a1 = a0 - uK g, uK = (S0 + k e2 e2^T)^-1 e2, g = k theta''0 + K_theta (thh - reg fp);
     # stored expanded so that theta''1 = ct0 theta''0 + ctt thh + ctr reg (one FMA after a0)
-    uy = -S12 * invK
-    ut = S11 * invK
+    ut = S11 * invK  # (uK = (uy, ut), uy = -S12 invK)
+    ctr = ut * K_th * fp
     wk[(_MAP0 + 14) * BK + j] = 1.0 - ut * k  # ct0
     wk[(_MAP0 + 15) * BK + j] = -ut * K_th  # ctt
-    wk[(_MAP0 + 16) * BK + j] = ut * K_th * fp  # ctr
-    wk[(_MAP0 + 17) * BK + j] = -uy * k  # cy0
-    wk[(_MAP0 + 18) * BK + j] = -uy * K_th  # cyt
-    wk[(_MAP0 + 19) * BK + j] = uy * K_th * fp  # cyr
-    wk[(_MAP0 + 20) * BK + j] = hV2
+    wk[(_MAP0 + 16) * BK + j] = ctr
+    # y''1 - y''0 = (uy / ut) (theta''1 - theta''0) in every region (both are -uK g; zero in the gap)
+    wk[(_MAP0 + 17) * BK + j] = -S12 / S11  # rho = uy / ut
+    # the region tests theta1 = thh + bb (atK +- ctr) >< +-fp, as thh + bb atK >< +-(fp - bb ctr)
+    wk[(_MAP0 + 18) * BK + j] = fp - bb * ctr  # fpp
+    wk[(_MAP0 + 19) * BK + j] = hV2
+    wk[(_MAP0 + 20) * BK + j] = 0.0  # (unused)
     wk[(_MAP0 + 21) * BK + j] = L
     wk[(_MAP0 + 22) * BK + j] = fp
 
@@ -232,22 +245,19 @@ def _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, branchless):  # type: i
     ct0 = wk[o]
     ctt = wk[o + BK]
     ctr = wk[o + 2 * BK]
-    cy0 = wk[o + 3 * BK]
-    cyt = wk[o + 4 * BK]
-    cyr = wk[o + 5 * BK]
-    hV2 = wk[o + 6 * BK]
+    rho = wk[o + 3 * BK]
+    fpp = wk[o + 4 * BK]
+    hV2 = wk[o + 5 * BK]
     L = wk[o + 7 * BK]
     fp = wk[o + 8 * BK]
     thh = th + h * vt + bb * at  # Newmark predictor of theta1
     ay0, at0 = _accel_map(wk, j, y, th, vy, vt, D, ay, at)
     atK = ct0 * at0 + ctt * thh  # outer-region theta''1 without the +-theta_fp term
     if branchless:
-        plus = thh + bb * (atK + ctr) > fp  # theta1 > theta_fp is consistent
-        minus = thh + bb * (atK - ctr) < -fp  # theta1 < -theta_fp is consistent
-        reg = 1.0 if plus else (-1.0 if minus else 0.0)
-        outside = plus | minus
-        at1 = atK + reg * ctr if outside else at0
-        ay1 = ay0 + ((cy0 * at0 + cyt * thh) + reg * cyr) if outside else ay0
+        t0 = thh + bb * atK
+        plus = t0 > fpp  # theta1 > theta_fp is consistent
+        minus = t0 < -fpp  # theta1 < -theta_fp is consistent
+        at1 = (atK + ctr) if plus else ((atK - ctr) if minus else at0)
     else:
         r = 1 if thh > fp else (-1 if thh < -fp else 0)
         at1 = at0
@@ -258,12 +268,13 @@ def _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, branchless):  # type: i
             if new_r == r:
                 break
             r = new_r
-        ay1 = ay0 if r == 0 else ay0 + ((cy0 * at0 + cyt * thh) + r * cyr)
+    ay1 = ay0 + rho * (at1 - at0)  # (= ay0 exactly in the gap)
     y1 = y + h * vy + bb * (ay + ay1)
     th1 = thh + bb * at1
     vy1 = vy + gg * (ay + ay1)
     vt1 = vt + gg * (at + at1)
-    # trapezoidal rule on eq. (5), exact with the Newmark velocity update
+    # trapezoidal rule on eq. (5), exact with the Newmark velocity update (written with the
+    # increments, which keeps the round-off relative to the change, not to y and theta)
     D1 = D + (y1 - y) + L * (th1 - th) + hV2 * (th + th1)
     return y1, th1, vy1, vt1, D1, ay1, at1
 
@@ -365,33 +376,38 @@ def _integrate_element(
     acc_out[b, 1] = at
 
 
+#: Work rows carried per slot through the block driver's substep loop: the state (7) and
+#: the window statistics (5).
+_N_LANE = 7 + N_STATS
+
+
 @nb.njit(inline="always", **_JIT)
 def _lane_load(wk, j):  # type: ignore[no-untyped-def]
-    """Slot j of the block's work rows: state (7), window statistics (5), alive, fail step."""
+    """Slot j's state (rows 0-6) and window statistics (rows 7-11)."""
     return (wk[j], wk[BK + j], wk[2 * BK + j], wk[3 * BK + j], wk[4 * BK + j], wk[5 * BK + j], wk[6 * BK + j],
-            wk[7 * BK + j], wk[8 * BK + j], wk[9 * BK + j], wk[10 * BK + j], wk[11 * BK + j],
-            wk[12 * BK + j], wk[13 * BK + j])
+            wk[7 * BK + j], wk[8 * BK + j], wk[9 * BK + j], wk[10 * BK + j], wk[11 * BK + j])
 
 
 @nb.njit(inline="always", **_JIT)
 def _lane_store(wk, j, ln):  # type: ignore[no-untyped-def]
-    for r in range(14):
+    for r in range(_N_LANE):
         wk[r * BK + j] = ln[r]
 
 
 @nb.njit(inline="always", **_JIT)
-def _lane_substep(ln, wk, j, tk, h, bb, gg, theta_limit, y_limit):  # type: ignore[no-untyped-def]
-    """One branch-free substep of slot j (see :func:`_lane_load` for ``ln``).
+def _lane_substep(ln, wk, j, h, bb, gg):  # type: ignore[no-untyped-def]
+    """One branch-free substep of slot j and its window statistics (see :func:`_lane_load`).
 
-    No freezing here: a slot that leaves the bounds keeps integrating (its lanes are
-    independent of the others), is marked dead at the first failing substep (tk is
-    recorded), and :func:`_replay_window` recomputes its window afterwards.  The maxima
-    are therefore plain maxima over the substep ends.
+    Row 11 accumulates the sum of theta'^2 over the substep ends; the window's
+    trapezoidal integral follows from it and the end points after the window.
+
+    No bounds check here: a slot that leaves the bounds keeps integrating (its lanes are
+    independent of the others).  :func:`_window_failed` finds it after the window from
+    the maxima of |y| and |theta| and the end state, and :func:`_replay_window` then
+    recomputes that window up to its first failing substep.
     """
-    y, th, vy, vt, D, ay, at, s_y, s_t, s_D, s_a, s_i, alive_f, f_k = ln
+    y, th, vy, vt, D, ay, at, s_y, s_t, s_D, s_a, s_i = ln
     y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, True)
-    alive = alive_f > 0.0
-    ok = _ok(y1, th1, theta_limit, y_limit)
     m_y = abs(y1)
     m_t = abs(th1)
     m_D = abs(D1)
@@ -401,9 +417,21 @@ def _lane_substep(ln, wk, j, tk, h, bb, gg, theta_limit, y_limit):  # type: igno
             m_t if m_t > s_t else s_t,
             m_D if m_D > s_D else s_D,
             m_a if m_a > s_a else s_a,
-            s_i + gg * (vt * vt + vt1 * vt1),
-            1.0 if (alive & ok) else 0.0,
-            tk if (alive & (~ok)) else f_k)
+            s_i + vt1 * vt1)  # sum of theta'^2 at the substep ends (see _integrate_block)
+
+
+@nb.njit(inline="always", **_JIT)
+def _window_failed(wk, j, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+    """Slot j left the bounds, or its state became non-finite, somewhere in the window.
+
+    Exact, not a heuristic: a substep end beyond a bound raises the window maximum of
+    |y| or |theta| (rows 7, 8) past it; and a non-finite value never becomes finite
+    again (y1 and theta1 contain y and theta, and a non-finite value anywhere in the state
+    reaches y1 or theta1 in the same substep, see :func:`_ok`), so it shows in the end
+    state, even where the maxima skip NaN.
+    """
+    return not ((wk[8 * BK + j] <= theta_limit) & (wk[7 * BK + j] <= y_limit)
+                & _ok(wk[j], wk[BK + j], theta_limit, y_limit))
 
 
 @nb.njit(**_JIT)
@@ -432,8 +460,7 @@ def _replay_window(wk, j, k0, n_sub, h, bb, gg, theta_limit, y_limit):  # type: 
         s_y, s_t, s_D, s_a = _maxima(s_y, s_t, s_D, s_a, y, th, D, ay + L * at)
     for r, v in enumerate((y, th, vy, vt, D, ay, at, s_y, s_t, s_D, s_a, s_i)):
         wk[r * BK + j] = v
-    wk[12 * BK + j] = 0.0 if fail_k >= 0.0 else 1.0
-    wk[13 * BK + j] = fail_k
+    wk[_FAIL * BK + j] = fail_k
 
 
 @nb.njit(**_JIT)
@@ -442,40 +469,53 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
     """Block-major driver: elements lo..hi-1 (at most BK) advanced together, substep by substep.
 
     ``wk`` is a work array of ``BLOCK_WORK_LEN`` floats, private to this call (its contents
-    on entry do not matter: every row is written before it is read); callers running
-    blocks in threads give each block its own.
+    on entry do not matter: every row is written before it is read), best 64-byte aligned
+    (:func:`block_work`); callers running blocks in threads give each block its own.
 
-    The inner loop runs over a fixed BK slots (unused slots are dead: zero maps, not
-    alive) of one work array with compile-time row stride, and is branch-free, so LLVM
-    vectorises it over elements: throughput-bound instead of latency-bound.  It records
-    no samples.  A failing element is frozen at its last good state by selection.  The
-    substep arithmetic is :func:`_substep`'s, so the result equals the element-major
-    driver's to round-off (~1e-15 relative: the compiler may contract multiply-adds
-    differently in the vectorised loop), with failures at the same substep.  Failures
-    are rare (the episode or run ends), so the vector loop does not freeze a failing
-    slot: it only marks it, and the slot's window is then replayed serially
-    (:func:`_replay_window`); dead slots are reset to their frozen state after each
-    window.  Work rows: 0-6 state (y, theta, y', theta', Delta, y'', theta''), 7-11
-    window statistics, 12 alive (1/0), 13 failing substep, 14-24 coefficients, 25 V,
-    26 C_Sh, then the maps, then the state and alive flag at the window start.
+    The inner loop runs over a fixed BK slots (unused slots are dead: they repeat element
+    lo and are never written out) of one work array with compile-time row stride, and is
+    branch-free, so LLVM vectorises it over elements: throughput-bound instead of
+    latency-bound.  It records no samples.  The substep arithmetic is :func:`_substep`'s,
+    so the result equals the element-major driver's to round-off (~1e-15 relative: the
+    compiler may contract multiply-adds differently in the vectorised loop), with
+    failures at the same substep.  Failures are rare (the episode or run ends), so the
+    vector loop carries no per-substep bounds check: after each window,
+    :func:`_window_failed` finds the slots that failed in it, and their window is
+    replayed serially (:func:`_replay_window`), which stops at the first failing substep;
+    slots dead before the window are reset to their frozen state.  Work rows: 0-6 state
+    (y, theta, y', theta', Delta, y'', theta''), 7-11 window statistics, 12 failing
+    substep (-1: alive; dead slots 0), 13-23 coefficients, 24 V, 25 C_Sh, then the maps,
+    then the state at the window start.
     """
     _prefer_wide_vectors()
     n = hi - lo
     bb = 0.25 * h * h
     gg = 0.5 * h
+    full = n == BK
+    # Copies in and out run row by row over the slots (contiguous work rows, vectorised);
+    # a partial block fills its dead slots with element lo.  Element indices are cast to
+    # unsigned: numba wraps negative signed indices around, and as lo is unknown to the
+    # compiler that select would turn every access into a gather or scatter.
+    for c in range(5):
+        if full:
+            for j in range(BK):
+                wk[c * BK + j] = x[np.uint64(lo + j), c]
+        else:
+            for j in range(BK):
+                wk[c * BK + j] = x[np.uint64(lo + j if j < n else lo), c]
+    for c in range(N_COEF):
+        if full:
+            for j in range(BK):
+                wk[(_COEF0 + c) * BK + j] = coef[np.uint64(lo + j), c]
+        else:
+            for j in range(BK):
+                wk[(_COEF0 + c) * BK + j] = coef[np.uint64(lo + j if j < n else lo), c]
     for j in range(BK):
-        # dead slots (j >= n) repeat element lo: finite, never written out
-        b = lo + j if j < n else lo
-        for c in range(5):
-            wk[c * BK + j] = x[b, c]
-        for c in range(N_COEF):
-            wk[(_COEF0 + c) * BK + j] = coef[b, c]
-        wk[12 * BK + j] = 1.0 if j < n else 0.0
-        wk[13 * BK + j] = -1.0
+        wk[_FAIL * BK + j] = -1.0 if j < n else 0.0  # (dead slots count as failed)
     n_win = V.shape[1]
     for w in range(n_win):
         for j in range(BK):
-            b = lo + j if j < n else lo
+            b = np.uint64(lo + j if j < n else lo)
             wk[(_COEF0 + N_COEF) * BK + j] = V[b, w]
             wk[(_COEF0 + N_COEF + 1) * BK + j] = csh[b, w]
         # per-window set-up of all slots: equilibrium accelerations and step maps
@@ -487,52 +527,52 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
             Vj = wk[o + 11 * BK]
             cs = wk[o + 12 * BK]
             ay, at = _equilibrium(cj, Vj, cs, wk[j], wk[BK + j], wk[2 * BK + j], wk[3 * BK + j], wk[4 * BK + j])
-            alive = wk[12 * BK + j] > 0.0  # a failed element keeps its last good accelerations
+            alive = wk[_FAIL * BK + j] < 0.0  # a failed element keeps its last good accelerations
             wk[5 * BK + j] = ay if alive else wk[5 * BK + j]
             wk[6 * BK + j] = at if alive else wk[6 * BK + j]
             _maps_into(cj, Vj, cs, h, wk, j)
-        for j in range(7 * BK, 12 * BK):
-            wk[j] = 0.0
-        for r in range(7):  # window-start state and alive flag (for the replay / restore)
-            for j in range(BK):
-                wk[(_XS0 + r) * BK + j] = wk[r * BK + j]
-        for j in range(BK):
-            wk[(_XS0 + 7) * BK + j] = wk[12 * BK + j]
+        # window-start state (for the replay / restore) and zeroed statistics; flat loops,
+        # as LLVM fully unrolls a 64-trip copy into scalar moves
+        for i in range(7 * BK):
+            wk[_XS0 * BK + i] = wk[i]
+        for i in range(7 * BK, 12 * BK):
+            wk[i] = 0.0
         # Two substeps per pass over the slots: each slot's state, statistics and maps stay
         # in registers between them (half the memory traffic); the arithmetic of every
         # substep is unchanged, so the result is the same as one substep per pass.
-        k0 = w * n_sub
-        for k in range(0, n_sub - 1, 2):
-            tk = float(k0 + k)
+        for _k in range(n_sub // 2):
             for j in range(BK):
-                ln = _lane_load(wk, j)
-                ln = _lane_substep(ln, wk, j, tk, h, bb, gg, theta_limit, y_limit)
-                ln = _lane_substep(ln, wk, j, tk + 1.0, h, bb, gg, theta_limit, y_limit)
+                ln = _lane_substep(_lane_substep(_lane_load(wk, j), wk, j, h, bb, gg), wk, j, h, bb, gg)
                 _lane_store(wk, j, ln)
         if n_sub % 2 == 1:
-            tk = float(k0 + n_sub - 1)
             for j in range(BK):
-                ln = _lane_substep(_lane_load(wk, j), wk, j, tk, h, bb, gg, theta_limit, y_limit)
-                _lane_store(wk, j, ln)
+                _lane_store(wk, j, _lane_substep(_lane_load(wk, j), wk, j, h, bb, gg))
+        # trapezoid: int theta'^2 dt = h/2 (v0^2 + 2 (v1^2 + ... + v(n-1)^2) + vn^2)
+        #                          = h/2 (2 sum_1..n vk^2 + v0^2 - vn^2)   (vk = theta' at substep k)
         for j in range(BK):
-            if wk[(_XS0 + 7) * BK + j] == 0.0:  # dead before this window: back to its frozen state
+            v0 = wk[(_XS0 + 3) * BK + j]
+            vn = wk[3 * BK + j]
+            wk[11 * BK + j] = gg * ((2.0 * wk[11 * BK + j] + v0 * v0) - vn * vn)
+        k0 = w * n_sub
+        for j in range(BK):
+            if wk[_FAIL * BK + j] >= 0.0:  # dead before this window: back to its frozen state
                 for r in range(7):
                     wk[r * BK + j] = wk[(_XS0 + r) * BK + j]
                 for r in range(7, 12):
                     wk[r * BK + j] = 0.0
-                wk[12 * BK + j] = 0.0
-            elif wk[12 * BK + j] == 0.0:  # failed in this window: replay it exactly
+            elif _window_failed(wk, j, theta_limit, y_limit):  # failed in this window: replay it
                 _replay_window(wk, j, k0, n_sub, h, bb, gg, theta_limit, y_limit)
+        for c in range(N_STATS):
+            for j in range(n):
+                stats[np.uint64(lo + j), w, c] = wk[(7 + c) * BK + j]
+    for c in range(5):
         for j in range(n):
-            for c in range(5):
-                stats[lo + j, w, c] = wk[(7 + c) * BK + j]
+            x[np.uint64(lo + j), c] = wk[c * BK + j]
     for j in range(n):
-        b = lo + j
-        for c in range(5):
-            x[b, c] = wk[c * BK + j]
+        b = np.uint64(lo + j)
         acc_out[b, 0] = wk[5 * BK + j]
         acc_out[b, 1] = wk[6 * BK + j]
-        fail_step[b] = int(wk[13 * BK + j])
+        fail_step[b] = int(wk[_FAIL * BK + j])
 
 
 #: The block driver for kernels that compose it with their own per-block work (the
@@ -583,6 +623,23 @@ PARALLEL_MIN_BATCH = 64
 BLOCK_MIN_BATCH = 128
 
 
+def _check_limits(theta_limit: float, y_limit: float) -> tuple[float, float]:
+    """The state bounds as floats; a clear error unless each is a finite number > 0.
+
+    (Finite bounds are also what makes a bounds check catch every non-finite state, see
+    :func:`_ok`.)"""
+    out = []
+    for name, v, unit in (("theta_limit", theta_limit, "rad"), ("y_limit", y_limit, "m")):
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} = {v!r} must be a finite number > 0 [{unit}]") from None
+        if not (np.isfinite(f) and f > 0.0):
+            raise ValueError(f"{name} = {v!r} must be a finite number > 0 [{unit}]")
+        out.append(f)
+    return out[0], out[1]
+
+
 def run_windows(
     x: NDArray[np.float64],
     coef: NDArray[np.float64],
@@ -625,7 +682,8 @@ def run_windows(
     fail_step : ndarray, shape (B,), int64, optional
         Receives the index of the substep that failed (-1: none).
     theta_limit, y_limit : float
-        Bounds [rad], [m] beyond which an element is stopped as failed.
+        Bounds [rad], [m] beyond which an element is stopped as failed; finite and > 0
+        (ValueError otherwise).
     parallel : bool, optional
         Force the threaded (``True``) or serial driver; default by batch size.
 
@@ -633,6 +691,7 @@ def run_windows(
     -------
     stats, acc_out, fail_step : ndarray
     """
+    theta_limit, y_limit = _check_limits(theta_limit, y_limit)
     B = x.shape[0]
     W = V.shape[1]
     if rec is None:
@@ -659,9 +718,20 @@ _EMPTY_REC = np.empty((1, 0, N_REC))
 
 
 def block_work(B: int, extra: int = 0) -> NDArray[np.float64]:
-    """Work arrays (n_blocks, BLOCK_WORK_LEN + extra) for the block driver over B elements
-    (``extra`` floats per block for a caller's own per-block scratch, after the driver's)."""
-    return np.empty(((B + BK - 1) // BK, _WK_LEN + extra))
+    """Work arrays (n_blocks, BLOCK_WORK_LEN + extra') for the block driver over B elements.
+
+    ``extra`` floats per block (rounded up to a multiple of 8) are for a caller's own
+    per-block scratch, after the driver's.  Every block's row starts 64-byte aligned: the
+    driver's 512-bit loads and stores would otherwise each straddle two cache lines
+    (about 10 % slower, measured).
+    """
+    if B < 1 or extra < 0:
+        raise ValueError(f"block_work: B = {B} must be >= 1 and extra = {extra} >= 0")
+    nblk = (B + BK - 1) // BK
+    row = _WK_LEN + -(-extra // 8) * 8
+    raw = np.empty(nblk * row + 8)
+    off = (-raw.ctypes.data % 64) // 8
+    return raw[off: off + nblk * row].reshape(nblk, row)
 
 
 def entry_point(kernel: Any, args: tuple[Any, ...]) -> Any:
@@ -707,7 +777,8 @@ def bind_windows(
         if a.dtype != dt or not a.flags.c_contiguous:
             raise ValueError(f"bind_windows: {name} must be a C-contiguous {np.dtype(dt).name} array")
     B = x.shape[0]
-    h, n_sub, tl, yl = float(h), int(n_sub), float(theta_limit), float(y_limit)
+    tl, yl = _check_limits(theta_limit, y_limit)
+    h, n_sub = float(h), int(n_sub)
     args: tuple[Any, ...]
     if B >= BLOCK_MIN_BATCH:
         args = (x, coef, V, c_sh, h, n_sub, stats, acc_out, fail_step, tl, yl, block_work(B))

@@ -113,7 +113,8 @@ def simulate_batch(
     record_every : int
         Record every n-th substep of the tail.
     theta_limit, y_limit : float
-        State bounds [rad], [m]; a run that leaves them stops (``fail_step``).
+        State bounds [rad], [m], finite and > 0; a run that leaves them stops
+        (``fail_step``).
     progress : callable, optional
         Called as ``progress(done_s, total_s)`` after each of ~50 chunks of simulated time
         (the CLI passes a tqdm bar; the physics itself shows nothing).
