@@ -543,11 +543,12 @@ def test_hold_period_does_not_change_a_constant_input_run() -> None:
     assert _rel(r2.hub_accel, r1.hub_accel) < 1e-12
 
 
-@pytest.mark.parametrize("n_sub", [31, 32])  # odd: the block driver's single-substep remainder pass
+@pytest.mark.parametrize("n_sub", [31, 32])  # odd and even windows
 def test_block_driver_matches_element_driver(n_sub: int) -> None:
-    """The block-major driver (B >= BLOCK_MIN_BATCH, nothing recorded; vectorised, two
-    substeps per pass) gives the element-major driver's numbers to round-off (the compiler
-    may fuse multiply-adds differently in vector code), failures at the same substep."""
+    """The block-major driver (B >= BLOCK_MIN_BATCH, nothing recorded; vectorised, bounds
+    checked once per window and failed windows replayed) gives the element-major driver's
+    numbers to round-off (the compiler may fuse multiply-adds differently in vector code),
+    failures at the same substep."""
     from shimmy_env.physics.integrator import BLOCK_MIN_BATCH
 
     rng = np.random.default_rng(11)
@@ -568,7 +569,7 @@ def test_block_driver_matches_element_driver(n_sub: int) -> None:
         out.append((x, stats, acc.copy(), fail.copy()))
     (xb, sb, ab, fb), (xs, ss, as_, fs) = out
     assert 0 < np.count_nonzero(fs >= 0) < B, "need failing and surviving elements"
-    assert np.any(fs % 2 == 1) and np.any((fs >= 0) & (fs % 2 == 0)), "failures on both substeps of a pass"
+    assert np.any(fs % 2 == 1) and np.any((fs >= 0) & (fs % 2 == 0)), "failures at odd and even substeps"
     np.testing.assert_array_equal(fb, fs)
     assert _rel(xb, xs) < 1e-12 and _rel(ab, as_) < 1e-12
     for b in range(B):  # windows after a failure are not written by the element driver

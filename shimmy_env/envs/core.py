@@ -1220,7 +1220,11 @@ class NLGShimmyCore:
     def _step_fused(self, action: Any, out: NDArray[np.float64] | None, flags: NDArray[np.bool_] | None
                     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], int]:
         """:meth:`step` through :func:`_step_fused` (one compiled call)."""
-        fn = self._fused_by_dtype.get(action.dtype) if type(action) is np.ndarray and action.ndim == 1 else None
+        fn = None
+        if type(action) is np.ndarray:
+            if action.ndim != 1:  # e.g. (B, 1): a view, no copy
+                action = action.reshape(-1)
+            fn = self._fused_by_dtype.get(action.dtype)
         if fn is None:
             action = self._as_action(action)
             fn = self._fused_entry(action.dtype)

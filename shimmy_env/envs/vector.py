@@ -21,6 +21,9 @@ from numpy.typing import NDArray
 from ..physics.params import KMH, NLGParams
 from .core import _O_INFO, _O_REW, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, CoreViews, NLGShimmyCore
 
+# step() takes the output rows in order: reward, terminated, the info values, the terms
+assert (_O_REW, _O_INFO, _O_TERMS) == (0, 2, 2 + len(INFO_KEYS))
+
 __all__ = ["NLGShimmyVectorEnv"]
 
 
@@ -142,13 +145,17 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
             n_done = int(np.count_nonzero(terminated | truncated))
         self._any_prev_done = n_done > 0
         self._prev_done = (terminated | truncated) if n_done else self._no_done
-        rows_out = list(out)  # row views
-        info = dict(zip(self._info_keys, rows_out[_O_INFO:_O_TERMS]))
+        # row views, in the order of the rows (an iterator over out is the cheapest way to
+        # make them; zip stops at the end of the key tuple without taking another row)
+        out_rows = iter(out)
+        reward = next(out_rows)  # _O_REW
+        next(out_rows)  # _O_TERM (terminated as float; flags[0] is returned instead)
+        info: dict[str, Any] = dict(zip(self._info_keys, out_rows))
         info.update(self._masks)
-        info["reward_terms"] = dict(zip(REWARD_TERM_KEYS, rows_out[_O_TERMS:]))
+        info["reward_terms"] = dict(zip(REWARD_TERM_KEYS, out_rows))
         if self._render_env is not None:
             self._render_env.record()
-        return obs, out[_O_REW], terminated, truncated, info
+        return obs, reward, terminated, truncated, info
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         """Frame of env 0 (a 1-tuple), in ``render_mode="rgb_array"``."""

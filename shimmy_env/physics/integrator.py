@@ -537,14 +537,10 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
             wk[_XS0 * BK + i] = wk[i]
         for i in range(7 * BK, 12 * BK):
             wk[i] = 0.0
-        # Two substeps per pass over the slots: each slot's state, statistics and maps stay
-        # in registers between them (half the memory traffic); the arithmetic of every
-        # substep is unchanged, so the result is the same as one substep per pass.
-        for _k in range(n_sub // 2):
-            for j in range(BK):
-                ln = _lane_substep(_lane_substep(_lane_load(wk, j), wk, j, h, bb, gg), wk, j, h, bb, gg)
-                _lane_store(wk, j, ln)
-        if n_sub % 2 == 1:
+        # One substep per pass over the slots.  (Two per pass, which keeps a slot in
+        # registers between them, measured 12 % slower: the longer dependency chain per
+        # iteration and the register pressure cost more than the halved memory traffic.)
+        for _k in range(n_sub):
             for j in range(BK):
                 _lane_store(wk, j, _lane_substep(_lane_load(wk, j), wk, j, h, bb, gg))
         # trapezoid: int theta'^2 dt = h/2 (v0^2 + 2 (v1^2 + ... + v(n-1)^2) + vn^2)
