@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-stamp
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND ?= Agg
 
-.PHONY: install test test-all lint bench demo validate clean
+.PHONY: install test test-all lint bench demo validate clean clean-jit
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -52,5 +52,11 @@ demo: install
 	$(PY) -m shimmy_env validate --out runs/demo/validation
 	@echo "== demo done: runs/demo/eval/report.md (figures in runs/demo/eval/), runs/demo/train/learning_curve.png, runs/demo/validation/"
 
-clean:
+clean: clean-jit
 	rm -rf $(VENV) runs/demo .pytest_cache .mypy_cache .ruff_cache
+
+# numba's on-disk cache keys a kernel by its own file only: after editing
+# shimmy_env/physics/*.py, kernels in other files that inline physics code (the env's fused
+# step) would load stale machine code.  Run this after such an edit.
+clean-jit:
+	find shimmy_env -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -25,8 +25,14 @@ Performance notes (the single env must step faster than CartPole through ``gym.m
 the compiled entry points of the kernels are bound once (skipping numba's per-call type
 dispatch; the physics through :func:`shimmy_env.physics.integrator.bind_windows`),
 the observation's asinh is a branch-free polynomial that vectorises over the batch, the
-output rows are padded apart (4 KiB-aliasing), per-env quantities are stored one row
-per quantity (``E``, contiguous over envs), and no kernel allocates per step.
+output rows and the per-env quantities (``E``, one row per quantity, contiguous over
+envs) are padded apart (4 KiB aliasing) and handed to the kernels as C-contiguous
+arrays, and no kernel allocates per step.  Making numba's loops vectorise (the vector
+env's step must beat CartPole's, measured in ``benchmarks/bench_env.py``): env indices
+in block loops are unsigned (numba's negative-index wraparound would turn contiguous
+accesses into gathers and scatters), and values bound for several 2-D outputs are
+staged in a 1-D scratch with a compile-time row stride and copied out row by row (with
+run-time row strides, LLVM gives up on the alias checks).
 
 Random numbers
 --------------

@@ -28,10 +28,12 @@ Scheme (``PHYSICS_NOTES.md`` section 5)
   equilibrium with the new V and C_Sh, because a change of damper coefficient changes
   the damper moment, and so the acceleration, instantly.
 
-Failure handling: after every substep the new state is checked; a non-finite value, or
-|theta| or |y| beyond the given limits, stops that batch element, keeps its last good
-state and reports the substep index in ``fail_step`` (``-1`` means it ran to the end).
-No NaN is written to the state.
+Failure handling: a non-finite value, or |theta| or |y| beyond the given (finite, > 0)
+limits at a substep end, stops that batch element, keeps its last good state and reports
+the substep index in ``fail_step`` (``-1`` means it ran to the end).  No NaN is written
+to the state.  The element-major driver checks after every substep; the block driver
+checks once per window, exactly (from the window maxima of |y| and |theta| and the end
+state), and replays a failed element's window serially to stop at the same substep.
 
 Kernel outputs per window (``stats[b, w, :]``): max |y|, max |theta|, max |Delta|,
 max |hub acceleration| over the window's substep ends, and the integral of theta'^2 dt
