@@ -8,9 +8,13 @@ Targets (GitHub issue 3):
 
 Both envs are timed in alternating rounds (so machine load hits both alike); the ratio
 reported is the median over rounds of the per-round ratios (the best round is shown too).
-The vector env's physics kernel is threaded: on a machine whose other cores are busy,
+The vector env's step is one threaded kernel: on a machine whose other cores are busy,
 its parallel region can wait a scheduler time slice per step, so run this on an idle
-machine.
+machine.  (Measured on the 2-core benchmark machine with a CPU-bound process on the
+second core: about 10x slower per step with numba's default ``omp`` threading layer,
+about 2x with ``NUMBA_THREADING_LAYER=tbb`` (pip package ``tbb``, its library on the
+loader path), which in turn costs about 10 % on an idle machine.  CartPole's vector env
+is single-threaded and barely notices.)
 
 Usage::
 

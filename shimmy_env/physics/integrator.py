@@ -260,6 +260,7 @@ def _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, branchless):  # type: i
         plus = t0 > fpp  # theta1 > theta_fp is consistent
         minus = t0 < -fpp  # theta1 < -theta_fp is consistent
         at1 = (atK + ctr) if plus else ((atK - ctr) if minus else at0)
+        ay1 = ay0 + rho * (at1 - at0)  # (= ay0 exactly in the gap)
     else:
         r = 1 if thh > fp else (-1 if thh < -fp else 0)
         at1 = at0
@@ -270,7 +271,9 @@ def _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, branchless):  # type: i
             if new_r == r:
                 break
             r = new_r
-    ay1 = ay0 + rho * (at1 - at0)  # (= ay0 exactly in the gap)
+        # the same update, associated so that it does not wait for theta''1 (this
+        # driver is latency-bound)
+        ay1 = ay0 if r == 0 else ay0 + rho * ((atK - at0) + r * ctr)
     y1 = y + h * vy + bb * (ay + ay1)
     th1 = thh + bb * at1
     vy1 = vy + gg * (ay + ay1)
