@@ -338,7 +338,7 @@ def _pre_range(lo, hi, action, cfg, E, prof, x, V, csh):  # type: ignore[no-unty
     n_prof = prof.shape[1]
     ideal = alpha >= 1.0
     for j in range(hi - lo):
-        b = np.uint64(lo + j)  # (unsigned: no negative-index wraparound, see _post_range)
+        b = np.uint64(lo + j)  # (unsigned: no negative-index wraparound, see _post_block)
         a = min(max(float(action[b]), -1.0), 1.0)  # out-of-range actions are clipped
         c_cmd = c_min + 0.5 * (a + 1.0) * (c_max - c_min)
         c_old = E[_E_CAPP, b]
@@ -364,7 +364,7 @@ def _pre_range(lo, hi, action, cfg, E, prof, x, V, csh):  # type: ignore[no-unty
 
 @nb.njit(inline="always", **_JIT)
 def _post_work_len(n):  # type: ignore[no-untyped-def]
-    """Scratch floats :func:`_post_range` needs for n envs (its staging rows, and the
+    """Scratch floats the post-step needs for n envs (:func:`_post_block`'s staging rows, the
     observation encoder's 5 n)."""
     return max((N_OUT + 2) * BK, 5 * n)
 

@@ -543,7 +543,7 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
         for i in range(7 * BK, 12 * BK):
             wk[i] = 0.0
         # One substep per pass over the slots.  (Two per pass, which keeps a slot in
-        # registers between them, measured 12 % slower: the longer dependency chain per
+        # registers between them, measured 12-25 % slower: the longer dependency chain per
         # iteration and the register pressure cost more than the halved memory traffic.)
         for _k in range(n_sub):
             for j in range(BK):
