@@ -31,6 +31,7 @@ import time
 from typing import Any
 
 import gymnasium as gym
+import numba
 import numpy as np
 
 import shimmy_env  # noqa: F401  (registers NLGShimmy-v0)
@@ -92,7 +93,20 @@ def bench_vector(rounds: int, n: int, num_envs: int) -> dict[str, float]:
     a_nlg = np.zeros((num_envs, 1), dtype=np.float32)
     _time_vector(cp, a_cp, max(1, n // 10))
     _time_vector(nlg, a_nlg, max(1, n // 10))
-    return {**_alternate(_time_vector, cp, nlg, a_cp, a_nlg, n, rounds), "num_envs": num_envs}
+    res = {**_alternate(_time_vector, cp, nlg, a_cp, a_nlg, n, rounds), "num_envs": num_envs}
+    # Diagnostic (not part of the ratio): the NLG step on one thread, alternated with two, so
+    # the report shows whether the second core was available while the ratio was measured.
+    threads = numba.get_num_threads()
+    if threads > 1:
+        speedups = []
+        for _ in range(rounds):
+            numba.set_num_threads(1)
+            t1 = _time_vector(nlg, a_nlg, max(1, n // 4))
+            numba.set_num_threads(threads)
+            speedups.append(t1 / _time_vector(nlg, a_nlg, max(1, n // 4)))
+        res["thread_speedup"] = statistics.median(speedups)
+        res["threads"] = threads
+    return res
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,6 +132,10 @@ def main(argv: list[str] | None = None) -> int:
           f"({ne * 1e6 / v['nlg_us']:,.0f} env-steps/s)")
     print(f"  ratio NLG/CartPole env-steps/s = {v['ratio']:.2f}  (target >= {VECTOR_TARGET}; best round "
           f"{v['best_ratio']:.2f})")
+    if "thread_speedup" in v:
+        print(f"  diagnostic: the NLG step runs {v['thread_speedup']:.2f}x faster on {v['threads']:.0f} threads than "
+              "on 1 (about 1.7x with the second core free; near 1x means another process or the host "
+              "had it, and the ratio above is then low)")
     print(f"load average {os.getloadavg()[0]:.2f} (1 min); the threaded physics kernel is sensitive to other "
           "processes on a 2-core machine")
     ok = s["ratio"] >= SINGLE_TARGET and v["ratio"] >= VECTOR_TARGET
