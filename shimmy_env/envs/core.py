@@ -49,7 +49,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 import numba as nb
 import numpy as np
@@ -230,6 +230,20 @@ def _hash_normal(key, k, ch):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(inline="always", **_JIT)
+def _obs_log(a, invA):  # type: ignore[no-untyped-def]
+    """Observation of a log channel from a = asinh(value / x0): times invA = 1 / asinh(x_max / x0),
+    clipped to [-1, 1] (NaN, unreachable for a finite state, to 0)."""
+    s = min(max(a * invA, -1.0), 1.0)
+    return s if s == s else 0.0
+
+
+@nb.njit(inline="always", **_JIT)
+def _obs_speed_damper(E, b, inv_v, v_max, inv_c):  # type: ignore[no-untyped-def]
+    """The last two observation channels of env b: V / V_ref (clipped to [0, v_max]), C_Sh / C_max."""
+    return min(max(E[_E_V, b] * inv_v, 0.0), v_max), E[_E_CAPP, b] * inv_c
+
+
+@nb.njit(inline="always", **_JIT)
 def _encode_state_range(cfg, E, x, obs, lo, n, work):  # type: ignore[no-untyped-def]
     """:func:`_encode_obs` in state mode for the envs lo..lo+n-1 of a block (the same
     arithmetic in plain contiguous loops, with unsigned env indices: see :func:`_post_block`)."""
@@ -242,16 +256,13 @@ def _encode_state_range(cfg, E, x, obs, lo, n, work):  # type: ignore[no-untyped
     for i in range(5):
         invA = 1.0 / cfg[_C_X0 + 6 + i]
         for j in range(n):
-            s = work[i * n + j] * invA
-            s = min(max(s, -1.0), 1.0)
-            obs[np.uint64(lo + j), i] = s if s == s else 0.0  # (NaN is unreachable for a finite state)
+            obs[np.uint64(lo + j), i] = _obs_log(work[i * n + j], invA)
     inv_v = 1.0 / cfg[_C_VREF]
     v_max = cfg[_C_VOBS]
     inv_c = 1.0 / cfg[_C_CMAX]
     for j in range(n):
         b = np.uint64(lo + j)
-        obs[b, 5] = min(max(E[_E_V, b] * inv_v, 0.0), v_max)
-        obs[b, 6] = E[_E_CAPP, b] * inv_c
+        obs[b, 5], obs[b, 6] = _obs_speed_damper(E, b, inv_v, v_max, inv_c)
 
 
 @nb.njit(**_JIT)
@@ -304,13 +315,10 @@ def _encode_obs(cfg, E, x, acc, obs, rows, lo, hi, work):  # type: ignore[no-unt
         invA = 1.0 / cfg[_C_X0 + 6 + ch]
         for j in range(n):
             b = lo + j if all_rows else rows[j]
-            s = buf[i * n + j] * invA
-            s = min(max(s, -1.0), 1.0)
-            obs[b, i] = s if s == s else 0.0  # (NaN is unreachable for a finite state)
+            obs[b, i] = _obs_log(buf[i * n + j], invA)
     for j in range(n):
         b = lo + j if all_rows else rows[j]
-        obs[b, nch] = min(max(E[_E_V, b] * inv_v, 0.0), v_max)
-        obs[b, nch + 1] = E[_E_CAPP, b] * inv_c
+        obs[b, nch], obs[b, nch + 1] = _obs_speed_damper(E, b, inv_v, v_max, inv_c)
 
 
 @nb.njit(**_JIT)
@@ -1205,21 +1213,11 @@ class NLGShimmyCore:
             action = self._as_action(action)
             pre = self._pre_by_dtype.get(action.dtype, _pre_step)
         if action.shape[0] != self.num_envs:
-            raise ValueError(f"action has {action.shape[0]} values; expected {self.num_envs} (shape "
-                             f"({self.num_envs}, 1))")
+            self._wrong_size(action)
         if pre(action, *self._pre_args) >= 0:
-            bad = int(np.flatnonzero(~np.isfinite(action))[0])
-            raise ValueError(f"action[{bad}] = {action[bad]!r} is not finite: actions must be real numbers "
-                             "in [-1, 1] (finite out-of-range values are clipped)")
+            self._non_finite(action, int(np.flatnonzero(~np.isfinite(action))[0]))
         self._adv()
-        obs = np.empty(self._obs_size, _F32)
-        if out is None:
-            full = np.empty(self._out_shape)
-            out = full[:, : self.num_envs]
-        else:
-            full = self._out_base(out)
-        if flags is None:
-            flags = np.empty(self._flags_shape, np.bool_)
+        obs, out, full, flags = self._outputs(out, flags)
         n_done = self._post(*self._post_args, obs, full, flags)
         return obs, out, flags, n_done
 
@@ -1235,22 +1233,34 @@ class NLGShimmyCore:
             action = self._as_action(action)
             fn = self._fused_entry(action.dtype)
         if action.shape[0] != self.num_envs:
-            raise ValueError(f"action has {action.shape[0]} values; expected {self.num_envs} (shape "
-                             f"({self.num_envs}, 1))")
-        obs = np.empty(self._obs_size, _F32)
+            self._wrong_size(action)
+        obs, out, full, flags = self._outputs(out, flags)
+        n_done = fn(action, *self._fused_args, obs, full, flags)
+        if n_done < 0:
+            self._non_finite(action, -1 - n_done)
+        return obs, out, flags, n_done
+
+    def _outputs(self, out: NDArray[np.float64] | None, flags: NDArray[np.bool_] | None
+                 ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+        """A step's fresh observation array, ``out`` (given or new) with the padded base the
+        kernels fill, and ``flags`` (given or new)."""
         if out is None:
-            full = np.empty(self._out_shape)
+            full = self._new_out_full()
             out = full[:, : self.num_envs]
         else:
             full = self._out_base(out)
         if flags is None:
             flags = np.empty(self._flags_shape, np.bool_)
-        n_done = fn(action, *self._fused_args, obs, full, flags)
-        if n_done < 0:
-            bad = -1 - n_done
-            raise ValueError(f"action[{bad}] = {action[bad]!r} is not finite: actions must be real numbers "
-                             "in [-1, 1] (finite out-of-range values are clipped)")
-        return obs, out, flags, n_done
+        return np.empty(self._obs_size, _F32), out, full, flags
+
+    def _wrong_size(self, action: NDArray[np.floating]) -> NoReturn:
+        raise ValueError(f"action has {action.shape[0]} values; expected {self.num_envs} (shape "
+                         f"({self.num_envs}, 1))")
+
+    @staticmethod
+    def _non_finite(action: NDArray[np.floating], bad: int) -> NoReturn:
+        raise ValueError(f"action[{bad}] = {action[bad]!r} is not finite: actions must be real numbers "
+                         "in [-1, 1] (finite out-of-range values are clipped)")
 
     def _fused_entry(self, dtype: np.dtype[Any]) -> Any:
         """Compiled entry point of :func:`_step_fused` for 1-D actions of ``dtype`` (compiled

@@ -118,7 +118,7 @@ def _equilibrium(c, V, csh, y, th, vy, vt, D):  # type: ignore[no-untyped-def]
 
 
 #: Rows of the per-element step-map table (see :func:`_maps_into`).
-N_MAP = 23
+N_MAP = 22
 #: Elements per block of the block-major driver, and the row stride of the work array.
 #: A compile-time stride lets LLVM prove the rows disjoint and vectorise over elements.
 BK = 64
@@ -155,8 +155,8 @@ def _maps_into(c, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
 
     Map row r of slot j is ``wk[(_MAP0 + r) * BK + j]``: rows 0-13 the in-gap map P0
     (a1 = P0 s, s = (y, theta, y', theta', Delta, y'', theta'')), rows 14-18 the
-    outer-region update (below: ct0, ctt, ctr, rho, fpp), 19 h V / 2, 20 unused, 21 L,
-    22 theta_fp.
+    outer-region update (below: ct0, ctt, ctr, rho, fpp), 19 h V / 2, 20 L,
+    21 theta_fp.
 
     Derivation: with the Newmark predictors (a1 = 0)
     ``yh = y + h y' + h^2/4 y''``, ``vyh = y' + h/2 y''`` (same for theta) and
@@ -212,9 +212,8 @@ def _maps_into(c, V, csh, h, wk, j):  # type: ignore[no-untyped-def]
     # the region tests theta1 = thh + bb (atK +- ctr) >< +-fp, as thh + bb atK >< +-(fp - bb ctr)
     wk[(_MAP0 + 18) * BK + j] = fp - bb * ctr  # fpp
     wk[(_MAP0 + 19) * BK + j] = hV2
-    wk[(_MAP0 + 20) * BK + j] = 0.0  # (unused)
-    wk[(_MAP0 + 21) * BK + j] = L
-    wk[(_MAP0 + 22) * BK + j] = fp
+    wk[(_MAP0 + 20) * BK + j] = L
+    wk[(_MAP0 + 21) * BK + j] = fp
 
 
 @nb.njit(inline="always", **_JIT)
@@ -250,8 +249,8 @@ def _substep(y, th, vy, vt, D, ay, at, wk, j, h, bb, gg, branchless):  # type: i
     rho = wk[o + 3 * BK]
     fpp = wk[o + 4 * BK]
     hV2 = wk[o + 5 * BK]
-    L = wk[o + 7 * BK]
-    fp = wk[o + 8 * BK]
+    L = wk[o + 6 * BK]
+    fp = wk[o + 7 * BK]
     thh = th + h * vt + bb * at  # Newmark predictor of theta1
     ay0, at0 = _accel_map(wk, j, y, th, vy, vt, D, ay, at)
     atK = ct0 * at0 + ctt * thh  # outer-region theta''1 without the +-theta_fp term
@@ -416,7 +415,7 @@ def _lane_substep(ln, wk, j, h, bb, gg):  # type: ignore[no-untyped-def]
     m_y = abs(y1)
     m_t = abs(th1)
     m_D = abs(D1)
-    m_a = abs(ay1 + wk[(_MAP0 + 21) * BK + j] * at1)  # hub: y'' + L theta''
+    m_a = abs(ay1 + wk[(_MAP0 + 20) * BK + j] * at1)  # hub: y'' + L theta''
     return (y1, th1, vy1, vt1, D1, ay1, at1,
             m_y if m_y > s_y else s_y,
             m_t if m_t > s_t else s_t,
@@ -448,7 +447,7 @@ def _replay_window(wk, j, k0, n_sub, h, bb, gg, theta_limit, y_limit):  # type: 
         wk[r * BK + j] = wk[(_XS0 + r) * BK + j]
     y, th, vy, vt, D, ay, at = (wk[j], wk[BK + j], wk[2 * BK + j], wk[3 * BK + j], wk[4 * BK + j],
                                 wk[5 * BK + j], wk[6 * BK + j])
-    L = wk[(_MAP0 + 21) * BK + j]
+    L = wk[(_MAP0 + 20) * BK + j]
     s_y = 0.0
     s_t = 0.0
     s_D = 0.0
