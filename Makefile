@@ -41,11 +41,11 @@ validate: install
 ## make demo: a short PPO run (~3 min), evaluation of it, the shipped policy and the baselines,
 ## and the paper validation, all into runs/demo/ (report: runs/demo/eval/report.md).
 DEMO_TIMESTEPS ?= 3000000
-DEMO_CONTROLLERS := passive:50,passive:100,passive:150,passive:200,scheduled,onoff,clipped,runs/demo/train/model.zip,pretrained/ppo_default/model.zip
+DEMO_CONTROLLERS := passive:50,passive:100,passive:150,passive:200,scheduled,onoff,clipped,runs/demo/train/model.zip,ppo_default
 demo: install
-	@echo "== demo 1/3: short PPO training run ($(DEMO_TIMESTEPS) env-steps, configs/ppo.yaml) -> runs/demo/train"
+	@echo "== demo 1/3: short PPO training run ($(DEMO_TIMESTEPS) env-steps, config ppo) -> runs/demo/train"
 	rm -rf runs/demo/train runs/demo/eval
-	$(PY) -m agents.train --config configs/ppo.yaml --n-timesteps $(DEMO_TIMESTEPS) --run-dir runs/demo/train
+	$(PY) -m agents.train --config shimmy_env/configs/ppo.yaml --n-timesteps $(DEMO_TIMESTEPS) --run-dir runs/demo/train
 	@echo "== demo 2/3: evaluation of the short run, the shipped policy and the baselines -> runs/demo/eval"
 	$(PY) -m shimmy_env evaluate --controllers $(DEMO_CONTROLLERS) --out runs/demo/eval
 	@echo "== demo 3/3: paper validation -> runs/demo/validation"
