@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-stamp
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND ?= Agg
 
-.PHONY: install test test-all lint bench demo validate clean clean-jit
+.PHONY: install test test-all lint bench demo validate clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -45,18 +45,12 @@ DEMO_CONTROLLERS := passive:50,passive:100,passive:150,passive:200,scheduled,ono
 demo: install
 	@echo "== demo 1/3: short PPO training run ($(DEMO_TIMESTEPS) env-steps, config ppo) -> runs/demo/train"
 	rm -rf runs/demo/train runs/demo/eval
-	$(PY) -m agents.train --config shimmy_env/configs/ppo.yaml --n-timesteps $(DEMO_TIMESTEPS) --run-dir runs/demo/train
+	$(PY) -m agents.train --config ppo --n-timesteps $(DEMO_TIMESTEPS) --run-dir runs/demo/train
 	@echo "== demo 2/3: evaluation of the short run, the shipped policy and the baselines -> runs/demo/eval"
 	$(PY) -m shimmy_env evaluate --controllers $(DEMO_CONTROLLERS) --out runs/demo/eval
 	@echo "== demo 3/3: paper validation -> runs/demo/validation"
 	$(PY) -m shimmy_env validate --out runs/demo/validation
 	@echo "== demo done: runs/demo/eval/report.md (figures in runs/demo/eval/), runs/demo/train/learning_curve.png, runs/demo/validation/"
 
-clean: clean-jit
+clean:
 	rm -rf $(VENV) runs/demo .pytest_cache .mypy_cache .ruff_cache
-
-# numba's on-disk cache keys a kernel by its own file only: after editing
-# shimmy_env/physics/*.py, kernels in other files that inline physics code (the env's fused
-# step) would load stale machine code.  Run this after such an edit.
-clean-jit:
-	find shimmy_env -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -2,10 +2,10 @@
 
 Usage::
 
-    python -m agents.evaluate RUN_DIR_or_model.zip [...] [--out DIR] [--no-baselines] [shimmy-env evaluate options]
+    python -m agents.evaluate RUN_DIR_or_model.zip_or_packaged_name [...] [--out DIR] [--no-baselines] [options]
 
-A run directory stands for its ``model.zip`` (with ``vecnormalize.pkl`` and ``config.yaml``
-next to it, which the evaluation picks up).  This is a thin wrapper around
+A run directory stands for its ``model.zip`` (with ``model_card.json`` and
+``vecnormalize.npz`` next to it, which the evaluation picks up).  This is a thin wrapper around
 ``shimmy-env evaluate`` (:mod:`shimmy_env.evaluation`): the controllers are the baselines
 (passive 50/100/150/200, scheduled, on-off, clipped-optimal) followed by the given models;
 every other option (``--speeds``, ``--free-play``, ``--t-end``, ``--json``, ...) is passed on
@@ -24,6 +24,13 @@ __all__ = ["BASELINES", "model_path", "build_argv", "cli"]
 BASELINES = ("passive:50", "passive:100", "passive:150", "passive:200", "scheduled", "onoff", "clipped")
 
 
+def _spec(item: str | Path) -> str:
+    """A packaged policy name (``ppo_default``) as is, else the model path."""
+    from shimmy_env.resources import POLICY_NAMES
+
+    return str(item) if str(item) in POLICY_NAMES else str(model_path(item))
+
+
 def model_path(item: str | Path) -> Path:
     """``RUN_DIR`` -> ``RUN_DIR/model.zip``; a ``.zip`` path is returned as is."""
     p = Path(item)
@@ -37,7 +44,7 @@ def model_path(item: str | Path) -> Path:
 def build_argv(models: Sequence[str | Path], rest: Sequence[str] = (), *, baselines: bool = True,
                out: str | None = None) -> list[str]:
     """The ``shimmy-env evaluate`` argument list for these models (see :func:`cli`)."""
-    specs = [*(BASELINES if baselines else ()), *(str(model_path(m)) for m in models)]
+    specs = [*(BASELINES if baselines else ()), *(_spec(m) for m in models)]
     if not specs:
         raise ValueError("nothing to evaluate: give a model or keep the baselines")
     argv = ["evaluate", "--controllers", *specs]

@@ -11,7 +11,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-DEFAULT = Path(__file__).resolve().parent.parent / "pretrained" / "eval" / "summary.json"
+from agents import REPO
+
+#: The shipped policy's evaluation summary (in the repository, not in the package).
+DEFAULT = REPO / "pretrained" / "eval" / "summary.json"
 
 
 def results_table(summary: dict[str, Any]) -> str:
@@ -22,7 +25,8 @@ def results_table(summary: dict[str, Any]) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for name, c in summary["controllers"].items():
-        label = "ppo_default (learned)" if name.endswith("ppo_default/model.zip") else name
+        shipped = name == "ppo_default" or name.endswith("ppo_default/model.zip")
+        label = "ppo_default (learned)" if shipped else name
         lines.append(
             f"| `{label}` | {100 * c['suppression_rate']:.1f} % | {c['mean_effort']:.3f} | "
             f"{c['least_passive_c_sh']:g} | {c['effort_vs_least_passive']:.3f} | "

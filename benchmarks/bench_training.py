@@ -3,7 +3,7 @@
 Collection speed = env-steps/s of random actions pushed through the SB3 VecEnv API
 (``step_async`` / ``step_wait`` with auto-reset), the same ``n_envs`` and episode length for
 both; no learning.  Also prints the env-steps/s and wall time of a training run from its
-``meta.json`` (default: ``pretrained/ppo_default/meta.json``).
+``meta.json`` (default: ``shimmy_env/policies/ppo_default/meta.json``).
 
     OMP_NUM_THREADS=1 python benchmarks/bench_training.py [--n-envs 32] [--steps 200000] [--meta PATH]
 """
@@ -48,7 +48,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ppo-steps", type=int, default=0,
                     help="also time PPO.learn (configs/ppo.yaml hyperparameters) for this many env-steps "
                          "with each VecEnv (default 0: off)")
-    ap.add_argument("--meta", default="pretrained/ppo_default/meta.json", help="meta.json of a training run")
+    from shimmy_env.resources import policy_dir
+
+    ap.add_argument("--meta", default=str(policy_dir() / "ppo_default" / "meta.json"),
+                    help="meta.json of a training run (default: the shipped policy's)")
     args = ap.parse_args(argv)
 
     import torch

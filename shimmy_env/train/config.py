@@ -39,7 +39,11 @@ from typing import Any
 
 import yaml
 
-ENV_ID = "NLGShimmy-v0"
+from shimmy_env import ENV_ID
+
+__all__ = ["ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "TrainConfig", "TrainSettings", "action_noise",
+           "algo_kwargs", "frame_stack", "load", "normalize_kwargs", "validate"]
+
 ALGOS = ("ppo", "sac", "td3")
 
 #: rl-zoo3 keys that are not algorithm constructor arguments.
@@ -126,11 +130,24 @@ class TrainSettings:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """A validated config: ``hyperparams`` is the rl-zoo3 section, ``settings`` ours."""
+    """A validated config.
+
+    Attributes
+    ----------
+    hyperparams : dict
+        The rl-zoo3 section (``NLGShimmy-v0``), numbers converted.
+    settings : TrainSettings
+        The ``shimmy_env`` section.
+    source : str
+        Where it came from (a file path or ``"<dict>"``), for error messages.
+    name : str or None
+        The packaged config name (``"ppo"``) or the file's stem; None for a dict.
+    """
 
     hyperparams: dict[str, Any]
     settings: TrainSettings
     source: str = "<dict>"
+    name: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The config as a plain dict, in file layout (for the run directory)."""
@@ -324,13 +341,25 @@ def _check_env_kwargs(env_kwargs: dict[str, Any], source: str, sec: str) -> None
 
 
 def load(path: str | Path) -> TrainConfig:
-    """Read and validate a YAML config file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r} does not exist")
-    with path.open() as f:
+    """Read and validate a YAML config: a packaged config name (``"ppo"``, ``"sac"``, ``"td3"``,
+    :data:`shimmy_env.resources.CONFIG_NAMES`) or a file path.
+
+    Raises
+    ------
+    ConfigError
+        The file does not exist or the config is invalid (the message names the key).
+    """
+    from shimmy_env.resources import CONFIG_NAMES, config_path
+
+    try:
+        file = config_path(path)
+    except FileNotFoundError:
+        raise ConfigError(f"config file {str(path)!r} does not exist (packaged configs: "
+                          f"{', '.join(CONFIG_NAMES) or 'none'})") from None
+    with file.open() as f:
         raw = yaml.safe_load(f)
-    return validate(raw, str(path))
+    cfg = validate(raw, str(file))
+    return dataclasses.replace(cfg, name=file.stem)
 
 
 def algo_kwargs(cfg: TrainConfig) -> dict[str, Any]:
@@ -394,3 +423,8 @@ def normalize_kwargs(cfg: TrainConfig) -> dict[str, Any] | None:
     if norm is False or norm is None:
         return None
     return dict(norm)
+
+
+def frame_stack(cfg: TrainConfig) -> int:
+    """rl-zoo3's ``frame_stack``: the number of stacked observations the policy sees (1: none)."""
+    return int(cfg.hyperparams.get("frame_stack", 1) or 1)

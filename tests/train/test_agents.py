@@ -15,13 +15,19 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from agents import config as cfgmod  # noqa: E402
-from agents.config import ConfigError  # noqa: E402
-from agents.train import latest_checkpoint, main  # noqa: E402
+from shimmy_env.resources import config_dir  # noqa: E402
+from shimmy_env.train import config as cfgmod  # noqa: E402
+from shimmy_env.train import latest_checkpoint, train  # noqa: E402
+from shimmy_env.train.config import ConfigError  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
-CONFIGS = ROOT / "configs"
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = config_dir()
 PRETRAINED = ROOT / "pretrained" / "ppo_default" / "model.zip"
+
+
+def main(config: str | Path | dict | None = None, **kwargs: object) -> Path:
+    """:func:`shimmy_env.train.train`, returning the run directory."""
+    return train(config, **kwargs).run_dir  # type: ignore[arg-type]
 
 
 def _raw(name: str) -> dict:
@@ -88,8 +94,8 @@ def test_frame_stack_training_resume_and_evaluation(tmp_path: Path) -> None:
     and reproduced by SB3Controller (the frame buffer is its recurrent state)."""
     import numpy as np
 
-    from agents.train import build_train_env
     from shimmy_env.controllers import SB3Controller
+    from shimmy_env.train import build_train_env
 
     raw = _tiny("ppo", n_timesteps=256)
     raw["NLGShimmy-v0"]["frame_stack"] = 3
@@ -173,7 +179,7 @@ def test_config_bad_algo_and_missing_file(tmp_path: Path) -> None:
 
 
 def test_cli_reports_config_error(tmp_path: Path) -> None:
-    from agents.train import cli
+    from agents.train import main as cli
 
     bad = tmp_path / "bad.yaml"
     raw = _raw("ppo")

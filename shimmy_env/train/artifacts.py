@@ -1,0 +1,348 @@
+"""The files of a training run directory.
+
+A run directory holds ``model.zip`` and beside it
+
+* ``model_card.json``: what a loader needs to rebuild the policy's inputs without reading a
+  pickle (format :data:`MODEL_CARD_FORMAT`: algorithm, policy, env id and ``env_kwargs``,
+  ``frame_stack``, the normalisation settings, provenance);
+* ``vecnormalize.npz``: the observation (and return) normalisation statistics as plain
+  arrays (``obs_mean``, ``obs_var``, ``obs_count``, ``ret_mean``, ``ret_var``, ``ret_count``),
+  when the config normalises;
+* ``vecnormalize.pkl``: SB3's own pickle of the same VecNormalize (read by
+  :func:`~shimmy_env.train.envs.build_train_env` and the pre-card SB3 loader);
+* ``config.yaml`` (the resolved config), ``meta.json`` (git SHA, package versions, sessions
+  with timings), ``learning_curve.png``, ``checkpoints/``, ``eval/``, ``best/``, ``tb/``.
+
+:func:`export_model_card` writes the card and the npz for an existing run directory (one
+trained before the cards existed): it reads that run's ``vecnormalize.pkl``, so use it on
+your own runs only.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import json
+import platform
+import re
+import subprocess
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import shimmy_env
+from shimmy_env import ENV_ID
+
+from .config import TrainConfig, frame_stack, normalize_kwargs
+
+__all__ = ["MODEL_CARD_FORMAT", "MODEL_CARD_NAME", "VECNORMALIZE_NPZ", "ModelCard", "export_model_card", "git_sha",
+           "latest_checkpoint", "plot_learning_curve", "save_vecnormalize_npz", "update_meta", "versions",
+           "write_model_card"]
+
+#: ``format`` field of a model card.
+MODEL_CARD_FORMAT = "shimmy_env.model_card/1"
+#: File names beside ``model.zip``.
+MODEL_CARD_NAME = "model_card.json"
+VECNORMALIZE_NPZ = "vecnormalize.npz"
+VECNORMALIZE_PKL = "vecnormalize.pkl"
+#: The project name in pyproject.toml that marks the package's own checkout.
+PROJECT_NAME = "shimmy-damper-env"
+#: Distributions whose versions meta.json records.
+VERSIONED = ("shimmy-damper-env", "numpy", "scipy", "numba", "gymnasium", "stable-baselines3", "torch", "PyYAML")
+
+
+# ----------------------------------------------------------------------------- provenance
+def _checkout_root() -> Path | None:
+    """The repository that holds this package's source, if it is the package's own checkout
+    (its pyproject.toml names ``shimmy-damper-env``); None for an installed package."""
+    root = Path(shimmy_env.__file__).resolve().parent.parent
+    try:
+        project = tomllib.loads((root / "pyproject.toml").read_text()).get("project", {})
+    except (OSError, tomllib.TOMLDecodeError):
+        return None
+    return root if isinstance(project, dict) and project.get("name") == PROJECT_NAME else None
+
+
+def _git(root: Path, *args: str) -> str | None:
+    try:
+        proc = subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return proc.stdout.strip() if proc.returncode == 0 else None
+
+
+def git_sha() -> str | None:
+    """HEAD of the package's own git checkout (suffix ``-dirty`` with uncommitted changes).
+
+    Returns
+    -------
+    str or None
+        None when the package does not sit in its own checkout (a pip install, or a
+        checkout of some other repository that vendors it) or git is unavailable.
+    """
+    root = _checkout_root()
+    if root is None:
+        return None
+    top = _git(root, "rev-parse", "--show-toplevel")
+    if not top or Path(top).resolve() != root:
+        return None
+    sha = _git(root, "rev-parse", "HEAD")
+    if not sha:
+        return None
+    dirty = _git(root, "status", "--porcelain")
+    return sha + ("-dirty" if dirty else "")
+
+
+def versions() -> dict[str, str]:
+    """Python and the installed versions of the packages training depends on."""
+    out = {"python": platform.python_version()}
+    for pkg in VERSIONED:
+        try:
+            out[pkg] = md.version(pkg)
+        except md.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+# ----------------------------------------------------------------------------- checkpoints
+def latest_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
+    """The newest ``checkpoints/ckpt_<N>_steps.zip`` of a run and its step count N (or None)."""
+    best = None
+    for p in (Path(run_dir) / "checkpoints").glob("ckpt_*_steps.zip"):
+        m = re.fullmatch(r"ckpt_(\d+)_steps\.zip", p.name)
+        if m and (best is None or int(m.group(1)) > best[1]):
+            best = (p, int(m.group(1)))
+    return best
+
+
+def checkpoint_vecnormalize(ckpt: tuple[Path, int]) -> Path | None:
+    """The VecNormalize pickle SB3's CheckpointCallback saved with a checkpoint (or None)."""
+    path = ckpt[0].with_name(f"ckpt_vecnormalize_{ckpt[1]}_steps.pkl")
+    return path if path.exists() else None
+
+
+def checkpoint_replay_buffer(ckpt: tuple[Path, int]) -> Path | None:
+    """The replay buffer saved with an off-policy checkpoint (or None)."""
+    path = ckpt[0].with_name(f"ckpt_replay_buffer_{ckpt[1]}_steps.pkl")
+    return path if path.exists() else None
+
+
+# ----------------------------------------------------------------------------- model card
+@dataclass(frozen=True)
+class ModelCard:
+    """The content of ``model_card.json`` (see :data:`MODEL_CARD_FORMAT`).
+
+    Attributes
+    ----------
+    algo : str
+        ``ppo``, ``sac`` or ``td3``.
+    policy : str
+        SB3 policy class name (``MlpPolicy``).
+    env_kwargs : dict
+        Keywords of ``gym.make(env_id, ...)`` that rebuild the training env (plain JSON).
+    frame_stack : int
+        Number of stacked observations the policy sees (1: none).
+    normalization : dict or None
+        ``{"file", "norm_obs", "norm_reward", "clip_obs", "epsilon"}`` or None.
+    n_timesteps : int
+        The config's training budget [env-steps] (meta.json has the steps actually run).
+    seed : int
+        Training seed.
+    config_name : str or None
+        Packaged config name or config file stem.
+    git_sha : str or None
+        See :func:`git_sha`.
+    env_id : str
+        ``NLGShimmy-v0``.
+    package_version : str
+        ``shimmy_env.__version__`` at training time.
+    """
+
+    algo: str
+    policy: str
+    env_kwargs: dict[str, Any]
+    frame_stack: int
+    normalization: dict[str, Any] | None
+    n_timesteps: int
+    seed: int
+    config_name: str | None
+    git_sha: str | None
+    env_id: str = ENV_ID
+    package_version: str = shimmy_env.__version__
+
+    def to_json(self) -> dict[str, Any]:
+        """The card as a JSON object, in the format's key order."""
+        return {"format": MODEL_CARD_FORMAT, "algo": self.algo, "policy": self.policy, "env_id": self.env_id,
+                "env_kwargs": _plain(self.env_kwargs), "frame_stack": self.frame_stack,
+                "normalization": self.normalization, "n_timesteps": self.n_timesteps, "seed": self.seed,
+                "package_version": self.package_version, "git_sha": self.git_sha, "config_name": self.config_name}
+
+
+def _plain(value: Any) -> Any:
+    """YAML / numpy values as plain JSON (tuples -> lists, numpy scalars -> Python numbers)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _normalization(vecnormalize: Any) -> dict[str, Any]:
+    return {"file": VECNORMALIZE_NPZ, "norm_obs": bool(vecnormalize.norm_obs),
+            "norm_reward": bool(vecnormalize.norm_reward), "clip_obs": float(vecnormalize.clip_obs),
+            "epsilon": float(vecnormalize.epsilon)}
+
+
+def save_vecnormalize_npz(vecnormalize: Any, path: Path) -> Path:
+    """Write a VecNormalize's running statistics as plain arrays (no pickle).
+
+    Parameters
+    ----------
+    vecnormalize : stable_baselines3.common.vec_env.VecNormalize
+        The wrapper (a Box observation space: one RunningMeanStd).
+    path : Path
+        The ``.npz`` file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    obs, ret = vecnormalize.obs_rms, vecnormalize.ret_rms
+    if isinstance(obs, dict):
+        raise TypeError("VecNormalize over a Dict observation space: only Box observations are supported")
+    np.savez(path, obs_mean=np.asarray(obs.mean, dtype=np.float64), obs_var=np.asarray(obs.var, dtype=np.float64),
+             obs_count=np.float64(obs.count), ret_mean=np.asarray(ret.mean, dtype=np.float64),
+             ret_var=np.asarray(ret.var, dtype=np.float64), ret_count=np.float64(ret.count))
+    return path
+
+
+def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any = None, *, config_name: str | None = None,
+                     sha: str | None = None) -> Path:
+    """Write ``model_card.json`` (and ``vecnormalize.npz`` when normalising) into a run directory.
+
+    Parameters
+    ----------
+    run_dir : Path
+        The folder holding ``model.zip``.
+    cfg : TrainConfig
+        The resolved training config.
+    vecnormalize : VecNormalize or None
+        The training env's normaliser; None when the config does not normalise.
+    config_name : str, optional
+        Default ``cfg.name``.
+    sha : str, optional
+        The git SHA to record (default: :func:`git_sha` now).
+
+    Returns
+    -------
+    Path
+        The card's path.
+    """
+    run_dir = Path(run_dir)
+    if (vecnormalize is None) != (normalize_kwargs(cfg) is None):
+        raise ValueError(f"{cfg.source}: the config's normalize setting and the VecNormalize given disagree")
+    normalization = None
+    if vecnormalize is not None:
+        save_vecnormalize_npz(vecnormalize, run_dir / VECNORMALIZE_NPZ)
+        normalization = _normalization(vecnormalize)
+    card = ModelCard(
+        algo=cfg.settings.algo, policy=str(cfg.hyperparams.get("policy", "MlpPolicy")),
+        env_kwargs=dict(cfg.hyperparams.get("env_kwargs") or {}), frame_stack=frame_stack(cfg),
+        normalization=normalization, n_timesteps=int(cfg.hyperparams["n_timesteps"]), seed=int(cfg.settings.seed),
+        config_name=config_name if config_name is not None else cfg.name,
+        git_sha=git_sha() if sha is None else sha)
+    path = run_dir / MODEL_CARD_NAME
+    path.write_text(json.dumps(card.to_json(), indent=2) + "\n")
+    return path
+
+
+def export_model_card(run_dir: str | Path, config_name: str | None = None) -> Path:
+    """Write the card and ``vecnormalize.npz`` of a run directory trained without them.
+
+    Reads the run's ``config.yaml``, ``meta.json`` (git SHA, seed) and, when the config
+    normalises, ``vecnormalize.pkl`` (SB3's pickle: only for run directories you trust).
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        A training run directory (``model.zip``, ``config.yaml``, ...).
+    config_name : str, optional
+        Recorded as ``config_name`` (default: meta.json's, else None).
+
+    Returns
+    -------
+    Path
+        The card's path.
+    """
+    import pickle
+
+    from .config import load
+
+    run_dir = Path(run_dir)
+    cfg = load(run_dir / "config.yaml")
+    meta_path = run_dir / "meta.json"
+    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+    vn = None
+    if normalize_kwargs(cfg) is not None:
+        with (run_dir / VECNORMALIZE_PKL).open("rb") as f:
+            vn = pickle.load(f)  # noqa: S301 - the user's own run directory (see the docstring)
+    name = config_name if config_name is not None else meta.get("config_name")
+    return write_model_card(run_dir, cfg, vn, config_name=name, sha=meta.get("git_sha"))
+
+
+# ----------------------------------------------------------------------------- learning curve
+def plot_learning_curve(run_dir: Path) -> Path | None:
+    """``learning_curve.png`` from the EvalCallback's ``eval/evaluations.npz`` (None if absent).
+
+    The mean and spread of the validation episodes' returns against env-steps.
+    """
+    path = Path(run_dir) / "eval" / "evaluations.npz"
+    if not path.exists():
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = np.load(path)
+    t, res = data["timesteps"], data["results"]
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=110)
+    mean, std = res.mean(axis=1), res.std(axis=1)
+    ax.plot(t, mean, "o-", label="validation set, deterministic")
+    ax.fill_between(t, mean - std, mean + std, alpha=0.2, label="±1 std over validation episodes")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("episode return")
+    ax.set_title(f"Learning curve: {Path(run_dir).name}")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    out = Path(run_dir) / "learning_curve.png"
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+# ----------------------------------------------------------------------------- meta.json
+def update_meta(run_dir: Path, fields: dict[str, Any], session: dict[str, Any]) -> dict[str, Any]:
+    """Update ``meta.json`` of a run: set ``fields``, append ``session`` (one training call:
+    ``started_from_steps``, ``env_steps``, ``wall_time_s`` [s], ...) and total the wall time.
+
+    Returns
+    -------
+    dict
+        The written content.
+    """
+    path = Path(run_dir) / "meta.json"
+    meta = json.loads(path.read_text()) if path.exists() else {"sessions": []}
+    meta.update(fields)
+    meta["sessions"].append(session)
+    meta["wall_time_s_total"] = sum(s["wall_time_s"] for s in meta["sessions"])
+    path.write_text(json.dumps(meta, indent=2))
+    return meta

@@ -1,0 +1,72 @@
+"""Command line of training: ``python -m shimmy_env.train``, ``shimmy-env train`` and
+``python -m agents.train`` share this one parser definition.
+
+Usage::
+
+    python -m shimmy_env.train --config ppo [--n-timesteps N] [--seed S] [--run-dir DIR] [--no-progress]
+    python -m shimmy_env.train --config my_config.yaml
+    python -m shimmy_env.train --resume runs/NLGShimmy-v0__ppo__0__20261213-140000
+
+Exit status: 0 done, 2 bad argument or config, 1 runtime failure, 130 interrupted (the model
+so far is saved; continue with ``--resume``).
+
+Nothing here imports stable-baselines3 until a run starts, so the parser can be built
+without the [train] extra.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from shimmy_env.resources import CONFIG_NAMES
+
+__all__ = ["DESCRIPTION", "add_arguments", "main", "run"]
+
+DESCRIPTION = "Train a stable-baselines3 agent on NLGShimmy-v0 from a YAML config."
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the training options to ``parser`` (``--config``, ``--resume``, ``--run-dir``,
+    ``--n-timesteps``, ``--seed``, ``--no-progress``)."""
+    names = ", ".join(CONFIG_NAMES) or "none"
+    parser.add_argument("--config", help=f"a packaged config name ({names}) or a YAML file "
+                                         "(rl-zoo3 layout + shimmy_env section)")
+    parser.add_argument("--resume", help="run directory to resume from its last checkpoint")
+    parser.add_argument("--run-dir", help="output directory (default runs/{env}__{algo}__{seed}__{time})")
+    parser.add_argument("--n-timesteps", type=int, help="override n_timesteps [env-steps]")
+    parser.add_argument("--seed", type=int, help="override the seed")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train with parsed options; print the run directory; return the exit status."""
+    from .config import ConfigError
+    from .core import train
+
+    if not args.config and not args.resume:
+        print("error: give --config NAME_OR_FILE or --resume RUN_DIR", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        result = train(args.config, run_dir=args.run_dir, resume=args.resume, n_timesteps=args.n_timesteps,
+                       seed=args.seed, progress_bar=False if args.no_progress else None)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (OSError, RuntimeError, ValueError) as exc:
+        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    print(result.run_dir)
+    return EXIT_INTERRUPTED if result.status == "interrupted" else EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None, prog: str = "python -m shimmy_env.train") -> int:
+    """Command-line entry point; returns the exit status."""
+    parser = argparse.ArgumentParser(prog=prog, description=DESCRIPTION)
+    add_arguments(parser)
+    return run(parser.parse_args(argv))

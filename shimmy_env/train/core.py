@@ -1,0 +1,289 @@
+"""Train (or resume) a stable-baselines3 agent on ``NLGShimmy-v0`` from a config.
+
+:func:`train` resolves the config, builds the envs (:mod:`shimmy_env.train.envs`) and the SB3
+model, runs it with checkpoint / validation / wall-time callbacks and writes the run
+directory (:mod:`shimmy_env.train.artifacts`): ``runs/{env}__{algo}__{seed}__{time}/`` by
+default.  An interrupted run continues from its last checkpoint with ``resume=RUN_DIR``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from shimmy_env import ENV_ID
+
+from . import artifacts
+from . import config as cfgmod
+from .config import ConfigError, TrainConfig
+from .envs import build_eval_env, build_train_env
+
+__all__ = ["TrainResult", "train"]
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What a :func:`train` call produced.
+
+    Attributes
+    ----------
+    run_dir : Path
+        The run directory.
+    status : str
+        ``completed`` or ``interrupted`` (Ctrl-C: the model so far is saved; resume it).
+    num_timesteps : int
+        The model's env-steps after this call (all sessions).
+    env_steps : int
+        Env-steps of this call.
+    wall_time_s : float
+        Wall time of this call's learning [s].
+    config : TrainConfig
+        The resolved config (overrides applied), as written to ``config.yaml``.
+    """
+
+    run_dir: Path
+    status: str
+    num_timesteps: int
+    env_steps: int
+    wall_time_s: float
+    config: TrainConfig
+
+    @property
+    def model_path(self) -> Path:
+        """``model.zip`` of the run."""
+        return self.run_dir / "model.zip"
+
+    @property
+    def model_card_path(self) -> Path:
+        """``model_card.json`` beside the model."""
+        return self.run_dir / artifacts.MODEL_CARD_NAME
+
+
+def _init_action(model: Any, a0: float) -> None:
+    """Make the initial policy's mean action ~``a0`` in [-1, 1] (the output bias; last-layer
+    weights x 0.01)."""
+    import torch
+
+    a0 = float(np.clip(a0, -1.0, 1.0))
+    with torch.no_grad():
+        if hasattr(model.policy, "action_net"):  # PPO / A2C: Gaussian mean, clipped to the box
+            layers = [model.policy.action_net]
+            bias = a0
+        else:  # SAC / TD3: tanh-squashed output
+            bias = float(np.arctanh(np.clip(a0, -0.95, 0.95)))
+            mu = model.actor.mu
+            layers = [m for m in (mu if isinstance(mu, torch.nn.Sequential) else [mu])
+                      if isinstance(m, torch.nn.Linear)][-1:]
+        for lin in layers:
+            lin.weight.mul_(0.01)
+            lin.bias.fill_(bias)
+        if hasattr(model, "actor_target"):
+            model.actor_target.load_state_dict(model.actor.state_dict())
+
+
+def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, start_steps: int,
+               remaining: int, show_bar: bool) -> Any:
+    """Checkpoints, the validation EvalCallback, the wall-time limit and (without a progress bar
+    on a terminal) plain progress lines."""
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+
+    settings = cfg.settings
+    n_envs = int(cfg.hyperparams["n_envs"])
+
+    class WallTime(BaseCallback):
+        """Stop training once ``max_wall_time_s`` [s] has passed (the model is then saved as usual)."""
+
+        def __init__(self, limit_s: float) -> None:
+            super().__init__()
+            self.limit_s = limit_s
+            self.t0 = time.perf_counter()
+
+        def _on_step(self) -> bool:
+            return not (self.limit_s > 0 and time.perf_counter() - self.t0 > self.limit_s)
+
+    class ProgressLines(BaseCallback):
+        """Plain progress lines on stderr when there is no terminal for SB3's progress bar
+        (a logged ``make demo``, CI): about every 10 % of the run."""
+
+        def __init__(self, total: int) -> None:
+            super().__init__()
+            self.total = total
+            self.every = max(1, total // 10)
+            self.next = 0
+            self.t0 = time.perf_counter()
+
+        def _on_step(self) -> bool:
+            done = self.model.num_timesteps - start_steps
+            if done >= self.next:
+                el = time.perf_counter() - self.t0
+                rate = done / el if el > 0 else 0.0
+                print(f"[train] {self.model.num_timesteps:,} / {start_steps + self.total:,} env-steps, "
+                      f"{el:.0f} s, {rate:,.0f} env-steps/s", file=sys.stderr, flush=True)
+                self.next += self.every
+            return True
+
+    extra = [] if show_bar or not settings.progress_bar else [ProgressLines(remaining)]
+    return CallbackList([
+        CheckpointCallback(save_freq=max(1, settings.checkpoint_freq // n_envs),
+                           save_path=str(run_path / "checkpoints"), name_prefix="ckpt",
+                           save_vecnormalize=True, save_replay_buffer=settings.algo in ("sac", "td3")),
+        EvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=max(1, settings.eval.freq // n_envs),
+                     log_path=str(run_path / "eval"), best_model_save_path=str(run_path / "best"),
+                     deterministic=True, verbose=0),
+        WallTime(settings.max_wall_time_s),
+        *extra,
+    ])
+
+
+def _resolve(config: str | Path | TrainConfig | dict[str, Any] | None) -> TrainConfig:
+    if config is None:
+        raise ConfigError("a config is required (or resume=RUN_DIR)")
+    if isinstance(config, TrainConfig):
+        return config
+    if isinstance(config, dict):
+        return cfgmod.validate(config)
+    return cfgmod.load(config)
+
+
+def _override(cfg: TrainConfig, n_timesteps: int | None, seed: int | None, progress_bar: bool | None) -> TrainConfig:
+    hp = dict(cfg.hyperparams)
+    settings = cfg.settings
+    if n_timesteps is not None:
+        hp["n_timesteps"] = cfgmod._num(n_timesteps, "n_timesteps", "override", integer=True, low=1)
+    if seed is not None:
+        settings = dataclasses.replace(settings, seed=int(seed))
+    if progress_bar is not None:
+        settings = dataclasses.replace(settings, progress_bar=bool(progress_bar))
+    return dataclasses.replace(cfg, hyperparams=hp, settings=settings)
+
+
+def train(
+    config: str | Path | TrainConfig | dict[str, Any] | None = None,
+    *,
+    n_timesteps: int | None = None,
+    seed: int | None = None,
+    run_dir: str | Path | None = None,
+    resume: str | Path | None = None,
+    progress_bar: bool | None = None,
+) -> TrainResult:
+    """Train (or resume) an agent and write its run directory.
+
+    Parameters
+    ----------
+    config : str, Path, TrainConfig or dict
+        A packaged config name (``"ppo"``, ``"sac"``, ``"td3"``), a YAML path, a validated
+        config or a raw mapping in file layout (see :mod:`shimmy_env.train.config`); not
+        needed with ``resume``.
+    n_timesteps : int, optional
+        Override of the training budget [env-steps, summed over the vectorised envs].
+    seed : int, optional
+        Override of the seed.
+    run_dir : str or Path, optional
+        Where to write; default ``{runs_dir}/{env}__{algo}__{seed}__{YYYYmmdd-HHMMSS}``.
+    resume : str or Path, optional
+        A run directory to continue from its last checkpoint (its ``config.yaml`` is used;
+        ``n_timesteps`` then is the new total).
+    progress_bar : bool, optional
+        Override of ``shimmy_env.progress_bar``.
+
+    Returns
+    -------
+    TrainResult
+
+    Raises
+    ------
+    ConfigError
+        An invalid or missing config.
+    """
+    import torch
+    from stable_baselines3.common.vec_env import unwrap_vec_normalize
+
+    torch.set_num_threads(1)
+    ckpt: tuple[Path, int] | None = None
+    prior_meta: dict[str, Any] = {}
+    if resume is not None:
+        run_path = Path(resume)
+        if not (run_path / "config.yaml").is_file():
+            raise ConfigError(f"--resume {str(run_path)!r}: no config.yaml in that run directory")
+        cfg = cfgmod.load(run_path / "config.yaml")
+        if (run_path / "meta.json").is_file():
+            prior_meta = json.loads((run_path / "meta.json").read_text())
+        cfg = dataclasses.replace(cfg, name=prior_meta.get("config_name"))
+        ckpt = artifacts.latest_checkpoint(run_path)
+    else:
+        cfg = _resolve(config)
+    cfg = _override(cfg, n_timesteps, seed, progress_bar)
+    settings, algo = cfg.settings, cfg.settings.algo
+    if resume is None:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        run_path = Path(run_dir) if run_dir is not None else Path(settings.runs_dir) / (
+            f"{ENV_ID}__{algo}__{settings.seed}__{stamp}")
+        run_path.mkdir(parents=True, exist_ok=True)
+        with (run_path / "config.yaml").open("w") as f:
+            yaml.safe_dump(cfg.to_dict(), f, sort_keys=False)
+
+    AlgoCls: Any = cfgmod._algo_class(algo)
+    venv = build_train_env(cfg, settings.seed, artifacts.checkpoint_vecnormalize(ckpt) if ckpt else None)
+    eval_env, n_eval = build_eval_env(cfg, settings.seed)
+    start_steps = 0
+    if ckpt is not None:
+        path, start_steps = ckpt
+        model = AlgoCls.load(str(path), env=venv, device="cpu")
+        rb = artifacts.checkpoint_replay_buffer(ckpt)
+        if rb is not None and hasattr(model, "load_replay_buffer"):
+            model.load_replay_buffer(str(rb))
+        print(f"resuming {run_path} from {path.name} ({start_steps} steps)", file=sys.stderr)
+    else:
+        kwargs = cfgmod.algo_kwargs(cfg)
+        policy = kwargs.pop("policy", "MlpPolicy")
+        noise = cfgmod.action_noise(cfg, int(np.prod(venv.action_space.shape)))
+        if noise is not None:
+            kwargs["action_noise"] = noise
+        model = AlgoCls(policy, venv, seed=settings.seed, device="cpu", verbose=0,
+                        tensorboard_log=str(run_path / "tb"), **kwargs)
+        if settings.init_action is not None:
+            _init_action(model, settings.init_action)
+
+    total = int(cfg.hyperparams["n_timesteps"])
+    remaining = max(0, total - start_steps)
+    show_bar = settings.progress_bar and sys.stderr.isatty()
+    callbacks = _callbacks(cfg, run_path, eval_env, n_eval, start_steps, remaining, show_bar)
+    t0 = time.perf_counter()
+    steps0 = model.num_timesteps
+    status = "completed"
+    try:
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, callback=callbacks, progress_bar=show_bar,
+                        reset_num_timesteps=ckpt is None, tb_log_name="run")
+    except KeyboardInterrupt:
+        status = "interrupted"
+        print("interrupted: saving the model so far (resume with --resume)", file=sys.stderr)
+    wall = time.perf_counter() - t0
+    steps = model.num_timesteps - steps0
+    model.save(str(run_path / "model.zip"))
+    vnorm = unwrap_vec_normalize(venv)
+    if vnorm is not None:
+        vnorm.save(str(run_path / artifacts.VECNORMALIZE_PKL))
+    sha = artifacts.git_sha()
+    artifacts.write_model_card(run_path, cfg, vnorm, sha=sha)
+    artifacts.update_meta(run_path, {
+        "env_id": ENV_ID, "algo": algo, "seed": settings.seed, "config_name": cfg.name, "git_sha": sha,
+        "versions": artifacts.versions(), "n_timesteps_target": total, "num_timesteps": int(model.num_timesteps),
+        "status": status, "vec_env": settings.vec_env, "n_envs": int(cfg.hyperparams["n_envs"]),
+        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"), "torch_threads": torch.get_num_threads(),
+    }, {"started_from_steps": int(steps0), "env_steps": int(steps), "wall_time_s": wall,
+        "env_steps_per_s": steps / wall if wall > 0 else None, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
+    artifacts.plot_learning_curve(run_path)
+    venv.close()
+    eval_env.close()
+    return TrainResult(run_dir=run_path, status=status, num_timesteps=int(model.num_timesteps), env_steps=int(steps),
+                       wall_time_s=wall, config=cfg)
