@@ -20,6 +20,7 @@ your own runs only.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.metadata as md
 import json
 import platform
@@ -223,8 +224,7 @@ def save_vecnormalize_npz(vecnormalize: Any, path: Path) -> Path:
     return path
 
 
-def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any = None, *, config_name: str | None = None,
-                     sha: str | None = None) -> Path:
+def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any, *, sha: str | None) -> Path:
     """Write ``model_card.json`` (and ``vecnormalize.npz`` when normalising) into a run directory.
 
     Parameters
@@ -235,10 +235,8 @@ def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any = None, 
         The resolved training config.
     vecnormalize : VecNormalize or None
         The training env's normaliser; None when the config does not normalise.
-    config_name : str, optional
-        Default ``cfg.name``.
-    sha : str, optional
-        The git SHA to record (default: :func:`git_sha` now).
+    sha : str or None
+        The git SHA to record (:func:`git_sha` at training time).
 
     Returns
     -------
@@ -256,8 +254,7 @@ def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any = None, 
         algo=cfg.settings.algo, policy=str(cfg.hyperparams.get("policy", "MlpPolicy")),
         env_kwargs=dict(cfg.hyperparams.get("env_kwargs") or {}), frame_stack=frame_stack(cfg),
         normalization=normalization, n_timesteps=int(cfg.hyperparams["n_timesteps"]), seed=int(cfg.settings.seed),
-        config_name=config_name if config_name is not None else cfg.name,
-        git_sha=git_sha() if sha is None else sha)
+        config_name=cfg.name, git_sha=sha)
     path = run_dir / MODEL_CARD_NAME
     path.write_text(json.dumps(card.to_json(), indent=2) + "\n")
     return path
@@ -294,7 +291,7 @@ def export_model_card(run_dir: str | Path, config_name: str | None = None) -> Pa
         with (run_dir / VECNORMALIZE_PKL).open("rb") as f:
             vn = pickle.load(f)  # noqa: S301 - the user's own run directory (see the docstring)
     name = config_name if config_name is not None else meta.get("config_name")
-    return write_model_card(run_dir, cfg, vn, config_name=name, sha=meta.get("git_sha"))
+    return write_model_card(run_dir, dataclasses.replace(cfg, name=name), vn, sha=meta.get("git_sha"))
 
 
 # ----------------------------------------------------------------------------- learning curve
