@@ -42,7 +42,7 @@ import yaml
 from shimmy_env import ENV_ID
 
 __all__ = ["ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "TrainConfig", "TrainSettings", "action_noise",
-           "algo_kwargs", "frame_stack", "load", "normalize_kwargs", "validate"]
+           "algo_kwargs", "frame_stack", "load", "normalize_kwargs", "validate", "with_overrides"]
 
 ALGOS = ("ppo", "sac", "td3")
 
@@ -428,3 +428,29 @@ def normalize_kwargs(cfg: TrainConfig) -> dict[str, Any] | None:
 def frame_stack(cfg: TrainConfig) -> int:
     """rl-zoo3's ``frame_stack``: the number of stacked observations the policy sees (1: none)."""
     return int(cfg.hyperparams.get("frame_stack", 1) or 1)
+
+
+def with_overrides(cfg: TrainConfig, *, n_timesteps: int | None = None, seed: int | None = None,
+                   progress_bar: bool | None = None) -> TrainConfig:
+    """The config with the command line's overrides applied (None: keep the config's value).
+
+    Parameters
+    ----------
+    cfg : TrainConfig
+        The validated config.
+    n_timesteps : int, optional
+        Training budget [env-steps], >= 0.
+    seed : int, optional
+        Seed of the model and the envs.
+    progress_bar : bool, optional
+        SB3's progress bar.
+    """
+    hp = dict(cfg.hyperparams)
+    settings = cfg.settings
+    if n_timesteps is not None:
+        hp["n_timesteps"] = _num(n_timesteps, "n_timesteps", "override", integer=True, low=0)
+    if seed is not None:
+        settings = dataclasses.replace(settings, seed=_num(seed, "seed", "override", integer=True, low=0))
+    if progress_bar is not None:
+        settings = dataclasses.replace(settings, progress_bar=bool(progress_bar))
+    return dataclasses.replace(cfg, hyperparams=hp, settings=settings)

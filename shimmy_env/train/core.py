@@ -154,18 +154,6 @@ def _resolve(config: str | Path | TrainConfig | dict[str, Any] | None) -> TrainC
     return cfgmod.load(config)
 
 
-def _override(cfg: TrainConfig, n_timesteps: int | None, seed: int | None, progress_bar: bool | None) -> TrainConfig:
-    hp = dict(cfg.hyperparams)
-    settings = cfg.settings
-    if n_timesteps is not None:
-        hp["n_timesteps"] = cfgmod._num(n_timesteps, "n_timesteps", "override", integer=True, low=1)
-    if seed is not None:
-        settings = dataclasses.replace(settings, seed=int(seed))
-    if progress_bar is not None:
-        settings = dataclasses.replace(settings, progress_bar=bool(progress_bar))
-    return dataclasses.replace(cfg, hyperparams=hp, settings=settings)
-
-
 def train(
     config: str | Path | TrainConfig | dict[str, Any] | None = None,
     *,
@@ -221,7 +209,7 @@ def train(
         ckpt = artifacts.latest_checkpoint(run_path)
     else:
         cfg = _resolve(config)
-    cfg = _override(cfg, n_timesteps, seed, progress_bar)
+    cfg = cfgmod.with_overrides(cfg, n_timesteps=n_timesteps, seed=seed, progress_bar=progress_bar)
     settings, algo = cfg.settings, cfg.settings.algo
     if resume is None:
         stamp = time.strftime("%Y%m%d-%H%M%S")
