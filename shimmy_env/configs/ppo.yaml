@@ -1,8 +1,8 @@
-# PPO on NLGShimmy-v0: the default config (pretrained/ppo_default, make demo).
-# rl-zoo3 layout: python -m rl_zoo3.train --algo ppo --env NLGShimmy-v0 --gym-packages shimmy_env --conf-file configs/ppo.yaml
+# PPO on NLGShimmy-v0: the default config (the shipped policy ppo_default, make demo); by name: --config ppo.
+# rl-zoo3 layout: python -m rl_zoo3.train --algo ppo --env NLGShimmy-v0 --gym-packages shimmy_env --conf-file shimmy_env/configs/ppo.yaml
 # Numbers in YAML: write 1.0e+6, not 1e6 (PyYAML reads 1e6 as a string).
 #
-# Tuning notes (default evaluation grid, 900 episodes; see pretrained/README.md):
+# Tuning notes (default evaluation grid, 900 episodes; see the repository's pretrained/README.md):
 # * reward: the oscillation term must dominate wherever the wheel is outside the band,
 #   the effort term decides only inside it.  oscillation 10 with cap 20 (rho = 20 theta_fp
 #   saturates) keeps a gradient on large limit cycles (the paper IC x 5 starts at rho ~ 20-30;

@@ -1,5 +1,5 @@
 # TD3 on NLGShimmy-v0 (not tuned to the issue's target; PPO is the default).
-# rl-zoo3 layout: python -m rl_zoo3.train --algo td3 --env NLGShimmy-v0 --gym-packages shimmy_env --conf-file configs/td3.yaml
+# rl-zoo3 layout: python -m rl_zoo3.train --algo td3 --env NLGShimmy-v0 --gym-packages shimmy_env --conf-file shimmy_env/configs/td3.yaml
 # Numbers in YAML: write 1.0e+6, not 1e6 (PyYAML reads 1e6 as a string).
 # Off-policy updates dominate the wall time (~35 env-steps/s with one env and one gradient
 # step per step): 16 batched envs per vector step share 2 gradient steps (policy update every 2nd).
