@@ -190,3 +190,12 @@ def test_training_smoke(module: str, tmp_path: Path) -> None:
     assert card["config_name"] == "ppo" and card["n_timesteps"] == 5000
     assert json.loads((run / "meta.json").read_text())["num_timesteps"] >= 5000
     assert load(run / "config.yaml").hyperparams["n_timesteps"] == 5000
+
+
+def test_agents_evaluate_passes_packaged_policy_names_through() -> None:
+    from agents.evaluate import build_argv
+    from shimmy_env.resources import POLICY_NAMES
+
+    if "ppo_default" not in POLICY_NAMES:
+        pytest.skip("no shipped policy")
+    assert build_argv(["ppo_default"], baselines=False) == ["evaluate", "--controllers", "ppo_default"]
