@@ -3,7 +3,7 @@ policies inside it (and no pickle)."""
 
 from __future__ import annotations
 
-import importlib.util
+import importlib.metadata as md
 import shutil
 import subprocess
 import sys
@@ -19,6 +19,16 @@ BUILD_INPUTS = ("pyproject.toml", "README.md", "LICENSE", "MANIFEST.in", "setup.
 POLICY_FILES = ("model.zip", "model_card.json", "vecnormalize.npz", "meta.json")
 
 
+def _have_build_backend() -> bool:
+    """pyproject.toml's build requirements (setuptools >= 68, wheel) are installed here."""
+    try:
+        major = int(md.version("setuptools").split(".")[0])
+        md.version("wheel")
+    except (md.PackageNotFoundError, ValueError):
+        return False
+    return major >= 68
+
+
 def test_wheel_holds_only_shimmy_env_with_its_data(tmp_path: Path) -> None:
     if not (ROOT / "pyproject.toml").is_file():
         pytest.skip("not a source checkout")
@@ -31,7 +41,7 @@ def test_wheel_holds_only_shimmy_env_with_its_data(tmp_path: Path) -> None:
     shutil.copytree(ROOT / "shimmy_env", src / "shimmy_env",
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
     cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", str(src), "-w", str(tmp_path / "whl")]
-    if importlib.util.find_spec("setuptools") and importlib.util.find_spec("wheel"):
+    if _have_build_backend():
         cmd.append("--no-build-isolation")  # the build back-end is here: no package index needed
     proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
