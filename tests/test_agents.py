@@ -21,7 +21,7 @@ from agents.train import latest_checkpoint, main  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
-PRETRAINED = ROOT / "pretrained" / "ppo_default" / "model.zip"
+PRETRAINED = ROOT / "shimmy_env" / "policies" / "ppo_default" / "model.zip"
 
 
 def _raw(name: str) -> dict:

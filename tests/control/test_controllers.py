@@ -1,4 +1,4 @@
-"""Tests of the damper controllers (shimmy_env.controllers)."""
+"""Tests of the damper controllers (shimmy_env.control)."""
 
 from __future__ import annotations
 
@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 import shimmy_env  # noqa: F401  (registers NLGShimmy-v0)
-from shimmy_env.controllers import (
+from shimmy_env.control import (
     CONTROLLER_KINDS,
     ClippedOptimalController,
     ControllerConfig,
+    NormalizationStats,
     OnOffController,
     PassiveController,
     ScheduledPassiveController,
@@ -221,7 +222,7 @@ def test_sb3_model_by_path_applies_vecnormalize(tmp_path) -> None:
     run = tmp_path / "run"
     run.mkdir()
     model.save(run / "model.zip")
-    venv.save(str(run / "vecnormalize.pkl"))
+    NormalizationStats.from_vecnormalize(venv).save(run / "vecnormalize.npz")  # no model card: found beside the zip
     ctl = make_controller(str(run / "model.zip"))
     assert ctl.algo == "PPO" and ctl.obs_normalizer is not None
     obs = np.random.default_rng(2).uniform(-0.5, 0.5, size=(5, 7)).astype(np.float32)
