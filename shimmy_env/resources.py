@@ -16,7 +16,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-__all__ = ["CONFIG_NAMES", "POLICY_NAMES", "config_dir", "config_path", "policy_dir", "policy_path"]
+__all__ = ["CONFIG_NAMES", "POLICY_NAMES", "config_dir", "config_path", "is_name", "policy_dir", "policy_path"]
 
 
 def _root() -> Path:
