@@ -15,14 +15,14 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from shimmy_env.resources import config_dir  # noqa: E402
+from shimmy_env.resources import config_dir, policy_path  # noqa: E402
 from shimmy_env.train import config as cfgmod  # noqa: E402
 from shimmy_env.train import latest_checkpoint, train  # noqa: E402
 from shimmy_env.train.config import ConfigError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = config_dir()
-PRETRAINED = ROOT / "pretrained" / "ppo_default" / "model.zip"
+PRETRAINED = policy_path("ppo_default")
 
 
 def main(config: str | Path | dict | None = None, **kwargs: object) -> Path:
