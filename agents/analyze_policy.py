@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from shimmy_env.controllers import make_controller
+    from shimmy_env.control import make_controller
 
     pol = make_controller(args.model)
     speeds = [float(v) for v in args.speeds.split(",")]

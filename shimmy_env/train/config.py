@@ -22,7 +22,7 @@ file.  (PyYAML reads ``1e5`` as a string: write ``1.0e+5``; strings that look li
 numbers are rejected for numeric keys with that hint.)  Of rl-zoo3's own keys,
 ``n_timesteps``, ``policy``, ``n_envs``, ``normalize``, ``env_kwargs``, ``policy_kwargs``,
 ``frame_stack`` (VecFrameStack over VecNormalize, as rl-zoo3 does; the evaluation's
-:class:`~shimmy_env.controllers.SB3Controller` stacks frames the same way) and the
+:class:`~shimmy_env.control.SB3Controller` stacks frames the same way) and the
 off-policy ``noise_type`` / ``noise_std`` are implemented; the others are refused by name.
 """
 

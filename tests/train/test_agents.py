@@ -94,7 +94,7 @@ def test_frame_stack_training_resume_and_evaluation(tmp_path: Path) -> None:
     and reproduced by SB3Controller (the frame buffer is its recurrent state)."""
     import numpy as np
 
-    from shimmy_env.controllers import SB3Controller
+    from shimmy_env.control import SB3Controller
     from shimmy_env.train import build_train_env
 
     raw = _tiny("ppo", n_timesteps=256)
