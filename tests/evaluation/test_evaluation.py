@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+from shimmy_env.cli.evaluate import main
 from shimmy_env.controllers import PassiveController, make_controller
 from shimmy_env.envs.core import NLGShimmyCore
 from shimmy_env.evaluation import (
@@ -15,7 +16,6 @@ from shimmy_env.evaluation import (
     EvalGrid,
     evaluate,
     least_passive,
-    main,
     read_episodes_csv,
     split_controller_specs,
     write_outputs,

@@ -30,10 +30,10 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
-from .plotting import save
+from ..plotstyle import PALETTE, edges, save, series_colors
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .evaluation import EvaluationResult
+    from .results import EvaluationResult
 
 __all__ = [
     "CATEGORY_STYLE",
@@ -44,33 +44,16 @@ __all__ = [
     "plot_all",
 ]
 
-#: Colour and label of each stability-map category (same palette as :mod:`shimmy_env.plotting`).
+#: Colour and label of each stability-map category (the palette of :mod:`shimmy_env.plotstyle`).
 CATEGORY_STYLE: dict[str, tuple[str, str]] = {
-    "suppressed": ("#4daf4a", "suppressed (|θ| ≤ 0.25 θ_fp)"),
-    "small_lco": ("#377eb8", "small LCO / not yet settled (≤ 1.5 θ_fp)"),
-    "large_lco": ("#ff7f00", "large LCO (> 1.5 θ_fp)"),
-    "diverged": ("#e41a1c", "diverged (left the state bounds)"),
+    "suppressed": (PALETTE["decay"], "suppressed (|θ| ≤ 0.25 θ_fp)"),
+    "small_lco": (PALETTE["lco"], "small LCO / not yet settled (≤ 1.5 θ_fp)"),
+    "large_lco": (PALETTE["large_lco"], "large LCO (> 1.5 θ_fp)"),
+    "diverged": (PALETTE["diverge"], "diverged (left the state bounds)"),
 }
 _CATS = tuple(CATEGORY_STYLE)
 _MARKERS = ("o", "s", "D", "^", "v", "P", "X", "*", "<", ">", "h", "p")
 _ACCEL_FLOOR_G = 1e-6
-
-
-def _colors(n: int) -> list[Any]:
-    from matplotlib import colormaps
-
-    cmap = colormaps["tab10"] if n <= 10 else colormaps["tab20"]
-    return [cmap(i % cmap.N) for i in range(n)]
-
-
-def _edges(c: NDArray[np.float64], log: bool = False) -> NDArray[np.float64]:
-    c = np.asarray(c, dtype=float)
-    if c.size == 1:
-        return np.array([c[0] / 1.3, c[0] * 1.3]) if log else np.array([c[0] - 5.0, c[0] + 5.0])
-    x = np.log(c) if log else c
-    mid = 0.5 * (x[1:] + x[:-1])
-    e = np.concatenate([[x[0] - (mid[0] - x[0])], mid, [x[-1] + (x[-1] - mid[-1])]])
-    return np.exp(e) if log else e
 
 
 def _per_point(result: EvaluationResult, name: str, col: str) -> NDArray[Any]:
@@ -91,7 +74,7 @@ def plot_pareto(result: EvaluationResult, path: str | Path | None = None) -> Fig
     for i in range(0, len(sw.c_sh), step):
         ax.annotate(f"{sw.c_sh[i]:g}", (sw.mean_effort[i], 100 * sw.suppression_rate[i]), textcoords="offset points",
                     xytext=(4, -11), fontsize=7, color="0.35")
-    cols = _colors(len(result.controllers))
+    cols = series_colors(len(result.controllers))
     for k, nm in enumerate(result.controllers):
         s = result.summaries[nm]
         lbl = f"{nm}: {100 * s.suppression_rate:.1f} %, effort {s.mean_effort:.3f}"
@@ -127,7 +110,7 @@ def plot_stability_maps(result: EvaluationResult, path: str | Path | None = None
     controllers the steering-free critical speed of that C_Sh is drawn (dotted): the lower
     edge of the limit-cycle zone.
     """
-    from .physics.analysis import critical_speed
+    from ..physics import critical_speed
 
     names = tuple(result.controllers if controllers is None else controllers)
     g = result.grid
@@ -139,7 +122,8 @@ def plot_stability_maps(result: EvaluationResult, path: str | Path | None = None
     axs = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False).ravel())
     cmap = ListedColormap([CATEGORY_STYLE[c][0] for c in _CATS])
     norm = BoundaryNorm(np.arange(len(_CATS) + 1) - 0.5, cmap.N)
-    xe, ye = _edges(np.array(g.speeds_kmh)), _edges(np.array(g.free_plays_rad), log=True)
+    xe = edges(np.array(g.speeds_kmh), half_width=5.0)
+    ye = edges(np.array(g.free_plays_rad), log=True, ratio=1.3)
     present: set[int] = set()
     show_text = nS > 1 and nV * nF <= 400
     for ax, nm in zip(axs, names):
@@ -200,7 +184,7 @@ def plot_accel_vs_speed(result: EvaluationResult, path: str | Path | None = None
     nrow = int(math.ceil(n / ncol))
     fig = Figure(figsize=(5.0 * ncol, 3.6 * nrow + 1.2), layout="constrained")
     axs = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False, sharey=True).ravel())
-    cols = _colors(len(result.controllers))
+    cols = series_colors(len(result.controllers))
     V = np.array(g.speeds_kmh)
     top = 1.0
     curves: dict[tuple[int, int], tuple[NDArray[np.float64], NDArray[np.bool_]]] = {}
@@ -254,7 +238,7 @@ def plot_time_histories(result: EvaluationResult, path: str | Path | None = None
     n = len(names)
     fig = Figure(figsize=(14, 1.75 * n + 1.3), layout="constrained")
     axs = fig.subplots(n, 3, squeeze=False, sharex=True)
-    cols = _colors(len(result.controllers))
+    cols = series_colors(len(result.controllers))
     ratio = result.grid.suppression_ratio
     for r, nm in enumerate(names):
         tr = result.traces[nm]

@@ -1,0 +1,159 @@
+"""``shimmy-env evaluate``: damping controllers (passive, speed-scheduled, on-off,
+clipped-optimal, saved SB3 models) over a grid of speeds x free plays x initial conditions,
+against a passive C_Sh sweep (:func:`shimmy_env.evaluation.evaluate`); tidy CSV, summary
+JSON, markdown report and plots.
+
+:func:`main` runs the subcommand alone (``python -m shimmy_env.cli.evaluate [options]``),
+raising on a bad command line when given ``argv``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from ..evaluation import (
+    DEFAULT_CONTROLLERS,
+    DEFAULT_FREE_PLAYS_RAD,
+    DEFAULT_IC_SCALES,
+    DEFAULT_SPEEDS_KMH,
+    EvalGrid,
+    evaluate,
+    split_controller_specs,
+    summary_table,
+    write_outputs,
+)
+from .args import PROG, Parser, UsageError, float_list, json_object, one_line, positive_int, real
+
+__all__ = ["register", "run", "main"]
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``evaluate`` subcommand (``func`` = :func:`run`)."""
+    p = subparsers.add_parser(
+        "evaluate", help="compare damper controllers with passive damping over a speed x free-play grid",
+        description="Run controllers (passive:C, scheduled, onoff, clipped, or PATH/model.zip) over a grid of "
+                    "speeds x free plays x initial conditions in the batched env, against a passive C_Sh sweep; "
+                    "write DIR/episodes.csv, summary.json, report.md and figures.")
+    p.add_argument("--controllers", nargs="+", default=None, metavar="SPEC",
+                   help="controller specs, comma-separated and/or repeated: passive:50, scheduled[:margin=0.1], "
+                        "onoff[:threshold=2e-3,low=0,high=200], clipped[:q=0.1], PATH/model.zip "
+                        f"(default {','.join(DEFAULT_CONTROLLERS)})")
+    p.add_argument("--speeds", type=float_list("speeds", "km/h", 0.0), default=None, metavar="LIST",
+                   help="speeds [km/h], list and/or a:b:step (default 10:300:10)")
+    p.add_argument("--free-play", type=float_list("free-play", "rad", 0.0), default=None, metavar="LIST",
+                   help="free plays [rad] (default 5e-4,1e-3,2e-3,5e-3,1e-2)")
+    p.add_argument("--initial-conditions", type=positive_int, default=None, metavar="N",
+                   help=f"use N of the {len(DEFAULT_IC_SCALES)} ICs (paper IC x "
+                        f"{','.join(f'{x:g}' for x in DEFAULT_IC_SCALES)}), chosen from the seed (default all)")
+    p.add_argument("--t-end", type=real("t-end", "s", 0.0, strict=True), default=5.0, metavar="S",
+                   help="episode length [s] (default 5)")
+    p.add_argument("--seed", type=int, default=0, help="seed (IC choice, env seeds; default 0)")
+    p.add_argument("--passive-sweep", type=float_list("passive-sweep", "N m s/rad", 0.0), default=None, metavar="LIST",
+                   help="passive reference dampers [N m s/rad] (default 21 values from c_min to c_max)")
+    p.add_argument("--control-period", type=real("control-period", "s", 0.0, strict=True), default=None, metavar="S",
+                   help="env control period [s] (default: the env's, 2e-3)")
+    p.add_argument("--observation-mode", choices=("state", "sensor"), default=None,
+                   help="env observation mode (default state; must match any SB3 model)")
+    p.add_argument("--env-kwargs", type=json_object, default=None, metavar="JSON",
+                   help='more env constructor arguments as a JSON object, e.g. \'{"actuator_tau_s": 0.01}\'')
+    p.add_argument("--out", default="runs/evaluate", metavar="DIR", help="output directory (default runs/evaluate)")
+    p.add_argument("--no-resume", action="store_true",
+                   help="re-run every controller (default: reuse complete results of the same grid in DIR)")
+    p.add_argument("--no-plots", action="store_true", help="no figures")
+    p.add_argument("--no-traces", action="store_true", help="no representative time histories")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--max-envs", type=positive_int, default=12_000, help="most envs per vector env (default 12000)")
+    p.add_argument("--json", action="store_true",
+                   help='print {"controllers": {NAME: {suppression_rate, mean_effort, peak_hub_accel_g, ...}}, ...}')
+    p.set_defaults(func=run)
+
+
+def _command_line(args: argparse.Namespace, specs: Sequence[str]) -> str:
+    parts = ["shimmy-env", "evaluate", "--controllers", ",".join(specs)]
+    if args.speeds is not None:
+        parts += ["--speeds", ",".join(f"{v:g}" for v in args.speeds)]
+    if args.free_play is not None:
+        parts += ["--free-play", ",".join(f"{v:g}" for v in args.free_play)]
+    if args.initial_conditions is not None:
+        parts += ["--initial-conditions", str(args.initial_conditions)]
+    parts += ["--t-end", f"{args.t_end:g}", "--seed", str(args.seed)]
+    if args.passive_sweep is not None:
+        parts += ["--passive-sweep", ",".join(f"{v:g}" for v in args.passive_sweep)]
+    if args.control_period is not None:
+        parts += ["--control-period", f"{args.control_period:g}"]
+    if args.observation_mode is not None:
+        parts += ["--observation-mode", args.observation_mode]
+    if args.env_kwargs:
+        parts += ["--env-kwargs", json.dumps(args.env_kwargs, sort_keys=True)]
+    parts += ["--out", str(args.out)]
+    if args.no_plots:
+        parts.append("--no-plots")
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``shimmy-env evaluate`` from parsed arguments; returns the exit status (0).
+
+    Raises ValueError on bad input (``shimmy-env`` prints it as one line, status 2).
+    """
+    specs = split_controller_specs(args.controllers) if args.controllers else list(DEFAULT_CONTROLLERS)
+    env_kwargs: dict[str, Any] = dict(args.env_kwargs or {})
+    if args.control_period is not None:
+        env_kwargs["control_period_s"] = args.control_period
+    if args.observation_mode is not None:
+        env_kwargs["observation_mode"] = args.observation_mode
+    grid = EvalGrid(
+        speeds_kmh=DEFAULT_SPEEDS_KMH if args.speeds is None else tuple(args.speeds),
+        free_plays_rad=DEFAULT_FREE_PLAYS_RAD if args.free_play is None else tuple(args.free_play),
+        n_initial_conditions=args.initial_conditions,
+        t_end_s=args.t_end,
+        seed=args.seed,
+        passive_sweep=None if args.passive_sweep is None else tuple(args.passive_sweep),
+        env_kwargs=env_kwargs,
+    )
+    cmd = _command_line(args, specs)
+    result = evaluate(specs, grid, out_dir=args.out, resume=not args.no_resume, progress=not args.no_progress,
+                      traces=not args.no_traces and not args.no_plots, max_envs=args.max_envs, command=cmd)
+    write_outputs(result, args.out, plots=not args.no_plots)
+    if args.json:
+        print(json.dumps(result.summary_dict(), indent=2, allow_nan=False))
+    else:
+        print(summary_table(result))
+        print(f"\n{len(result.controllers)} controllers x {grid.n_points} episodes in {result.elapsed_s:.1f} s; "
+              f"report: {Path(args.out) / 'report.md'}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m shimmy_env.cli.evaluate [evaluate options]`` (same as ``shimmy-env evaluate``).
+
+    Returns the exit status; a bad command line raises (``UsageError`` / ``ValueError``) when
+    called from Python with ``argv``, and prints one line with status 2 from the console.
+    """
+    parser = Parser(prog=PROG)
+    sub = parser.add_subparsers(dest="command", required=True)
+    register(sub)
+    console = argv is None
+    args_in = list(sys.argv[1:] if argv is None else argv)
+    if not args_in or args_in[0] != "evaluate":
+        args_in = ["evaluate", *args_in]
+    try:
+        return run(parser.parse_args(args_in))
+    except (UsageError, ValueError) as e:
+        if not console:
+            raise
+        msg = str(e) if isinstance(e, UsageError) else f"{PROG} evaluate: error: {e}"
+        print(one_line(msg), file=sys.stderr)
+        return 2
+    except SystemExit as e:  # --help
+        return int(e.code) if isinstance(e.code, int) else 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,277 @@
+"""The evaluation run: :func:`evaluate` (controllers x grid, the passive reference sweep,
+resume from ``episodes.csv``, representative time histories)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..controllers import Controller, ControllerConfig, PassiveController, PolicyLike, make_controller
+from .grid import EvalGrid
+from .metrics import episode_metrics
+from .results import EpisodeTable, EvaluationResult, Trace, episode_table
+from .rollout import probe, rollout, trace_of
+from .store import reusable, write_csv
+from .summary import passive_sweep, summarize
+
+__all__ = ["DEFAULT_CONTROLLERS", "POLICY_ENV_KEYS", "evaluate", "split_controller_specs"]
+
+#: Controllers evaluated by default (the paper's passive set and the three baselines).
+DEFAULT_CONTROLLERS: tuple[str, ...] = ("passive:50", "passive:100", "passive:150", "passive:200",
+                                        "scheduled", "onoff", "clipped")
+
+
+def split_controller_specs(items: Sequence[str]) -> list[str]:
+    """Split comma lists of specs, keeping ``key=value`` parameters with their spec.
+
+    ``["passive:50,onoff:threshold=1e-3,low=0,clipped"]`` -> ``["passive:50",
+    "onoff:threshold=1e-3,low=0", "clipped"]``.
+    """
+    out: list[str] = []
+    for item in items:
+        for tok in str(item).split(","):
+            tok = tok.strip()
+            if not tok:
+                continue
+            if "=" in tok and ":" not in tok.split("=")[0] and out and not tok.lower().endswith(".zip"):
+                out[-1] = out[-1] + "," + tok
+            else:
+                out.append(tok)
+    return out
+
+
+def _spec_of(policy: Any, name: str) -> str:
+    """The resume key of a policy: its ``fingerprint`` (SB3 models: path + file hash) or ``spec``."""
+    spec = getattr(policy, "fingerprint", None) or getattr(policy, "spec", None)
+    if isinstance(spec, str) and spec:
+        return spec
+    return f"{type(policy).__module__}.{type(policy).__qualname__}:{name}"
+
+
+def _check_policy(name: str, policy: Any, obs_shape: tuple[int, ...], config: ControllerConfig,
+                  env_kwargs: Mapping[str, Any]) -> None:
+    if not callable(getattr(policy, "predict", None)):
+        raise ValueError(f"controller {name!r} ({policy!r}) has no predict(obs, state, episode_start, deterministic)")
+    train_kw = getattr(policy, "train_env_kwargs", None)
+    if isinstance(train_kw, Mapping):
+        bad = _env_mismatch(train_kw, env_kwargs)
+        if bad:
+            raise ValueError(f"controller {name!r} was trained in a different env ({'; '.join(bad)}); evaluate "
+                             "it with the same settings (EvalGrid.env_kwargs, or --env-kwargs / --control-period / "
+                             "--observation-mode on the command line)")
+    shape = getattr(policy, "observation_shape", None)
+    if not isinstance(shape, tuple):
+        space = getattr(getattr(policy, "model", policy), "observation_space", None)
+        shape = tuple(getattr(space, "shape", ()) or ())
+    if shape and shape != obs_shape:
+        raise ValueError(f"controller {name!r} expects observations of shape {shape}, but the evaluation env "
+                         f"gives {obs_shape} (set EvalGrid.env_kwargs, e.g. observation_mode, to match its "
+                         "training env)")
+    if isinstance(policy, Controller):
+        c = policy.config
+        if (c.c_min, c.c_max, c.observation_mode) != (config.c_min, config.c_max, config.observation_mode) \
+                or c.obs_codec != config.obs_codec:
+            raise ValueError(f"controller {name!r} was built for damper range [{c.c_min:g}, {c.c_max:g}] / "
+                             f"observation mode {c.observation_mode!r}, which differ from the evaluation env's "
+                             f"[{config.c_min:g}, {config.c_max:g}] / {config.observation_mode!r}")
+
+
+#: Env arguments that change what a policy observes or what its action does: a model must be
+#: evaluated with the values it was trained with.
+POLICY_ENV_KEYS: tuple[str, ...] = ("observation_mode", "control_period_s", "c_min", "c_max", "dtau",
+                                    "actuator_tau_s", "rate_limit", "params", "theta_limit_rad")
+
+
+def _env_mismatch(train: Mapping[str, Any], evalkw: Mapping[str, Any]) -> list[str]:
+    """Keys of :data:`POLICY_ENV_KEYS` whose effective values differ (defaults filled in)."""
+    import inspect
+
+    from ..envs.core import NLGShimmyCore, resolve_params
+
+    sig = inspect.signature(NLGShimmyCore.__init__).parameters
+    out = []
+    for k in POLICY_ENV_KEYS:
+        default = sig[k].default if k in sig else None
+        a, b = train.get(k, default), evalkw.get(k, default)
+        if k == "params":
+            try:
+                same = resolve_params(a) == resolve_params(b)
+            except (TypeError, ValueError):
+                same = a == b
+        else:
+            try:
+                same = a == b or (a is not None and b is not None and float(a) == float(b))
+            except (TypeError, ValueError):
+                same = False
+        if not same:
+            out.append(f"{k}: trained with {a!r}, evaluating with {b!r}")
+    return out
+
+
+def _default_trace_point(grid: EvalGrid) -> int:
+    V, F, S = grid.points()
+    sp = np.array(grid.speeds_kmh)
+    v = sp[np.argmin(np.abs(sp - 150.0))]
+    fp = min(grid.free_plays_rad)
+    ics = np.array(grid.selected_ic_scales)
+    ic = ics[np.argmin(np.abs(ics - 1.0))]
+    return int(np.flatnonzero((V == v) & (F == fp) & (S == ic))[0])
+
+
+def evaluate(
+    controllers: Mapping[str, PolicyLike] | Sequence[str],
+    grid: EvalGrid | None = None,
+    *,
+    out_dir: str | Path | None = None,
+    resume: bool = True,
+    progress: bool = False,
+    traces: bool = True,
+    trace_point: int | None = None,
+    max_envs: int = 12_000,
+    command: str = "",
+) -> EvaluationResult:
+    """Run controllers over the grid, with the passive sweep as the reference.
+
+    Parameters
+    ----------
+    controllers : mapping name -> policy, or sequence of spec strings
+        Policies with ``predict(obs, state, episode_start, deterministic)`` (controllers of
+        :mod:`shimmy_env.controllers`, SB3 models, ...) or spec strings, by name; or a list of
+        specs for :func:`shimmy_env.controllers.make_controller` (the spec is the name).
+    grid : EvalGrid, optional
+        Default: the standard grid (30 speeds x 5 free plays x 6 ICs, 5 s episodes).
+    out_dir : str or Path, optional
+        Where ``episodes.csv`` is appended per chunk of controllers (and, with
+        :func:`write_outputs`, the summary, report and figures).  None: nothing written.
+    resume : bool
+        Reuse complete rows of the same controllers (name and spec) on the same grid from
+        ``out_dir/episodes.csv`` instead of re-running them.
+    progress : bool
+        tqdm progress bar (stderr) over simulated control steps.
+    traces : bool
+        Also run one representative episode per controller and keep its time history.
+    trace_point : int, optional
+        Grid-point index of that episode; default the speed nearest 150 km/h, the smallest
+        free play, the IC nearest +1 x paper IC.
+    max_envs : int
+        Most envs in one vector env (controllers are grouped into chunks below this).
+    command : str
+        Command line to record in the result (for the report).
+
+    Returns
+    -------
+    EvaluationResult
+    """
+    t0 = time.perf_counter()
+    grid = EvalGrid() if grid is None else grid
+    config, T, obs_shape = probe(grid.env_kwargs)
+    # --- the requested controllers
+    if isinstance(controllers, Mapping):
+        policies: dict[str, Any] = {n: make_controller(p, config) if isinstance(p, str) else p
+                                    for n, p in controllers.items()}
+    else:
+        specs_in = list(controllers)
+        if not specs_in:
+            raise ValueError("no controllers to evaluate")
+        policies = {}
+        for s in specs_in:
+            if s not in policies:
+                policies[s] = make_controller(s, config)
+    if not policies:
+        raise ValueError("no controllers to evaluate")
+    for name, pol in policies.items():
+        _check_policy(name, pol, obs_shape, config, grid.env_kwargs)
+    requested = tuple(policies)
+    specs = {n: _spec_of(p, n) for n, p in policies.items()}
+    # --- the passive sweep (shares runs with requested passive controllers of the same spec)
+    c_values = grid.sweep_values(config.c_min, config.c_max)
+    sweep_names: list[str] = []
+    all_pols: dict[str, Any] = dict(policies)
+    all_specs = dict(specs)
+    for c in c_values:
+        pc = PassiveController(c, config)
+        nm = pc.spec
+        if nm in all_pols and all_specs[nm] != pc.spec:
+            nm = f"sweep:{pc.spec}"
+        if nm not in all_pols:
+            all_pols[nm] = pc
+            all_specs[nm] = pc.spec
+        sweep_names.append(nm)
+    # --- resume
+    csv_path = Path(out_dir) / "episodes.csv" if out_dir is not None else None
+    done: dict[str, EpisodeTable] = {}
+    if csv_path is not None and resume:
+        done = reusable(csv_path, grid, all_specs)
+    elif csv_path is not None and csv_path.exists():
+        csv_path.replace(csv_path.with_suffix(".csv.bak"))
+    reused = tuple(n for n in all_pols if n in done)
+    # batch-capable policies first (the order of the rows in episodes.csv)
+    todo = [n for n in all_pols if n not in done]
+    todo = [n for n in todo if _batches(all_pols[n])] + [n for n in todo if not _batches(all_pols[n])]
+    # --- run
+    V, F, S = grid.points()
+    n = V.size
+    seeds = grid.seed + np.arange(n, dtype=np.int64)
+    n_steps, _, _ = grid.step_counts(T)
+    per_chunk = max(1, int(max_envs) // max(1, n))
+    chunks = [todo[i:i + per_chunk] for i in range(0, len(todo), per_chunk)]
+    trace_names = list(requested) if traces else []
+    total = n_steps * (len(chunks) + (1 if trace_names else 0))
+    bar: Any = None
+    if progress and total:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, leave=False)
+    tick = bar.update if bar is not None else None
+    results: dict[str, EpisodeTable] = dict(done)
+    trace_out: dict[str, Trace] = {}
+    try:
+        for chunk in chunks:
+            if bar is not None:
+                bar.set_description(f"evaluate [{', '.join(chunk)[:60]}]")
+            acc, _ = rollout([all_pols[nm] for nm in chunk], V, F, S, seeds, grid, T, tick)
+            new = []
+            for p, nm in enumerate(chunk):
+                sub = acc.select(slice(p * n, (p + 1) * n))
+                tab = episode_table(nm, all_specs[nm], grid, episode_metrics(sub, F, grid, T, config.c_max),
+                                    V, F, S, seeds)
+                results[nm] = tab
+                new.append(tab)
+            if csv_path is not None:
+                write_csv(csv_path, EpisodeTable.concat(new))
+        # --- representative time histories: one episode per requested controller, same rollout
+        if trace_names:
+            j = _default_trace_point(grid) if trace_point is None else int(trace_point)
+            if not 0 <= j < n:
+                raise ValueError(f"trace_point = {trace_point} is not a grid-point index in [0, {n})")
+            sl = slice(j, j + 1)
+            t_axis: NDArray[np.float64] = (np.arange(n_steps, dtype=np.float64) + 1.0) * T
+            if bar is not None:
+                bar.set_description("evaluate [time histories]")
+            _, tr = rollout([all_pols[nm] for nm in trace_names], V[sl], F[sl], S[sl], seeds[sl], grid, T, tick,
+                            trace=True)
+            trace_out = {nm: trace_of(nm, tr, p, V[j], F[j], S[j], t_axis) for p, nm in enumerate(trace_names)}
+    finally:
+        if bar is not None:
+            bar.close()
+    sweep = passive_sweep(results, c_values, sweep_names, config.c_max)
+    summaries = {nm: summarize(nm, results[nm], sweep, specs[nm], suppression_ratio=grid.suppression_ratio,
+                               horizon_s=n_steps * T) for nm in requested}
+    names_out = list(dict.fromkeys([*requested, *sweep_names]))
+    episodes = EpisodeTable.concat([results[nm] for nm in names_out])
+    return EvaluationResult(
+        grid=grid, controllers=requested, specs={nm: all_specs[nm] for nm in names_out}, episodes=episodes,
+        summaries=summaries, sweep=sweep, traces=trace_out, c_min=config.c_min, c_max=config.c_max,
+        control_period_s=T, t_end_s=n_steps * T, elapsed_s=time.perf_counter() - t0, reused=reused,
+        command=command, params=config.params,
+    )
+
+
+def _batches(policy: Any) -> bool:
+    return bool(getattr(policy, "supports_batch", True))

@@ -1,0 +1,181 @@
+"""The evaluation grid: speeds x free plays x initial conditions, and how episodes are scored."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..common import check_int, check_real, check_reals
+
+__all__ = ["DEFAULT_SPEEDS_KMH", "DEFAULT_FREE_PLAYS_RAD", "DEFAULT_IC_SCALES", "ENVELOPE_BLOCK_S", "EvalGrid"]
+
+#: Default grid speeds [km/h]: 10, 20, ..., 300.
+DEFAULT_SPEEDS_KMH: tuple[float, ...] = tuple(float(v) for v in range(10, 301, 10))
+#: Default grid free plays [rad].
+DEFAULT_FREE_PLAYS_RAD: tuple[float, ...] = (5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
+#: Candidate initial conditions: the paper IC (y' = 0.02 L omega_s, theta' = -0.02 omega_s)
+#: times these signed scales (small, paper, large; both signs: both coexisting limit cycles).
+DEFAULT_IC_SCALES: tuple[float, ...] = (0.1, -0.1, 1.0, -1.0, 5.0, -5.0)
+
+#: Block of the theta envelope used for the physics classification [s].
+ENVELOPE_BLOCK_S = 0.05
+
+
+def _floats(name: str, values: Any, *, positive: bool = False, nonneg: bool = False) -> tuple[float, ...]:
+    lo = 0.0 if (positive or nonneg) else None
+    return check_reals(f"EvalGrid.{name}", values, lo, lo_strict=positive)
+
+
+
+
+@dataclass(frozen=True)
+class EvalGrid:
+    """The evaluation grid: speeds x free plays x initial conditions, and how to score them.
+
+    Parameters
+    ----------
+    speeds_kmh : sequence of float
+        Forward speeds [km/h] (default 10, 20, ..., 300).
+    free_plays_rad : sequence of float
+        Torsional free plays theta_fp [rad], > 0 (default 5e-4, 1e-3, 2e-3, 5e-3, 1e-2).
+    ic_scales : sequence of float
+        Candidate initial conditions as signed multiples of the paper IC
+        (default +-0.1, +-1, +-5).
+    n_initial_conditions : int, optional
+        Use this many of ``ic_scales``, picked deterministically from ``seed`` (default all).
+    t_end_s : float
+        Episode length [s] (default 5; rounded to whole control periods).
+    seed : int
+        Seed: picks the ICs and seeds env i of the grid with ``seed + i`` (only used by
+        env randomness such as sensor noise or runway disturbances, off by default).
+    steady_window_s : float
+        Final window of the steady metrics [s] (default 1).
+    suppression_ratio : float
+        Suppressed if max abs(theta) over the window <= this x theta_fp (default 0.25).
+    large_lco_ratio : float
+        Steady theta / theta_fp above which a cycle counts as the large LCO (default 1.5).
+    passive_sweep : sequence of float, optional
+        Passive C_Sh values of the reference sweep [N m s/rad]; default 21 values from
+        c_min to c_max.
+    env_kwargs : mapping
+        Constructor arguments of ``NLGShimmy-v0`` (e.g. ``control_period_s``,
+        ``observation_mode``); default the registered defaults.
+    """
+
+    speeds_kmh: tuple[float, ...] = DEFAULT_SPEEDS_KMH
+    free_plays_rad: tuple[float, ...] = DEFAULT_FREE_PLAYS_RAD
+    ic_scales: tuple[float, ...] = DEFAULT_IC_SCALES
+    n_initial_conditions: int | None = None
+    t_end_s: float = 5.0
+    seed: int = 0
+    steady_window_s: float = 1.0
+    suppression_ratio: float = 0.25
+    large_lco_ratio: float = 1.5
+    passive_sweep: tuple[float, ...] | None = None
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "speeds_kmh", _floats("speeds_kmh", self.speeds_kmh, nonneg=True))
+        object.__setattr__(self, "free_plays_rad", _floats("free_plays_rad", self.free_plays_rad, positive=True))
+        object.__setattr__(self, "ic_scales", _floats("ic_scales", self.ic_scales))
+        if self.passive_sweep is not None:
+            object.__setattr__(self, "passive_sweep",
+                               tuple(sorted(set(_floats("passive_sweep", self.passive_sweep, nonneg=True)))))
+        if self.n_initial_conditions is not None:
+            try:
+                check_int("EvalGrid.n_initial_conditions", self.n_initial_conditions, 1, len(self.ic_scales))
+            except ValueError as e:
+                raise ValueError(f"{e} (the number of candidate ICs)") from None
+        for name in ("t_end_s", "steady_window_s", "suppression_ratio", "large_lco_ratio"):
+            object.__setattr__(self, name, check_real(f"EvalGrid.{name}", getattr(self, name), 0.0, lo_strict=True))
+        if self.steady_window_s > self.t_end_s:
+            raise ValueError(f"EvalGrid.steady_window_s = {self.steady_window_s} s exceeds t_end_s = "
+                             f"{self.t_end_s} s")
+        object.__setattr__(self, "seed", check_int("EvalGrid.seed", self.seed))
+        if not isinstance(self.env_kwargs, Mapping):
+            raise ValueError(f"EvalGrid.env_kwargs = {self.env_kwargs!r} must be a mapping")
+        for k in ("max_episode_steps", "num_envs"):
+            if k in self.env_kwargs:
+                raise ValueError(f"EvalGrid.env_kwargs must not set {k!r} (the evaluation sets it)")
+        object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def selected_ic_scales(self) -> tuple[float, ...]:
+        """The ICs used: all candidates, or ``n_initial_conditions`` of them chosen by ``seed``
+        (kept in candidate order)."""
+        n = self.n_initial_conditions
+        if n is None or n == len(self.ic_scales):
+            return self.ic_scales
+        idx = np.sort(np.random.default_rng(self.seed).choice(len(self.ic_scales), size=n, replace=False))
+        return tuple(self.ic_scales[i] for i in idx)
+
+    def points(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """(speed_kmh, free_play_rad, ic_scale) of every grid point, speed-major order."""
+        V, F, S = np.meshgrid(np.array(self.speeds_kmh), np.array(self.free_plays_rad),
+                              np.array(self.selected_ic_scales), indexing="ij")
+        return V.ravel(), F.ravel(), S.ravel()
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """(n_speeds, n_free_plays, n_ics)."""
+        return len(self.speeds_kmh), len(self.free_plays_rad), len(self.selected_ic_scales)
+
+    @property
+    def n_points(self) -> int:
+        """Episodes per controller."""
+        a, b, c = self.shape
+        return a * b * c
+
+    def sweep_values(self, c_min: float, c_max: float) -> tuple[float, ...]:
+        """Passive sweep C_Sh values [N m s/rad] (``passive_sweep`` or 21 from c_min to c_max)."""
+        if self.passive_sweep is not None:
+            bad = [c for c in self.passive_sweep if not c_min <= c <= c_max]
+            if bad:
+                raise ValueError(f"passive sweep values {bad} are outside the damper range [{c_min:g}, {c_max:g}]")
+            return self.passive_sweep
+        return tuple(float(f"{c:.10g}") for c in np.linspace(c_min, c_max, 21))
+
+    def identity(self) -> dict[str, Any]:
+        """Everything that determines one controller's episodes (the resume key)."""
+        return {
+            "speeds_kmh": list(self.speeds_kmh),
+            "free_plays_rad": list(self.free_plays_rad),
+            "ic_scales": list(self.selected_ic_scales),
+            "t_end_s": self.t_end_s,
+            "seed": self.seed,
+            "steady_window_s": self.steady_window_s,
+            "suppression_ratio": self.suppression_ratio,
+            "large_lco_ratio": self.large_lco_ratio,
+            "env_kwargs": {k: repr(v) for k, v in sorted(self.env_kwargs.items())},
+        }
+
+    @property
+    def grid_id(self) -> str:
+        """Short hash of :meth:`identity`."""
+        text = json.dumps(self.identity(), sort_keys=True)
+        return hashlib.sha1(text.encode()).hexdigest()[:12]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly description."""
+        d = self.identity()
+        d["n_initial_conditions"] = self.n_initial_conditions
+        d["candidate_ic_scales"] = list(self.ic_scales)
+        d["passive_sweep"] = None if self.passive_sweep is None else list(self.passive_sweep)
+        d["grid_id"] = self.grid_id
+        return d
+
+    def step_counts(self, control_period_s: float) -> tuple[int, int, int]:
+        """(steps per episode, steps of the steady window, steps per envelope block) at this
+        control period [s]."""
+        T = control_period_s
+        n_steps = max(1, int(round(self.t_end_s / T)))
+        n_last = min(n_steps, max(1, int(round(self.steady_window_s / T))))
+        block = max(1, int(round(ENVELOPE_BLOCK_S / T)))
+        return n_steps, n_last, block

@@ -1,0 +1,181 @@
+"""Episode metrics: per-step accumulators of a rollout, the per-episode metric columns, the
+least covering passive damper and the "suppressed but growing" flag (numpy only; the
+summaries built from them are in :mod:`shimmy_env.evaluation.summary`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..physics import classify_envelope
+from .grid import EvalGrid
+
+__all__ = ["GROWING_RATE_PER_S", "EpisodeAccumulator", "episode_metrics", "growing", "least_passive"]
+
+#: Envelope growth rate above which a suppressed episode is flagged as still growing [1/s].
+GROWING_RATE_PER_S = 0.1
+
+#: Per-env accumulator arrays (1-D, one entry per env) of :class:`EpisodeAccumulator`.
+_PER_ENV = ("c_sum", "c_last", "energy", "th_last", "hub_last", "hub_all", "last_violation", "fail_step", "steps")
+
+
+@dataclass
+class EpisodeAccumulator:
+    """Per-episode accumulators of a rollout over B envs (no per-step history).
+
+    ``thr`` is the suppression threshold of each env [rad]; :meth:`add` takes one control
+    step's damper [N m s/rad], damper power [W], max abs(theta) [rad], max hub acceleration [g]
+    and failure flags.
+    """
+
+    B: int
+    n_steps: int
+    n_last: int
+    block: int
+    thr: NDArray[np.float64]  # suppression threshold per env [rad]
+    c_sum: NDArray[np.float64] = field(init=False)
+    c_last: NDArray[np.float64] = field(init=False)
+    energy: NDArray[np.float64] = field(init=False)
+    th_last: NDArray[np.float64] = field(init=False)
+    hub_last: NDArray[np.float64] = field(init=False)
+    hub_all: NDArray[np.float64] = field(init=False)
+    last_violation: NDArray[np.int64] = field(init=False)
+    fail_step: NDArray[np.int64] = field(init=False)
+    steps: NDArray[np.int64] = field(init=False)
+    env_blocks: NDArray[np.float64] = field(init=False)
+
+    def __post_init__(self) -> None:
+        B = self.B
+        self.c_sum = np.zeros(B)
+        self.c_last = np.zeros(B)
+        self.energy = np.zeros(B)
+        self.th_last = np.zeros(B)
+        self.hub_last = np.zeros(B)
+        self.hub_all = np.zeros(B)
+        self.last_violation = np.zeros(B, dtype=np.int64)
+        self.fail_step = np.full(B, -1, dtype=np.int64)
+        self.steps = np.zeros(B, dtype=np.int64)
+        self.env_blocks = np.zeros((self.n_steps // self.block, B))
+
+    def add(self, k: int, c: NDArray[np.float64], power: NDArray[np.float64], th: NDArray[np.float64],
+            hub: NDArray[np.float64], failed: NDArray[np.bool_], T: float) -> None:
+        """Add step k (0-based) for the envs still running."""
+        alive = self.fail_step < 0
+        if not alive.all():
+            c = np.where(alive, c, 0.0)
+            power = np.where(alive, power, 0.0)
+            th = np.where(alive, th, 0.0)
+            hub = np.where(alive, hub, 0.0)
+        self.steps += alive
+        self.c_sum += c
+        self.energy += power * T
+        np.maximum(self.hub_all, hub, out=self.hub_all)
+        if k >= self.n_steps - self.n_last:
+            self.c_last += c
+            np.maximum(self.th_last, th, out=self.th_last)
+            np.maximum(self.hub_last, hub, out=self.hub_last)
+        viol = th > self.thr
+        self.last_violation[viol] = k + 1
+        b = k // self.block
+        if b < self.env_blocks.shape[0]:
+            np.maximum(self.env_blocks[b], th, out=self.env_blocks[b])
+        newly = failed & alive
+        self.fail_step[newly] = k + 1
+
+
+    def select(self, sl: slice) -> EpisodeAccumulator:
+        """The accumulators of envs ``sl`` (copies)."""
+        out = EpisodeAccumulator(len(range(*sl.indices(self.B))), self.n_steps, self.n_last, self.block, self.thr[sl])
+        for name in _PER_ENV:
+            setattr(out, name, getattr(self, name)[sl].copy())
+        out.env_blocks = self.env_blocks[:, sl].copy()
+        return out
+
+
+def episode_metrics(acc: EpisodeAccumulator, F: NDArray[np.float64], grid: EvalGrid, T: float,
+                    c_max: float) -> dict[str, NDArray[Any]]:
+    """Per-episode metric columns (see :data:`EPISODE_COLUMNS`) from a rollout's accumulators.
+
+    Parameters
+    ----------
+    acc : EpisodeAccumulator
+    F : ndarray
+        Free play of each env [rad].
+    grid : EvalGrid
+    T : float
+        Control period [s].
+    c_max : float
+        Upper damper bound [N m s/rad] (effort = mean C_Sh / c_max).
+    """
+    failed = acc.fail_step >= 0
+    steps = np.maximum(acc.steps, 1)
+    th = np.where(failed, np.inf, acc.th_last)
+    ratio = th / F
+    suppressed = ~failed & (acc.th_last <= acc.thr)
+    cat = np.where(failed, "diverged", np.where(suppressed, "suppressed",
+                                                np.where(ratio > grid.large_lco_ratio, "large_lco", "small_lco")))
+    t_block = (np.arange(acc.env_blocks.shape[0]) + 1) * acc.block * T
+    pcls, rate = [], []
+    for i in range(acc.B):
+        label, r = classify_envelope(t_block, acc.env_blocks[:, i], failed=bool(failed[i]))
+        pcls.append(label)
+        rate.append(r)
+    mean_c = acc.c_sum / steps
+    return {
+        "suppressed": suppressed,
+        "category": cat.astype(object),
+        "physics_class": np.array(pcls, dtype=object),
+        "growth_rate_per_s": np.array(rate, dtype=float),
+        "theta_amp_rad": th,
+        "theta_amp_over_fp": ratio,
+        "hub_accel_peak_g": np.where(failed, np.inf, acc.hub_last),
+        "hub_accel_max_g": np.where(failed, np.inf, acc.hub_all),
+        "mean_c_sh": mean_c,
+        "effort": mean_c / c_max,
+        "steady_c_sh": np.where(failed, np.nan, acc.c_last / acc.n_last),
+        "energy_J": acc.energy,
+        "time_to_suppress_s": np.where(suppressed, acc.last_violation * T, np.nan),
+        "terminated": failed,
+        "failure_time_s": np.where(failed, acc.fail_step * T, np.nan),
+        "steps": acc.steps.astype(np.int64),
+    }
+
+
+
+def least_passive(c_sh: NDArray[np.float64], sweep_suppressed: NDArray[np.bool_],
+                  suppressed_set: NDArray[np.bool_]) -> float | None:
+    """Smallest passive C whose suppression set contains ``suppressed_set``.
+
+    Parameters
+    ----------
+    c_sh : ndarray (nC,)
+        Passive damper values, increasing [N m s/rad].
+    sweep_suppressed : ndarray (nC, n_points) of bool
+    suppressed_set : ndarray (n_points,) of bool
+
+    Returns
+    -------
+    float or None
+        None if no swept damper suppresses every episode of the set.
+    """
+    s = np.asarray(suppressed_set, dtype=bool)
+    covers = np.all(np.asarray(sweep_suppressed)[:, s], axis=1) if s.any() else np.ones(len(c_sh), dtype=bool)
+    if not covers.any():
+        return None
+    return float(np.asarray(c_sh)[int(np.argmax(covers))])
+
+
+
+def growing(growth_rate_per_s: NDArray[np.float64], theta_amp_over_fp: NDArray[np.float64],
+            suppression_ratio: float, horizon_s: float) -> NDArray[np.bool_]:
+    """Episodes whose theta envelope grows faster than :data:`GROWING_RATE_PER_S` [1/s] and,
+    extrapolated at that rate for another ``horizon_s`` [s], would leave the suppression band
+    (``suppression_ratio`` x theta_fp)."""
+    rate = np.nan_to_num(np.asarray(growth_rate_per_s, dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
+    amp = np.asarray(theta_amp_over_fp, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        projected = amp * np.exp(np.clip(rate, 0.0, 50.0) * horizon_s)
+    return (rate > GROWING_RATE_PER_S) & np.isfinite(amp) & (projected > suppression_ratio)

@@ -1,0 +1,41 @@
+"""Reproduction of the paper's results as data: checks, a markdown report and figures.
+
+:func:`run_validation` computes everything the paper reports that the model can be held
+to (``PHYSICS_NOTES.md`` sections 3 and 4), with batched sweeps so that the whole run,
+figures included, takes a few seconds:
+
+* linear stability from eigenvalues: critical speeds steering-locked and steering-free
+  for C_Sh = 50, 100, 150, 200 N m s/rad, the literal-normalisation switch, the
+  frequencies (paper Fig. 3);
+* time-domain responses of the linear system (paper Fig. 2) and of the free-play system
+  with the paper's initial condition, 20 s per run, metrics over the last 1 s: the
+  decay / limit-cycle zones, amplitudes and peak hub accelerations (paper Figs. 4-9),
+  and three properties any correct implementation shows (PHYSICS_NOTES 4.1-4.3).
+
+Each :class:`Check` carries the paper's statement, the value of the independent
+reference implementation quoted in ``PHYSICS_NOTES.md``, our value, the tolerance and
+the verdict.  :func:`markdown_report` and :meth:`ValidationReport.to_dict` write them.
+
+Units: speeds in km/h unless a name says ``mps``; angles in rad; accelerations in g.
+
+Modules: :mod:`~shimmy_env.validation.checks` (:func:`run_validation`) and
+:mod:`~shimmy_env.validation.report` (types and writers).
+"""
+
+from __future__ import annotations
+
+from .checks import FIG7_FREE_PLAYS, FIG9_C_SH, MAP_FREE_PLAYS, PAPER_SPEEDS_KMH, run_validation
+from .report import Check, ValidationReport, markdown_report, markdown_table, write_report
+
+__all__ = [
+    "Check",
+    "ValidationReport",
+    "run_validation",
+    "markdown_report",
+    "markdown_table",
+    "write_report",
+    "FIG7_FREE_PLAYS",
+    "FIG9_C_SH",
+    "MAP_FREE_PLAYS",
+    "PAPER_SPEEDS_KMH",
+]
