@@ -35,23 +35,30 @@ Bad arguments exit with status 2 and one line on stderr naming the bad value.
 
 Adding a subcommand: write ``shimmy_env/cli/<name>.py`` with ``register(subparsers) -> None``
 (adds the subparser and ``set_defaults(func=run)``) and ``run(args) -> int`` (the exit
-status), then add the module to :data:`SUBCOMMANDS`.
+status), then add its name to :data:`SUBCOMMANDS`.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 
-from . import critical_speed, evaluate, params, simulate, sweep, validate
 from .args import PROG, Parser, UsageError, join_negative_values, one_line
 
-__all__ = ["SUBCOMMANDS", "build_parser", "main"]
+__all__ = ["SUBCOMMANDS", "build_parser", "main", "subcommand_modules"]
 
-#: The subcommand modules, in the order of ``shimmy-env --help``.
-SUBCOMMANDS = (critical_speed, simulate, sweep, validate, params, evaluate)
+#: The subcommand modules of :mod:`shimmy_env.cli`, in the order of ``shimmy-env --help``;
+#: each has ``register(subparsers) -> None`` and ``run(args) -> int``.
+SUBCOMMANDS: tuple[str, ...] = ("critical_speed", "simulate", "sweep", "validate", "params", "evaluate")
+
+
+def subcommand_modules() -> list[ModuleType]:
+    """The modules named in :data:`SUBCOMMANDS`, imported."""
+    return [importlib.import_module(f"{__package__}.{name}") for name in SUBCOMMANDS]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -62,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "stability analysis, simulation, sweeps and the paper's validation.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in SUBCOMMANDS:
+    for module in subcommand_modules():
         module.register(sub)
     return parser
 

@@ -1,0 +1,30 @@
+"""The subcommand protocol of ``shimmy_env.cli``: every subcommand module is listed and has
+``register(subparsers)`` (which sets ``func = run``) and ``run(args) -> int``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from shimmy_env.cli import build_parser
+from shimmy_env.cli.main import SUBCOMMANDS, subcommand_modules
+
+CLI_DIR = Path(__file__).resolve().parents[2] / "shimmy_env" / "cli"
+
+
+def test_every_subcommand_module_is_listed() -> None:
+    files = {p.stem for p in CLI_DIR.glob("*.py")} - {"__init__", "args", "main"}
+    assert files == set(SUBCOMMANDS)
+
+
+def test_register_sets_run_as_func() -> None:
+    for module in subcommand_modules():
+        parser = argparse.ArgumentParser()
+        sub = parser.add_subparsers(dest="command")
+        before = set(sub.choices)
+        assert module.register(sub) is None
+        (name,) = set(sub.choices) - before
+        assert sub.choices[name].get_default("func") is module.run, module.__name__
+    sp = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert list(sp._name_parser_map) == ["critical-speed", "simulate", "sweep", "validate", "params",
+                                         "evaluate"]  # the order of --help
