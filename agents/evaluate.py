@@ -72,7 +72,7 @@ def cli(argv: Sequence[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    from shimmy_env.evaluation import main as evaluation_main
+    from shimmy_env.cli.evaluate import main as evaluation_main
 
     return evaluation_main(full)
 

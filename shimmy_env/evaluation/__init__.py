@@ -2,7 +2,7 @@
 
 The question: how much damping does it take to keep the gear free of shimmy, and does a
 controlled (semi-active) damper do it with less?  :func:`evaluate` runs any set of
-controllers (:mod:`shimmy_env.controllers` laws and saved SB3 models, all through
+controllers (:mod:`shimmy_env.control` laws and saved SB3 models, all through
 ``predict(obs, state, episode_start, deterministic)``) over a grid of forward speeds x free
 plays x initial conditions, each episode at fixed conditions (reset options, no
 randomisation) and longer than training (default 5 s), and compares them with a sweep of

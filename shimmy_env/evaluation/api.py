@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..controllers import Controller, ControllerConfig, PassiveController, PolicyLike, make_controller
+from ..control import Controller, ControllerConfig, PassiveController, PolicyLike, make_controller
 from .grid import EvalGrid
 from .metrics import episode_metrics
 from .results import EpisodeTable, EvaluationResult, Trace, episode_table
@@ -142,8 +142,8 @@ def evaluate(
     ----------
     controllers : mapping name -> policy, or sequence of spec strings
         Policies with ``predict(obs, state, episode_start, deterministic)`` (controllers of
-        :mod:`shimmy_env.controllers`, SB3 models, ...) or spec strings, by name; or a list of
-        specs for :func:`shimmy_env.controllers.make_controller` (the spec is the name).
+        :mod:`shimmy_env.control`, SB3 models, ...) or spec strings, by name; or a list of
+        specs for :func:`shimmy_env.control.make_controller` (the spec is the name).
     grid : EvalGrid, optional
         Default: the standard grid (30 speeds x 5 free plays x 6 ICs, 5 s episodes).
     out_dir : str or Path, optional

@@ -1,7 +1,7 @@
 """The rollout: every policy's episodes, and the representative time histories, run in ONE
 native vector env through one code path.
 
-Policies whose ``predict`` takes batches (every law of :mod:`shimmy_env.controllers` and
+Policies whose ``predict`` takes batches (every law of :mod:`shimmy_env.control` and
 SB3 models) get a slice of the vector env's observations; a policy with
 ``supports_batch = False`` is wrapped by :class:`RowByRow`, which calls it once per env with
 a batch of one (``obs.shape[0] == 1``) and keeps one recurrent state per env, so it sees
@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..common import ENV_ID
-from ..controllers import ControllerConfig, PolicyLike
+from ..control import ControllerConfig, PolicyLike
 from .grid import EvalGrid
 from .metrics import EpisodeAccumulator
 from .results import Trace

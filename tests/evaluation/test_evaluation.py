@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from shimmy_env.cli.evaluate import main
-from shimmy_env.controllers import PassiveController, make_controller
+from shimmy_env.control import ModelCard, NormalizationStats, PassiveController, make_controller
 from shimmy_env.envs.core import NLGShimmyCore
 from shimmy_env.evaluation import (
     EPISODE_COLUMNS,
@@ -269,7 +270,6 @@ def test_sb3_model_by_path_runs_batched_and_checks_its_training_env(tmp_path) ->
     torch = pytest.importorskip("torch")
     torch.set_num_threads(1)
     import gymnasium as gym
-    import yaml
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -279,8 +279,11 @@ def test_sb3_model_by_path_runs_batched_and_checks_its_training_env(tmp_path) ->
     for _ in range(20):
         venv.step(np.array([venv.action_space.sample()]))
     model.save(tmp_path / "model.zip")
-    venv.save(str(tmp_path / "vecnormalize.pkl"))
-    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"NLGShimmy-v0": {"env_kwargs": {"reward": {"effort": 0.3}}}}))
+    stats = NormalizationStats.from_vecnormalize(venv)
+    stats.save(tmp_path / "vecnormalize.npz")
+    card = ModelCard(algo="ppo", policy="MlpPolicy", env_id="NLGShimmy-v0", env_kwargs={"reward": {"effort": 0.3}},
+                     normalization=stats.spec())
+    card.write(tmp_path / "model_card.json")
 
     class Reference:  # the model applied by hand: normalised observation, deterministic action
         spec = "reference"
@@ -304,7 +307,7 @@ def test_sb3_model_by_path_runs_batched_and_checks_its_training_env(tmp_path) ->
     model.save(tmp_path / "model.zip")
     assert path not in evaluate([path], grid, out_dir=ev, traces=False).reused
     # a model trained at another control period is not silently evaluated at this one
-    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"NLGShimmy-v0": {"env_kwargs": {"control_period_s": 4e-3}}}))
+    replace(card, env_kwargs={"control_period_s": 4e-3}).write(tmp_path / "model_card.json")
     with pytest.raises(ValueError, match="control_period_s"):
         evaluate([path], grid, traces=False)
     ok = EvalGrid(speeds_kmh=(100,), free_plays_rad=(1e-3,), ic_scales=(1.0,), t_end_s=0.5, steady_window_s=0.25,
