@@ -13,6 +13,9 @@ Subcommands
     The paper's checks as a markdown table (PASS/FAIL) plus the paper-style figures.
 ``params``
     The parameter set (paper Table 1) with units and derived quantities.
+``train``
+    Train a stable-baselines3 agent from a packaged config (``ppo``, ``sac``, ``td3``) or a
+    YAML file (needs the ``[train]`` extra).
 ``evaluate``
     Damping controllers (passive, speed-scheduled, on-off, clipped-optimal, saved SB3
     models) over a grid of speeds x free plays x initial conditions in the batched
@@ -53,7 +56,7 @@ __all__ = ["SUBCOMMANDS", "build_parser", "main", "subcommand_modules"]
 
 #: The subcommand modules of :mod:`shimmy_env.cli`, in the order of ``shimmy-env --help``;
 #: each has ``register(subparsers) -> None`` and ``run(args) -> int``.
-SUBCOMMANDS: tuple[str, ...] = ("critical_speed", "simulate", "sweep", "validate", "params", "evaluate")
+SUBCOMMANDS: tuple[str, ...] = ("critical_speed", "simulate", "sweep", "validate", "params", "evaluate", "train")
 
 
 def subcommand_modules() -> list[ModuleType]:

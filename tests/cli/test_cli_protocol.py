@@ -28,3 +28,11 @@ def test_register_sets_run_as_func() -> None:
     sp = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     assert list(sp._name_parser_map) == ["critical-speed", "simulate", "sweep", "validate", "params",
                                          "evaluate"]  # the order of --help
+
+
+def test_train_subcommand_uses_the_training_parser(capsys) -> None:
+    from shimmy_env.cli import main
+
+    assert main(["train", "--config", "no_such_config"]) == 2
+    assert "no_such_config" in capsys.readouterr().err
+    assert main(["train"]) == 2  # neither --config nor --resume
