@@ -16,12 +16,17 @@ A trained policy is a folder with
   (:class:`NormalizationStats`): ``obs_mean``, ``obs_var``, ``obs_count``, ``ret_mean``,
   ``ret_var``, ``ret_count``, ``clip_obs``, ``epsilon``.
 
-Both are plain JSON / numpy data: reading them executes no code.  The training writes them
-(:meth:`ModelCard.write`, :meth:`NormalizationStats.from_vecnormalize` + :meth:`NormalizationStats.save`);
-:class:`shimmy_env.control.SB3Controller` reads them.  Only :meth:`NormalizationStats.from_pickle`
-reads a legacy ``vecnormalize.pkl``, and it is unsafe (see there).
+Both are plain JSON / numpy data: reading them executes no code.  This module is their only
+writer and reader: the training (:func:`shimmy_env.train.write_model_card`) writes them with
+:meth:`ModelCard.write` and :meth:`NormalizationStats.from_vecnormalize` +
+:meth:`NormalizationStats.save`; :class:`shimmy_env.control.SB3Controller` reads them with
+:meth:`ModelCard.read` and :meth:`NormalizationStats.load`.  :meth:`ModelCard.write` validates
+the card as the reader does, so a card that cannot be read back is never written.  Only
+:meth:`NormalizationStats.from_pickle` reads a legacy ``vecnormalize.pkl``, and it is unsafe
+(see there).
 
-Standard library and numpy only.
+Standard library and numpy only (no stable-baselines3 import: a VecNormalize is only read
+through its attributes).
 """
 
 from __future__ import annotations
@@ -89,6 +94,19 @@ def _get_float(d: Mapping[str, Any], key: str, source: str, *, positive: bool) -
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (positive and v <= 0):
         raise _type_error(source, key, v, "a finite number" + (" > 0" if positive else ""))
     return float(v)
+
+
+def _plain(value: Any) -> Any:
+    """YAML / numpy values as plain JSON (tuples -> lists, numpy arrays and scalars -> Python values)."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
 
 def _get_bool(d: Mapping[str, Any], key: str, source: str) -> bool:
@@ -185,13 +203,14 @@ class ModelCard:
     format: str = MODEL_CARD_FORMAT
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form, keys in the documented order (then ``extra``)."""
+        """JSON-ready form, keys in the documented order (then ``extra``); tuples and numpy
+        values of ``env_kwargs`` / ``extra`` become lists and Python numbers."""
         return {
             "format": self.format, "algo": self.algo, "policy": self.policy, "env_id": self.env_id,
-            "env_kwargs": dict(self.env_kwargs), "frame_stack": self.frame_stack,
+            "env_kwargs": _plain(dict(self.env_kwargs)), "frame_stack": self.frame_stack,
             "normalization": None if self.normalization is None else self.normalization.to_dict(),
             "n_timesteps": self.n_timesteps, "seed": self.seed, "package_version": self.package_version,
-            "git_sha": self.git_sha, "config_name": self.config_name, **dict(self.extra),
+            "git_sha": self.git_sha, "config_name": self.config_name, **_plain(dict(self.extra)),
         }
 
     @classmethod
@@ -245,13 +264,24 @@ class ModelCard:
         return cls.from_dict(data, str(p))
 
     def write(self, path: str | Path) -> Path:
-        """Write the card as indented JSON; returns the path."""
+        """Write the card as indented JSON; returns the path.
+
+        Raises
+        ------
+        ModelCardError
+            The card would not pass :meth:`read` (checked before anything is written).
+        """
         p = Path(path)
-        p.write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
+        d = self.to_dict()
+        self.from_dict(d, str(p))  # the reader's checks: never write a card that cannot be read back
+        p.write_text(json.dumps(d, indent=2) + "\n", encoding="utf-8")
         return p
 
 
 def _moments(rms: Any, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    if isinstance(rms, Mapping):
+        raise TypeError(f"{name} is a dict (VecNormalize over a Dict observation space): only Box observations "
+                        "are supported")
     try:
         return np.asarray(rms.mean, dtype=np.float64), np.asarray(rms.var, dtype=np.float64), float(rms.count)
     except AttributeError:
@@ -276,6 +306,8 @@ class NormalizationStats:
         Added to the variance [-].
     norm_obs : bool
         Normalise observations at all.
+    norm_reward : bool
+        The rewards were normalised in training (recorded in the card; prediction ignores it).
     """
 
     obs_mean: NDArray[np.float64]
@@ -287,6 +319,7 @@ class NormalizationStats:
     clip_obs: float = 10.0
     epsilon: float = 1e-8
     norm_obs: bool = True
+    norm_reward: bool = False
 
     def normalize_obs(self, obs: ArrayLike) -> NDArray[np.float32]:
         """``clip((obs - mean) / sqrt(var + epsilon), -clip_obs, clip_obs)`` as float32
@@ -297,9 +330,11 @@ class NormalizationStats:
         out = np.clip((o - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon), -self.clip_obs, self.clip_obs)
         return np.asarray(out).astype(np.float32)
 
-    def spec(self, file: str = NORMALIZATION_FILE, norm_reward: bool = False) -> NormalizationSpec:
-        """The card entry describing these statistics saved as ``file``."""
-        return NormalizationSpec(file=file, norm_obs=self.norm_obs, norm_reward=norm_reward,
+    def spec(self, file: str = NORMALIZATION_FILE, norm_reward: bool | None = None) -> NormalizationSpec:
+        """The card entry describing these statistics saved as ``file`` (``norm_reward``:
+        default :attr:`norm_reward`)."""
+        return NormalizationSpec(file=file, norm_obs=self.norm_obs,
+                                 norm_reward=self.norm_reward if norm_reward is None else norm_reward,
                                  clip_obs=self.clip_obs, epsilon=self.epsilon)
 
     def save(self, path: str | Path) -> Path:
@@ -315,7 +350,7 @@ class NormalizationStats:
     def load(cls, path: str | Path, spec: NormalizationSpec | None = None) -> NormalizationStats:
         """Read an ``.npz`` written by :meth:`save` (``allow_pickle=False``).
 
-        ``spec`` (the card's entry) supplies ``norm_obs`` and is checked against the file's
+        ``spec`` (the card's entry) supplies ``norm_obs`` / ``norm_reward`` and is checked against the file's
         ``clip_obs`` / ``epsilon``.
 
         Raises
@@ -341,7 +376,8 @@ class NormalizationStats:
         return cls(obs_mean=arr["obs_mean"], obs_var=arr["obs_var"], obs_count=float(arr["obs_count"]),
                    ret_mean=arr["ret_mean"], ret_var=arr["ret_var"], ret_count=float(arr["ret_count"]),
                    clip_obs=10.0 if clip_obs is None else clip_obs, epsilon=1e-8 if epsilon is None else epsilon,
-                   norm_obs=True if spec is None else spec.norm_obs)
+                   norm_obs=True if spec is None else spec.norm_obs,
+                   norm_reward=False if spec is None else spec.norm_reward)
 
     @classmethod
     def from_vecnormalize(cls, vecnormalize: Any) -> NormalizationStats:
@@ -350,7 +386,8 @@ class NormalizationStats:
         rm, rv, rc = _moments(vecnormalize.ret_rms, "ret_rms")
         return cls(obs_mean=om, obs_var=ov, obs_count=oc, ret_mean=rm, ret_var=rv, ret_count=rc,
                    clip_obs=float(vecnormalize.clip_obs), epsilon=float(vecnormalize.epsilon),
-                   norm_obs=bool(vecnormalize.norm_obs))
+                   norm_obs=bool(vecnormalize.norm_obs),
+                   norm_reward=bool(getattr(vecnormalize, "norm_reward", False)))
 
     @classmethod
     def from_pickle(cls, path: str | Path) -> NormalizationStats:

@@ -7,31 +7,34 @@
   :func:`add_arguments` / :func:`run` give the same options to ``shimmy-env train``.
 * :mod:`shimmy_env.train.config` - the strict YAML config (rl-zoo3 layout + ``shimmy_env``
   section); packaged configs by name: ``ppo``, ``sac``, ``td3``.
-* :mod:`shimmy_env.train.artifacts` - the run directory's files, the model card format.
+* :mod:`shimmy_env.train.artifacts` - the run directory's files (git SHA, versions,
+  checkpoints, meta.json, learning curve) and :func:`write_model_card`, which fills the model
+  card in from the config.  The card format itself (:class:`ModelCard`,
+  :data:`MODEL_CARD_FORMAT`, ``vecnormalize.npz``) is :mod:`shimmy_env.control.model_card`'s,
+  re-exported here.
 
 Importing this package does not import stable-baselines3 or torch; :func:`train` does.
 """
 
 from __future__ import annotations
 
-from .artifacts import (
+from shimmy_env.control.model_card import (
+    MODEL_CARD_FILE,
     MODEL_CARD_FORMAT,
-    MODEL_CARD_NAME,
-    VECNORMALIZE_NPZ,
+    NORMALIZATION_FILE,
     ModelCard,
-    export_model_card,
-    git_sha,
-    latest_checkpoint,
-    write_model_card,
+    NormalizationStats,
 )
+
+from .artifacts import export_model_card, git_sha, latest_checkpoint, write_model_card
 from .cli import add_arguments, main, run
 from .config import ConfigError, EvalSettings, TrainConfig, TrainSettings, load, validate
 from .core import TrainResult, train
 from .envs import build_eval_env, build_train_env, validation_points
 
 __all__ = [
-    "MODEL_CARD_FORMAT", "MODEL_CARD_NAME", "VECNORMALIZE_NPZ", "ConfigError", "EvalSettings", "ModelCard",
-    "TrainConfig", "TrainResult", "TrainSettings", "add_arguments", "build_eval_env", "build_train_env",
-    "export_model_card", "git_sha", "latest_checkpoint", "load", "main", "run", "train", "validate",
-    "validation_points", "write_model_card",
+    "MODEL_CARD_FILE", "MODEL_CARD_FORMAT", "NORMALIZATION_FILE", "ConfigError", "EvalSettings", "ModelCard",
+    "NormalizationStats", "TrainConfig", "TrainResult", "TrainSettings", "add_arguments", "build_eval_env",
+    "build_train_env", "export_model_card", "git_sha", "latest_checkpoint", "load", "main", "run", "train",
+    "validate", "validation_points", "write_model_card",
 ]

@@ -2,20 +2,18 @@
 
 A run directory holds ``model.zip`` and beside it
 
-* ``model_card.json``: what a loader needs to rebuild the policy's inputs without reading a
-  pickle (format :data:`MODEL_CARD_FORMAT`: algorithm, policy, env id and ``env_kwargs``,
-  ``frame_stack``, the normalisation settings, provenance);
-* ``vecnormalize.npz``: the observation (and return) normalisation statistics as plain
-  arrays (``obs_mean``, ``obs_var``, ``obs_count``, ``ret_mean``, ``ret_var``, ``ret_count``),
-  when the config normalises;
-* ``vecnormalize.pkl``: SB3's own pickle of the same VecNormalize (read by
-  :func:`~shimmy_env.train.envs.build_train_env` and the pre-card SB3 loader);
+* ``model_card.json`` and, when the config normalises, ``vecnormalize.npz``: the policy's
+  model card and observation (and return) normalisation statistics, in the format of
+  :mod:`shimmy_env.control.model_card` (which writes and reads them; no pickle).
+  :func:`write_model_card` fills the card in from the training config;
 * ``config.yaml`` (the resolved config), ``meta.json`` (git SHA, package versions, sessions
-  with timings), ``learning_curve.png``, ``checkpoints/``, ``eval/``, ``best/``, ``tb/``.
+  with timings), ``learning_curve.png``, ``checkpoints/`` (SB3's checkpoints, each with its
+  own ``ckpt_vecnormalize_<N>_steps.pkl`` from which a resumed run continues), ``eval/``,
+  ``best/``, ``tb/``.
 
-:func:`export_model_card` writes the card and the npz for an existing run directory (one
-trained before the cards existed): it reads that run's ``vecnormalize.pkl``, so use it on
-your own runs only.
+No top-level ``vecnormalize.pkl`` is written.  :func:`export_model_card` writes the card and
+the npz for an existing run directory trained before the cards existed: it reads that run's
+``vecnormalize.pkl``, so use it on your own runs only.
 """
 
 from __future__ import annotations
@@ -27,7 +25,6 @@ import platform
 import re
 import subprocess
 import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -35,19 +32,16 @@ import numpy as np
 
 import shimmy_env
 from shimmy_env import ENV_ID
+from shimmy_env.control.model_card import MODEL_CARD_FILE, NORMALIZATION_FILE, ModelCard, NormalizationStats
 
 from .config import TrainConfig, frame_stack, normalize_kwargs
 
-__all__ = ["MODEL_CARD_FORMAT", "MODEL_CARD_NAME", "VECNORMALIZE_NPZ", "ModelCard", "export_model_card", "git_sha",
-           "latest_checkpoint", "plot_learning_curve", "save_vecnormalize_npz", "update_meta", "versions",
-           "write_model_card"]
+__all__ = ["LEGACY_VECNORMALIZE_PKL", "export_model_card", "git_sha", "latest_checkpoint", "plot_learning_curve",
+           "update_meta", "versions", "write_model_card"]
 
-#: ``format`` field of a model card.
-MODEL_CARD_FORMAT = "shimmy_env.model_card/1"
-#: File names beside ``model.zip``.
-MODEL_CARD_NAME = "model_card.json"
-VECNORMALIZE_NPZ = "vecnormalize.npz"
-VECNORMALIZE_PKL = "vecnormalize.pkl"
+#: SB3's VecNormalize pickle that run directories held beside ``model.zip`` before the model
+#: card (only :func:`export_model_card` reads it; the checkpoints keep their own pickles).
+LEGACY_VECNORMALIZE_PKL = "vecnormalize.pkl"
 #: The project name in pyproject.toml that marks the package's own checkout.
 PROJECT_NAME = "shimmy-damper-env"
 #: Distributions whose versions meta.json records.
@@ -131,101 +125,12 @@ def checkpoint_replay_buffer(ckpt: tuple[Path, int]) -> Path | None:
 
 
 # ----------------------------------------------------------------------------- model card
-@dataclass(frozen=True)
-class ModelCard:
-    """The content of ``model_card.json`` (see :data:`MODEL_CARD_FORMAT`).
-
-    Attributes
-    ----------
-    algo : str
-        ``ppo``, ``sac`` or ``td3``.
-    policy : str
-        SB3 policy class name (``MlpPolicy``).
-    env_kwargs : dict
-        Keywords of ``gym.make(env_id, ...)`` that rebuild the training env (plain JSON).
-    frame_stack : int
-        Number of stacked observations the policy sees (1: none).
-    normalization : dict or None
-        ``{"file", "norm_obs", "norm_reward", "clip_obs", "epsilon"}`` or None.
-    n_timesteps : int
-        The config's training budget [env-steps] (meta.json has the steps actually run).
-    seed : int
-        Training seed.
-    config_name : str or None
-        Packaged config name or config file stem.
-    git_sha : str or None
-        See :func:`git_sha`.
-    env_id : str
-        ``NLGShimmy-v0``.
-    package_version : str
-        ``shimmy_env.__version__`` at training time.
-    """
-
-    algo: str
-    policy: str
-    env_kwargs: dict[str, Any]
-    frame_stack: int
-    normalization: dict[str, Any] | None
-    n_timesteps: int
-    seed: int
-    config_name: str | None
-    git_sha: str | None
-    env_id: str = ENV_ID
-    package_version: str = shimmy_env.__version__
-
-    def to_json(self) -> dict[str, Any]:
-        """The card as a JSON object, in the format's key order."""
-        return {"format": MODEL_CARD_FORMAT, "algo": self.algo, "policy": self.policy, "env_id": self.env_id,
-                "env_kwargs": _plain(self.env_kwargs), "frame_stack": self.frame_stack,
-                "normalization": self.normalization, "n_timesteps": self.n_timesteps, "seed": self.seed,
-                "package_version": self.package_version, "git_sha": self.git_sha, "config_name": self.config_name}
-
-
-def _plain(value: Any) -> Any:
-    """YAML / numpy values as plain JSON (tuples -> lists, numpy scalars -> Python numbers)."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-def _normalization(vecnormalize: Any) -> dict[str, Any]:
-    return {"file": VECNORMALIZE_NPZ, "norm_obs": bool(vecnormalize.norm_obs),
-            "norm_reward": bool(vecnormalize.norm_reward), "clip_obs": float(vecnormalize.clip_obs),
-            "epsilon": float(vecnormalize.epsilon)}
-
-
-def save_vecnormalize_npz(vecnormalize: Any, path: Path) -> Path:
-    """Write a VecNormalize's running statistics as plain arrays (no pickle).
-
-    Parameters
-    ----------
-    vecnormalize : stable_baselines3.common.vec_env.VecNormalize
-        The wrapper (a Box observation space: one RunningMeanStd).
-    path : Path
-        The ``.npz`` file.
-
-    Returns
-    -------
-    Path
-        ``path``.
-    """
-    obs, ret = vecnormalize.obs_rms, vecnormalize.ret_rms
-    if isinstance(obs, dict):
-        raise TypeError("VecNormalize over a Dict observation space: only Box observations are supported")
-    np.savez(path, obs_mean=np.asarray(obs.mean, dtype=np.float64), obs_var=np.asarray(obs.var, dtype=np.float64),
-             obs_count=np.float64(obs.count), ret_mean=np.asarray(ret.mean, dtype=np.float64),
-             ret_var=np.asarray(ret.var, dtype=np.float64), ret_count=np.float64(ret.count))
-    return path
-
-
 def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any, *, sha: str | None) -> Path:
     """Write ``model_card.json`` (and ``vecnormalize.npz`` when normalising) into a run directory.
+
+    The files are written by :mod:`shimmy_env.control.model_card` (:meth:`ModelCard.write`,
+    :meth:`NormalizationStats.save`), the module that also reads them; this function only fills
+    the card in from the training config.
 
     Parameters
     ----------
@@ -233,8 +138,9 @@ def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any, *, sha:
         The folder holding ``model.zip``.
     cfg : TrainConfig
         The resolved training config.
-    vecnormalize : VecNormalize or None
-        The training env's normaliser; None when the config does not normalise.
+    vecnormalize : VecNormalize, NormalizationStats or None
+        The training env's normaliser (or its statistics); None when the config does not
+        normalise.
     sha : str or None
         The git SHA to record (:func:`git_sha` at training time).
 
@@ -248,23 +154,25 @@ def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any, *, sha:
         raise ValueError(f"{cfg.source}: the config's normalize setting and the VecNormalize given disagree")
     normalization = None
     if vecnormalize is not None:
-        save_vecnormalize_npz(vecnormalize, run_dir / VECNORMALIZE_NPZ)
-        normalization = _normalization(vecnormalize)
+        stats = (vecnormalize if isinstance(vecnormalize, NormalizationStats)
+                 else NormalizationStats.from_vecnormalize(vecnormalize))
+        normalization = stats.spec(NORMALIZATION_FILE)
+        stats.save(run_dir / normalization.file)
     card = ModelCard(
-        algo=cfg.settings.algo, policy=str(cfg.hyperparams.get("policy", "MlpPolicy")),
+        algo=cfg.settings.algo, policy=str(cfg.hyperparams.get("policy", "MlpPolicy")), env_id=ENV_ID,
         env_kwargs=dict(cfg.hyperparams.get("env_kwargs") or {}), frame_stack=frame_stack(cfg),
         normalization=normalization, n_timesteps=int(cfg.hyperparams["n_timesteps"]), seed=int(cfg.settings.seed),
-        config_name=cfg.name, git_sha=sha)
-    path = run_dir / MODEL_CARD_NAME
-    path.write_text(json.dumps(card.to_json(), indent=2) + "\n")
-    return path
+        package_version=shimmy_env.__version__, git_sha=sha, config_name=cfg.name)
+    return card.write(run_dir / MODEL_CARD_FILE)
 
 
 def export_model_card(run_dir: str | Path, config_name: str | None = None) -> Path:
     """Write the card and ``vecnormalize.npz`` of a run directory trained without them.
 
     Reads the run's ``config.yaml``, ``meta.json`` (git SHA, seed) and, when the config
-    normalises, ``vecnormalize.pkl`` (SB3's pickle: only for run directories you trust).
+    normalises, the run's legacy ``vecnormalize.pkl`` (SB3's pickle, through
+    :meth:`NormalizationStats.from_pickle`: unpickling runs code stored in the file, so only
+    for run directories you trust); then writes them as :func:`write_model_card` does.
 
     Parameters
     ----------
@@ -278,20 +186,17 @@ def export_model_card(run_dir: str | Path, config_name: str | None = None) -> Pa
     Path
         The card's path.
     """
-    import pickle
-
     from .config import load
 
     run_dir = Path(run_dir)
     cfg = load(run_dir / "config.yaml")
     meta_path = run_dir / "meta.json"
     meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
-    vn = None
+    stats = None
     if normalize_kwargs(cfg) is not None:
-        with (run_dir / VECNORMALIZE_PKL).open("rb") as f:
-            vn = pickle.load(f)  # noqa: S301 - the user's own run directory (see the docstring)
+        stats = NormalizationStats.from_pickle(run_dir / LEGACY_VECNORMALIZE_PKL)
     name = config_name if config_name is not None else meta.get("config_name")
-    return write_model_card(run_dir, dataclasses.replace(cfg, name=name), vn, sha=meta.get("git_sha"))
+    return write_model_card(run_dir, dataclasses.replace(cfg, name=name), stats, sha=meta.get("git_sha"))
 
 
 # ----------------------------------------------------------------------------- learning curve

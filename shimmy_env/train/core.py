@@ -21,6 +21,7 @@ import numpy as np
 import yaml
 
 from shimmy_env import ENV_ID
+from shimmy_env.control.model_card import MODEL_CARD_FILE
 
 from . import artifacts
 from . import config as cfgmod
@@ -65,7 +66,7 @@ class TrainResult:
     @property
     def model_card_path(self) -> Path:
         """``model_card.json`` beside the model."""
-        return self.run_dir / artifacts.MODEL_CARD_NAME
+        return self.run_dir / MODEL_CARD_FILE
 
 
 def _init_action(model: Any, a0: float) -> None:
@@ -258,11 +259,10 @@ def train(
     wall = time.perf_counter() - t0
     steps = model.num_timesteps - steps0
     model.save(str(run_path / "model.zip"))
-    vnorm = unwrap_vec_normalize(venv)
-    if vnorm is not None:
-        vnorm.save(str(run_path / artifacts.VECNORMALIZE_PKL))
     sha = artifacts.git_sha()
-    artifacts.write_model_card(run_path, cfg, vnorm, sha=sha)
+    # the normalisation statistics go into vecnormalize.npz (no pickle beside the model; a
+    # resumed run continues from the checkpoint's own ckpt_vecnormalize_<N>_steps.pkl)
+    artifacts.write_model_card(run_path, cfg, unwrap_vec_normalize(venv), sha=sha)
     artifacts.update_meta(run_path, {
         "env_id": ENV_ID, "algo": algo, "seed": settings.seed, "config_name": cfg.name, "git_sha": sha,
         "versions": artifacts.versions(), "n_timesteps_target": total, "num_timesteps": int(model.num_timesteps),

@@ -107,6 +107,21 @@ def test_model_card_errors_name_the_key(key: str, value: object, match: str) -> 
         ModelCard.from_dict(d, "card.json")
 
 
+def test_model_card_writer_checks_as_the_reader_and_writes_plain_json(tmp_path: Path) -> None:
+    # a card the reader would refuse is not written
+    for bad in (replace(_card(), frame_stack=0), replace(_card(), seed=-1),
+                replace(_card(), normalization=NormalizationSpec(file="sub/v.npz"))):
+        with pytest.raises(ModelCardError):
+            bad.write(tmp_path / "bad.json")
+        assert not (tmp_path / "bad.json").exists()
+    # YAML / numpy values become plain JSON (tuples -> lists, numpy scalars -> numbers)
+    card = replace(_card(), env_kwargs={"speed_range_kmh": (10.0, np.float64(310.0)), "n": np.int64(3)})
+    d = json.loads(card.write(tmp_path / "model_card.json").read_text())
+    assert d["env_kwargs"] == {"speed_range_kmh": [10.0, 310.0], "n": 3}
+    assert type(d["env_kwargs"]["n"]) is int
+    assert ModelCard.read(tmp_path / "model_card.json").env_kwargs == d["env_kwargs"]
+
+
 def test_normalization_stats_npz_round_trip_and_card_check(tmp_path: Path) -> None:
     rng = np.random.default_rng(0)
     s = NormalizationStats(obs_mean=rng.normal(size=7), obs_var=rng.uniform(0.1, 1, 7), obs_count=123.0,
@@ -138,6 +153,13 @@ def test_normalization_matches_vecnormalize_exactly() -> None:
     stats = NormalizationStats.from_vecnormalize(venv)
     obs = _obs_batch(200, seed=5) * 3.0
     np.testing.assert_array_equal(stats.normalize_obs(obs), venv.normalize_obs(obs))
+    assert stats.spec() == NormalizationSpec(norm_obs=True, norm_reward=False, clip_obs=venv.clip_obs,
+                                             epsilon=venv.epsilon)
+    venv.close()
+    # the card records the reward switch of the VecNormalize the statistics come from
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("NLGShimmy-v0")]), norm_reward=True, clip_obs=5.0)
+    stats = NormalizationStats.from_vecnormalize(venv)
+    assert stats.norm_reward and stats.spec() == NormalizationSpec(norm_reward=True, clip_obs=5.0)
     venv.close()
 
 

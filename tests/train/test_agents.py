@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -54,6 +55,46 @@ def _tiny(name: str, n_timesteps: int = 256, checkpoint_freq: int = 128) -> dict
     return raw
 
 
+def _record_train_envs(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
+    """The training VecEnvs :func:`train` builds, in order (their VecNormalize keeps the final
+    statistics after the run)."""
+    from shimmy_env.train import core
+
+    built: list[Any] = []
+    build = core.build_train_env
+
+    def recording(*args: Any, **kwargs: Any) -> Any:
+        venv = build(*args, **kwargs)
+        built.append(venv)
+        return venv
+
+    monkeypatch.setattr(core, "build_train_env", recording)
+    return built
+
+
+def _card_statistics(run: Path, venv: Any) -> Any:
+    """The run's model card + vecnormalize.npz, read as the loader reads them, checked bit for
+    bit against the training VecNormalize of ``venv``; returns the NormalizationStats."""
+    import numpy as np
+    from stable_baselines3.common.vec_env import unwrap_vec_normalize
+
+    from shimmy_env.control import ModelCard, NormalizationStats
+
+    card = ModelCard.read(run / "model_card.json")
+    assert card.normalization is not None and card.normalization.file == "vecnormalize.npz"
+    stats = NormalizationStats.load(run / card.normalization.file, card.normalization)
+    vn = unwrap_vec_normalize(venv)
+    assert vn is not None
+    obs_rms: Any = vn.obs_rms
+    for got, ref in ((stats.obs_mean, obs_rms.mean), (stats.obs_var, obs_rms.var)):
+        ref = np.asarray(ref)
+        assert got.dtype == ref.dtype == np.float64 and got.shape == ref.shape
+        assert got.tobytes() == ref.tobytes()  # bit for bit
+    assert stats.obs_count == obs_rms.count
+    assert (stats.clip_obs, stats.epsilon) == (vn.clip_obs, vn.epsilon)
+    return stats
+
+
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_config_files_validate(algo: str) -> None:
     cfg = cfgmod.load(CONFIGS / f"{algo}.yaml")
@@ -62,10 +103,15 @@ def test_config_files_validate(algo: str) -> None:
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
-def test_smoke_training(algo: str, tmp_path: Path) -> None:
+def test_smoke_training(algo: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    built = _record_train_envs(monkeypatch)
     run = main(_tiny(algo), run_dir=tmp_path / "run")
-    for f in ("model.zip", "config.yaml", "meta.json", "vecnormalize.pkl"):
+    for f in ("model.zip", "config.yaml", "meta.json", "model_card.json", "vecnormalize.npz"):
         assert (run / f).is_file(), f
+    # the statistics are the npz (the same as the training VecNormalize's), no pickle beside the model
+    assert len(built) == 1
+    _card_statistics(run, built[0])
+    assert not (run / "vecnormalize.pkl").exists()
     meta = json.loads((run / "meta.json").read_text())
     assert meta["algo"] == algo and meta["num_timesteps"] >= 256
     assert meta["git_sha"] and meta["versions"]["stable-baselines3"] != "not installed"
@@ -89,7 +135,7 @@ def test_resume_from_checkpoint(tmp_path: Path) -> None:
     assert latest_checkpoint(run)[1] == 512  # type: ignore[index]
 
 
-def test_frame_stack_training_resume_and_evaluation(tmp_path: Path) -> None:
+def test_frame_stack_training_resume_and_evaluation(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """rl-zoo3's frame_stack: VecFrameStack over VecNormalize in training, kept on resume,
     and reproduced by SB3Controller (the frame buffer is its recurrent state)."""
     import numpy as np
@@ -97,17 +143,26 @@ def test_frame_stack_training_resume_and_evaluation(tmp_path: Path) -> None:
     from shimmy_env.control import SB3Controller
     from shimmy_env.train import build_train_env
 
+    built = _record_train_envs(monkeypatch)
     raw = _tiny("ppo", n_timesteps=256)
     raw["NLGShimmy-v0"]["frame_stack"] = 3
     run = main(raw, run_dir=tmp_path / "run")
     run = main(resume=run, n_timesteps=384, progress_bar=False)
+    assert len(built) == 2
+    # the card + npz hold the resumed session's final statistics, bit for bit
+    stats = _card_statistics(run, built[-1])
+    assert not (run / "vecnormalize.pkl").exists()
     ctrl = SB3Controller(run / "model.zip")
     n_obs = 7
     assert ctrl.frame_stack == 3 and ctrl.observation_shape == (n_obs,)
     assert ctrl.model.observation_space.shape == (3 * n_obs,)
-    # the same policy inputs as training: VecFrameStack(VecNormalize(env)) with frozen statistics
+    assert ctrl.vecnormalize_path == run / "vecnormalize.npz"
+    # the same policy inputs as training: VecFrameStack(VecNormalize(env)) with the npz's frozen statistics
     cfg = cfgmod.load(run / "config.yaml")
-    venv = build_train_env(cfg, seed=123, vecnormalize=run / "vecnormalize.pkl")
+    venv = build_train_env(cfg, seed=123)
+    obs_rms: Any = venv.venv.obs_rms
+    obs_rms.mean, obs_rms.var, obs_rms.count = stats.obs_mean.copy(), stats.obs_var.copy(), stats.obs_count
+    assert (venv.venv.clip_obs, venv.venv.epsilon) == (stats.clip_obs, stats.epsilon)
     venv.venv.training = False
     obs = venv.reset()
     raw_obs = venv.venv.get_original_obs()

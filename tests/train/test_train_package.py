@@ -91,10 +91,20 @@ def _rollout(env, steps: int = 60) -> tuple[np.ndarray, np.ndarray]:  # type: ig
     return np.array(out_obs), np.array(out_rew)
 
 
-def test_model_card_and_npz_written_and_reproduce_the_env(tmp_path: Path) -> None:
+def test_model_card_and_npz_written_and_reproduce_the_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import gymnasium as gym
-    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize, unwrap_vec_normalize
 
+    from shimmy_env.train import core
+
+    built: list[Any] = []  # the training VecEnv (its VecNormalize keeps the final statistics)
+    build = core.build_train_env
+
+    def recording(*args: Any, **kwargs: Any) -> Any:
+        built.append(build(*args, **kwargs))
+        return built[-1]
+
+    monkeypatch.setattr(core, "build_train_env", recording)
     raw = _tiny()
     res = train(raw, run_dir=tmp_path / "run")
     run = res.run_dir
@@ -112,15 +122,17 @@ def test_model_card_and_npz_written_and_reproduce_the_env(tmp_path: Path) -> Non
     assert card["git_sha"] == json.loads((run / "meta.json").read_text())["git_sha"]
     assert card["normalization"] == {"file": "vecnormalize.npz", "norm_obs": True, "norm_reward": False,
                                      "clip_obs": 10.0, "epsilon": 1e-08}
-    # the npz holds exactly the statistics of SB3's VecNormalize
-    import pickle
-
-    with (run / "vecnormalize.pkl").open("rb") as f:
-        vn = pickle.load(f)
+    # the npz holds exactly the statistics of the training VecNormalize; no pickle beside the model
+    assert not (run / "vecnormalize.pkl").exists()
+    assert len(built) == 1
+    vn = unwrap_vec_normalize(built[0])
     assert isinstance(vn, VecNormalize)
     with np.load(run / "vecnormalize.npz", allow_pickle=False) as z:
         stats = {k: z[k] for k in z.files}
-    assert sorted(stats) == ["obs_count", "obs_mean", "obs_var", "ret_count", "ret_mean", "ret_var"]
+    assert sorted(stats) == ["clip_obs", "epsilon", "obs_count", "obs_mean", "obs_var", "ret_count", "ret_mean",
+                             "ret_var"]
+    assert (stats["clip_obs"], stats["epsilon"]) == (card["normalization"]["clip_obs"],
+                                                     card["normalization"]["epsilon"])
     obs_rms: Any = vn.obs_rms
     np.testing.assert_array_equal(stats["obs_mean"], obs_rms.mean)
     np.testing.assert_array_equal(stats["obs_var"], obs_rms.var)
@@ -134,16 +146,33 @@ def test_model_card_and_npz_written_and_reproduce_the_env(tmp_path: Path) -> Non
     np.testing.assert_array_equal(r1, r2)
     assert r0.shape != r1.shape or not np.array_equal(r0, r1)  # the kwargs matter (reward weights)
 
-    # export_model_card rebuilds the same card and npz from the run's pickle (pre-card runs)
+    # export_model_card rebuilds the same card and npz from the pickle of a pre-card run
+    # (simulated: the training VecNormalize saved as such a run held it)
     card_text = res.model_card_path.read_text()
     npz_bytes = {k: v.copy() for k, v in stats.items()}
     (run / "model_card.json").unlink()
     (run / "vecnormalize.npz").unlink()
+    vn.save(str(run / "vecnormalize.pkl"))
     export_model_card(run)
     assert res.model_card_path.read_text() == card_text
     with np.load(run / "vecnormalize.npz", allow_pickle=False) as z:
         for k, v in npz_bytes.items():
             np.testing.assert_array_equal(z[k], v)
+
+
+def test_one_model_card_implementation() -> None:
+    """shimmy_env.train writes the card with shimmy_env.control.model_card, the loader's module."""
+    import shimmy_env.control.model_card as mc
+    import shimmy_env.train as t
+
+    assert t.ModelCard is mc.ModelCard and t.NormalizationStats is mc.NormalizationStats
+    assert (t.MODEL_CARD_FORMAT, t.MODEL_CARD_FILE, t.NORMALIZATION_FILE) == (
+        mc.MODEL_CARD_FORMAT, mc.MODEL_CARD_FILE, mc.NORMALIZATION_FILE)
+    for name in t.__all__:
+        assert hasattr(t, name), name
+    for gone in ("MODEL_CARD_NAME", "VECNORMALIZE_NPZ", "save_vecnormalize_npz"):  # the former duplicates
+        assert not hasattr(t, gone) and not hasattr(artifacts, gone), gone
+    assert artifacts.ModelCard is mc.ModelCard
 
 
 def test_model_card_without_normalization_and_with_frame_stack(tmp_path: Path) -> None:
@@ -153,7 +182,7 @@ def test_model_card_without_normalization_and_with_frame_stack(tmp_path: Path) -
     res = train(raw, run_dir=tmp_path / "run")
     card = json.loads(res.model_card_path.read_text())
     assert card["normalization"] is None and card["frame_stack"] == 2
-    assert not (res.run_dir / "vecnormalize.npz").exists()
+    assert not (res.run_dir / "vecnormalize.npz").exists() and not (res.run_dir / "vecnormalize.pkl").exists()
 
 
 def test_git_sha_only_in_the_packages_own_checkout(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
