@@ -19,11 +19,10 @@ from typing import Any
 
 from ..evaluation import (
     DEFAULT_CONTROLLERS,
-    DEFAULT_FREE_PLAYS_RAD,
     DEFAULT_IC_SCALES,
-    DEFAULT_SPEEDS_KMH,
-    EvalGrid,
+    GRID_NAMES,
     evaluate,
+    named_grid,
     split_controller_specs,
     summary_table,
     write_outputs,
@@ -44,6 +43,9 @@ def register(subparsers: Any) -> None:
                    help="controller specs, comma-separated and/or repeated: passive:50, scheduled[:margin=0.1], "
                         "onoff[:threshold=2e-3,low=0,high=200], clipped[:q=0.1], PATH/model.zip "
                         f"(default {','.join(DEFAULT_CONTROLLERS)})")
+    p.add_argument("--grid", choices=GRID_NAMES, default="default",
+                   help="standard grid: default (= tuning: what configs were chosen on) or heldout (speeds, "
+                        "free plays, ICs and seed off the tuning grid); --speeds/--free-play/--seed override it")
     p.add_argument("--speeds", type=float_list("speeds", "km/h", 0.0), default=None, metavar="LIST",
                    help="speeds [km/h], list and/or a:b:step (default 10:300:10)")
     p.add_argument("--free-play", type=float_list("free-play", "rad", 0.0), default=None, metavar="LIST",
@@ -53,7 +55,8 @@ def register(subparsers: Any) -> None:
                         f"{','.join(f'{x:g}' for x in DEFAULT_IC_SCALES)}), chosen from the seed (default all)")
     p.add_argument("--t-end", type=real("t-end", "s", 0.0, strict=True), default=5.0, metavar="S",
                    help="episode length [s] (default 5)")
-    p.add_argument("--seed", type=int, default=0, help="seed (IC choice, env seeds; default 0)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed (IC choice, env seeds; default the grid's: 0, heldout 1)")
     p.add_argument("--passive-sweep", type=float_list("passive-sweep", "N m s/rad", 0.0), default=None, metavar="LIST",
                    help="passive reference dampers [N m s/rad] (default 21 values from c_min to c_max)")
     p.add_argument("--control-period", type=real("control-period", "s", 0.0, strict=True), default=None, metavar="S",
@@ -76,13 +79,17 @@ def register(subparsers: Any) -> None:
 
 def _command_line(args: argparse.Namespace, specs: Sequence[str]) -> str:
     parts = ["shimmy-env", "evaluate", "--controllers", ",".join(specs)]
+    if args.grid != "default":
+        parts += ["--grid", args.grid]
     if args.speeds is not None:
         parts += ["--speeds", ",".join(f"{v:g}" for v in args.speeds)]
     if args.free_play is not None:
         parts += ["--free-play", ",".join(f"{v:g}" for v in args.free_play)]
     if args.initial_conditions is not None:
         parts += ["--initial-conditions", str(args.initial_conditions)]
-    parts += ["--t-end", f"{args.t_end:g}", "--seed", str(args.seed)]
+    parts += ["--t-end", f"{args.t_end:g}"]
+    if args.seed is not None:
+        parts += ["--seed", str(args.seed)]
     if args.passive_sweep is not None:
         parts += ["--passive-sweep", ",".join(f"{v:g}" for v in args.passive_sweep)]
     if args.control_period is not None:
@@ -108,15 +115,17 @@ def run(args: argparse.Namespace) -> int:
         env_kwargs["control_period_s"] = args.control_period
     if args.observation_mode is not None:
         env_kwargs["observation_mode"] = args.observation_mode
-    grid = EvalGrid(
-        speeds_kmh=DEFAULT_SPEEDS_KMH if args.speeds is None else tuple(args.speeds),
-        free_plays_rad=DEFAULT_FREE_PLAYS_RAD if args.free_play is None else tuple(args.free_play),
-        n_initial_conditions=args.initial_conditions,
-        t_end_s=args.t_end,
-        seed=args.seed,
-        passive_sweep=None if args.passive_sweep is None else tuple(args.passive_sweep),
-        env_kwargs=env_kwargs,
-    )
+    overrides: dict[str, Any] = {"n_initial_conditions": args.initial_conditions, "t_end_s": args.t_end,
+                                 "env_kwargs": env_kwargs}
+    if args.speeds is not None:
+        overrides["speeds_kmh"] = tuple(args.speeds)
+    if args.free_play is not None:
+        overrides["free_plays_rad"] = tuple(args.free_play)
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    if args.passive_sweep is not None:
+        overrides["passive_sweep"] = tuple(args.passive_sweep)
+    grid = named_grid(args.grid, **overrides)
     cmd = _command_line(args, specs)
     result = evaluate(specs, grid, out_dir=args.out, resume=not args.no_resume, progress=not args.no_progress,
                       traces=not args.no_traces and not args.no_plots, max_envs=args.max_envs, command=cmd)

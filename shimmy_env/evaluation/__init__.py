@@ -74,7 +74,17 @@ Modules: :mod:`~shimmy_env.evaluation.grid`, :mod:`~shimmy_env.evaluation.rollou
 from __future__ import annotations
 
 from .api import DEFAULT_CONTROLLERS, POLICY_ENV_KEYS, evaluate, split_controller_specs
-from .grid import DEFAULT_FREE_PLAYS_RAD, DEFAULT_IC_SCALES, DEFAULT_SPEEDS_KMH, EvalGrid
+from .grid import (
+    DEFAULT_FREE_PLAYS_RAD,
+    DEFAULT_IC_SCALES,
+    DEFAULT_SPEEDS_KMH,
+    GRID_NAMES,
+    HELDOUT_FREE_PLAYS_RAD,
+    HELDOUT_IC_SCALES,
+    HELDOUT_SPEEDS_KMH,
+    EvalGrid,
+    named_grid,
+)
 from .metrics import GROWING_RATE_PER_S, least_passive
 from .report import least_passive_table, markdown_report, summary_table, write_outputs
 from .results import (
@@ -99,6 +109,11 @@ __all__ = [
     "GROWING_RATE_PER_S",
     "POLICY_ENV_KEYS",
     "EvalGrid",
+    "GRID_NAMES",
+    "HELDOUT_FREE_PLAYS_RAD",
+    "HELDOUT_IC_SCALES",
+    "HELDOUT_SPEEDS_KMH",
+    "named_grid",
     "EpisodeTable",
     "ControllerSummary",
     "PassiveSweep",

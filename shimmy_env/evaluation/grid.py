@@ -13,7 +13,8 @@ from numpy.typing import NDArray
 
 from ..common import check_int, check_real, check_reals
 
-__all__ = ["DEFAULT_SPEEDS_KMH", "DEFAULT_FREE_PLAYS_RAD", "DEFAULT_IC_SCALES", "ENVELOPE_BLOCK_S", "EvalGrid"]
+__all__ = ["DEFAULT_SPEEDS_KMH", "DEFAULT_FREE_PLAYS_RAD", "DEFAULT_IC_SCALES", "ENVELOPE_BLOCK_S", "EvalGrid",
+           "GRID_NAMES", "HELDOUT_SPEEDS_KMH", "HELDOUT_FREE_PLAYS_RAD", "HELDOUT_IC_SCALES", "named_grid"]
 
 #: Default grid speeds [km/h]: 10, 20, ..., 300.
 DEFAULT_SPEEDS_KMH: tuple[float, ...] = tuple(float(v) for v in range(10, 301, 10))
@@ -22,6 +23,14 @@ DEFAULT_FREE_PLAYS_RAD: tuple[float, ...] = (5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
 #: Candidate initial conditions: the paper IC (y' = 0.02 L omega_s, theta' = -0.02 omega_s)
 #: times these signed scales (small, paper, large; both signs: both coexisting limit cycles).
 DEFAULT_IC_SCALES: tuple[float, ...] = (0.1, -0.1, 1.0, -1.0, 5.0, -5.0)
+
+#: Held-out grid speeds [km/h]: 15, 25, ..., 295 (between the default grid's speeds).
+HELDOUT_SPEEDS_KMH: tuple[float, ...] = tuple(float(v) for v in range(15, 296, 10))
+#: Held-out grid free plays [rad] (none of them on the default grid).
+HELDOUT_FREE_PLAYS_RAD: tuple[float, ...] = (7e-4, 1.5e-3, 3e-3, 7e-3)
+#: Held-out initial conditions [x paper IC] (none of them on the default grid; +-8 reaches the
+#: large limit cycle's basin where two cycles coexist, +-0.3 the small one's).
+HELDOUT_IC_SCALES: tuple[float, ...] = (0.3, -0.3, 2.0, -2.0, 8.0, -8.0)
 
 #: Block of the theta envelope used for the physics classification [s].
 ENVELOPE_BLOCK_S = 0.05
@@ -179,3 +188,33 @@ class EvalGrid:
         n_last = min(n_steps, max(1, int(round(self.steady_window_s / T))))
         block = max(1, int(round(ENVELOPE_BLOCK_S / T)))
         return n_steps, n_last, block
+
+
+#: Names of the standard grids (:func:`named_grid`).
+GRID_NAMES = ("default", "tuning", "heldout")
+
+
+def named_grid(name: str, **overrides: Any) -> EvalGrid:
+    """A standard grid by name.
+
+    * ``"default"`` = ``"tuning"``: :class:`EvalGrid`'s defaults (30 speeds 10-300 km/h x 5 free
+      plays x 6 ICs).  Configs and reward weights were chosen on it, so it is the grid results
+      are *tuned* on: report learned policies on ``"heldout"``.
+    * ``"heldout"``: speeds, free plays, ICs and seed none of which are on the tuning grid
+      (29 speeds 15-295 km/h x 4 free plays x 6 ICs, seed 1).
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`GRID_NAMES`.
+    **overrides
+        Other :class:`EvalGrid` fields (e.g. ``t_end_s``, ``env_kwargs``).
+    """
+    if name in ("default", "tuning"):
+        return EvalGrid(**overrides)
+    if name == "heldout":
+        kw: dict[str, Any] = {"speeds_kmh": HELDOUT_SPEEDS_KMH, "free_plays_rad": HELDOUT_FREE_PLAYS_RAD,
+                              "ic_scales": HELDOUT_IC_SCALES, "seed": 1}
+        kw.update(overrides)
+        return EvalGrid(**kw)
+    raise ValueError(f"grid = {name!r} is not a standard grid; choose one of {', '.join(GRID_NAMES)}")

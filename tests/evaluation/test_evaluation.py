@@ -325,3 +325,27 @@ def test_suppressed_but_growing_flags_slow_growth_above_the_stability_edge() -> 
     assert e["suppressed"][0] and e["growth_rate_per_s"][0] == pytest.approx(0.25, abs=0.02)
     assert r.summaries["passive:100"].suppressed_but_growing == 1
     assert r.summaries["passive:200"].suppressed_but_growing == 0
+
+
+def test_heldout_grid_shares_no_speed_free_play_ic_or_seed_with_the_tuning_grid() -> None:
+    from shimmy_env.evaluation import named_grid
+
+    tune, held = named_grid("tuning"), named_grid("heldout")
+    assert named_grid("default") == tune
+    assert not set(tune.speeds_kmh) & set(held.speeds_kmh)
+    assert not set(tune.free_plays_rad) & set(held.free_plays_rad)
+    assert not set(tune.ic_scales) & set(held.ic_scales)
+    assert tune.seed != held.seed
+    assert named_grid("heldout", t_end_s=2.0).t_end_s == 2.0
+    with pytest.raises(ValueError, match="heldout"):
+        named_grid("nope")
+
+
+def test_cli_grid_option_picks_the_heldout_grid(tmp_path, capsys) -> None:
+    rc = main(["--controllers", "passive:200", "--grid", "heldout", "--speeds", "15", "--free-play", "7e-4",
+               "--t-end", "1", "--out", str(tmp_path), "--no-plots", "--no-progress", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    grid = json.loads((tmp_path / "grid.json").read_text())
+    assert grid["ic_scales"] == [0.3, -0.3, 2.0, -2.0, 8.0, -8.0] and grid["seed"] == 1
+    assert "passive:200" in out["controllers"]
