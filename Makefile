@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 # CPU wheel on this machine's disk; override e.g. `make test TORCH_SPEC='torch==2.14.1'`.
 TORCH_SPEC ?= torch==2.13.0
-EXTRAS ?= train,dev,zoo
+EXTRAS ?= train,dev,zoo,scale
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 export OMP_NUM_THREADS ?= 1

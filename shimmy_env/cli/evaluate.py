@@ -27,6 +27,7 @@ from ..evaluation import (
     summary_table,
     write_outputs,
 )
+from ..scale.options import add_executor_options, check_executor
 from .args import PROG, Parser, UsageError, float_list, json_object, one_line, positive_int, real
 
 __all__ = ["register", "run", "main"]
@@ -74,6 +75,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--max-envs", type=positive_int, default=12_000, help="most envs per vector env (default 12000)")
     p.add_argument("--json", action="store_true",
                    help='print {"controllers": {NAME: {suppression_rate, mean_effort, peak_hub_accel_g, ...}}, ...}')
+    add_executor_options(p)
     p.set_defaults(func=run)
 
 
@@ -126,9 +128,19 @@ def run(args: argparse.Namespace) -> int:
     if args.passive_sweep is not None:
         overrides["passive_sweep"] = tuple(args.passive_sweep)
     grid = named_grid(args.grid, **overrides)
+    check_executor(args, "evaluate")
     cmd = _command_line(args, specs)
-    result = evaluate(specs, grid, out_dir=args.out, resume=not args.no_resume, progress=not args.no_progress,
-                      traces=not args.no_traces and not args.no_plots, max_envs=args.max_envs, command=cmd)
+    kw: dict[str, Any] = {"out_dir": args.out, "resume": not args.no_resume, "progress": not args.no_progress,
+                          "traces": not args.no_traces and not args.no_plots, "max_envs": args.max_envs,
+                          "command": cmd}
+    if args.executor == "ray":
+        from ..scale import ray_runner, ray_session
+
+        with ray_session(args.address):
+            result = evaluate(specs, grid, runner=ray_runner(args.out, n_shards=args.shards,
+                                                             resume=not args.no_resume), **kw)
+    else:
+        result = evaluate(specs, grid, **kw)
     write_outputs(result, args.out, plots=not args.no_plots)
     if args.json:
         print(json.dumps(result.summary_dict(), indent=2, allow_nan=False))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +20,16 @@ from .rollout import probe, rollout, trace_of
 from .store import reusable, write_csv
 from .summary import passive_sweep, summarize
 
-__all__ = ["DEFAULT_CONTROLLERS", "POLICY_ENV_KEYS", "evaluate", "split_controller_specs"]
+__all__ = ["DEFAULT_CONTROLLERS", "POLICY_ENV_KEYS", "ChunkRunner", "evaluate", "run_chunk", "split_controller_specs"]
+
+#: Runs the chunks of controllers of an evaluation somewhere else (e.g. sharded over a Ray
+#: cluster, :mod:`shimmy_env.scale`): ``runner(chunks, policies, specs, grid, T, c_max)`` with
+#: ``chunks`` the lists of controller names, ``policies`` / ``specs`` by name, the grid, the
+#: control period ``T`` [s] and the damper bound ``c_max`` [N m s/rad]; it yields, chunk by
+#: chunk in order, the :class:`EpisodeTable` of every controller of the chunk (in chunk order,
+#: all grid points, episode order), each episode computed as :func:`run_chunk` computes it.
+ChunkRunner = Callable[[Sequence[Sequence[str]], Mapping[str, Any], Mapping[str, str], EvalGrid, float, float],
+                       Iterator[Sequence[EpisodeTable]]]
 
 #: Controllers evaluated by default (the paper's passive set and the three baselines).
 DEFAULT_CONTROLLERS: tuple[str, ...] = ("passive:50", "passive:100", "passive:150", "passive:200",
@@ -135,6 +144,7 @@ def evaluate(
     trace_point: int | None = None,
     max_envs: int = 12_000,
     command: str = "",
+    runner: ChunkRunner | None = None,
 ) -> EvaluationResult:
     """Run controllers over the grid, with the passive sweep as the reference.
 
@@ -163,6 +173,11 @@ def evaluate(
         Most envs in one vector env (controllers are grouped into chunks below this).
     command : str
         Command line to record in the result (for the report).
+    runner : ChunkRunner, optional
+        Runs the chunks of controllers elsewhere (:data:`ChunkRunner`; e.g.
+        :func:`shimmy_env.scale.ray_runner`); default here, in this process.  The results,
+        ``episodes.csv`` (written chunk by chunk in the same order) and the summaries are
+        the same either way.
 
     Returns
     -------
@@ -222,7 +237,7 @@ def evaluate(
     per_chunk = max(1, int(max_envs) // max(1, n))
     chunks = [todo[i:i + per_chunk] for i in range(0, len(todo), per_chunk)]
     trace_names = list(requested) if traces else []
-    total = n_steps * (len(chunks) + (1 if trace_names else 0))
+    total = n_steps * ((len(chunks) if runner is None else 0) + (1 if trace_names else 0))
     bar: Any = None
     if progress and total:
         from tqdm.auto import tqdm
@@ -231,20 +246,21 @@ def evaluate(
     tick = bar.update if bar is not None else None
     results: dict[str, EpisodeTable] = dict(done)
     trace_out: dict[str, Trace] = {}
-    try:
+    def local_chunks() -> Iterator[Sequence[EpisodeTable]]:
         for chunk in chunks:
             if bar is not None:
                 bar.set_description(f"evaluate [{', '.join(chunk)[:60]}]")
-            acc, _ = rollout([all_pols[nm] for nm in chunk], V, F, S, seeds, grid, T, tick)
-            new = []
-            for p, nm in enumerate(chunk):
-                sub = acc.select(slice(p * n, (p + 1) * n))
-                tab = episode_table(nm, all_specs[nm], grid, episode_metrics(sub, F, grid, T, config.c_max),
-                                    V, F, S, seeds)
+            yield run_chunk([all_pols[nm] for nm in chunk], chunk, [all_specs[nm] for nm in chunk], grid,
+                            V, F, S, seeds, T, config.c_max, tick)
+
+    try:
+        ran = local_chunks() if runner is None else runner(
+            chunks, {nm: all_pols[nm] for nm in todo}, {nm: all_specs[nm] for nm in todo}, grid, T, config.c_max)
+        for c, new in enumerate(ran):  # run to the end: a runner may clean up after its last chunk
+            for nm, tab in zip(chunks[c], new):
                 results[nm] = tab
-                new.append(tab)
             if csv_path is not None:
-                write_csv(csv_path, EpisodeTable.concat(new))
+                write_csv(csv_path, EpisodeTable.concat(list(new)))
         # --- representative time histories: one episode per requested controller, same rollout
         if trace_names:
             j = _default_trace_point(grid) if trace_point is None else int(trace_point)
@@ -271,6 +287,48 @@ def evaluate(
         control_period_s=T, t_end_s=n_steps * T, elapsed_s=time.perf_counter() - t0, reused=reused,
         command=command, params=config.params,
     )
+
+
+def run_chunk(policies: Sequence[PolicyLike], names: Sequence[str], specs: Sequence[str], grid: EvalGrid,
+              V: NDArray[np.float64], F: NDArray[np.float64], S: NDArray[np.float64], seeds: NDArray[np.int64],
+              T: float, c_max: float, tick: Callable[[int], None] | None = None,
+              episode0: int = 0) -> list[EpisodeTable]:
+    """The episode tables of a chunk of controllers over grid points (one rollout).
+
+    Parameters
+    ----------
+    policies, names, specs : sequences
+        The policies, their names and resume specs (same order).
+    grid : EvalGrid
+    V, F, S : ndarray (n,)
+        Speed [km/h], free play [rad] and IC scale of the grid points run (all of them, or a
+        contiguous shard of them).
+    seeds : ndarray (n,)
+        Their env seeds (``grid.seed`` + the grid-point index).
+    T : float
+        Control period [s].
+    c_max : float
+        Upper damper bound [N m s/rad].
+    tick : callable, optional
+        Progress, called with 1 per step.
+    episode0 : int
+        Grid-point index of the first point (the ``episode`` column starts there).
+
+    Returns
+    -------
+    list of EpisodeTable
+        One per policy, in episode order.
+    """
+    n = V.size
+    acc, _ = rollout(list(policies), V, F, S, seeds, grid, T, tick)
+    out = []
+    for p, (nm, spec) in enumerate(zip(names, specs)):
+        sub = acc.select(slice(p * n, (p + 1) * n))
+        tab = episode_table(nm, spec, grid, episode_metrics(sub, F, grid, T, c_max), V, F, S, seeds)
+        if episode0:
+            tab = EpisodeTable({**tab.columns, "episode": tab["episode"] + np.int64(episode0)})
+        out.append(tab)
+    return out
 
 
 def _batches(policy: Any) -> bool:

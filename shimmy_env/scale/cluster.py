@@ -1,0 +1,99 @@
+"""Connecting to Ray and the resources of one task (the only place that calls ``ray.init``).
+
+Every scale-out task asks for 1 CPU and runs single-threaded: numba, OpenMP / MKL and
+torch are held to one thread (:data:`TASK_ENV` in the task's runtime environment, and
+:func:`single_thread` at task start), so ``num_cpus`` tasks fill ``num_cpus`` cores
+without oversubscription.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+__all__ = ["RAY_PIN", "TASK_ENV", "ScaleError", "cluster_cpus", "ray_session", "require_ray", "single_thread",
+           "task_options"]
+
+#: The Ray release the ``[scale]`` extra pins (tested with 2.60.1).
+RAY_PIN = "ray==2.60.*"
+
+#: Environment of every task: one numba / OpenMP / MKL thread.
+TASK_ENV: dict[str, str] = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+class ScaleError(ValueError):
+    """Bad scale-out input (no Ray installed, a bad address, a refused storage, ...)."""
+
+
+def require_ray() -> Any:
+    """The ``ray`` module, or :class:`ScaleError` naming the extra to install."""
+    try:
+        import ray
+    except ImportError:
+        raise ScaleError("--executor ray needs Ray: pip install 'shimmy-damper-env[scale]' "
+                         f"({RAY_PIN})") from None
+    return ray
+
+
+def task_options(num_cpus: float = 1.0) -> dict[str, Any]:
+    """``ray.remote(...).options(**task_options())``: ``num_cpus`` CPUs, :data:`TASK_ENV`,
+    no retries of a failed task (a failure is reported, not repeated)."""
+    return {"num_cpus": num_cpus, "max_retries": 0, "runtime_env": {"env_vars": dict(TASK_ENV)}}
+
+
+def single_thread() -> None:
+    """Hold numba (and torch, when imported) to one thread in this process (task start)."""
+    import sys
+
+    os.environ.update(TASK_ENV)
+    import numba
+
+    numba.set_num_threads(1)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(1)
+
+
+def cluster_cpus() -> int:
+    """CPUs of the connected Ray cluster (at least 1)."""
+    ray = require_ray()
+    return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
+@contextmanager
+def ray_session(address: str | None = None, *, num_cpus: int | None = None) -> Iterator[Any]:
+    """Ray, connected for the duration of the ``with`` block.
+
+    Parameters
+    ----------
+    address : str, optional
+        ``HOST:PORT`` of a running cluster (``ray start --head``), ``"auto"``, or None: the
+        ``RAY_ADDRESS`` environment variable if set, else a new local Ray (all this
+        machine's CPUs, or ``num_cpus``).
+    num_cpus : int, optional
+        CPUs of a new local Ray (ignored when connecting to a cluster).
+
+    Yields
+    ------
+    module
+        ``ray``.  A session already open in this process (``ray.init`` called by the
+        caller) is used as is and left open; one opened here is shut down at the end.
+    """
+    ray = require_ray()
+    if ray.is_initialized():
+        yield ray
+        return
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": True}
+    if address is None:
+        kw["num_cpus"] = num_cpus
+    try:
+        ray.init(address=address, **kw)
+    except (ConnectionError, ValueError, RuntimeError) as e:
+        raise ScaleError(f"--address {address!r}: cannot connect to Ray ({str(e).splitlines()[0]})") from None
+    try:
+        yield ray
+    finally:
+        ray.shutdown()

@@ -1,0 +1,155 @@
+"""Sharded evaluation on Ray: the grid of an :func:`~shimmy_env.evaluation.evaluate` run cut
+into shards of consecutive episodes, one Ray task per (chunk of controllers, shard).
+
+Why the merged result equals the local one, bit for bit: episodes are independent; a shard
+runs :func:`~shimmy_env.evaluation.api.run_chunk` - the local path's own function - on the
+grid points ``lo ... hi - 1`` with their own seeds (``grid.seed + i``, i the grid-point
+index) and ``episode`` numbers, and the shards are concatenated in episode order, so every
+controller's table is the local table.  :func:`~shimmy_env.evaluation.evaluate` then writes
+``episodes.csv`` chunk by chunk in the local order and summarises as usual.
+
+Resume per shard: each finished shard is written (by the driver) to
+``OUT/shards/<key>.csv`` in the ``episodes.csv`` format, ``key`` a hash of the grid, the
+chunk's names and specs and the shard's bounds; a re-run reuses those files, and deletes
+them once their chunk is in ``episodes.csv`` (whose resume then covers it).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..evaluation.api import ChunkRunner, run_chunk
+from ..evaluation.grid import EvalGrid
+from ..evaluation.results import EpisodeTable
+from ..evaluation.store import read_episodes_csv, write_csv
+from .cluster import cluster_cpus, require_ray, single_thread, task_options
+
+__all__ = ["SHARD_DIR", "ray_runner", "shard_bounds"]
+
+#: Folder of the per-shard results under the output directory.
+SHARD_DIR = "shards"
+
+
+def shard_bounds(n: int, n_shards: int) -> list[tuple[int, int]]:
+    """``n_shards`` (at most ``n``) contiguous ranges ``[lo, hi)`` covering ``0 ... n - 1``,
+    sizes differing by at most one."""
+    k = max(1, min(int(n_shards), int(n)))
+    edges = [(i * n) // k for i in range(k + 1)]
+    return [(edges[i], edges[i + 1]) for i in range(k)]
+
+
+def _shard_key(grid: EvalGrid, names: Sequence[str], specs: Sequence[str], lo: int, hi: int) -> str:
+    text = json.dumps({"grid": grid.grid_id, "names": list(names), "specs": list(specs), "lo": lo, "hi": hi})
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+def _split(table: EpisodeTable, names: Sequence[str], lo: int, hi: int) -> list[EpisodeTable] | None:
+    """The rows of ``table`` as one table per name (episodes lo..hi-1 each), or None if incomplete."""
+    out = []
+    for nm in names:
+        sub = table.select(nm)
+        if list(sub["episode"]) != list(range(lo, hi)):
+            return None
+        out.append(sub)
+    return out
+
+
+def _read_shard(path: Path, names: Sequence[str], lo: int, hi: int) -> list[EpisodeTable] | None:
+    try:
+        return _split(read_episodes_csv(path), names, lo, hi) if path.is_file() else None
+    except ValueError:
+        return None
+
+
+def _write_shard(path: Path, tables: Sequence[EpisodeTable]) -> None:
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    tmp.unlink(missing_ok=True)
+    write_csv(tmp, EpisodeTable.concat(list(tables)))
+    os.replace(tmp, path)
+
+
+def _shard_task(policies: Sequence[Any], names: Sequence[str], specs: Sequence[str], grid: EvalGrid, lo: int,
+                hi: int, T: float, c_max: float) -> list[EpisodeTable]:
+    """One shard in a Ray task: the chunk's policies on grid points lo..hi-1 (one thread)."""
+    single_thread()
+    V, F, S = grid.points()
+    seeds = grid.seed + np.arange(grid.n_points, dtype=np.int64)
+    sl = slice(lo, hi)
+    return run_chunk(policies, names, specs, grid, V[sl], F[sl], S[sl], seeds[sl], T, c_max, None, lo)
+
+
+def ray_runner(out_dir: str | Path | None = None, *, n_shards: int | None = None,
+               resume: bool = True) -> ChunkRunner:
+    """A :data:`~shimmy_env.evaluation.api.ChunkRunner` that shards every chunk over Ray.
+
+    Call it inside a Ray session (:func:`~shimmy_env.scale.cluster.ray_session`).
+
+    Parameters
+    ----------
+    out_dir : str or Path, optional
+        The evaluation's output directory: finished shards go to ``out_dir/shards/`` (resume
+        per shard).  None: nothing written.
+    n_shards : int, optional
+        Shards per chunk of controllers (default the cluster's CPU count).
+    resume : bool
+        Reuse finished shard files (else they are recomputed and overwritten).
+
+    Returns
+    -------
+    ChunkRunner
+    """
+    ray = require_ray()
+    shard_dir = Path(out_dir) / SHARD_DIR if out_dir is not None else None
+
+    def runner(chunks: Sequence[Sequence[str]], policies: Mapping[str, Any], specs: Mapping[str, str],
+               grid: EvalGrid, T: float, c_max: float) -> Iterator[Sequence[EpisodeTable]]:
+        bounds = shard_bounds(grid.n_points, n_shards or cluster_cpus())
+        task = ray.remote(_shard_task).options(**task_options())
+        parts: list[list[list[EpisodeTable] | None]] = []
+        paths: list[list[Path | None]] = []
+        refs: dict[Any, tuple[int, int]] = {}
+        if shard_dir is not None:
+            shard_dir.mkdir(parents=True, exist_ok=True)
+        for c, chunk in enumerate(chunks):
+            sp = [specs[nm] for nm in chunk]
+            pols = None
+            parts.append([])
+            paths.append([])
+            for s, (lo, hi) in enumerate(bounds):
+                path = shard_dir / f"{_shard_key(grid, chunk, sp, lo, hi)}.csv" if shard_dir is not None else None
+                done = _read_shard(path, chunk, lo, hi) if path is not None and resume else None
+                parts[c].append(done)
+                paths[c].append(path)
+                if done is None:
+                    pols = ray.put([policies[nm] for nm in chunk]) if pols is None else pols
+                    refs[task.remote(pols, list(chunk), sp, grid, lo, hi, T, c_max)] = (c, s)
+        try:
+            for c, chunk in enumerate(chunks):
+                while any(p is None for p in parts[c]):
+                    ready, _ = ray.wait(list(refs), num_returns=1)
+                    for ref in ready:
+                        ci, si = refs.pop(ref)
+                        tabs = ray.get(ref)
+                        parts[ci][si] = tabs
+                        path = paths[ci][si]
+                        if path is not None:
+                            _write_shard(path, tabs)
+                got = [p for p in parts[c] if p is not None]
+                yield [EpisodeTable.concat([shard[i] for shard in got]) for i in range(len(chunk))]
+                # the caller has written the chunk to episodes.csv: its resume covers it now
+                for path in paths[c]:
+                    if path is not None:
+                        path.unlink(missing_ok=True)
+                parts[c] = []
+        finally:
+            for ref in refs:
+                ray.cancel(ref)
+
+    return runner
