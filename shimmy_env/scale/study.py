@@ -1,0 +1,384 @@
+"""Training studies: a config trained over seeds x overrides, every trial evaluated on the
+held-out grid (``shimmy-env study``).
+
+A *variant* is the config with one set of overrides (``KEY=VALUE;KEY=VALUE``, see
+:func:`parse_overrides`; no overrides: the config as is); a *trial* is a variant x a seed.
+Each trial runs as one task (on Ray: 1 CPU, one numba / OpenMP / torch thread; locally: in
+this process, one after the other): :func:`shimmy_env.train.train` into
+``OUT/trials/<trial id>/run/``, then :func:`shimmy_env.evaluation.evaluate` of its
+``model.zip`` on the held-out grid (``named_grid("heldout")``, with the policy's env
+settings) into ``OUT/trials/<trial id>/eval/``; the trial's result goes to
+``OUT/trials/<trial id>/trial.json``.  The evaluation's passive reference is the one damper
+c_max (the same for every trial; run ``shimmy-env evaluate --grid heldout`` on the chosen
+models for the full passive comparison).
+
+The driver writes ``OUT/study.csv`` (one row per trial, rewritten as trials finish),
+``OUT/study_summary.json`` (per variant over its seeds: mean, min and max of suppression
+rate and mean effort, mean wall time) and ``OUT/study.png``.  A re-run skips the trials
+with a ``trial.json`` of status ``ok`` (failed ones are run again); a failed trial is
+recorded with its error and the study goes on.  On a cluster ``OUT`` must be on storage
+every node shares (the tasks write the run directories).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import dataclasses
+import hashlib
+import json
+import math
+import time
+import traceback
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..common import ENV_ID, to_jsonable
+from .cluster import ScaleError, require_ray, single_thread, task_options
+
+__all__ = ["STUDY_COLUMNS", "Trial", "apply_overrides", "parse_overrides", "parse_seeds", "run_study", "run_trial",
+           "summarize_study"]
+
+#: Columns of ``study.csv``.
+STUDY_COLUMNS: tuple[str, ...] = ("trial", "variant", "overrides", "seed", "status", "suppression_rate",
+                                  "mean_effort", "failure_rate", "n_episodes", "num_timesteps", "train_wall_s",
+                                  "eval_wall_s", "wall_time_s", "run_dir", "error")
+
+
+def parse_seeds(text: str) -> list[int]:
+    """Seeds from ``A:B`` (A, A+1, ..., B-1, as Python's range) and/or comma lists (``0,3,7``).
+
+    Raises ValueError naming the value.
+    """
+    out: list[int] = []
+    for tok in str(text).split(","):
+        tok = tok.strip()
+        try:
+            if ":" in tok:
+                a, b = (int(x) for x in tok.split(":"))
+                if b <= a:
+                    raise ValueError
+                out.extend(range(a, b))
+            else:
+                out.append(int(tok))
+        except ValueError:
+            raise ValueError(f"--seeds {text!r}: expected A:B (B > A, seeds A ... B-1) or a comma list of "
+                             "whole numbers") from None
+    if any(s < 0 for s in out) or len(set(out)) != len(out):
+        raise ValueError(f"--seeds {text!r}: seeds must be >= 0 and distinct")
+    return out
+
+
+def _value(text: str) -> Any:
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return yaml.safe_load(text)
+
+
+def parse_overrides(text: str) -> dict[str, Any]:
+    """One variant's overrides from ``KEY=VALUE;KEY=VALUE`` (values are YAML: numbers, lists,
+    ``true``, ...).
+
+    A KEY is a dotted path in the config file's layout; without a section prefix
+    (``NLGShimmy-v0.`` or ``shimmy_env.``) it is in the hyperparameter section
+    (``learning_rate``, ``env_kwargs.reward.effort``).  Raises ValueError naming the value.
+    """
+    out: dict[str, Any] = {}
+    for part in str(text).split(";"):
+        part = part.strip()
+        if not part:
+            continue
+        key, sep, val = part.partition("=")
+        key = key.strip()
+        if not sep or not key or any(not k for k in key.split(".")):
+            raise ValueError(f"--set {part!r}: expected KEY=VALUE (KEY a dotted config path)")
+        out[key] = _value(val.strip())
+    if not out:
+        raise ValueError(f"--set {text!r}: no KEY=VALUE")
+    return out
+
+
+def apply_overrides(raw: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of the config mapping ``raw`` (file layout) with the overrides set."""
+    out = copy.deepcopy(dict(raw))
+    for key, value in overrides.items():
+        parts = key.split(".")
+        if parts[0] not in (ENV_ID, "shimmy_env"):
+            parts = [ENV_ID, *parts]
+        node = out
+        for p in parts[:-1]:
+            nxt = node.get(p)
+            if nxt is None:
+                nxt = node[p] = {}
+            if not isinstance(nxt, dict):
+                raise ValueError(f"--set {key}: {p!r} is not a section of the config")
+            node = nxt
+        node[parts[-1]] = value
+    return out
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One trial of a study.
+
+    Attributes
+    ----------
+    trial_id : str
+        ``<variant>__seed<seed>`` (the folder under ``OUT/trials``).
+    variant : str
+        ``base`` or ``v<i>-<hash>`` of the overrides.
+    overrides : str
+        The overrides as given (``KEY=VALUE;...``; empty for ``base``).
+    seed : int
+    config : dict
+        The resolved config in file layout (overrides applied, validated).
+    config_name : str or None
+        The packaged config's name or the file's stem (for the model card).
+    n_timesteps : int or None
+        Training budget override [env-steps].
+    grid : dict
+        :func:`~shimmy_env.evaluation.named_grid` arguments: ``name`` and overrides
+        (``t_end_s``, ...).
+    trial_dir : str
+    """
+
+    trial_id: str
+    variant: str
+    overrides: str
+    seed: int
+    config: dict[str, Any]
+    config_name: str | None
+    n_timesteps: int | None
+    grid: dict[str, Any]
+    trial_dir: str
+
+
+def _variant_name(i: int, text: str) -> str:
+    return "base" if not text else f"v{i}-{hashlib.sha1(text.encode()).hexdigest()[:8]}"
+
+
+def _eval_grid(trial: Trial) -> Any:
+    from ..evaluation import POLICY_ENV_KEYS, named_grid
+    from ..evaluation.rollout import probe
+
+    env_kwargs = dict(trial.config[ENV_ID].get("env_kwargs") or {})
+    policy_env = {k: env_kwargs[k] for k in POLICY_ENV_KEYS if k in env_kwargs}
+    kw = {k: v for k, v in trial.grid.items() if k != "name"}
+    cfg, _, _ = probe(policy_env)
+    return named_grid(trial.grid.get("name", "heldout"), env_kwargs=policy_env, passive_sweep=(cfg.c_max,), **kw)
+
+
+def run_trial(trial: Trial) -> dict[str, Any]:
+    """Train and evaluate one trial (single-threaded); the row of ``study.csv`` (also written
+    to ``trial_dir/trial.json``).  Failures are caught: status ``failed`` and the error."""
+    single_thread()
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {"trial": trial.trial_id, "variant": trial.variant, "overrides": trial.overrides,
+                           "seed": trial.seed, "run_dir": str(Path(trial.trial_dir) / "run")}
+    try:
+        from ..evaluation import evaluate, write_outputs
+        from ..train import train, validate
+
+        cfg = dataclasses.replace(validate(copy.deepcopy(trial.config), f"study trial {trial.trial_id}"),
+                                  name=trial.config_name)
+        res = train(cfg, seed=trial.seed, n_timesteps=trial.n_timesteps, run_dir=row["run_dir"],
+                    progress_bar=False)
+        t1 = time.perf_counter()
+        model = str(res.model_path)
+        grid = _eval_grid(trial)
+        out = Path(trial.trial_dir) / "eval"
+        ev = evaluate([model], grid, out_dir=out, traces=False, command=f"shimmy-env study (trial {trial.trial_id})")
+        write_outputs(ev, out, plots=False)
+        s = ev.summaries[model]
+        row.update(status="ok", suppression_rate=s.suppression_rate, mean_effort=s.mean_effort,
+                   failure_rate=s.failure_rate, n_episodes=s.n_episodes, num_timesteps=res.num_timesteps,
+                   train_wall_s=t1 - t0, eval_wall_s=time.perf_counter() - t1, error="")
+    except Exception as e:  # noqa: BLE001 - a failed trial is recorded, the study goes on
+        row.update(status="failed", error=f"{type(e).__name__}: {e}".splitlines()[0][:500],
+                   traceback=traceback.format_exc())
+    row["wall_time_s"] = time.perf_counter() - t0
+    path = Path(trial.trial_dir) / "trial.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(to_jsonable(row), indent=2) + "\n")
+    return row
+
+
+def _prepare(config: str | Path, seeds: Sequence[int], overrides: Sequence[str], out: Path,
+             n_timesteps: int | None, grid: Mapping[str, Any]) -> list[Trial]:
+    from ..train import load, validate
+
+    base = load(config)
+    raw0 = base.to_dict()
+    trials = []
+    texts = list(overrides) or [""]
+    if len(set(texts)) != len(texts):
+        raise ValueError(f"--set {texts!r}: the same variant is given twice")
+    for i, text in enumerate(texts):
+        raw = apply_overrides(raw0, parse_overrides(text)) if text else raw0
+        try:
+            validate(copy.deepcopy(raw), f"--set {text!r}")
+        except ValueError as e:
+            raise ScaleError(str(e)) from None
+        name = _variant_name(i, text)
+        for seed in seeds:
+            tid = f"{name}__seed{seed}"
+            trials.append(Trial(tid, name, text, int(seed), raw, base.name, n_timesteps, dict(grid),
+                                str(out / "trials" / tid)))
+    return trials
+
+
+def _finished(trial: Trial) -> dict[str, Any] | None:
+    path = Path(trial.trial_dir) / "trial.json"
+    try:
+        row = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return row if isinstance(row, dict) and row.get("status") == "ok" else None
+
+
+def _write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(STUDY_COLUMNS), extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in STUDY_COLUMNS})
+    tmp.replace(path)
+
+
+def _stats(values: Sequence[float]) -> dict[str, float | None]:
+    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
+    if not v:
+        return {"mean": None, "min": None, "max": None}
+    return {"mean": sum(v) / len(v), "min": min(v), "max": max(v)}
+
+
+def summarize_study(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Per variant over its seeds: trials ok / failed, mean and min-max of suppression rate
+    and mean effort [-], mean wall time [s]."""
+    out: dict[str, Any] = {}
+    for r in rows:
+        v = out.setdefault(r["variant"], {"overrides": r["overrides"], "seeds": [], "failed_seeds": [], "_rows": []})
+        (v["seeds"] if r["status"] == "ok" else v["failed_seeds"]).append(r["seed"])
+        if r["status"] == "ok":
+            v["_rows"].append(r)
+    for v in out.values():
+        ok = v.pop("_rows")
+        v["n_ok"], v["n_failed"] = len(v["seeds"]), len(v["failed_seeds"])
+        v["suppression_rate"] = _stats([r["suppression_rate"] for r in ok])
+        v["mean_effort"] = _stats([r["mean_effort"] for r in ok])
+        v["wall_time_s"] = _stats([r["wall_time_s"] for r in ok])
+    return out
+
+
+def _plot(summary: Mapping[str, Any], rows: Sequence[Mapping[str, Any]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for k, (name, v) in enumerate(summary.items()):
+        ok = [r for r in rows if r["variant"] == name and r["status"] == "ok"]
+        if not ok:
+            continue
+        color = f"C{k % 10}"
+        ax.scatter([r["mean_effort"] for r in ok], [100 * r["suppression_rate"] for r in ok], s=16, alpha=0.5,
+                   color=color)
+        e, s = v["mean_effort"], v["suppression_rate"]
+        ax.errorbar([e["mean"]], [100 * s["mean"]], xerr=[[e["mean"] - e["min"]], [e["max"] - e["mean"]]],
+                    yerr=[[100 * (s["mean"] - s["min"])], [100 * (s["max"] - s["mean"])]], fmt="o", color=color,
+                    capsize=3, label=f"{name} ({v['n_ok']} seeds) {v['overrides']}"[:60])
+    ax.set_xlabel("mean effort (mean C_Sh / c_max) [-]")
+    ax.set_ylabel("suppression rate, held-out grid [%]")
+    ax.set_title("study: mean and min-max over seeds")
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run_study(config: str | Path, seeds: Sequence[int], out_dir: str | Path, *, overrides: Sequence[str] = (),
+              n_timesteps: int | None = None, grid: Mapping[str, Any] | None = None, executor: str = "local",
+              on_result: Callable[[Mapping[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+    """Run (or continue) a study; returns the rows of ``study.csv`` (variant, then seed order).
+
+    Parameters
+    ----------
+    config : str or Path
+        A packaged config name (``ppo``) or a YAML file.
+    seeds : sequence of int
+    out_dir : str or Path
+        The study folder (on shared storage for a cluster).
+    overrides : sequence of str
+        One ``KEY=VALUE;...`` string per variant (:func:`parse_overrides`); none: the config.
+    n_timesteps : int, optional
+        Training budget of every trial [env-steps] (default the config's).
+    grid : mapping, optional
+        The evaluation grid: ``{"name": "heldout", **EvalGrid overrides}`` (default the
+        held-out grid).
+    executor : str
+        ``local`` (trials one after the other in this process) or ``ray`` (one task per
+        trial; call inside :func:`~shimmy_env.scale.cluster.ray_session`).
+    on_result : callable, optional
+        Called with each trial's row as it finishes (progress).
+
+    Returns
+    -------
+    list of dict
+    """
+    out = Path(out_dir)
+    trials = _prepare(config, seeds, overrides, out, n_timesteps, dict(grid or {"name": "heldout"}))
+    out.mkdir(parents=True, exist_ok=True)
+    rows: dict[str, dict[str, Any]] = {}
+    todo = []
+    for t in trials:
+        done = _finished(t)
+        if done is not None:
+            rows[t.trial_id] = done
+        else:
+            todo.append(t)
+    order = [t.trial_id for t in trials]
+
+    def record(row: dict[str, Any]) -> None:
+        rows[row["trial"]] = row
+        _write_csv(out / "study.csv", [rows[k] for k in order if k in rows])
+        if on_result is not None:
+            on_result(row)
+
+    if executor == "ray":
+        ray = require_ray()
+        task = ray.remote(run_trial).options(**task_options())
+        refs = {task.remote(t): t for t in todo}
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for ref in ready:
+                t = refs.pop(ref)
+                try:
+                    row = ray.get(ref)
+                except Exception as e:  # noqa: BLE001 - a lost worker, ...: recorded, the study goes on
+                    row = {"trial": t.trial_id, "variant": t.variant, "overrides": t.overrides, "seed": t.seed,
+                           "status": "failed", "error": f"{type(e).__name__}: {e}".splitlines()[0][:500],
+                           "run_dir": str(Path(t.trial_dir) / "run")}
+                record(row)
+    elif executor == "local":
+        for t in todo:
+            record(run_trial(t))
+    else:
+        raise ValueError(f"executor = {executor!r}; choose local or ray")
+    final = [rows[k] for k in order]
+    _write_csv(out / "study.csv", final)
+    summary = summarize_study(final)
+    (out / "study_summary.json").write_text(json.dumps(to_jsonable({"config": str(config), "seeds": list(seeds),
+                                                                    "variants": summary}), indent=2) + "\n")
+    _plot(summary, final, out / "study.png")
+    return final
