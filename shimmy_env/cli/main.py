@@ -57,7 +57,7 @@ __all__ = ["SUBCOMMANDS", "build_parser", "main", "subcommand_modules"]
 #: The subcommand modules of :mod:`shimmy_env.cli`, in the order of ``shimmy-env --help``;
 #: each has ``register(subparsers) -> None`` and ``run(args) -> int``.
 SUBCOMMANDS: tuple[str, ...] = ("critical_speed", "simulate", "sweep", "validate", "params", "evaluate", "train",
-                                "study")
+                                "study", "tune")
 
 
 def subcommand_modules() -> list[ModuleType]:

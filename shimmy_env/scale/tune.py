@@ -1,0 +1,420 @@
+"""Hyperparameter search on the project's objective: Optuna TPE with pruning, trials run by
+Optuna storage workers (``shimmy-env tune``).
+
+Objective
+---------
+Not the episode return: the trained policy's ``suppression_rate - effort_weight x
+mean_effort`` (default weight 0.25: one point of suppression is worth four of effort) on a
+small *validation* grid - the training config's own validation points (``shimmy_env.eval``:
+speeds x free plays x ICs, for ``ppo`` 3 x 2 x 2), which share no speed, free play or seed
+with the held-out grid that ``shimmy-env study`` reports on.  Each trial trains in
+``n_stages`` stages (default 3; the run resumes from its checkpoint) and reports the
+objective after each one; Optuna's MedianPruner stops trials below the median of earlier
+trials at the same stage.
+
+Why storage workers, not Ray Tune
+---------------------------------
+Each worker is one Ray task (1 CPU, one thread) running ``study.optimize`` against the
+shared Optuna storage; Ray only places the workers.  The storage is the single source of
+truth, so (1) a study interrupted or crashed continues where it stopped (same ``--storage``
+and study name), and workers can be added at any time from any machine; (2) pruning is
+Optuna's own (``trial.report`` / ``should_prune``, seen by every worker through the storage)
+instead of a Tune scheduler beside an ``OptunaSearch`` searcher, whose reporting API
+(``tune.report`` / ``ray.train.report``) moved between Ray releases; (3) the same code runs
+without Ray (``--executor local``: one worker in this process).  The trials are minutes
+long, so the storage round trip per trial costs nothing.
+
+Storage
+-------
+A file path: ``optuna.storages.JournalStorage(JournalFileBackend(path))``, for workers on
+ONE machine (file locks; on a cluster the file would need a shared file system with working
+locks).  A URL (``postgresql://...``, ``mysql://...``): an RDB storage, for a cluster.
+SQLite is refused: concurrent workers lock it and fail.
+
+Search space
+------------
+:data:`DEFAULT_SPACES` per algorithm, or a YAML file (``--space``) of the same form::
+
+    learning_rate: {type: float, low: 1.0e-5, high: 1.0e-3, log: true}
+    n_epochs: {type: int, low: 3, high: 20}
+    env_kwargs.reward.effort: {type: float, low: 0.1, high: 1.0}
+    policy_kwargs: {type: categorical, choices: ["dict(net_arch=[64, 64])", "dict(net_arch=[128, 128])"]}
+
+Keys are config overrides as in ``shimmy-env study --set`` (the hyperparameter section by
+default, ``shimmy_env.KEY`` for the other).  The output: ``OUT/best_config.yaml`` (the
+config with the best trial's values and the config's own training budget; ``shimmy-env
+train --config OUT/best_config.yaml``), ``OUT/tune_trials.csv`` and ``OUT/tune_summary.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..common import ENV_ID, to_jsonable
+from .cluster import ScaleError, require_ray, single_thread, task_options
+from .study import apply_overrides, parse_overrides
+
+__all__ = ["DEFAULT_SPACES", "TuneSettings", "load_space", "make_storage", "run_tune"]
+
+#: Default search spaces: override key -> distribution (``type`` float / int / categorical).
+DEFAULT_SPACES: dict[str, dict[str, dict[str, Any]]] = {
+    "ppo": {
+        "learning_rate": {"type": "float", "low": 3.0e-5, "high": 1.0e-3, "log": True},
+        "n_epochs": {"type": "int", "low": 3, "high": 15},
+        "gamma": {"type": "float", "low": 0.95, "high": 0.995},
+        "clip_range": {"type": "float", "low": 0.1, "high": 0.3},
+        "env_kwargs.reward.effort": {"type": "float", "low": 0.1, "high": 1.0},
+    },
+    "sac": {
+        "learning_rate": {"type": "float", "low": 3.0e-5, "high": 1.0e-3, "log": True},
+        "gamma": {"type": "float", "low": 0.95, "high": 0.995},
+        "tau": {"type": "float", "low": 0.002, "high": 0.05, "log": True},
+        "env_kwargs.reward.effort": {"type": "float", "low": 0.1, "high": 1.0},
+    },
+}
+DEFAULT_SPACES["td3"] = dict(DEFAULT_SPACES["sac"])
+
+_TYPES = ("float", "int", "categorical")
+
+
+def load_space(source: str | Path | Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """A search space from a YAML file or a mapping, checked (ValueError naming the key)."""
+    if isinstance(source, Mapping):
+        raw: Any = dict(source)
+        name = "<space>"
+    else:
+        name = str(source)
+        try:
+            raw = yaml.safe_load(Path(source).read_text())
+        except OSError as e:
+            raise ValueError(f"--space {name!r}: {e.strerror or e}") from None
+    if not isinstance(raw, dict) or not raw:
+        raise ValueError(f"--space {name!r}: expected a mapping KEY: {{type, low, high}} or {{type, choices}}")
+    for key, d in raw.items():
+        if not isinstance(d, dict) or d.get("type") not in _TYPES:
+            raise ValueError(f"--space {name!r}: {key}: needs type {' / '.join(_TYPES)}")
+        allowed = {"type", "choices"} if d["type"] == "categorical" else {"type", "low", "high", "log"}
+        bad = sorted(set(d) - allowed)
+        if bad:
+            raise ValueError(f"--space {name!r}: {key}: unknown field {bad[0]!r}; allowed {sorted(allowed)}")
+        if d["type"] == "categorical":
+            if not isinstance(d.get("choices"), list) or not d["choices"]:
+                raise ValueError(f"--space {name!r}: {key}: categorical needs a non-empty list of choices")
+        else:
+            lo, hi = d.get("low"), d.get("high")
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (lo, hi)) or not lo < hi:
+                raise ValueError(f"--space {name!r}: {key}: needs numbers low < high (got {lo!r}, {hi!r})")
+            if d.get("log") and lo <= 0:
+                raise ValueError(f"--space {name!r}: {key}: a log range needs low > 0 (got {lo!r})")
+    return raw
+
+
+def make_storage(storage: str, *, parallel: bool) -> Any:
+    """The Optuna storage of ``storage``: an RDB URL, or a journal file path.
+
+    Raises ValueError for SQLite with parallel workers (it locks and fails).
+    """
+    import optuna
+    from optuna.storages.journal import JournalFileBackend
+
+    text = str(storage)
+    if text.startswith("sqlite"):
+        if parallel:
+            raise ScaleError(f"--storage {text!r}: SQLite cannot take parallel workers (database locks); use a "
+                             "journal file path (one machine) or a PostgreSQL / MySQL URL (a cluster)")
+        return optuna.storages.RDBStorage(text)
+    if "://" in text:
+        return optuna.storages.RDBStorage(text, heartbeat_interval=60)
+    path = Path(text)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return optuna.storages.JournalStorage(JournalFileBackend(str(path)))
+
+
+@dataclasses.dataclass(frozen=True)
+class TuneSettings:
+    """Everything a worker needs (picklable: the storage travels as its URL / path).
+
+    Attributes
+    ----------
+    base : dict
+        The config in file layout, fixed overrides applied.
+    config_name : str or None
+    space : dict
+        The search space (:func:`load_space`).
+    storage : str
+        URL or journal path.
+    study_name : str
+    n_trials : int
+        Trials of the study in total (finished, pruned or failed; running workers may add
+        a few more).
+    n_timesteps : int
+        Training budget of a trial [env-steps].
+    n_stages : int
+        Intermediate evaluations per trial (pruning points).
+    grid : dict
+        Validation :class:`~shimmy_env.evaluation.EvalGrid` arguments.
+    effort_weight : float
+        Objective = suppression rate - effort_weight x mean effort.
+    out_dir : str
+    seed : int
+        Seed of the samplers (worker k: seed + k) and of the trials' training.
+    parallel : bool
+        More than one worker (SQLite refused).
+    """
+
+    base: dict[str, Any]
+    config_name: str | None
+    space: dict[str, dict[str, Any]]
+    storage: str
+    study_name: str
+    n_trials: int
+    n_timesteps: int
+    n_stages: int
+    grid: dict[str, Any]
+    effort_weight: float
+    out_dir: str
+    seed: int
+    parallel: bool
+
+
+def _suggest(trial: Any, space: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    out = {}
+    for key, d in space.items():
+        if d["type"] == "categorical":
+            out[key] = trial.suggest_categorical(key, d["choices"])
+        elif d["type"] == "int":
+            out[key] = trial.suggest_int(key, int(d["low"]), int(d["high"]), log=bool(d.get("log", False)))
+        else:
+            out[key] = trial.suggest_float(key, float(d["low"]), float(d["high"]), log=bool(d.get("log", False)))
+    return out
+
+
+def _rollout_steps(raw: Mapping[str, Any]) -> int:
+    hp = raw[ENV_ID]
+    n_envs = int(hp.get("n_envs", 1))
+    return n_envs * int(hp.get("n_steps", 2048)) if raw.get("shimmy_env", {}).get("algo", "ppo") == "ppo" else n_envs
+
+
+def validation_grid(raw: Mapping[str, Any], **overrides: Any) -> Any:
+    """The validation grid of a config (its ``shimmy_env.eval`` points, the tuning grid's seed,
+    the policy's env settings, passive reference c_max)."""
+    from ..evaluation import POLICY_ENV_KEYS, EvalGrid
+    from ..evaluation.rollout import probe
+    from ..train import validate
+
+    cfg = validate(dict(raw), "<tune>")
+    ev = cfg.settings.eval
+    env_kwargs = dict(cfg.hyperparams.get("env_kwargs") or {})
+    policy_env = {k: env_kwargs[k] for k in POLICY_ENV_KEYS if k in env_kwargs}
+    c, _, _ = probe(policy_env)
+    kw: dict[str, Any] = {"speeds_kmh": ev.speeds_kmh, "free_plays_rad": ev.free_plays_rad,
+                          "ic_scales": ev.ic_scales, "env_kwargs": policy_env, "passive_sweep": (c.c_max,)}
+    kw.update(overrides)
+    return EvalGrid(**kw)
+
+
+def _objective(s: TuneSettings) -> Any:
+    import optuna
+
+    def objective(trial: Any) -> float:
+        from ..evaluation import evaluate
+        from ..train import train, validate
+
+        params = _suggest(trial, s.space)
+        raw = apply_overrides(s.base, params)
+        step = _rollout_steps(raw)
+        stage = max(step, int(math.ceil(s.n_timesteps / s.n_stages / step)) * step)
+        raw = apply_overrides(raw, {"shimmy_env.checkpoint_freq": stage})
+        cfg = dataclasses.replace(validate(raw, f"tune trial {trial.number}"), name=s.config_name)
+        run = Path(s.out_dir) / "trials" / f"trial_{trial.number:04d}" / "run"
+        grid = validation_grid(raw, **s.grid)
+        value = math.nan
+        for k in range(1, s.n_stages + 1):
+            t0 = time.perf_counter()
+            if k == 1:
+                res = train(cfg, seed=s.seed, n_timesteps=stage, run_dir=run, progress_bar=False)
+            else:
+                res = train(resume=run, n_timesteps=stage * k, progress_bar=False)
+            model = str(res.model_path)
+            ev = evaluate([model], grid, traces=False)
+            summ = ev.summaries[model]
+            value = summ.suppression_rate - s.effort_weight * summ.mean_effort
+            trial.set_user_attr(f"stage{k}", {"num_timesteps": res.num_timesteps, "suppression_rate":
+                                              summ.suppression_rate, "mean_effort": summ.mean_effort,
+                                              "wall_s": time.perf_counter() - t0})
+            trial.set_user_attr("suppression_rate", summ.suppression_rate)
+            trial.set_user_attr("mean_effort", summ.mean_effort)
+            trial.report(value, res.num_timesteps)
+            if k < s.n_stages and trial.should_prune():
+                raise optuna.TrialPruned()
+        return value
+
+    return objective
+
+
+def run_worker(s: TuneSettings, worker: int = 0) -> int:
+    """One storage worker: ``optimize`` until the study has ``n_trials`` finished trials;
+    returns the number of trials this worker ran."""
+    single_thread()
+    import optuna
+    from optuna.study import MaxTrialsCallback
+    from optuna.trial import TrialState
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.load_study(study_name=s.study_name, storage=make_storage(s.storage, parallel=s.parallel),
+                              sampler=optuna.samplers.TPESampler(seed=s.seed + worker, n_startup_trials=5),
+                              pruner=optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=0))
+    states = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL)
+    ran = 0
+
+    def count(study: Any, trial: Any) -> None:
+        nonlocal ran
+        ran += 1
+
+    if len(study.get_trials(deepcopy=False, states=states)) < s.n_trials:
+        study.optimize(_objective(s), n_trials=s.n_trials, catch=(Exception,),
+                       callbacks=[MaxTrialsCallback(s.n_trials, states=states), count])
+    return ran
+
+
+def run_tune(config: str | Path, n_trials: int, storage: str, out_dir: str | Path, *,
+             overrides: Sequence[str] = (), space: str | Path | Mapping[str, Any] | None = None,
+             study_name: str | None = None, n_timesteps: int | None = None, n_stages: int = 3,
+             grid: Mapping[str, Any] | None = None, effort_weight: float = 0.25, seed: int = 0,
+             executor: str = "local", n_workers: int | None = None) -> dict[str, Any]:
+    """Run (or continue) a search; write ``best_config.yaml``, ``tune_trials.csv`` and
+    ``tune_summary.json`` to ``out_dir``; return the summary.
+
+    Parameters
+    ----------
+    config : str or Path
+        Packaged config name or YAML file.
+    n_trials : int
+        Trials in total (a re-run with the same storage counts the earlier ones).
+    storage : str
+        Journal file path or RDB URL (:func:`make_storage`).
+    out_dir : str or Path
+        Output folder (the trials' run directories go to ``out_dir/trials/``).
+    overrides : sequence of str
+        Fixed overrides (``KEY=VALUE;...``) applied before the search.
+    space : path or mapping, optional
+        Search space (default :data:`DEFAULT_SPACES` of the config's algorithm).
+    study_name : str, optional
+        Default ``tune-<config name>``.
+    n_timesteps : int, optional
+        Training budget per trial [env-steps] (default the config's).
+    n_stages : int
+        Intermediate evaluations (pruning points) per trial.
+    grid : mapping, optional
+        Overrides of the validation grid (e.g. ``t_end_s``).
+    effort_weight : float
+        Objective = suppression rate - effort_weight x mean effort.
+    seed : int
+    executor : str
+        ``local`` (one worker here) or ``ray`` (``n_workers`` tasks; inside a Ray session).
+    n_workers : int, optional
+        Parallel workers with ``ray`` (default the cluster's CPU count, at most n_trials).
+
+    Returns
+    -------
+    dict
+    """
+    import optuna
+
+    from ..train import load, validate
+
+    if n_trials < 1 or n_stages < 1:
+        raise ValueError(f"n_trials = {n_trials}, n_stages = {n_stages}: both must be >= 1")
+    if not math.isfinite(effort_weight) or effort_weight < 0:
+        raise ValueError(f"effort_weight = {effort_weight} must be finite and >= 0")
+    base_cfg = load(config)
+    raw = base_cfg.to_dict()
+    for text in overrides:
+        raw = apply_overrides(raw, parse_overrides(text))
+    try:
+        cfg = validate(dict(raw), f"--set {list(overrides)!r}")
+    except ValueError as e:
+        raise ScaleError(str(e)) from None
+    algo = cfg.settings.algo
+    sp = load_space(space) if space is not None else DEFAULT_SPACES[algo]
+    for key in sp:  # every key must be a valid override of this config
+        d = sp[key]
+        probe_value = d["choices"][0] if d["type"] == "categorical" else d["low"]
+        try:
+            validate(apply_overrides(raw, {key: probe_value}), f"--space key {key!r}")
+        except ValueError as e:
+            raise ScaleError(str(e)) from None
+    if executor not in ("local", "ray"):
+        raise ValueError(f"executor = {executor!r}; choose local or ray")
+    if executor == "ray":
+        from .cluster import cluster_cpus
+
+        workers = max(1, min(n_trials, n_workers or cluster_cpus()))
+    else:
+        workers = 1
+    name = study_name or f"tune-{base_cfg.name}"
+    budget = int(n_timesteps or cfg.hyperparams["n_timesteps"])
+    settings = TuneSettings(base=raw, config_name=base_cfg.name, space=sp, storage=str(storage), study_name=name,
+                            n_trials=int(n_trials), n_timesteps=budget, n_stages=int(n_stages),
+                            grid=dict(grid or {}), effort_weight=float(effort_weight), out_dir=str(out_dir),
+                            seed=int(seed), parallel=workers > 1)
+    store = make_storage(settings.storage, parallel=settings.parallel)
+    optuna.create_study(study_name=name, storage=store, direction="maximize", load_if_exists=True)
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    if executor == "ray":
+        ray = require_ray()
+        task = ray.remote(run_worker).options(**task_options())
+        ray.get([task.remote(settings, k) for k in range(workers)])
+    else:
+        run_worker(settings, 0)
+    study = optuna.load_study(study_name=name, storage=store)
+    return _write_outputs(study, settings, raw, base_cfg, Path(out_dir), time.perf_counter() - t0, workers)
+
+
+def _write_outputs(study: Any, s: TuneSettings, raw: dict[str, Any], base_cfg: Any, out: Path, wall: float,
+                   workers: int) -> dict[str, Any]:
+    from optuna.trial import TrialState
+
+    trials = study.get_trials(deepcopy=False)
+    keys = list(s.space)
+    with open(out / "tune_trials.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["number", "state", "value", "suppression_rate", "mean_effort", "last_step", *keys])
+        for t in trials:
+            last = max(t.intermediate_values) if t.intermediate_values else ""
+            w.writerow([t.number, t.state.name, "" if t.value is None else t.value,
+                        t.user_attrs.get("suppression_rate", ""), t.user_attrs.get("mean_effort", ""), last,
+                        *[t.params.get(k, "") for k in keys]])
+    done = [t for t in trials if t.state == TrialState.COMPLETE]
+    summary: dict[str, Any] = {
+        "study_name": s.study_name, "storage": s.storage, "n_trials": len(trials), "workers": workers,
+        "states": {st.name: sum(t.state == st for t in trials) for st in TrialState},
+        "objective": f"suppression_rate - {s.effort_weight:g} x mean_effort on the validation grid",
+        "validation_grid": validation_grid(raw, **s.grid).to_dict(), "space": s.space,
+        "n_timesteps_per_trial": s.n_timesteps, "n_stages": s.n_stages, "wall_time_s": wall, "best": None,
+    }
+    if done:
+        best = study.best_trial
+        best_raw = apply_overrides(raw, best.params)
+        best_raw[ENV_ID]["n_timesteps"] = base_cfg.hyperparams["n_timesteps"]
+        header = (f"# best of Optuna study {s.study_name!r} (trial {best.number}, objective {best.value:.6g}: "
+                  f"suppression {best.user_attrs.get('suppression_rate')}, effort "
+                  f"{best.user_attrs.get('mean_effort')} on the validation grid)\n"
+                  f"# tuned values: {json.dumps(best.params)}\n")
+        (out / "best_config.yaml").write_text(header + yaml.safe_dump(best_raw, sort_keys=False))
+        summary["best"] = {"number": best.number, "value": best.value, "params": best.params,
+                           "suppression_rate": best.user_attrs.get("suppression_rate"),
+                           "mean_effort": best.user_attrs.get("mean_effort"),
+                           "config": str(out / "best_config.yaml")}
+    (out / "tune_summary.json").write_text(json.dumps(to_jsonable(summary), indent=2) + "\n")
+    return summary
