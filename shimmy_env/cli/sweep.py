@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..scale.options import add_executor_options, check_executor
 from .args import (
     PROG,
     ProgressBar,
@@ -42,6 +43,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--no-plots", action="store_true", help="write the CSV only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
+    add_executor_options(p)
     p.set_defaults(func=run)
 
 
@@ -60,14 +62,23 @@ def run(args: argparse.Namespace) -> int:
     n_runs = len(args.speeds) * len(fps) * len(cs)
     print(f"sweep: {len(args.speeds)} speeds x {len(fps)} free plays x {len(cs)} C_Sh = {n_runs} runs "
           f"of {args.t_end:g} s", file=sys.stderr)
+    check_executor(args, "sweep")
     t0 = time.perf_counter()
-    bar = None if args.no_progress else ProgressBar(f"sweep ({n_runs} runs)")
-    try:
-        res = sweep(p, np.asarray(args.speeds) * KMH, fps, cs, t_end=args.t_end, dtau=args.dtau,
-                    ic_scales_with_free_play=args.ic_scales_with_free_play, progress=bar)
-    finally:
-        if bar is not None:
-            bar.close()
+    kw: dict[str, Any] = {"t_end": args.t_end, "dtau": args.dtau,
+                          "ic_scales_with_free_play": args.ic_scales_with_free_play}
+    if args.executor == "ray":  # shards of speeds as Ray tasks (resume per shard in DIR/shards)
+        from ..scale import ray_session
+        from ..scale.sweep import sharded_sweep
+
+        with ray_session(args.address):
+            res = sharded_sweep(p, np.asarray(args.speeds) * KMH, fps, cs, n_shards=args.shards, out_dir=out, **kw)
+    else:
+        bar = None if args.no_progress else ProgressBar(f"sweep ({n_runs} runs)")
+        try:
+            res = sweep(p, np.asarray(args.speeds) * KMH, fps, cs, progress=bar, **kw)
+        finally:
+            if bar is not None:
+                bar.close()
     wall = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     rows = res.rows()

@@ -110,7 +110,8 @@ def load_space(source: str | Path | Mapping[str, Any]) -> dict[str, dict[str, An
             if not isinstance(d.get("choices"), list) or not d["choices"]:
                 raise ValueError(f"--space {name!r}: {key}: categorical needs a non-empty list of choices")
         else:
-            lo, hi = d.get("low"), d.get("high")
+            lo: Any = d.get("low")
+            hi: Any = d.get("high")
             if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (lo, hi)) or not lo < hi:
                 raise ValueError(f"--space {name!r}: {key}: needs numbers low < high (got {lo!r}, {hi!r})")
             if d.get("log") and lo <= 0:

@@ -80,3 +80,35 @@ def test_address_without_ray_executor_is_refused(tmp_path: Path, capsys: pytest.
     assert main(["evaluate", "--speeds", "60", "--address", "1.2.3.4:6379", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "--address" in err and "1.2.3.4:6379" in err and len(err.strip().splitlines()) == 1
+
+
+def test_sharded_sweep_equals_the_local_sweep(ray_local: Any, tmp_path: Path) -> None:
+    common = ["sweep", "--speeds", "60,120,180,240,300", "--free-play", "5e-4,2e-3", "--c-sh", "0,50",
+              "--t-end", "0.5", "--no-plots", "--no-progress"]
+    assert main([*common, "--out", str(tmp_path / "a")]) == 0
+    assert main([*common, "--out", str(tmp_path / "b"), "--executor", "ray", "--shards", "3"]) == 0
+    assert (tmp_path / "b" / "sweep.csv").read_bytes() == (tmp_path / "a" / "sweep.csv").read_bytes()
+    assert not list((tmp_path / "b" / "shards").glob("*.npz"))
+
+
+def test_sweep_shard_resume(ray_local: Any, tmp_path: Path) -> None:
+    import numpy as np
+
+    from shimmy_env.physics import KMH, NLGParams
+    from shimmy_env.scale.sweep import _arrays, _key, sharded_sweep
+
+    p = NLGParams()
+    V = np.array([60.0, 150.0, 250.0]) * KMH
+    ref = sharded_sweep(p, V, [5e-4], [50.0], n_shards=1, t_end=0.3)
+    # a shard finished by an interrupted run (marked) is taken from disk
+    one = sharded_sweep(p, V[:1], [5e-4], [50.0], n_shards=1, t_end=0.3)
+    arrays = _arrays(one)
+    arrays["theta_amplitude_rad"] = np.full_like(arrays["theta_amplitude_rad"], 7.0)
+    (tmp_path / "shards").mkdir()
+    np.savez(tmp_path / "shards" / f"sweep-{_key(p, V[:1], [5e-4], [50.0], {'t_end': 0.3})}.npz",
+             speeds_mps=one.speeds_mps, t_end=one.t_end, **arrays)
+    full = sharded_sweep(p, V, [5e-4], [50.0], n_shards=3, out_dir=tmp_path, t_end=0.3)
+    assert full.theta_amplitude_rad[0, 0, 0] == 7.0
+    assert np.array_equal(full.theta_amplitude_rad[1:], ref.theta_amplitude_rad[1:])
+    assert np.array_equal(full.classification, ref.classification)
+    assert not list((tmp_path / "shards").glob("*.npz"))
