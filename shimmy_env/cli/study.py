@@ -37,7 +37,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--grid", choices=GRID_NAMES, default="heldout",
                    help="evaluation grid (default heldout: off the grid configs were tuned on)")
     p.add_argument("--t-end", type=real("t-end", "s", 0.0, strict=True), default=None, metavar="S",
-                   help="evaluation episode length [s] (default the grid's, 5)")
+                   help="evaluation episode length [s] (default the grid's, 5; the steady window becomes "
+                        "min(1 s, S/2))")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="study folder (with --executor ray on a cluster: on storage every node shares)")
     p.add_argument("--json", action="store_true",

@@ -5,7 +5,11 @@ Why the merged result equals the local one, bit for bit: episodes are independen
 runs :func:`~shimmy_env.evaluation.api.run_chunk` - the local path's own function - on the
 grid points ``lo ... hi - 1`` with their own seeds (``grid.seed + i``, i the grid-point
 index) and ``episode`` numbers, and the shards are concatenated in episode order, so every
-controller's table is the local table.  :func:`~shimmy_env.evaluation.evaluate` then writes
+controller's table is the local table.  The physics of an env does not depend on the batch
+it is in; a policy's forward pass may (a matrix product rounds by batch size), so batch
+policies see the local batch (:class:`PaddedPolicy`).  What remains assumed: a policy's
+action for a row depends only on that row, the batch size and the row's position (true of
+the :mod:`shimmy_env.control` laws and SB3 MLP policies; tested).  :func:`~shimmy_env.evaluation.evaluate` then writes
 ``episodes.csv`` chunk by chunk in the local order and summarises as usual.
 
 Resume per shard: each finished shard is written (by the driver) to
@@ -31,7 +35,7 @@ from ..evaluation.results import EpisodeTable
 from ..evaluation.store import read_episodes_csv, write_csv
 from .cluster import cluster_cpus, require_ray, single_thread, task_options
 
-__all__ = ["SHARD_DIR", "ray_runner", "shard_bounds"]
+__all__ = ["SHARD_DIR", "PaddedPolicy", "ray_runner", "shard_bounds"]
 
 #: Folder of the per-shard results under the output directory.
 SHARD_DIR = "shards"
@@ -75,14 +79,62 @@ def _write_shard(path: Path, tables: Sequence[EpisodeTable]) -> None:
     os.replace(tmp, path)
 
 
+class PaddedPolicy:
+    """A batch policy that sees the local run's batch: the shard's observations (rows lo ...
+    lo + m - 1) are placed at their own rows of a batch of ``n`` (the grid's points; the
+    other rows zero) and the actions of those rows returned.
+
+    Why: a neural policy's forward pass (a matrix product) can round differently for a
+    different batch size or row position (measured: the packaged PPO policy in shards of 5
+    or 6 of 24 episodes), while every row of the product depends only on its own input row.
+    Padded, each episode's actions are those of the local run, bit for bit.  Costs one
+    full-batch policy call per step and shard (the physics stays sharded).
+
+    Parameters
+    ----------
+    policy : policy
+        ``predict(obs, state, episode_start, deterministic)`` taking batches.
+    n : int
+        Rows of the local batch (the grid's points).
+    lo : int
+        Row of the shard's first episode.
+    """
+
+    supports_batch = True
+
+    def __init__(self, policy: Any, n: int, lo: int) -> None:
+        self.policy, self.n, self.lo = policy, int(n), int(lo)
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> Any:
+        """The actions of the shard's rows (and the padded batch's recurrent state)."""
+        m = obs.shape[0]
+        sl = slice(self.lo, self.lo + m)
+        full = np.zeros((self.n, *obs.shape[1:]), dtype=obs.dtype)
+        full[sl] = obs
+        start = None
+        if episode_start is not None:
+            start = np.zeros(self.n, dtype=bool)
+            start[sl] = np.asarray(episode_start, dtype=bool)
+        a, state = self.policy.predict(full, state=state, episode_start=start, deterministic=deterministic)
+        return np.asarray(a)[sl], state
+
+
+def _padded(policy: Any, n: int, lo: int, m: int) -> Any:
+    """:class:`PaddedPolicy` for a batch policy on a proper shard (row-by-row ones and a
+    whole-grid shard as they are)."""
+    return PaddedPolicy(policy, n, lo) if getattr(policy, "supports_batch", True) and m < n else policy
+
+
 def _shard_task(policies: Sequence[Any], names: Sequence[str], specs: Sequence[str], grid: EvalGrid, lo: int,
                 hi: int, T: float, c_max: float) -> list[EpisodeTable]:
     """One shard in a Ray task: the chunk's policies on grid points lo..hi-1 (one thread)."""
     single_thread()
     V, F, S = grid.points()
-    seeds = grid.seed + np.arange(grid.n_points, dtype=np.int64)
+    n = grid.n_points
+    seeds = grid.seed + np.arange(n, dtype=np.int64)
     sl = slice(lo, hi)
-    return run_chunk(policies, names, specs, grid, V[sl], F[sl], S[sl], seeds[sl], T, c_max, None, lo)
+    pols = [_padded(p, n, lo, hi - lo) for p in policies]
+    return run_chunk(pols, names, specs, grid, V[sl], F[sl], S[sl], seeds[sl], T, c_max, None, lo)
 
 
 def ray_runner(out_dir: str | Path | None = None, *, n_shards: int | None = None,

@@ -47,6 +47,16 @@ def test_two_shards_equal_the_local_run(ray_local: Any, tmp_path: Path) -> None:
     assert set(r2.reused) == set(r1.specs)
 
 
+def test_sb3_policy_in_three_uneven_shards_equals_the_local_run(ray_local: Any, tmp_path: Path) -> None:
+    pytest.importorskip("stable_baselines3", reason="the [train] extra is not installed")
+    grid = EvalGrid(speeds_kmh=(60.0, 150.0, 250.0, 290.0), free_plays_rad=(5e-4, 3e-3), ic_scales=(1.0, -5.0, 0.1),
+                    t_end_s=0.3, steady_window_s=0.2, passive_sweep=(0.0, 200.0))
+    ctl = ["ppo_default", "clipped"]
+    evaluate(ctl, grid, out_dir=tmp_path / "a", traces=False)
+    evaluate(ctl, grid, out_dir=tmp_path / "b", traces=False, runner=ray_runner(tmp_path / "b", n_shards=5))
+    assert (tmp_path / "b" / "episodes.csv").read_bytes() == (tmp_path / "a" / "episodes.csv").read_bytes()
+
+
 def test_resume_per_shard(ray_local: Any, tmp_path: Path) -> None:
     out = tmp_path / "ray"
 
