@@ -13,8 +13,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["RAY_PIN", "TASK_ENV", "ScaleError", "cluster_cpus", "ray_session", "require_ray", "single_thread",
-           "task_options"]
+__all__ = ["RAY_PIN", "TASK_ENV", "ScaleError", "check_reachable", "cluster_cpus", "ray_session", "require_ray",
+           "single_thread", "task_options"]
 
 #: The Ray release the ``[scale]`` extra pins (tested with 2.60.1).
 RAY_PIN = "ray==2.60.*"
@@ -62,6 +62,23 @@ def cluster_cpus() -> int:
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
+def check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """:class:`ScaleError` if nothing accepts a TCP connection at ``HOST:PORT`` within
+    ``timeout_s`` [s] (Ray itself would wait for minutes); other forms (``auto``,
+    ``ray://...``) are left to Ray."""
+    import socket
+
+    host, sep, port = address.rpartition(":")
+    if not sep or "://" in address or not port.isdigit():
+        return
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout_s):
+            pass
+    except OSError as e:
+        raise ScaleError(f"--address {address!r}: no Ray head answers there ({e.strerror or e}); start one with "
+                         "`ray start --head` or leave --address out for a local Ray") from None
+
+
 @contextmanager
 def ray_session(address: str | None = None, *, num_cpus: int | None = None) -> Iterator[Any]:
     """Ray, connected for the duration of the ``with`` block.
@@ -89,6 +106,8 @@ def ray_session(address: str | None = None, *, num_cpus: int | None = None) -> I
     kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": True}
     if address is None:
         kw["num_cpus"] = num_cpus
+    else:
+        check_reachable(address)
     try:
         ray.init(address=address, **kw)
     except (ConnectionError, ValueError, RuntimeError) as e:

@@ -122,3 +122,10 @@ def test_sweep_shard_resume(ray_local: Any, tmp_path: Path) -> None:
     assert np.array_equal(full.theta_amplitude_rad[1:], ref.theta_amplitude_rad[1:])
     assert np.array_equal(full.classification, ref.classification)
     assert not list((tmp_path / "shards").glob("*.npz"))
+
+
+def test_an_unreachable_address_is_named_at_once() -> None:
+    from shimmy_env.scale.cluster import ScaleError, check_reachable
+
+    with pytest.raises(ScaleError, match="127.0.0.1:1"):
+        check_reachable("127.0.0.1:1", timeout_s=2.0)
