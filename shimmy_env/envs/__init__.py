@@ -6,15 +6,25 @@
 * ``shimmy_env.envs.sb3_vec.NLGShimmySB3VecEnv`` - the same batch as a Stable-Baselines3
   ``VecEnv`` (imported lazily: SB3 is optional).
 * :class:`NLGShimmyCore` - the batched step logic all three share.
+
+Modules: ``config`` (:class:`EnvConfig`, every constructor argument, validated),
+``layout`` (names of every row / column the kernels share, the observation channels and
+the output rows), ``kernels`` (the numba pre-step, post-step and observation kernels),
+``episodes`` (reset sampling), ``core``, ``nlg_env``, ``vector``, ``sb3_vec``, ``render``,
+``observation`` (the signed-log codec).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from .core import INFO_KEYS, OPTION_KEYS, REWARD_TERM_KEYS, NLGShimmyCore, RewardWeights, SensorNoise
+from .config import SPEED_PROFILES, THETA_REF_FLOOR, EnvConfig, RewardWeights, SensorNoise, resolve_params
+from .core import NLGShimmyCore
+from .episodes import OPTION_KEYS
+from .kernels import action_of_command, command_of_action
+from .layout import INFO_KEYS, OBS_CHANNELS, OUT_ROWS, REWARD_TERM_KEYS, SENSOR_OBS_NAMES, STATE_OBS_NAMES
 from .nlg_env import NLGShimmyEnv
-from .observation import SENSOR_OBS_NAMES, STATE_OBS_NAMES, ObservationCodec
+from .observation import ObservationCodec
 from .vector import NLGShimmyVectorEnv
 
 __all__ = [
@@ -22,14 +32,22 @@ __all__ = [
     "NLGShimmyVectorEnv",
     "NLGShimmySB3VecEnv",
     "NLGShimmyCore",
+    "EnvConfig",
     "RewardWeights",
     "SensorNoise",
     "ObservationCodec",
     "STATE_OBS_NAMES",
     "SENSOR_OBS_NAMES",
+    "OBS_CHANNELS",
     "INFO_KEYS",
     "REWARD_TERM_KEYS",
+    "OUT_ROWS",
     "OPTION_KEYS",
+    "SPEED_PROFILES",
+    "THETA_REF_FLOOR",
+    "resolve_params",
+    "command_of_action",
+    "action_of_command",
 ]
 
 

@@ -10,8 +10,11 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from ..physics.params import KMH, NLGParams
-from .core import _O_INFO, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, CoreViews, NLGShimmyCore
+from ..physics import KMH, NLGParams
+from .config import EnvConfig
+from .core import CoreViews, NLGShimmyCore
+from .kernels import action_of_command
+from .layout import INFO_KEYS, O_REW, O_TERM, OUT_INDEX, REWARD_TERM_KEYS
 
 __all__ = ["NLGShimmyEnv"]
 
@@ -20,8 +23,8 @@ _RENDER_HISTORY = 250  # steps of time trace in the rendering (0.5 s at 2 ms)
 
 def _make_info_builder() -> Any:
     """``info`` dict from the flat output row, as one literal (the fastest way to build it)."""
-    items = ", ".join(f"{k!r}: v[{_O_INFO + j}]" for j, k in enumerate(INFO_KEYS))
-    terms = ", ".join(f"{k!r}: v[{_O_TERMS + j}]" for j, k in enumerate(REWARD_TERM_KEYS))
+    items = ", ".join(f"{k!r}: v[{OUT_INDEX[k]}]" for k in INFO_KEYS)
+    terms = ", ".join(f"{k!r}: v[{OUT_INDEX['term:' + k]}]" for k in REWARD_TERM_KEYS)
     src = f"def _info(v):\n    return {{{items}, 'reward_terms': {{{terms}}}}}\n"
     ns: dict[str, Any] = {}
     exec(src, ns)  # generated from INFO_KEYS / REWARD_TERM_KEYS only
@@ -201,11 +204,11 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, config: EnvConfig | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} must be None or one of {self.metadata['render_modes']}")
         self.render_mode = render_mode
-        self.core = NLGShimmyCore(1, **kwargs)
+        self.core = NLGShimmyCore(1, EnvConfig.from_kwargs(config, **kwargs))
         self.observation_space = self.core.observation_space
         self.action_space = self.core.action_space
         self._out = self.core.new_out()
@@ -219,7 +222,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
               ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
         core = self.core
-        core.rngs[0] = self.np_random
+        core.set_rng(0, self.np_random)
         if options is not None and not isinstance(options, Mapping):
             raise ValueError(f"options = {options!r} must be a dict")
         obs = core.reset_rows([0], options)[0].copy()
@@ -241,7 +244,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
             self._record()
             if self.render_mode == "human":
                 self.render()
-        return obs, v[0], v[1] != 0.0, False, info
+        return obs, v[O_REW], v[O_TERM] != 0.0, False, info
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -256,7 +259,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
             return self._renderer.draw_empty()
         core = self.core
         frame = self._renderer.draw(
-            history=self._history, theta_fp=float(core.coef[0, 10]), L=float(core.coef[0, 2]),
+            history=self._history, theta_fp=self.free_play_rad, L=self.params.L,
             speed_kmh=self.speed_mps / KMH, time_s=float(core.steps[0]) * core.control_period_s,
         )
         return None if self.render_mode == "human" else frame
@@ -268,9 +271,9 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     def _record(self) -> None:
         core = self.core
-        x = core.x[0]
+        x = core.states()[0]
         self._history.append((float(core.steps[0]) * core.control_period_s, float(x[0]), float(x[1]),
-                              float(core.csh[0, 0])))
+                              self.c_sh))
 
     # ------------------------------------------------------------------ views
     @property
@@ -281,22 +284,22 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     @property
     def speed_mps(self) -> float:
         """Current forward speed V [m/s] (held over the last / next step)."""
-        return float(self.core.V[0, 0])
+        return float(self.core.speeds()[0])
 
     @property
     def free_play_rad(self) -> float:
         """This episode's free play theta_fp [rad] (not observed by the agent)."""
-        return float(self.core.coef[0, 10])
+        return float(self.core.free_plays()[0])
 
     @property
     def state(self) -> NDArray[np.float64]:
         """Physical state [y m, theta rad, y' m/s, theta' rad/s, Delta m] (a copy)."""
-        return self.core.x[0].copy()
+        return self.core.states()[0].copy()
 
     @property
     def c_sh(self) -> float:
         """Applied damper coefficient [N m s/rad]."""
-        return float(self.core.csh[0, 0])
+        return float(self.core.c_applied()[0])
 
     @property
     def control_period_s(self) -> float:
@@ -318,4 +321,4 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         if not math.isfinite(float(c_sh)):
             raise ValueError(f"c_sh = {c_sh!r} must be finite")
         c = min(max(float(c_sh), self.c_min), self.c_max)
-        return np.array([2.0 * (c - self.c_min) / (self.c_max - self.c_min) - 1.0], dtype=np.float32)
+        return np.array([action_of_command(c, self.c_min, self.c_max)], dtype=np.float32)

@@ -18,17 +18,15 @@ Speed and damper enter linearly: V / V_ref and C_Sh / C_max.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+
+from .layout import LOG, OBS_CHANNELS, OBSERVATION_MODES, SENSOR_OBS_NAMES, SPEED, STATE_OBS_NAMES
 
 __all__ = ["ObservationCodec", "STATE_OBS_NAMES", "SENSOR_OBS_NAMES"]
-
-#: Observation entries in ``observation_mode="state"``.
-STATE_OBS_NAMES = ("y", "theta", "y_dot", "theta_dot", "Delta", "V", "C_Sh")
-#: Observation entries in ``observation_mode="sensor"``.
-SENSOR_OBS_NAMES = ("hub_accel", "theta", "theta_dot", "V", "C_Sh")
 
 
 @dataclass(frozen=True)
@@ -94,44 +92,55 @@ class ObservationCodec:
         x0, A = self._x0_A(names)
         return x0 * np.sinh(np.asarray(s, dtype=float) * A)
 
+    def encode(self, values: Mapping[str, ArrayLike], mode: str = "state") -> NDArray[np.float32]:
+        """Noise-free observation of ``mode`` from the physical values (SI) of its channels,
+        by name (:data:`~shimmy_env.envs.layout.OBS_CHANNELS`; arrays broadcast)."""
+        chs = OBS_CHANNELS[self._mode(mode)]
+        cols = np.broadcast_arrays(*(np.asarray(values[c.name], dtype=float) for c in chs))
+        out = np.empty(cols[0].shape + (len(chs),), dtype=np.float32)
+        for j, c in enumerate(chs):
+            if c.kind == LOG:
+                out[..., j] = self.encode_log(cols[j][..., None], (c.name,))[..., 0]
+            else:
+                out[..., j] = cols[j] / (self.V_ref if c.kind == SPEED else self.c_max)
+        return out
+
     def encode_state(self, x: NDArray[np.float64], V: NDArray[np.float64],
                      c_sh: NDArray[np.float64]) -> NDArray[np.float32]:
         """State-mode observation from states ``x`` (..., 5), V [m/s] and C_Sh [N m s/rad]."""
         x = np.asarray(x, dtype=float)
-        out = np.empty(x.shape[:-1] + (7,), dtype=np.float32)
-        out[..., :5] = self.encode_log(x, STATE_OBS_NAMES[:5])
-        out[..., 5] = np.asarray(V) / self.V_ref
-        out[..., 6] = np.asarray(c_sh) / self.c_max
-        return out
+        values = {n: x[..., i] for i, n in enumerate(("y", "theta", "y_dot", "theta_dot", "Delta"))}
+        return self.encode({**values, "V": V, "C_Sh": c_sh}, "state")
 
     def encode_sensor(self, hub_accel: NDArray[np.float64], theta: NDArray[np.float64],
                       theta_dot: NDArray[np.float64], V: NDArray[np.float64],
                       c_sh: NDArray[np.float64]) -> NDArray[np.float32]:
         """Sensor-mode observation from hub lateral acceleration [m/s^2], theta [rad],
         theta' [rad/s], V [m/s] and C_Sh [N m s/rad] (noise-free)."""
-        phys = np.stack(np.broadcast_arrays(np.asarray(hub_accel, dtype=float), np.asarray(theta, dtype=float),
-                                            np.asarray(theta_dot, dtype=float)), axis=-1)
-        out = np.empty(phys.shape[:-1] + (5,), dtype=np.float32)
-        out[..., :3] = self.encode_log(phys, SENSOR_OBS_NAMES[:3])
-        out[..., 3] = np.asarray(V) / self.V_ref
-        out[..., 4] = np.asarray(c_sh) / self.c_max
-        return out
+        return self.encode({"hub_accel": hub_accel, "theta": theta, "theta_dot": theta_dot, "V": V, "C_Sh": c_sh},
+                           "sensor")
+
+    @staticmethod
+    def _mode(mode: str) -> str:
+        if mode not in OBSERVATION_MODES:
+            raise ValueError(f"mode = {mode!r} must be " + " or ".join(repr(m) for m in OBSERVATION_MODES))
+        return mode
 
     def decode(self, obs: NDArray[np.floating], mode: str = "state") -> dict[str, NDArray[np.float64]]:
         """Physical values (SI) from an observation (or a batch, last axis = entries).
 
         ``mode="state"`` gives y, theta, y_dot, theta_dot, Delta, V, C_Sh;
-        ``mode="sensor"`` gives hub_accel, theta, theta_dot, V, C_Sh.
+        ``mode="sensor"`` gives hub_accel, theta, theta_dot, V, C_Sh (the channel names
+        of :data:`~shimmy_env.envs.layout.OBS_CHANNELS`).
         """
-        if mode not in ("state", "sensor"):
-            raise ValueError(f"mode = {mode!r} must be 'state' or 'sensor'")
+        chs = OBS_CHANNELS[self._mode(mode)]
         o = np.asarray(obs, dtype=np.float64)
-        names = STATE_OBS_NAMES if mode == "state" else SENSOR_OBS_NAMES
-        if o.shape[-1] != len(names):
-            raise ValueError(f"observation has {o.shape[-1]} entries; mode {mode!r} has {len(names)}")
-        n_log = len(names) - 2
-        phys = self.decode_log(o[..., :n_log], names[:n_log])
-        out = {n: phys[..., i] for i, n in enumerate(names[:n_log])}
-        out["V"] = o[..., n_log] * self.V_ref
-        out["C_Sh"] = o[..., n_log + 1] * self.c_max
+        if o.shape[-1] != len(chs):
+            raise ValueError(f"observation has {o.shape[-1]} entries; mode {mode!r} has {len(chs)}")
+        out = {}
+        for j, c in enumerate(chs):
+            if c.kind == LOG:
+                out[c.name] = self.decode_log(o[..., j: j + 1], (c.name,))[..., 0]
+            else:
+                out[c.name] = o[..., j] * (self.V_ref if c.kind == SPEED else self.c_max)
         return out

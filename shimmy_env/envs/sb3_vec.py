@@ -22,17 +22,19 @@ from gymnasium.utils import seeding
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from .core import _O_INFO, _O_REW, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, CoreViews, NLGShimmyCore
+from .config import EnvConfig
+from .core import CoreViews, NLGShimmyCore
+from .layout import INFO_KEYS, O_INFO, O_REW, O_TERMS, REWARD_TERM_KEYS
 
 __all__ = ["NLGShimmySB3VecEnv"]
 
 # attributes get_attr returns per env (from the batch arrays) rather than shared
 _PER_ENV = {
-    "speed_mps": lambda core, i: float(core.V[i, 0]),
-    "free_play_rad": lambda core, i: float(core.coef[i, 10]),
+    "speed_mps": lambda core, i: float(core.speeds()[i]),
+    "free_play_rad": lambda core, i: float(core.free_plays()[i]),
     "params": lambda core, i: core.params_of(i),
-    "state": lambda core, i: core.x[i].copy(),
-    "c_sh": lambda core, i: float(core.csh[i, 0]),
+    "state": lambda core, i: core.states()[i].copy(),
+    "c_sh": lambda core, i: float(core.c_applied()[i]),
 }
 
 
@@ -64,14 +66,14 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
     """
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int = 1000, seed: int | None = None,
-                 step_info: bool = False, **kwargs: Any) -> None:
+                 step_info: bool = False, config: EnvConfig | None = None, **kwargs: Any) -> None:
         if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) \
                 or max_episode_steps < 1:
             raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be an integer >= 1")
         self.render_mode = kwargs.pop("render_mode", None)
         if self.render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode = {self.render_mode!r} must be None or 'rgb_array'")
-        self.core = NLGShimmyCore(num_envs, **kwargs)
+        self.core = NLGShimmyCore(num_envs, EnvConfig.from_kwargs(config, **kwargs))
         self.max_episode_steps = int(max_episode_steps)
         self.core.time_limit = self.max_episode_steps
         self.step_info = bool(step_info)
@@ -100,7 +102,7 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         if self._render_env is not None:
             self._render_env.reset_history()
             self._render_env.record()
-        return core._obs.copy()
+        return core.reset_observations().copy()
 
     def step_async(self, actions: NDArray[np.float32]) -> None:
         self._actions = actions
@@ -115,7 +117,7 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         terminated = flags[0]
         truncated = flags[1]
         dones = terminated | truncated
-        rewards = out[_O_REW].astype(np.float32)
+        rewards = out[O_REW].astype(np.float32)
         n = self.num_envs
         if self.step_info:
             infos = [self._info_of(out, i) for i in range(n)]
@@ -136,8 +138,8 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
     @staticmethod
     def _info_of(out: NDArray[np.float64], i: int) -> dict[str, Any]:
         v = out[:, i].tolist()
-        info: dict[str, Any] = dict(zip(INFO_KEYS, v[_O_INFO:_O_TERMS]))
-        info["reward_terms"] = dict(zip(REWARD_TERM_KEYS, v[_O_TERMS:]))
+        info: dict[str, Any] = dict(zip(INFO_KEYS, v[O_INFO:O_TERMS]))
+        info["reward_terms"] = dict(zip(REWARD_TERM_KEYS, v[O_TERMS:]))
         return info
 
     def close(self) -> None:

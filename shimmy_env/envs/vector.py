@@ -18,11 +18,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from ..physics.params import KMH, NLGParams
-from .core import _O_INFO, _O_REW, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, CoreViews, NLGShimmyCore
-
-# step() takes the output rows in order: reward, terminated, the info values, the terms
-assert (_O_REW, _O_INFO, _O_TERMS) == (0, 2, 2 + len(INFO_KEYS))
+from ..physics import KMH, NLGParams
+from .config import EnvConfig
+from .core import CoreViews, NLGShimmyCore
+from .episodes import RESET_MASK
+from .layout import INFO_KEYS, REWARD_TERM_KEYS
 
 __all__ = ["NLGShimmyVectorEnv"]
 
@@ -61,13 +61,13 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int = 1000, render_mode: str | None = None,
-                 **kwargs: Any) -> None:
+                 config: EnvConfig | None = None, **kwargs: Any) -> None:
         if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) \
                 or max_episode_steps < 1:
             raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be an integer >= 1")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} must be None or 'rgb_array'")
-        self.core = NLGShimmyCore(num_envs, **kwargs)
+        self.core = NLGShimmyCore(num_envs, EnvConfig.from_kwargs(config, **kwargs))
         self.num_envs = self.core.num_envs
         self.max_episode_steps = int(max_episode_steps)
         self.core.time_limit = self.max_episode_steps
@@ -106,7 +106,7 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
             self._seeded = True
         opts = dict(options) if options else {}
-        mask = opts.pop("reset_mask", None)
+        mask = opts.pop(RESET_MASK, None)
         if mask is None:
             rows = np.arange(n)
         else:
@@ -126,7 +126,7 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
         for k, v in core.reset_info(np.arange(n)).items():
             info[k] = v
             info["_" + k] = self._true
-        return core._obs.copy(), info
+        return core.reset_observations().copy(), info
 
     def step(self, actions: NDArray[np.float32]) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         core = self.core
@@ -145,11 +145,11 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
             n_done = int(np.count_nonzero(terminated | truncated))
         self._any_prev_done = n_done > 0
         self._prev_done = (terminated | truncated) if n_done else self._no_done
-        # row views, in the order of the rows (an iterator over out is the cheapest way to
-        # make them; zip stops at the end of the key tuple without taking another row)
+        # row views, in the order of layout.OUT_ROWS (an iterator over out is the cheapest way
+        # to make them; zip stops at the end of the key tuple without taking another row)
         out_rows = iter(out)
-        reward = next(out_rows)  # _O_REW
-        next(out_rows)  # _O_TERM (terminated as float; flags[0] is returned instead)
+        reward = next(out_rows)  # O_REW
+        next(out_rows)  # O_TERM (terminated as float; flags[0] is returned instead)
         info: dict[str, Any] = dict(zip(self._info_keys, out_rows))
         info.update(self._masks)
         info["reward_terms"] = dict(zip(REWARD_TERM_KEYS, out_rows))
@@ -175,17 +175,17 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
     @property
     def speeds_mps(self) -> NDArray[np.float64]:
         """Current forward speed of every env [m/s] (copy)."""
-        return self.core.V[:, 0].copy()
+        return self.core.speeds().copy()
 
     @property
     def free_plays_rad(self) -> NDArray[np.float64]:
         """Free play of every env's episode [rad] (copy)."""
-        return self.core.coef[:, 10].copy()
+        return self.core.free_plays().copy()
 
     @property
     def states(self) -> NDArray[np.float64]:
         """Physical states (num_envs, 5) [y, theta, y', theta', Delta] in SI (copy)."""
-        return self.core.x.copy()
+        return self.core.states().copy()
 
     @property
     def c_sh(self) -> NDArray[np.float64]:
@@ -220,13 +220,14 @@ class _RenderEnv0:
 
     def record(self) -> None:
         c = self.core
-        self.history.append((float(c.steps[0]) * c.control_period_s, float(c.x[0, 0]), float(c.x[0, 1]),
-                             float(c.csh[0, 0])))
+        x = c.states()
+        self.history.append((float(c.steps[0]) * c.control_period_s, float(x[0, 0]), float(x[0, 1]),
+                             float(c.c_applied()[0])))
 
     def frame(self) -> NDArray[np.uint8]:
         c = self.core
-        return self.renderer.draw(self.history, theta_fp=float(c.coef[0, 10]), L=float(c.coef[0, 2]),
-                                  speed_kmh=float(c.V[0, 0]) / KMH,
+        return self.renderer.draw(self.history, theta_fp=float(c.free_plays()[0]), L=c.params_of(0).L,
+                                  speed_kmh=float(c.speeds()[0]) / KMH,
                                   time_s=float(c.steps[0]) * c.control_period_s)
 
     def close(self) -> None:

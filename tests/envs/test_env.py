@@ -214,12 +214,12 @@ def test_observation_scaling_keeps_small_angles_visible() -> None:
     levels = []
     for th in (1e-5, 1e-4, 1e-3, 1e-2, 1e-1):
         env.reset(seed=0, options={"initial_state": [0.0, th, 0.0, 0.0, 0.0]})
-        o = env.core._obs[0]
+        o = env.core.reset_observations()[0]
         levels.append(o[1])
     levels = np.array(levels)
     assert np.all(np.diff(levels) > 0.1)  # each decade moves the observation by > 0.1
     assert 0.15 < levels[0] and levels[-1] < 0.95
-    dec = env.codec.decode(env.core._obs[0], "state")
+    dec = env.codec.decode(env.core.reset_observations()[0], "state")
     assert dec["theta"] == pytest.approx(1e-1, rel=1e-6)
 
 
@@ -475,7 +475,7 @@ def test_kernel_observation_equals_codec_encoding() -> None:
             if mode == "state":
                 ref = env.codec.encode_state(x, env.speed_mps, c)
             else:
-                acc = env.core.acc[0]
+                acc = env.core.accelerations()[0]
                 ref = env.codec.encode_sensor(acc[0] + env.params.L * acc[1], x[1], x[3], env.speed_mps, c)
             np.testing.assert_allclose(obs, ref, rtol=0, atol=1.2e-7)
     # extremes: tiny, huge and saturated values

@@ -214,7 +214,7 @@ def test_large_batch_driver_matches_single_envs() -> None:
 def test_threaded_post_step_kernel_is_identical(monkeypatch: pytest.MonkeyPatch) -> None:
     import shimmy_env.envs.core as core_mod
 
-    B, n_steps = 100, 20  # below the fused threshold: the separate post-step kernels
+    B, n_steps = 100, 20
     acts = actions_for(n_steps, B, seed=9)
     res = []
     for threshold in (2**62, 32):
@@ -232,41 +232,47 @@ def test_threaded_post_step_kernel_is_identical(monkeypatch: pytest.MonkeyPatch)
 
 
 @pytest.mark.parametrize("mode", ["state", "sensor"])
-def test_fused_step_kernel_matches_separate_kernels(monkeypatch: pytest.MonkeyPatch, mode: str) -> None:
-    """Large batches run pre-step, physics and post-step in one threaded kernel: the same
-    steps as the three separate kernels (to round-off: the compiler may fuse multiply-adds
-    differently), with actuator lag, rate limit, disturbances, a speed profile, sensor
-    noise, terminations and truncations in the run."""
-    import shimmy_env.envs.core as core_mod
-
-    B, n_steps = 200, 30
+def test_large_batch_matches_single_envs(mode: str) -> None:
+    """Large batches run the physics' block driver (B >= 128; formerly also a fused
+    pre/physics/post kernel, removed): the same steps as single envs (serial driver), to
+    round-off (the compiler may fuse multiply-adds differently), with actuator lag, rate
+    limit, disturbances, a speed profile, sensor noise, terminations and truncations in
+    the run."""
+    B, n_steps, seed0 = 200, 30, 7
     acts = actions_for(n_steps, B, seed=11) * 1.5  # some out of range (clipped)
-    kw = dict(max_episode_steps=12, observation_mode=mode, actuator_tau_s=0.004, rate_limit=5e4,
+    kw = dict(observation_mode=mode, actuator_tau_s=0.004, rate_limit=5e4,
               disturbance_rate_hz=50.0, theta_limit_rad=0.02, speed_profile="landing",
               sensor_noise={"hub_accel_g": 0.01, "theta_rad": 1e-5, "theta_dot_radps": 1e-3})
-    res = []
-    for threshold in (2**62, 128):
-        monkeypatch.setattr(core_mod, "FUSED_MIN_BATCH", threshold)
-        venv = NLGShimmyVectorEnv(num_envs=B, **kw)
-        assert venv.core.fused == (threshold == 128)
-        venv.reset(seed=7, options={"ic_scale": np.linspace(-60.0, 60.0, B)})
-        res.append([venv.step(acts[k]) for k in range(n_steps)])
-    for (o1, r1, t1, tr1, i1), (o2, r2, t2, tr2, i2) in zip(*res):
-        np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-7)  # float32 observations
-        np.testing.assert_allclose(r1, r2, rtol=1e-9, atol=1e-12)
-        np.testing.assert_array_equal(t1, t2)
-        np.testing.assert_array_equal(tr1, tr2)
-        for k in i1:
-            if k != "reward_terms" and not k.startswith("_"):
-                np.testing.assert_allclose(i1[k], i2[k], rtol=1e-9, atol=1e-12, err_msg=k)
-    assert any(t.any() for _, _, t, _, _ in res[1]), "no physical failure exercised"
-    assert any(tr.any() for _, _, _, tr, _ in res[1]), "no truncation exercised"
+    ic = np.linspace(-60.0, 60.0, B)
+    venv = NLGShimmyVectorEnv(num_envs=B, max_episode_steps=12, **kw)
+    venv.reset(seed=seed0, options={"ic_scale": ic})
+    res = [venv.step(acts[k]) for k in range(n_steps)]
+    for i in range(B):
+        env = gym.make("NLGShimmy-v0", max_episode_steps=12, **kw)
+        env.reset(seed=seed0 + i, options={"ic_scale": float(ic[i])})
+        done = False
+        for k, (o1, r1, t1, tr1, i1) in enumerate(res):
+            if done:  # the vector env's next-step autoreset
+                o2, _ = env.reset()
+                r2, t2, tr2, i2 = 0.0, False, False, None
+                done = False
+            else:
+                o2, r2, t2, tr2, i2 = env.step(acts[k, i])
+                done = t2 or tr2
+            msg = f"env {i} step {k}"
+            np.testing.assert_allclose(o1[i], o2, rtol=1e-6, atol=1e-7, err_msg=msg)  # float32 observations
+            np.testing.assert_allclose(r1[i], r2, rtol=1e-9, atol=1e-12, err_msg=msg)
+            assert (t1[i], tr1[i]) == (t2, tr2), msg
+            if i2 is not None:
+                for key in INFO_KEYS:
+                    np.testing.assert_allclose(i1[key][i], i2[key], rtol=1e-9, atol=1e-12, err_msg=f"{msg} {key}")
+    assert any(t.any() for _, _, t, _, _ in res), "no physical failure exercised"
+    assert any(tr.any() for _, _, _, tr, _ in res), "no truncation exercised"
 
 
-def test_fused_step_rejects_non_finite_action_without_change() -> None:
-    venv = NLGShimmyVectorEnv(num_envs=130)
+def test_large_batch_step_rejects_non_finite_action_without_change() -> None:
+    venv = NLGShimmyVectorEnv(num_envs=130)  # B >= 128: the physics' block driver
     venv.reset(seed=0)
-    assert venv.core.fused
     x0 = venv.states
     a = np.zeros((130, 1), dtype=np.float32)
     a[77] = np.nan
@@ -274,11 +280,11 @@ def test_fused_step_rejects_non_finite_action_without_change() -> None:
         venv.step(a)
     np.testing.assert_array_equal(venv.states, x0)
     a[77] = 0.0
-    obs, *_ = venv.step(a.astype(np.float64))  # the float64 entry point compiles on demand
+    obs, *_ = venv.step(a.astype(np.float64))  # the float64 entry point
     assert np.all(np.isfinite(obs))
 
 
-@pytest.mark.parametrize("B", [4, 130])  # the separate kernels and the fused one
+@pytest.mark.parametrize("B", [4, 130])  # the serial physics driver and the block driver
 def test_core_step_fills_an_out_from_new_out_and_rejects_others(B: int) -> None:
     from shimmy_env.envs.core import NLGShimmyCore
 
