@@ -47,8 +47,9 @@ def rollout(policy: Any, speed_kmh: float, free_play_rad: float, ic_scale: float
     state = None  # the policy's recurrent state (a frame-stacked model's frame buffer)
     for k in range(steps):
         # state and command at the decision instant
-        th.append(float(core.x[0, 1]))
-        thd.append(float(core.x[0, 3]))
+        x = core.states()[0]  # [y, theta, y', theta', Delta]
+        th.append(float(x[1]))
+        thd.append(float(x[3]))
         a, state = policy.predict(obs[None], state, np.array([k == 0]), True)
         obs, _, term, trunc, info = env.step(np.asarray(a)[0])
         c.append(float(info["C_Sh"]))

@@ -8,7 +8,8 @@ Targets (GitHub issue 3):
 
 Both envs are timed in alternating rounds (so machine load hits both alike); the ratio
 reported is the median over rounds of the per-round ratios (the best round is shown too).
-The vector env's step is one threaded kernel: on a machine whose other cores are busy,
+The vector env's step runs the physics as one threaded kernel (the block driver, B >= 128;
+the pre- and post-step kernels are serial): on a machine whose other cores are busy,
 its parallel region can wait a scheduler time slice per step, so run this on an idle
 machine.  (Measured on the 2-core benchmark machine with a CPU-bound process on the
 second core: about 10x slower per step with numba's default ``omp`` threading layer,

@@ -62,7 +62,8 @@ from ._physics_api import STAT_NAMES
 __all__ = [
     "CFG_NAMES", "E_NAMES", "LOG_SCALES", "ObsChannel", "OBS_CHANNELS", "OBS_NAMES", "STATE_OBS_NAMES",
     "SENSOR_OBS_NAMES", "OBSERVATION_MODES", "INFO_FIELDS", "INFO_KEYS", "REWARD_TERMS", "REWARD_TERM_KEYS",
-    "OUT_ROWS", "OUT_INDEX", "N_OUT", "N_CFG", "N_E", "observation_bounds", "LAYOUT_FINGERPRINT",
+    "OUT_ROWS", "OUT_INDEX", "N_OUT", "N_CFG", "N_E", "N_OBS", "observation_bounds", "mode_tables",
+    "LAYOUT_FINGERPRINT",
 ]
 
 
@@ -205,17 +206,18 @@ SENSOR_OBS_NAMES = OBS_NAMES["sensor"]
 N_OBS = {m: len(chs) for m, chs in OBS_CHANNELS.items()}
 
 
-def _mode_tables(mode: str) -> tuple[tuple[int, ...], ...]:
-    """Kernel tables of a mode: per log channel (column, source, scale, noise row, noise channel),
-    and the speed and damper columns."""
-    chs = OBS_CHANNELS[mode]
-    logs = [(j, c) for j, c in enumerate(chs) if c.kind == LOG]
+def mode_tables(channels: tuple[ObsChannel, ...]) -> tuple[tuple[int, ...], ...]:
+    """Kernel tables of a mode's channels: per log channel its (column, source, scale index,
+    noise config row, noise channel) as five tuples, then (speed column,), (damper column,).
+    ValueError for a log channel without a scale or a mode without one speed and one damper channel."""
+    logs = [(j, c) for j, c in enumerate(channels) if c.kind == LOG]
     for _, c in logs:
         if c.name not in LOG_SCALES:
             raise ValueError(f"log channel {c.name!r} has no scale in LOG_SCALES")
-    kinds = [c.kind for c in chs]
+    kinds = [c.kind for c in channels]
     if kinds.count(SPEED) != 1 or kinds.count(DAMPER) != 1 or any(k not in (LOG, SPEED, DAMPER) for k in kinds):
-        raise ValueError(f"mode {mode!r}: need one speed and one damper channel, the rest log channels")
+        raise ValueError(f"channels {[c.name for c in channels]}: need one speed and one damper channel, "
+                         "the rest log channels")
     noise = [NOISE_SOURCES[c.noise] if c.noise else (-1, -1) for _, c in logs]
     return (tuple(j for j, _ in logs), tuple(c.source for _, c in logs),
             tuple(LOG_SCALES.index(c.name) for _, c in logs), tuple(r for r, _ in noise),
@@ -225,15 +227,16 @@ def _mode_tables(mode: str) -> tuple[tuple[int, ...], ...]:
 # Per-mode kernel tables (integer tuples: numba constants).  *_COL: observation column,
 # *_SRC: source, *_SCALE: LOG_SCALES index, *_NROW / *_NCH: noise config row / channel (-1: none).
 (STATE_LOG_COL, STATE_LOG_SRC, STATE_LOG_SCALE, STATE_LOG_NROW, STATE_LOG_NCH, (STATE_OBS_V,),
- (STATE_OBS_C,)) = _mode_tables("state")
+ (STATE_OBS_C,)) = mode_tables(OBS_CHANNELS["state"])
 (SENSOR_LOG_COL, SENSOR_LOG_SRC, SENSOR_LOG_SCALE, SENSOR_LOG_NROW, SENSOR_LOG_NCH, (SENSOR_OBS_V,),
- (SENSOR_OBS_C,)) = _mode_tables("sensor")
+ (SENSOR_OBS_C,)) = mode_tables(OBS_CHANNELS["sensor"])
 #: Scratch floats per env the observation encoder needs.
 N_LOG_MAX = max(len(STATE_LOG_COL), len(SENSOR_LOG_COL))
 
 
 def observation_bounds(mode: str, v_obs_max: float) -> tuple[list[float], list[float]]:
-    """(low, high) of every channel of ``mode``; ``v_obs_max`` = max speed / V_ref [-]."""
+    """(low, high) of every channel of ``mode`` (by kind: log [-1, 1], speed [0, v_obs_max],
+    damper [0, 1]); ``v_obs_max`` = max speed / V_ref [-]."""
     lo = {LOG: -1.0, SPEED: 0.0, DAMPER: 0.0}
     hi = {LOG: 1.0, SPEED: v_obs_max, DAMPER: 1.0}
     chs = OBS_CHANNELS[mode]

@@ -49,8 +49,8 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     damping as possible.
 
     The environment adds no physics: each step holds (V, C_Sh) for one control period
-    and advances the Newmark-beta integrator of :mod:`shimmy_env.physics.integrator`
-    over ``n_sub`` substeps.  The substep is the paper's step ``dtau / omega_s``
+    and advances the Newmark-beta integrator of :mod:`shimmy_env.physics`
+    (``bind_windows``) over ``n_sub`` substeps.  The substep is the paper's step ``dtau / omega_s``
     (6.37e-5 s at dtau = 0.01) shortened so that a whole number fills the control
     period: ``n_sub = ceil(control_period_s / (dtau / omega_s))``,
     ``h = control_period_s / n_sub`` (32 substeps of 6.25e-5 s at the 2 ms default).
@@ -58,7 +58,8 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Action Space
 
-    ``Box(-1, 1, (1,), float32)``, mapped affinely to the damper coefficient::
+    ``Box(-1, 1, (1,), float32)``, mapped affinely to the damper coefficient
+    (``shimmy_env.envs.command_of_action``; its inverse ``action_of_command``)::
 
         C_Sh_cmd = c_min + (clip(a, -1, 1) + 1) / 2 * (c_max - c_min)     [N m s/rad]
 
@@ -80,6 +81,9 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     (theta0 = 1e-6 rad, theta_max = ``theta_limit_rad``; the other channels use the
     matching scales for a 20 Hz oscillation, see ``codec.scales()``).
     ``env.unwrapped.codec.decode(obs, mode)`` returns the SI values exactly.
+
+    The channels of each mode are defined in ``shimmy_env.envs.layout.OBS_CHANNELS`` (names,
+    kinds and sources; the spaces and the codec follow from it).
 
     ``observation_mode="state"`` (default), 7 entries:
 
@@ -103,7 +107,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     ## Rewards
 
     Per step, from the step's max |theta| and max |hub acceleration| (over all substeps)
-    and the applied C_Sh (weights in :class:`~shimmy_env.envs.core.RewardWeights`)::
+    and the applied C_Sh (weights in :class:`~shimmy_env.envs.config.RewardWeights`)::
 
         rho    = max|theta| / theta_ref,  theta_ref = max(theta_fp, 1e-5 rad)
         osc    = clip((rho - deadband) / (cap - deadband), 0, 1)   (deadband 0.25, cap 3)
@@ -170,9 +174,9 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     * ``actuator_tau_s``: first-order lag time constant [s], default 0 (ideal);
       ``rate_limit``: max |dC_Sh/dt| [N m s/rad per s], default inf.
     * ``observation_mode``: ``"state"`` or ``"sensor"``; ``sensor_noise``:
-      :class:`~shimmy_env.envs.core.SensorNoise` or mapping (``hub_accel_g``,
+      :class:`~shimmy_env.envs.config.SensorNoise` or mapping (``hub_accel_g``,
       ``theta_rad``, ``theta_dot_radps``), default noise-free.
-    * ``reward``: :class:`~shimmy_env.envs.core.RewardWeights` or mapping of its fields.
+    * ``reward``: :class:`~shimmy_env.envs.config.RewardWeights` or mapping of its fields.
     * ``speed_range_kmh``, ``free_play_range_rad``, ``ic_scale_range``,
       ``random_ic_sign``: the reset distributions (a pair with equal ends fixes a value).
     * ``speed_profile``, ``profile_accel_mps2``: default profile of every episode (see
@@ -185,8 +189,12 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       velocity impulses added to y' and theta' between control steps (Poisson events,
       Gaussian magnitudes with these standard deviations).
     * ``render_mode``: ``"rgb_array"`` or ``"human"``.
+    * ``config``: an :class:`~shimmy_env.envs.config.EnvConfig` whose values the other
+      keywords override (how a variant registration sets its own defaults).
 
-    Every argument is validated: a bad value raises ValueError naming it and its range.
+    The keywords besides ``render_mode`` are the fields of
+    :class:`~shimmy_env.envs.config.EnvConfig` (SI units and ranges documented there), which
+    validates them: a bad value raises ValueError naming it and its range.
 
     ``env.unwrapped`` exposes ``codec``, ``c_min``, ``c_max``, ``params`` (this
     episode's NLGParams), ``speed_mps``, ``free_play_rad``, ``state`` (SI state
@@ -199,7 +207,8 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release.  (Internal refactors since - EnvConfig, the named layout, the
+      removal of the fused large-batch kernel - changed no observation, reward or info.)
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

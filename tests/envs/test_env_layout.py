@@ -1,0 +1,198 @@
+"""Tests of the env's configuration (EnvConfig) and array layout (named rows / channels)."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import shimmy_env
+from shimmy_env.envs import (
+    EnvConfig,
+    NLGShimmyCore,
+    NLGShimmyEnv,
+    NLGShimmyVectorEnv,
+    action_of_command,
+    command_of_action,
+)
+from shimmy_env.envs import layout as L
+from shimmy_env.envs import observation as observation_mod
+
+
+# ---------------------------------------------------------------------------- layout
+def test_info_and_reward_term_keys_come_from_the_layout() -> None:
+    assert L.INFO_KEYS == tuple(k for k, _, _ in L.INFO_FIELDS)
+    assert L.REWARD_TERM_KEYS == tuple(k for k, _ in L.REWARD_TERMS)
+    assert L.OUT_ROWS == ("reward", "terminated", *L.INFO_KEYS, *(f"term:{k}" for k in L.REWARD_TERM_KEYS))
+    env = gym.make("NLGShimmy-v0")
+    env.reset(seed=0)
+    _, r, _, _, info = env.step(np.zeros(1, np.float32))
+    assert tuple(k for k in info if k != "reward_terms") == L.INFO_KEYS
+    assert tuple(info["reward_terms"]) == L.REWARD_TERM_KEYS
+    assert sum(info["reward_terms"].values()) == pytest.approx(r, abs=1e-12)
+    venv = NLGShimmyVectorEnv(num_envs=3)
+    venv.reset(seed=0)
+    *_, vinfo = venv.step(np.zeros((3, 1), np.float32))
+    assert {k for k in vinfo if not k.startswith("_")} == set(L.INFO_KEYS) | {"reward_terms"}
+    assert tuple(vinfo["reward_terms"]) == L.REWARD_TERM_KEYS
+    assert NLGShimmyCore(2).new_out().shape == (L.N_OUT, 2) == (len(L.OUT_ROWS), 2)
+
+
+@pytest.mark.parametrize("mode", L.OBSERVATION_MODES)
+def test_observation_channels_spaces_and_codec_come_from_the_layout(mode: str) -> None:
+    env = NLGShimmyEnv(observation_mode=mode)
+    sp = env.observation_space
+    assert sp.shape == (L.N_OBS[mode],) == (len(L.OBS_CHANNELS[mode]),)
+    low, high = L.observation_bounds(mode, env.config.v_obs_max)
+    np.testing.assert_array_equal(sp.low, np.array(low, np.float32))
+    np.testing.assert_array_equal(sp.high, np.array(high, np.float32))
+    obs, _ = env.reset(seed=1)
+    assert tuple(env.codec.decode(obs, mode)) == L.OBS_NAMES[mode]
+    assert observation_mod.STATE_OBS_NAMES is L.STATE_OBS_NAMES
+    assert observation_mod.SENSOR_OBS_NAMES is L.SENSOR_OBS_NAMES
+
+
+def test_mode_tables_follow_the_channel_tuple() -> None:
+    """The extension point: appending a channel to a mode's tuple is all the kernels' tables need."""
+    extra = (*L.OBS_CHANNELS["state"], L.ObsChannel("hub_accel", L.LOG, L.SRC_HUB, "hub_accel_g"))
+    col, src, scale, nrow, nch, (v,), (c,) = L.mode_tables(extra)
+    assert col == (0, 1, 2, 3, 4, 7) and src[-1] == L.SRC_HUB and scale[-1] == L.LOG_SCALES.index("hub_accel")
+    assert nrow[-1] == L.C_N_HUB and nch[:-1] == (-1,) * 5 and (v, c) == (5, 6)
+    assert L.mode_tables(L.OBS_CHANNELS["state"])[:3] == (L.STATE_LOG_COL, L.STATE_LOG_SRC, L.STATE_LOG_SCALE)
+    with pytest.raises(ValueError, match="no scale"):
+        L.mode_tables((*extra, L.ObsChannel("wear", L.LOG, 0)))
+    with pytest.raises(ValueError, match="one speed"):
+        L.mode_tables(extra[:5])
+
+
+def test_layout_names_are_distinct_and_complete() -> None:
+    assert len(set(L.CFG_NAMES)) == len(L.CFG_NAMES) and L.N_CFG == len(L.CFG_NAMES) + 2 * len(L.LOG_SCALES)
+    assert sorted(L.CFG[n] for n in L.CFG_NAMES) == list(range(len(L.CFG_NAMES)))
+    assert [L.E_CCMD, L.E_CAPP, L.E_THREF, L.E_V, L.E_PROF, L.E_L, L.E_KEY, L.E_STEP] == list(range(L.N_E))
+    named_out = [L.O_REW, L.O_TERM, L.O_C_SH, L.O_C_CMD, L.O_MOMENT, L.O_POWER, L.O_TH_MAX, L.O_TH_REL, L.O_ACC_G,
+                 L.O_SPEED, L.O_TIME, L.O_FAILED, L.O_T_OSC, L.O_T_ACC, L.O_T_EFF, L.O_T_FAIL]
+    assert sorted(named_out) == list(range(L.N_OUT))
+    assert set(L.NOISE_SOURCES) == {f.name for f in dataclasses.fields(shimmy_env.envs.SensorNoise)}
+    cfg = EnvConfig(reward={"effort": 0.3}, sensor_noise={"theta_rad": 2e-5}).config_vector(time_limit=9)
+    assert cfg.shape == (L.N_CFG,)
+    assert (cfg[L.C_W_EFF], cfg[L.C_N_TH], cfg[L.C_TLIM], cfg[L.C_CMAX]) == (0.3, 2e-5, 9.0, 200.0)
+
+
+# ---------------------------------------------------------------------------- EnvConfig
+def test_env_config_normalises_and_round_trips() -> None:
+    cfg = EnvConfig(params="literal_damping", c_max=250, reward={"effort": 0.5}, speed_range_kmh=[20, 30])
+    assert cfg.c_max == 250.0 and isinstance(cfg.c_max, float) and cfg.speed_range_kmh == (20.0, 30.0)
+    assert cfg.reward.effort == 0.5 and cfg.params.damping == "literal"
+    assert dataclasses.replace(cfg) == cfg and EnvConfig.from_kwargs(cfg) is cfg
+    assert EnvConfig.from_kwargs(cfg, c_min=10.0) == dataclasses.replace(cfg, c_min=10.0)
+    assert cfg.n_sub == 32 and cfg.substep_s == pytest.approx(2e-3 / 32) and cfg.y_limit == pytest.approx(0.0375)
+    with pytest.raises(TypeError):
+        EnvConfig(no_such_argument=1)  # type: ignore[call-arg]
+
+
+def test_env_config_messages_name_the_value_and_its_range() -> None:
+    with pytest.raises(ValueError, match=r"c_max = -5.0 N m s/rad is out of range: must be in \(0, 1e\+07\]"):
+        EnvConfig(c_max=-5.0)
+    with pytest.raises(ValueError, match=r"theta_limit_rad = 2.0 rad is out of range: must be in \[0.0001, 1\]"):
+        EnvConfig(theta_limit_rad=2.0)
+    with pytest.raises(ValueError, match=r"profile_steps = 0 must be an integer in \[1, 1e7\]"):
+        EnvConfig(profile_steps=0)
+
+
+def test_envs_take_a_config_and_keyword_overrides() -> None:
+    base = EnvConfig(c_max=300.0, observation_mode="sensor")
+    env = gym.make("NLGShimmy-v0", config=base, c_min=10.0)
+    u = env.unwrapped
+    assert (u.c_min, u.c_max, u.observation_mode) == (10.0, 300.0, "sensor") and u.config.c_min == 10.0
+    venv = gym.make_vec("NLGShimmy-v0", num_envs=2, vectorization_mode="vector_entry_point", config=base)
+    assert venv.unwrapped.c_max == 300.0 and venv.unwrapped.single_observation_space.shape == (5,)
+    # the keyword names the configuration checkers read (evaluation, agents.config)
+    sig = inspect.signature(NLGShimmyCore.__init__).parameters
+    for f in dataclasses.fields(EnvConfig):
+        assert sig[f.name].default == f.default
+    assert {"self", "num_envs", "config"} <= set(sig)
+
+
+def test_action_mapping_is_defined_once_and_inverts() -> None:
+    c = np.array([0.0, 37.5, 200.0])
+    np.testing.assert_allclose(command_of_action(action_of_command(c, 0.0, 200.0), 0.0, 200.0), c, atol=1e-12)
+    env = NLGShimmyEnv(c_min=20.0, c_max=120.0)
+    env.reset(seed=0)
+    a = env.action_for(70.0)
+    assert a[0] == np.float32(action_of_command(70.0, 20.0, 120.0)) == np.float32(0.0)
+    _, _, _, _, info = env.step(a)
+    assert info["C_Sh_command"] == pytest.approx(command_of_action(float(a[0]), 20.0, 120.0))
+
+
+def test_core_accessors_are_read_only() -> None:
+    core = NLGShimmyCore(3)
+    core.reset_rows(np.arange(3))
+    for view in (core.states(), core.reset_observations(), core.accelerations(), core.speeds(), core.free_plays(),
+                 core.steps):
+        with pytest.raises(ValueError):
+            view[0] = 1.0
+    x = core.states().copy()
+    core.step(np.zeros(3, np.float32))
+    assert not np.array_equal(core.states(), x)  # live views
+    assert core.steps.tolist() == [1.0, 1.0, 1.0]
+
+
+# ---------------------------------------------------------------------------- the recipe, end to end
+_ADD_CHANNEL = """        ObsChannel("Delta", LOG, X_DELTA),
+        ObsChannel("V", SPEED),
+        ObsChannel("C_Sh", DAMPER),
+        ObsChannel("hub_accel", LOG, SRC_HUB),
+    ),"""
+
+_PROBE = textwrap.dedent("""
+    import json, sys
+    import numpy as np
+    from shimmy_env.envs import NLGShimmyEnv
+    env = NLGShimmyEnv()
+    obs, _ = env.reset(seed=3)
+    for _ in range(5):
+        obs, *_ = env.step(np.array([0.2], np.float32))
+    acc = env.core.accelerations()[0]
+    hub = acc[0] + env.params.L * acc[1]
+    ref = float(env.codec.encode_log(np.array([hub]), ("hub_accel",))[0])
+    print(json.dumps({"n_obs": int(obs.shape[0]), "space": list(env.observation_space.shape),
+                      "last": float(obs[-1]), "ref": ref, "names": list(env.codec.decode(obs))}))
+""")
+
+
+@pytest.mark.slow
+def test_recipe_add_an_observation_channel_in_the_layout_only(tmp_path: Path) -> None:
+    """The layout recipe: a state-mode hub-acceleration channel is one line in layout.py; the
+    kernels (whose numba cache is stale after the edit, and is detected so) follow."""
+    import json
+
+    pkg = tmp_path / "src"
+    shutil.copytree(Path(shimmy_env.__file__).parent, pkg / "shimmy_env",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    env = {**os.environ, "PYTHONPATH": str(pkg), "NUMBA_CACHE_DIR": str(tmp_path / "numba_cache")}
+
+    def probe() -> dict:
+        out = subprocess.run([sys.executable, "-c", _PROBE], env=env, cwd=tmp_path, capture_output=True, text=True,
+                             timeout=600)
+        assert out.returncode == 0, out.stderr[-3000:]
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    before = probe()  # compiles (and caches) the kernels for the shipped layout
+    assert before["n_obs"] == 7 and before["names"][-1] == "C_Sh"
+    lay = pkg / "shimmy_env" / "envs" / "layout.py"
+    src = lay.read_text()
+    old = _ADD_CHANNEL.replace('        ObsChannel("hub_accel", LOG, SRC_HUB),\n', "")
+    assert src.count(old) == 1
+    lay.write_text(src.replace(old, _ADD_CHANNEL))
+    after = probe()  # same numba cache directory: kernels.py is unchanged, the layout is not
+    assert after["n_obs"] == 8 and after["space"] == [8] and after["names"][-1] == "hub_accel"
+    assert after["last"] == pytest.approx(after["ref"], abs=1.2e-7)
