@@ -17,9 +17,9 @@ import numba as nb
 from .. import physics as _physics
 
 if hasattr(_physics, "bind_windows"):  # the merged physics package
-    STAT_NAMES: tuple[str, ...] = _physics.STAT_NAMES
-    bind_windows: Any = _physics.bind_windows
-    entry_point: Any = _physics.entry_point
+    STAT_NAMES: tuple[str, ...] = getattr(_physics, "STAT_NAMES")  # noqa: B009
+    bind_windows: Any = getattr(_physics, "bind_windows")  # noqa: B009
+    entry_point: Any = getattr(_physics, "entry_point")  # noqa: B009
 else:  # pragma: no cover - depends on the branch
     from ..physics import integrator as _integrator
 
@@ -28,7 +28,7 @@ else:  # pragma: no cover - depends on the branch
     entry_point = _integrator.entry_point
 
 if hasattr(_physics, "hub_accel"):
-    hub_accel: Any = _physics.hub_accel
+    hub_accel: Any = getattr(_physics, "hub_accel")  # noqa: B009
 else:  # pragma: no cover - depends on the branch
 
     @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -50,7 +51,7 @@ def test_info_and_reward_term_keys_come_from_the_layout() -> None:
 @pytest.mark.parametrize("mode", L.OBSERVATION_MODES)
 def test_observation_channels_spaces_and_codec_come_from_the_layout(mode: str) -> None:
     env = NLGShimmyEnv(observation_mode=mode)
-    sp = env.observation_space
+    sp: Any = env.observation_space
     assert sp.shape == (L.N_OBS[mode],) == (len(L.OBS_CHANNELS[mode]),)
     low, high = L.observation_bounds(mode, env.config.v_obs_max)
     np.testing.assert_array_equal(sp.low, np.array(low, np.float32))
@@ -89,7 +90,7 @@ def test_layout_names_are_distinct_and_complete() -> None:
 
 # ---------------------------------------------------------------------------- EnvConfig
 def test_env_config_normalises_and_round_trips() -> None:
-    cfg = EnvConfig(params="literal_damping", c_max=250, reward={"effort": 0.5}, speed_range_kmh=[20, 30])
+    cfg = EnvConfig(params="literal_damping", c_max=250, reward={"effort": 0.5}, speed_range_kmh=[20, 30])  # type: ignore[arg-type]
     assert cfg.c_max == 250.0 and isinstance(cfg.c_max, float) and cfg.speed_range_kmh == (20.0, 30.0)
     assert cfg.reward.effort == 0.5 and cfg.params.damping == "literal"
     assert dataclasses.replace(cfg) == cfg and EnvConfig.from_kwargs(cfg) is cfg
@@ -111,10 +112,11 @@ def test_env_config_messages_name_the_value_and_its_range() -> None:
 def test_envs_take_a_config_and_keyword_overrides() -> None:
     base = EnvConfig(c_max=300.0, observation_mode="sensor")
     env = gym.make("NLGShimmy-v0", config=base, c_min=10.0)
-    u = env.unwrapped
+    u: Any = env.unwrapped
     assert (u.c_min, u.c_max, u.observation_mode) == (10.0, 300.0, "sensor") and u.config.c_min == 10.0
     venv = gym.make_vec("NLGShimmy-v0", num_envs=2, vectorization_mode="vector_entry_point", config=base)
-    assert venv.unwrapped.c_max == 300.0 and venv.unwrapped.single_observation_space.shape == (5,)
+    vu: Any = venv.unwrapped
+    assert vu.c_max == 300.0 and vu.single_observation_space.shape == (5,)
     # the keyword names the configuration checkers read (evaluation, agents.config)
     sig = inspect.signature(NLGShimmyCore.__init__).parameters
     for f in dataclasses.fields(EnvConfig):
