@@ -38,6 +38,7 @@ def rollout(policy: Any, speed_kmh: float, free_play_rad: float, ic_scale: float
     import gymnasium as gym
 
     import shimmy_env  # noqa: F401
+    from shimmy_env.envs.layout import X_THETA, X_THETA_DOT
 
     env = gym.make("NLGShimmy-v0", max_episode_steps=steps)
     obs, _ = env.reset(seed=0, options={"speed_kmh": speed_kmh, "free_play_rad": free_play_rad,
@@ -47,9 +48,9 @@ def rollout(policy: Any, speed_kmh: float, free_play_rad: float, ic_scale: float
     state = None  # the policy's recurrent state (a frame-stacked model's frame buffer)
     for k in range(steps):
         # state and command at the decision instant
-        x = core.states()[0]  # [y, theta, y', theta', Delta]
-        th.append(float(x[1]))
-        thd.append(float(x[3]))
+        x = core.states()[0]
+        th.append(float(x[X_THETA]))
+        thd.append(float(x[X_THETA_DOT]))
         a, state = policy.predict(obs[None], state, np.array([k == 0]), True)
         obs, _, term, trunc, info = env.step(np.asarray(a)[0])
         c.append(float(info["C_Sh"]))

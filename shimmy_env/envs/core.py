@@ -55,6 +55,7 @@ __all__ = ["NLGShimmyCore", "CoreViews", "POST_PARALLEL_MIN_BATCH", "resolve_par
 #: choice.  Set to e.g. 512 to enable.
 POST_PARALLEL_MIN_BATCH = 2**62
 
+_CONFIG_FIELDS = frozenset(EnvConfig.field_names())
 _F32 = np.dtype(np.float32)
 _F64 = np.dtype(np.float64)
 
@@ -189,8 +190,8 @@ class NLGShimmyCore:
         self._last_base: Any = None
         # read-only views handed out by the accessors (made once)
         self._views = {name: _read_only(a) for name, a in (
-            ("x", self._x), ("obs", self._obs), ("acc", self._acc), ("V", self._V[:, 0]),
-            ("fp", self._coef[:, lo.COEF_THETA_FP]), ("steps", self._E[lo.E_STEP]), ("c", self._csh[:, 0]))}
+            ("x", self._x), ("obs", self._obs), ("acc", self._acc), ("V", self._V[:, lo.W0]),
+            ("fp", self._coef[:, lo.COEF_THETA_FP]), ("steps", self._E[lo.E_STEP]), ("c", self._csh[:, lo.W0]))}
         # compiled entry points, bound once
         post = kn.post_step_parallel if B >= POST_PARALLEL_MIN_BATCH else kn.post_step
         self._post = entry_point(post, (self._cfg, self._E_full, self._x, self._stats, self._acc, self._fail,
@@ -202,6 +203,12 @@ class NLGShimmyCore:
                                  stats=self._stats, acc_out=self._acc, fail_step=self._fail,
                                  theta_limit=self.theta_limit_rad, y_limit=self.y_limit_m)
         self._set_pre_args()
+
+    def __getattr__(self, name: str) -> Any:
+        """The other configuration values (``core.speed_range_kmh``, ...) read from :attr:`config`."""
+        if name in _CONFIG_FIELDS:
+            return getattr(self.config, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     # ------------------------------------------------------------------ seeding / reset
     def seed_rows(self, rows: Sequence[int], seeds: Sequence[int | None]) -> None:
@@ -233,7 +240,7 @@ class NLGShimmyCore:
         self._E[lo.E_L, rows] = ep.coef[0, lo.COEF_L]
         self._E[lo.E_CCMD, rows] = ep.c0
         self._E[lo.E_CAPP, rows] = ep.c0
-        self._csh[rows, 0] = ep.c0
+        self._csh[rows, lo.W0] = ep.c0
         self._E[lo.E_PROF, rows] = 0.0
         if ep.profiles is not None:
             if self._prof.shape[1] != self.config.profile_steps:
@@ -242,7 +249,7 @@ class NLGShimmyCore:
             for j, i in enumerate(rows.tolist()):
                 self._prof[i] = ep.profiles[j]
             self._E[lo.E_PROF, rows] = 1.0
-        self._V[rows, 0] = ep.V0
+        self._V[rows, lo.W0] = ep.V0
         self._E[lo.E_V, rows] = ep.V0
         self._E[lo.E_KEY, rows] = ep.key
         self._E[lo.E_STEP, rows] = 0.0
@@ -252,7 +259,8 @@ class NLGShimmyCore:
         for i in rows.tolist():
             self._episode_params[i] = ep.params
             self._params_cache.pop(i, None)
-        self._acc[rows] = equilibrium_accel(self._x[rows], self._coef[rows], self._V[rows, 0], self._csh[rows, 0])
+        self._acc[rows] = equilibrium_accel(self._x[rows], self._coef[rows], self._V[rows, lo.W0],
+                                            self._csh[rows, lo.W0])
         kn.encode_obs(self._cfg, self._E_full, self._x, self._acc, self._obs, rows, 0, 0,
                       np.empty(kn.obs_work_len(rows.size)))
         self.started = True
@@ -262,10 +270,10 @@ class NLGShimmyCore:
         """What was drawn for envs ``rows`` at their last reset (arrays)."""
         rows = np.asarray(rows, dtype=np.intp)
         return {
-            "speed_kmh": self._V[rows, 0] / KMH,
+            "speed_kmh": self._V[rows, lo.W0] / KMH,
             "free_play_rad": self._coef[rows, lo.COEF_THETA_FP].copy(),
             "ic_scale": self._ic_scale[rows].copy(),
-            "C_Sh": self._csh[rows, 0].copy(),
+            "C_Sh": self._csh[rows, lo.W0].copy(),
         }
 
     def fill_reset_out(self, rows: NDArray[np.intp], out: NDArray[np.float64]) -> None:

@@ -67,6 +67,8 @@ from .layout import (
     E_STEP,
     E_THREF,
     E_V,
+    F_TERM,
+    F_TRUNC,
     LAYOUT_FINGERPRINT,
     MODE_STATE,
     N_LOG_MAX,
@@ -105,6 +107,7 @@ from .layout import (
     STATE_LOG_SRC,
     STATE_OBS_C,
     STATE_OBS_V,
+    W0,
     X_THETA_DOT,
     X_Y_DOT,
 )
@@ -313,13 +316,13 @@ def pre_step(action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
         c_new = min(max(c_new, c_min), c_max)
         E[E_CCMD, b] = c_cmd
         E[E_CAPP, b] = c_new
-        csh[b, 0] = c_new
+        csh[b, W0] = c_new
     for j in range(B):
         b = np.uint64(j)
         k = np.int64(E[E_STEP, b])
         if E[E_PROF, b] != 0.0:
             vv = prof[b, min(k, n_prof - 1)]
-            V[b, 0] = vv
+            V[b, W0] = vv
             E[E_V, b] = vv
         if p_dist > 0.0:
             key = np.int64(E[E_KEY, b])
@@ -394,19 +397,19 @@ def _env_values(pc, E, b, out, th_max, a_max, s_int, failed, vt):  # type: ignor
 def _post_range(lo, hi, cfg, E, x, stats, acc, fail, obs, out, flags, work):  # type: ignore[no-untyped-def]
     """Reward, termination, info values and observation of envs lo..hi-1 after their window.
 
-    ``out`` is the C-contiguous padded (N_OUT, B + pad) output array.  flags[0, b] =
-    terminated (physical failure), flags[1, b] = truncated (steps taken >= the time limit
+    ``out`` is the C-contiguous padded (N_OUT, B + pad) output array.  flags[F_TERM, b] =
+    terminated (physical failure), flags[F_TRUNC, b] = truncated (steps taken >= the time limit
     cfg[C_TLIM], if > 0).  Returns the number of envs that ended.
     """
     pc = _post_consts(cfg)
     n_done = 0
     for b in range(lo, hi):
         failed = fail[b] >= 0
-        k, truncated = _env_values(pc, E, b, out, stats[b, 0, ST_THETA_ABSMAX], stats[b, 0, ST_HUB_ABSMAX],
-                                   stats[b, 0, ST_THETA_DOT_SQ], failed, x[b, X_THETA_DOT])
+        k, truncated = _env_values(pc, E, b, out, stats[b, W0, ST_THETA_ABSMAX], stats[b, W0, ST_HUB_ABSMAX],
+                                   stats[b, W0, ST_THETA_DOT_SQ], failed, x[b, X_THETA_DOT])
         E[E_STEP, b] = k
-        flags[0, b] = failed
-        flags[1, b] = truncated
+        flags[F_TERM, b] = failed
+        flags[F_TRUNC, b] = truncated
         n_done += 1 if (failed | truncated) else 0
     encode_obs(cfg, E, x, acc, obs, NO_ROWS, lo, hi, work)
     return n_done

@@ -19,6 +19,8 @@ Arrays
   accelerations ``acc`` (B, 2): ``ACC_Y``, ``ACC_THETA``; packed coefficients: ``COEF_*``
   of ``COEF_NAMES``; window statistics (B, 1, 5): ``ST_*`` of ``STAT_NAMES``.
 * observation (B, n_obs): channels :data:`OBS_CHANNELS` of each observation mode.
+* speed ``V`` and damper ``c_sh`` (B, 1): the physics' window column ``W0``; step flags
+  (2, B): rows ``F_TERM`` (terminated), ``F_TRUNC`` (truncated).
 * step output ``out`` (:data:`N_OUT`, B): rows :data:`OUT_ROWS` = reward, terminated,
   :data:`INFO_KEYS`, then the signed reward terms :data:`REWARD_TERM_KEYS` (``O_*``).
 
@@ -86,6 +88,12 @@ _ST = _index(tuple(STAT_NAMES))
 ST_THETA_ABSMAX = _ST["theta_absmax"]  # max |theta| over the window [rad]
 ST_HUB_ABSMAX = _ST["hub_accel_absmax"]  # max |hub acceleration| [m/s^2]
 ST_THETA_DOT_SQ = _ST["theta_dot_sq_int"]  # integral of theta'^2 [rad^2/s]
+
+#: Window column of the physics' per-window arrays (V, c_sh (B, W); stats (B, W, N_STATS)):
+#: an env step is one window.
+W0 = 0
+#: Rows of a step's (2, B) flags array.
+F_TERM, F_TRUNC = 0, 1
 
 # ---------------------------------------------------------------------------- config vector
 #: Rows of the config vector (constants of the run; SI units unless noted).

@@ -14,7 +14,7 @@ from ..physics import KMH, NLGParams
 from .config import EnvConfig
 from .core import CoreViews, NLGShimmyCore
 from .kernels import action_of_command
-from .layout import INFO_KEYS, O_REW, O_TERM, OUT_INDEX, REWARD_TERM_KEYS
+from .layout import INFO_KEYS, O_REW, O_TERM, OUT_INDEX, REWARD_TERM_KEYS, X_THETA, X_Y
 
 __all__ = ["NLGShimmyEnv"]
 
@@ -281,7 +281,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     def _record(self) -> None:
         core = self.core
         x = core.states()[0]
-        self._history.append((float(core.steps[0]) * core.control_period_s, float(x[0]), float(x[1]),
+        self._history.append((float(core.steps[0]) * core.control_period_s, float(x[X_Y]), float(x[X_THETA]),
                               self.c_sh))
 
     # ------------------------------------------------------------------ views

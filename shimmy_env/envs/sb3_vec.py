@@ -24,7 +24,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 
 from .config import EnvConfig
 from .core import CoreViews, NLGShimmyCore
-from .layout import INFO_KEYS, O_INFO, O_REW, O_TERMS, REWARD_TERM_KEYS
+from .layout import F_TERM, F_TRUNC, INFO_KEYS, O_INFO, O_REW, O_TERMS, REWARD_TERM_KEYS
 
 __all__ = ["NLGShimmySB3VecEnv"]
 
@@ -114,8 +114,8 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         obs_flat, out, flags, n_done = core.step(self._actions)
         obs = obs_flat.reshape(self.num_envs, core.n_obs)
         self._actions = None
-        terminated = flags[0]
-        truncated = flags[1]
+        terminated = flags[F_TERM]
+        truncated = flags[F_TRUNC]
         dones = terminated | truncated
         rewards = out[O_REW].astype(np.float32)
         n = self.num_envs

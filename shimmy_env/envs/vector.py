@@ -22,7 +22,7 @@ from ..physics import KMH, NLGParams
 from .config import EnvConfig
 from .core import CoreViews, NLGShimmyCore
 from .episodes import RESET_MASK
-from .layout import INFO_KEYS, REWARD_TERM_KEYS
+from .layout import F_TERM, F_TRUNC, INFO_KEYS, REWARD_TERM_KEYS, X_THETA, X_Y
 
 __all__ = ["NLGShimmyVectorEnv"]
 
@@ -132,8 +132,8 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
         core = self.core
         obs_flat, out, flags, n_done = core.step(actions)
         obs = obs_flat.reshape(self._obs_shape)
-        terminated = flags[0]
-        truncated = flags[1]
+        terminated = flags[F_TERM]
+        truncated = flags[F_TRUNC]
         if self._any_prev_done:  # NEXT_STEP autoreset of the envs that ended last step
             rows = np.flatnonzero(self._prev_done)
             obs[rows] = core.reset_rows(rows)
@@ -149,7 +149,7 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
         # to make them; zip stops at the end of the key tuple without taking another row)
         out_rows = iter(out)
         reward = next(out_rows)  # O_REW
-        next(out_rows)  # O_TERM (terminated as float; flags[0] is returned instead)
+        next(out_rows)  # O_TERM (terminated as float; flags[F_TERM] is returned instead)
         info: dict[str, Any] = dict(zip(self._info_keys, out_rows))
         info.update(self._masks)
         info["reward_terms"] = dict(zip(REWARD_TERM_KEYS, out_rows))
@@ -221,7 +221,7 @@ class _RenderEnv0:
     def record(self) -> None:
         c = self.core
         x = c.states()
-        self.history.append((float(c.steps[0]) * c.control_period_s, float(x[0, 0]), float(x[0, 1]),
+        self.history.append((float(c.steps[0]) * c.control_period_s, float(x[0, X_Y]), float(x[0, X_THETA]),
                              float(c.c_applied()[0])))
 
     def frame(self) -> NDArray[np.uint8]:
