@@ -41,12 +41,18 @@ from ..physics import KMH, NLGParams, equilibrium_accel, pack_coefficients, pape
 from . import kernels as kn
 from . import layout as lo
 from ._physics_api import bind_windows, entry_point
-from .config import THETA_REF_FLOOR, EnvConfig, RewardWeights, SensorNoise, resolve_params
-from .episodes import draw_episodes
+from .config import SPEED_PROFILES, THETA_REF_FLOOR, EnvConfig, RewardWeights, SensorNoise, resolve_params
+from .episodes import OPTION_KEYS, draw_episodes
+from .layout import INFO_KEYS, REWARD_TERM_KEYS
 from .observation import ObservationCodec
 
-# resolve_params: re-exported for shimmy_env.evaluation (its home is shimmy_env.envs.config)
-__all__ = ["NLGShimmyCore", "CoreViews", "POST_PARALLEL_MIN_BATCH", "resolve_params"]
+__all__ = [
+    "NLGShimmyCore", "CoreViews", "POST_PARALLEL_MIN_BATCH",
+    # the former public names of this module, re-exported from their homes (config, layout,
+    # episodes) so that ``from shimmy_env.envs.core import ...`` keeps working
+    "RewardWeights", "SensorNoise", "INFO_KEYS", "REWARD_TERM_KEYS", "OPTION_KEYS", "SPEED_PROFILES",
+    "THETA_REF_FLOOR", "resolve_params",
+]
 
 #: Batch size from which the post-step kernel runs threaded (read at construction).
 #: Off by default: it saves ~7 us per step at 1024 envs on an idle 2-core machine, but on

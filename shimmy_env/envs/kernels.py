@@ -16,12 +16,14 @@ counter-based generator (splitmix64 of the episode's 53-bit key, the step index 
 channel), so it is identical in a single env and in any batch.
 
 The numba cache is keyed by this file only; kernels compiled against another
-:mod:`~shimmy_env.envs.layout` are detected at import (:data:`layout.LAYOUT_FINGERPRINT`)
-and the cache is flushed so that they recompile.
+:mod:`~shimmy_env.envs.layout` (or another physics ``hub_accel``) are detected at import
+(:data:`BUILD_KEY`) and the cache is flushed so that they recompile.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
 from collections import namedtuple
 from typing import Any
@@ -442,22 +444,37 @@ def post_step_parallel(cfg, E, x, stats, acc, fail, obs_flat, out, flags):  # ty
 
 
 # ---------------------------------------------------------------------------- cache check
+def _build_key() -> int:
+    """63-bit key of what these kernels compile in from other files: the layout's
+    fingerprint and the source of the physics' inlined ``hub_accel``."""
+    try:
+        dep = inspect.getsource(getattr(hub_accel, "py_func", hub_accel))
+    except (OSError, TypeError):  # pragma: no cover - no source available
+        dep = ""
+    return int(hashlib.sha256(f"{LAYOUT_FINGERPRINT}|{dep}".encode()).hexdigest()[:15], 16)
+
+
+#: See :func:`_build_key` (a compile-time constant of :func:`_compiled_key`).
+BUILD_KEY = _build_key()
+
+
 @nb.njit(**_JIT)
-def _compiled_layout():  # type: ignore[no-untyped-def]
-    """The layout fingerprint these kernels were compiled with (a cached constant)."""
-    return LAYOUT_FINGERPRINT
+def _compiled_key():  # type: ignore[no-untyped-def]
+    """The build key these kernels were compiled with (a cached constant)."""
+    return BUILD_KEY
 
 
 def _check_cache() -> None:
-    """Flush this module's numba cache if it holds kernels of another layout.
+    """Flush this module's numba cache if it holds kernels built against another layout
+    (or another ``hub_accel``).
 
-    numba keys a cached kernel by its own source file; the layout's constants are compiled
-    in from :mod:`~shimmy_env.envs.layout`, so an edited layout would otherwise run with
-    stale kernels.
+    numba keys a cached kernel by its own source file only; the layout's constants and the
+    physics' inlined helper are compiled in from other files, so an edit there would
+    otherwise run with stale kernels.
     """
-    if _compiled_layout() == LAYOUT_FINGERPRINT:
+    if _compiled_key() == BUILD_KEY:
         return
-    for fn in (_compiled_layout, encode_obs, pre_step, _post_range, post_step, post_step_parallel):
+    for fn in (_compiled_key, encode_obs, pre_step, _post_range, post_step, post_step_parallel):
         cache = getattr(fn, "_cache", None)
         if cache is None or not hasattr(cache, "flush"):  # pragma: no cover - numba internals changed
             raise RuntimeError("numba kernels of shimmy_env/envs/kernels.py are stale (the layout changed): "

@@ -50,7 +50,7 @@ Recipe: add a reward term (3 files)
 
 After editing this module, the kernels' numba cache (keyed by ``kernels.py`` only) is
 stale; :mod:`shimmy_env.envs.kernels` detects that through :data:`LAYOUT_FINGERPRINT`
-and recompiles.
+(part of its ``BUILD_KEY``) and recompiles.
 """
 
 from __future__ import annotations

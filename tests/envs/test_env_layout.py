@@ -78,10 +78,12 @@ def test_mode_tables_follow_the_channel_tuple() -> None:
 def test_layout_names_are_distinct_and_complete() -> None:
     assert len(set(L.CFG_NAMES)) == len(L.CFG_NAMES) and L.N_CFG == len(L.CFG_NAMES) + 2 * len(L.LOG_SCALES)
     assert sorted(L.CFG[n] for n in L.CFG_NAMES) == list(range(len(L.CFG_NAMES)))
-    assert [L.E_CCMD, L.E_CAPP, L.E_THREF, L.E_V, L.E_PROF, L.E_L, L.E_KEY, L.E_STEP] == list(range(L.N_E))
-    named_out = [L.O_REW, L.O_TERM, L.O_C_SH, L.O_C_CMD, L.O_MOMENT, L.O_POWER, L.O_TH_MAX, L.O_TH_REL, L.O_ACC_G,
-                 L.O_SPEED, L.O_TIME, L.O_FAILED, L.O_T_OSC, L.O_T_ACC, L.O_T_EFF, L.O_T_FAIL]
-    assert sorted(named_out) == list(range(L.N_OUT))
+    def named(prefix: str, skip: tuple[str, ...] = ()) -> list[int]:
+        return sorted(v for k, v in vars(L).items() if k.startswith(prefix) and k not in skip and isinstance(v, int))
+
+    assert named("E_") == list(range(L.N_E))  # every E row has exactly one name
+    assert named("O_", ("O_INFO", "O_TERMS")) == list(range(L.N_OUT))  # and every output row
+    assert all(L.OUT_INDEX[f"term:{k}"] >= L.O_TERMS for k in L.REWARD_TERM_KEYS)
     assert set(L.NOISE_SOURCES) == {f.name for f in dataclasses.fields(shimmy_env.envs.SensorNoise)}
     cfg = EnvConfig(reward={"effort": 0.3}, sensor_noise={"theta_rad": 2e-5}).config_vector(time_limit=9)
     assert cfg.shape == (L.N_CFG,)
