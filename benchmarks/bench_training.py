@@ -77,18 +77,17 @@ def main(argv: list[str] | None = None) -> int:
     if args.ppo_steps > 0:
         import tempfile
 
-        from agents.config import load
-        from agents.train import main as train_main
+        from shimmy_env.train import load, train
 
-        cfg = load(Path(__file__).resolve().parent.parent / "configs" / "ppo.yaml")
+        cfg = load("ppo")
         for kind in ("batched", "dummy"):
             raw = cfg.to_dict()
             raw["shimmy_env"].update(vec_env=kind, progress_bar=False, checkpoint_freq=10**9, max_wall_time_s=0.0)
             raw["shimmy_env"]["eval"]["freq"] = 10**9
             with tempfile.TemporaryDirectory() as tmp:
-                run = train_main(raw, run_dir=Path(tmp) / kind, n_timesteps=args.ppo_steps)
+                run = train(raw, run_dir=Path(tmp) / kind, n_timesteps=args.ppo_steps).run_dir
                 ppo[kind] = json.loads((run / "meta.json").read_text())["sessions"][-1]["env_steps_per_s"]
-        print(f"PPO.learn ({args.ppo_steps:,} env-steps, configs/ppo.yaml): batched {ppo['batched']:,.0f}, "
+        print(f"PPO.learn ({args.ppo_steps:,} env-steps, packaged ppo config): batched {ppo['batched']:,.0f}, "
               f"dummy {ppo['dummy']:,.0f} env-steps/s, ratio {ppo['batched'] / ppo['dummy']:.2f} x")
     meta = Path(args.meta)
     if meta.is_file():

@@ -28,6 +28,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..envs.kernels import action_of_command
 from ..envs.observation import SENSOR_OBS_NAMES, STATE_OBS_NAMES, ObservationCodec
 from ..physics import STATE_NAMES, NLGParams
 
@@ -215,7 +216,7 @@ class Controller:
         """Action in [-1, 1] commanding ``c_sh`` [N m s/rad] (inverse of the env's affine map)."""
         lo, hi = self.config.c_min, self.config.c_max
         c = np.clip(np.asarray(c_sh, dtype=np.float64), lo, hi)
-        return np.clip(2.0 * (c - lo) / (hi - lo) - 1.0, -1.0, 1.0).astype(np.float32)
+        return np.clip(action_of_command(c, lo, hi), -1.0, 1.0).astype(np.float32)
 
     def predict(
         self,

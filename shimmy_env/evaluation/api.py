@@ -90,14 +90,14 @@ POLICY_ENV_KEYS: tuple[str, ...] = ("observation_mode", "control_period_s", "c_m
 
 def _env_mismatch(train: Mapping[str, Any], evalkw: Mapping[str, Any]) -> list[str]:
     """Keys of :data:`POLICY_ENV_KEYS` whose effective values differ (defaults filled in)."""
-    import inspect
+    import dataclasses
 
-    from ..envs.core import NLGShimmyCore, resolve_params
+    from ..envs.config import EnvConfig, resolve_params
 
-    sig = inspect.signature(NLGShimmyCore.__init__).parameters
+    defaults = {f.name: f.default for f in dataclasses.fields(EnvConfig)}
     out = []
     for k in POLICY_ENV_KEYS:
-        default = sig[k].default if k in sig else None
+        default = defaults.get(k)
         a, b = train.get(k, default), evalkw.get(k, default)
         if k == "params":
             try:

@@ -332,9 +332,9 @@ def _is_schedule(value: str) -> bool:
 
 def _check_env_kwargs(env_kwargs: dict[str, Any], source: str, sec: str) -> None:
     """env_kwargs must be keywords of the environment (its core's constructor + render_mode)."""
-    from shimmy_env.envs.core import NLGShimmyCore
+    from shimmy_env.envs.config import EnvConfig
 
-    allowed = (set(inspect.signature(NLGShimmyCore.__init__).parameters) - {"self", "num_envs"}) | {"render_mode"}
+    allowed = set(EnvConfig.field_names()) | {"render_mode"}
     for k in env_kwargs:
         if k not in allowed:
             raise ConfigError(f"{source}: unknown key {sec}.env_kwargs.{k}; allowed: {sorted(allowed)}")
