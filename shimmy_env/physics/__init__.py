@@ -3,6 +3,13 @@
 Imports only numpy, scipy, numba and the standard library: nothing here knows about
 reinforcement learning (a test enforces it).
 
+Modules: :mod:`.params` (parameters, presets), :mod:`.model` (eqs. 1-5, matrices, packed
+coefficients), :mod:`.layout` (named columns of the batched arrays), :mod:`.newmark`
+(the Newmark-beta step), :mod:`.drivers` (element and block drivers), :mod:`.windows`
+(``run_windows``, ``bind_windows``), :mod:`.threads` (thread policy), :mod:`.simulation`
+(``simulate``, ``simulate_batch``, ``sweep``), :mod:`.results`, :mod:`.analysis`
+(eigenvalues, critical speeds, envelopes).
+
 Quick start
 -----------
 >>> from shimmy_env.physics import NLGParams, simulate, critical_speed, KMH
@@ -13,6 +20,7 @@ Quick start
 >>> m = r.steady_state()          # last 1 s: amplitudes, peak hub acceleration, frequency
 """
 
+from . import threads
 from .analysis import (
     CLASSES,
     G0,
@@ -24,10 +32,24 @@ from .analysis import (
     eigen_analysis,
     max_growth_rate,
 )
-from .integrator import equilibrium_accel, run_windows
-from .model import (
+from .jit import entry_point
+from .layout import (
+    ACC_INDEX,
+    ACC_NAMES,
+    COEF_INDEX,
     COEF_NAMES,
+    N_COEF,
+    N_REC,
+    N_STATE,
+    N_STATS,
+    REC_INDEX,
+    REC_NAMES,
+    STAT_INDEX,
+    STAT_NAMES,
+    STATE_INDEX,
     STATE_NAMES,
+)
+from .model import (
     dead_zone,
     derivative,
     hub_acceleration,
@@ -35,15 +57,21 @@ from .model import (
     paper_initial_state,
     state_matrix,
 )
+from .newmark import hub_accel
 from .params import KMH, PRESETS, NLGParams, preset
 from .results import BatchResult, SimulationResult, SteadyMetrics, SweepResult
 from .simulation import DEFAULT_DTAU, simulate, simulate_batch, substep, sweep
+from .threads import get_num_threads, set_num_threads
+from .windows import BLOCK_MIN_BATCH, PARALLEL_MIN_BATCH, bind_windows, equilibrium_accel, run_windows
 
 __all__ = [
-    "CLASSES", "G0", "KMH", "PRESETS", "COEF_NAMES", "STATE_NAMES", "DEFAULT_DTAU",
+    "CLASSES", "G0", "KMH", "PRESETS", "DEFAULT_DTAU",
+    "COEF_NAMES", "COEF_INDEX", "N_COEF", "STATE_NAMES", "STATE_INDEX", "N_STATE", "STAT_NAMES", "STAT_INDEX",
+    "N_STATS", "REC_NAMES", "REC_INDEX", "N_REC", "ACC_NAMES", "ACC_INDEX",
     "NLGParams", "preset", "CriticalSpeed", "ModalResult", "SteadyMetrics", "SimulationResult",
     "BatchResult", "SweepResult", "classify_envelope", "critical_speed", "dominant_frequency",
-    "eigen_analysis", "max_growth_rate", "equilibrium_accel", "run_windows", "dead_zone",
-    "derivative", "hub_acceleration", "pack_coefficients", "paper_initial_state", "state_matrix",
-    "simulate", "simulate_batch", "substep", "sweep",
+    "eigen_analysis", "max_growth_rate", "equilibrium_accel", "run_windows", "bind_windows", "entry_point",
+    "PARALLEL_MIN_BATCH", "BLOCK_MIN_BATCH", "dead_zone", "derivative", "hub_acceleration", "hub_accel",
+    "pack_coefficients", "paper_initial_state", "state_matrix", "simulate", "simulate_batch", "substep", "sweep",
+    "threads", "set_num_threads", "get_num_threads",
 ]

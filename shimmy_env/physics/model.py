@@ -41,8 +41,9 @@ code name      paper symbol    unit          meaning
 =============  ==============  ============  =========================================
 
 This module holds the equations once, as the matrices of the linear(ised) system and
-the packed coefficient rows the numba integrator reads; :mod:`.integrator` advances
-them and :mod:`.analysis` takes eigenvalues of the same matrices.
+the packed coefficient rows the numba integrator reads (column order in :mod:`.layout`);
+:mod:`.newmark` writes the step of the same equations, :mod:`.drivers` advances them and
+:mod:`.analysis` takes eigenvalues of the same matrices.
 """
 
 from __future__ import annotations
@@ -52,12 +53,16 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .layout import COEF_INDEX, COEF_NAMES, N_COEF, N_STATE, STATE_INDEX, STATE_NAMES, X_THETADOT, X_YDOT
 from .params import NLGParams
 
 __all__ = [
     "STATE_NAMES",
     "N_STATE",
+    "STATE_INDEX",
     "COEF_NAMES",
+    "N_COEF",
+    "COEF_INDEX",
     "pack_coefficients",
     "paper_initial_state",
     "state_matrix",
@@ -65,26 +70,6 @@ __all__ = [
     "derivative",
     "hub_acceleration",
 ]
-
-#: Names of the entries of the state vector ``x``.
-STATE_NAMES: tuple[str, ...] = ("y", "theta", "y_dot", "theta_dot", "Delta")
-N_STATE = 5
-
-#: Column names of the packed coefficient array read by the integrator.
-COEF_NAMES: tuple[str, ...] = (
-    "m",
-    "I",
-    "L",
-    "L_cg",
-    "K_S",
-    "C_S",
-    "K_theta",
-    "C_theta",
-    "K_Delta",
-    "C_Delta",
-    "theta_fp",
-)
-N_COEF = len(COEF_NAMES)
 
 
 def pack_coefficients(params: NLGParams | Sequence[NLGParams], *, steering_free: bool = False) -> NDArray[np.float64]:
@@ -97,23 +82,16 @@ def pack_coefficients(params: NLGParams | Sequence[NLGParams], *, steering_free:
     steering_free : bool
         If true, ``K_theta`` is set to 0 (steering free, paper section III), keeping
         the structural damping ``C_theta``.
+
+    Returns
+    -------
+    ndarray, shape (B, N_COEF)
+        Column ``COEF_INDEX[name]`` holds the parameter ``name`` (SI units).
     """
     plist = [params] if isinstance(params, NLGParams) else list(params)
     out = np.empty((len(plist), N_COEF))
     for i, p in enumerate(plist):
-        out[i] = (
-            p.m,
-            p.I,
-            p.L,
-            p.L_cg,
-            p.K_S,
-            p.C_S,
-            0.0 if steering_free else p.K_theta,
-            p.C_theta,
-            p.K_Delta,
-            p.C_Delta,
-            p.theta_fp,
-        )
+        out[i] = [0.0 if (steering_free and n == "K_theta") else getattr(p, n) for n in COEF_NAMES]
     return out
 
 
@@ -192,7 +170,7 @@ def derivative(
     """Right-hand side x' = f(x) of the nonlinear model, for one state (plain numpy).
 
     This is the reference form of eqs. (1)-(5) used by the analysis tools and tests
-    (not the integrator's hot loop, which is written in :mod:`.integrator`).
+    (not the integrator's hot loop, which is written in :mod:`.newmark`).
     """
     x = np.asarray(x, dtype=float)
     c_sh = params.C_Sh if C_Sh is None else float(C_Sh)
@@ -205,9 +183,32 @@ def derivative(
     return np.array([v[0], v[1], a[0], a[1], Delta_dot])
 
 
+def _hub(ay: float, at: float, L: float) -> float:
+    """The hub-acceleration formula, y'' + L theta'' [m/s^2], written once.
+
+    (The hub is the axle, a caster length L behind the swivel axis.)  Plain Python, so
+    that :func:`hub_acceleration` and the simulation front ends evaluate it without
+    numba; :func:`shimmy_env.physics.newmark.hub_accel` is this very function compiled
+    for the kernels.
+    """
+    return ay + L * at
+
+
 def hub_acceleration(
     x: ArrayLike, params: NLGParams, V: float, C_Sh: float | None = None
 ) -> float:
-    """Lateral acceleration of the wheel hub, y'' + L theta'' [m/s^2], at state ``x``."""
+    """Lateral acceleration of the wheel hub, y'' + L theta'' [m/s^2], at state ``x``.
+
+    Parameters
+    ----------
+    x : array_like, shape (5,)
+        State ``[y, theta, y', theta', Delta]`` (SI).
+    params : NLGParams
+    V : float
+        Forward speed [m/s].
+    C_Sh : float, optional
+        Damper [N m s/rad]; default ``params.C_Sh``.
+    """
     d = derivative(x, params, V, C_Sh)
-    return float(d[2] + params.L * d[3])
+    # d = x': the y_dot and theta_dot entries of x' are y'' and theta''
+    return float(_hub(d[X_YDOT], d[X_THETADOT], params.L))

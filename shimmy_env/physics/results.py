@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .analysis import CLASSES, G0, classify_envelope, dominant_frequency
+from .layout import R_THETA, S_DELTA, S_HUB, S_THETA, S_Y
 from .params import NLGParams
 
 __all__ = ["SteadyMetrics", "SimulationResult", "BatchResult", "SweepResult"]
@@ -97,9 +98,13 @@ class BatchResult:
         return self.fail_step >= 0
 
     def block_envelope(
-        self, block_s: float = 0.25, channel: int = 1
+        self, block_s: float = 0.25, channel: int = S_THETA
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Envelope (max over blocks of ~``block_s``) of a statistics channel, shape (B, nb)."""
+        """Envelope (max over blocks of ~``block_s`` [s]) of a statistics channel, shape (B, nb).
+
+        ``channel`` is a column of the window statistics (``STAT_INDEX[name]``); default
+        max |theta|.
+        """
         W = self.window_t.size
         win = float(self.window_t[0])
         per = max(1, int(round(block_s / win)))
@@ -127,14 +132,14 @@ class BatchResult:
                 out.append(SteadyMetrics(label, math.inf, math.inf, math.inf, math.inf, math.nan, rate,
                                          window_s))
                 continue
-            freq = dominant_frequency(self.tail[i, tail_sel, 1], tail_dt) if self.tail.shape[1] else math.nan
+            freq = dominant_frequency(self.tail[i, tail_sel, R_THETA], tail_dt) if self.tail.shape[1] else math.nan
             out.append(
                 SteadyMetrics(
                     classification=label,
-                    y_amplitude_m=float(last[i, :, 0].max()),
-                    theta_amplitude_rad=float(last[i, :, 1].max()),
-                    delta_amplitude_m=float(last[i, :, 2].max()),
-                    hub_accel_peak_g=float(last[i, :, 3].max() / G0),
+                    y_amplitude_m=float(last[i, :, S_Y].max()),
+                    theta_amplitude_rad=float(last[i, :, S_THETA].max()),
+                    delta_amplitude_m=float(last[i, :, S_DELTA].max()),
+                    hub_accel_peak_g=float(last[i, :, S_HUB].max() / G0),
                     frequency_hz=freq,
                     growth_rate_per_s=rate,
                     window_s=window_s,

@@ -1,6 +1,6 @@
 """Simulation front ends: one run, a batch of runs, and (V, theta_fp, C_Sh) sweeps.
 
-All three call the same integrator (:func:`shimmy_env.physics.integrator.run_windows`)
+All three call the same integrator (:func:`shimmy_env.physics.windows.run_windows`)
 over a leading batch axis.
 """
 
@@ -14,10 +14,26 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .analysis import G0, max_growth_rate
-from .integrator import N_REC, N_STATS, equilibrium_accel, run_windows
-from .model import N_STATE, pack_coefficients, paper_initial_state
+from .layout import (
+    A_THETA,
+    A_Y,
+    C_THETA_FP,
+    N_REC,
+    N_STATE,
+    N_STATS,
+    R_DELTA,
+    R_HUB,
+    R_THETA,
+    R_THETADOT,
+    R_Y,
+    R_YDOT,
+    REC_NAMES,
+    STATE_NAMES,
+)
+from .model import _hub, pack_coefficients, paper_initial_state
 from .params import NLGParams
 from .results import BatchResult, SimulationResult, SweepResult
+from .windows import equilibrium_accel, run_windows
 
 __all__ = ["simulate", "simulate_batch", "sweep", "DEFAULT_DTAU", "substep"]
 
@@ -144,8 +160,8 @@ def simulate_batch(
 
     V_arr = per_run("V", V_arr, V_arr, 0.0, "m/s")
     c_arr = per_run("C_Sh", C_Sh, np.array([p.C_Sh for p in plist]), 0.0, "N m s/rad")
-    fp_arr = per_run("theta_fp", theta_fp, coef[:, 10].copy(), 0.0, "rad")
-    coef[:, 10] = fp_arr
+    fp_arr = per_run("theta_fp", theta_fp, coef[:, C_THETA_FP].copy(), 0.0, "rad")
+    coef[:, C_THETA_FP] = fp_arr
     t_end = _check_positive("t_end", t_end, "s")
     window_s = _check_positive("window_s", window_s, "s")
     if record_every < 1:
@@ -313,10 +329,10 @@ def simulate(
                 rec_every=record_every, stats=stats, acc_out=acc, fail_step=fail,
                 theta_limit=theta_limit, y_limit=y_limit)
     a0 = equilibrium_accel(x0[None], coef, Vw[:1], Cw[:1])[0]
-    hub0 = a0[0] + params.L * a0[1]
+    hub0 = _hub(a0[A_Y], a0[A_THETA], params.L)
     k_rec = (np.arange(n_rec) + 1) * record_every  # substep index of each record
     n_good = n_rec if fail[0] < 0 else int(np.searchsorted(k_rec, fail[0], side="right"))
-    data = np.concatenate([np.r_[x0, hub0][None], rec[0, :n_good]], axis=0)
+    data = np.concatenate([np.r_[x0, hub0][None], rec[0, :n_good]], axis=0)  # (REC_NAMES columns)
     k_all = np.r_[0, k_rec[:n_good]]
     t = k_all * h
     w_idx = np.minimum((np.maximum(k_all - 1, 0)) // n_sub, W - 1)
@@ -331,8 +347,8 @@ def simulate(
         linear_growth_rate=np.array([max_growth_rate(params, float(Vw[-1]), C_Sh=float(Cw[-1]))]),
     )
     return SimulationResult(
-        t=t, y=data[:, 0], theta=data[:, 1], y_dot=data[:, 2], theta_dot=data[:, 3],
-        Delta=data[:, 4], hub_accel=data[:, 5], C_Sh=Cw[w_idx], V=Vw[w_idx], params=params,
+        t=t, y=data[:, R_Y], theta=data[:, R_THETA], y_dot=data[:, R_YDOT], theta_dot=data[:, R_THETADOT],
+        Delta=data[:, R_DELTA], hub_accel=data[:, R_HUB], C_Sh=Cw[w_idx], V=Vw[w_idx], params=params,
         dt=h, failed=bool(fail[0] >= 0), batch=batch,
     )
 
@@ -401,3 +417,4 @@ def sweep(
 
 
 _ = G0
+assert REC_NAMES[:N_STATE] == STATE_NAMES  # a record starts with the state (simulate's data rows)

@@ -1,0 +1,102 @@
+"""The physics' thread policy: the one place that decides serial vs threaded drivers.
+
+:func:`shimmy_env.physics.run_windows` and :func:`shimmy_env.physics.bind_windows` ask
+:func:`plan` which driver to use for a batch.  The requested thread count comes from,
+first to last:
+
+1. :func:`set_num_threads` (``set_num_threads(None)`` forgets it);
+2. the environment variable ``SHIMMY_ENV_NUM_THREADS`` (read at import), a positive int;
+3. :data:`DEFAULT_NUM_THREADS`.
+
+A request of ``None`` (the default) is numba's own default: batches of at least
+``PARALLEL_MIN_BATCH`` (element driver) or ``BLOCK_MIN_BATCH`` (block driver) elements run
+threaded with however many threads numba has (``NUMBA_NUM_THREADS``, all cores by
+default), smaller ones serially.  A request of 1 runs everything serially (the block
+driver still vectorises over elements, on the calling thread); n > 1 runs the same
+batches threaded on ``min(n, NUMBA_NUM_THREADS)`` threads (``numba.set_num_threads``
+before each threaded call).  An explicit ``parallel=`` argument of ``run_windows`` still
+overrides the policy.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numba
+
+__all__ = ["ENV_VAR", "DEFAULT_NUM_THREADS", "set_num_threads", "get_num_threads", "plan"]
+
+#: Environment variable with the physics' thread count (a positive int).
+ENV_VAR = "SHIMMY_ENV_NUM_THREADS"
+#: Thread count when neither :func:`set_num_threads` nor ``SHIMMY_ENV_NUM_THREADS`` gives
+#: one: ``None`` = numba's (threaded from the batch-size thresholds), 1 = always serial.
+DEFAULT_NUM_THREADS: int | None = None
+
+
+def _max_threads() -> int:
+    """numba's thread-pool size (``NUMBA_NUM_THREADS``), the most a call can use."""
+    return int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+
+
+def _checked(n: object, where: str) -> int:
+    """``n`` as an int >= 1, or a ValueError naming ``where``."""
+    try:
+        v = int(str(n)) if isinstance(n, str) else int(n)  # type: ignore[call-overload]
+    except (TypeError, ValueError):
+        raise ValueError(f"{where} = {n!r} must be a whole number of threads >= 1") from None
+    if (isinstance(n, float) and n != v) or v < 1:
+        raise ValueError(f"{where} = {n!r} must be a whole number of threads >= 1")
+    return v
+
+
+def _from_env() -> int | None:
+    raw = os.environ.get(ENV_VAR, "").strip()
+    return _checked(raw, ENV_VAR) if raw else None
+
+
+_env: int | None = _from_env()
+_explicit: int | None = None
+
+
+def set_num_threads(n: int | None) -> None:
+    """Set the physics' thread count (``None``: back to ``SHIMMY_ENV_NUM_THREADS`` or the default).
+
+    Parameters
+    ----------
+    n : int or None
+        Threads >= 1 for the threaded drivers; 1 runs every batch serially.
+    """
+    global _explicit
+    _explicit = None if n is None else _checked(n, "n")
+
+
+def _requested() -> int | None:
+    if _explicit is not None:
+        return _explicit
+    return _env if _env is not None else DEFAULT_NUM_THREADS
+
+
+def get_num_threads() -> int:
+    """Threads a threaded physics call runs on (1: the physics runs serially)."""
+    n = _requested()
+    if n is None:
+        return int(numba.get_num_threads())
+    return min(n, _max_threads())
+
+
+def plan(B: int, min_batch: int) -> tuple[bool, int | None]:
+    """Driver choice for a batch of ``B`` elements whose threaded driver pays from ``min_batch``.
+
+    Returns
+    -------
+    threaded : bool
+        Use the threaded driver.
+    n_threads : int or None
+        Threads to set with ``numba.set_num_threads`` before the call (None: leave numba's).
+    """
+    n = _requested()
+    if n is None:
+        return B >= min_batch, None
+    if n == 1:
+        return False, None
+    return B >= min_batch, min(n, _max_threads())

@@ -1,0 +1,238 @@
+"""Python front of the integrator: advance a batch over windows (:func:`run_windows`), or
+bind the compiled driver to fixed buffers for repeated calls (:func:`bind_windows`).
+
+The numerical scheme is :mod:`.newmark`'s and the drivers are :mod:`.drivers`'; which
+driver runs is decided here, from the batch size, whether samples are recorded, and the
+thread policy (:mod:`.threads`):
+
+==========================================  ============================================
+call                                        driver
+==========================================  ============================================
+records samples, or B < BLOCK_MIN_BATCH,    element driver: threaded if the policy says
+or ``parallel=False``                       so (default from B >= PARALLEL_MIN_BATCH)
+nothing recorded, B >= BLOCK_MIN_BATCH      block driver: threaded if the policy says so
+                                            (default: yes), else on the calling thread
+==========================================  ============================================
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from . import threads
+from .drivers import _WK_LEN, _equilibrium_batch, _run_blocks, _run_blocks_serial, _run_parallel, _run_serial
+from .jit import entry_point
+from .layout import N_ACC, N_REC, N_STATS
+from .newmark import BK
+
+__all__ = ["run_windows", "bind_windows", "equilibrium_accel", "PARALLEL_MIN_BATCH", "BLOCK_MIN_BATCH"]
+
+#: Batch size from which the multi-threaded element driver is used (default policy).
+PARALLEL_MIN_BATCH = 64
+#: Batch size from which the block-major driver is used when nothing is recorded.
+BLOCK_MIN_BATCH = 128
+
+_EMPTY_REC = np.empty((1, 0, N_REC))
+
+
+def _check_limits(theta_limit: float, y_limit: float) -> tuple[float, float]:
+    """The state bounds as floats; a clear error unless each is a finite number > 0.
+
+    (Finite bounds are also what makes a bounds check catch every non-finite state, see
+    :func:`shimmy_env.physics.newmark._ok`.)"""
+    out = []
+    for name, v, unit in (("theta_limit", theta_limit, "rad"), ("y_limit", y_limit, "m")):
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} = {v!r} must be a finite number > 0 [{unit}]") from None
+        if not (np.isfinite(f) and f > 0.0):
+            raise ValueError(f"{name} = {v!r} must be a finite number > 0 [{unit}]")
+        out.append(f)
+    return out[0], out[1]
+
+
+def _block_work(B: int, extra: int = 0) -> NDArray[np.float64]:
+    """Work arrays (n_blocks, _WK_LEN + extra') for the block driver over B elements.
+
+    ``extra`` floats per block (rounded up to a multiple of 8) are for a caller's own
+    per-block scratch, after the driver's.  Every block's row starts 64-byte aligned: the
+    driver's 512-bit loads and stores would otherwise each straddle two cache lines
+    (about 10 % slower, measured).
+    """
+    if B < 1 or extra < 0:
+        raise ValueError(f"block work: B = {B} must be >= 1 and extra = {extra} >= 0")
+    nblk = (B + BK - 1) // BK
+    row = _WK_LEN + -(-extra // 8) * 8
+    raw = np.empty(nblk * row + 8)
+    off = (-raw.ctypes.data % 64) // 8
+    return raw[off: off + nblk * row].reshape(nblk, row)
+
+
+def _driver(B: int, recording: bool, parallel: bool | None) -> tuple[Any, bool, int | None]:
+    """(kernel, block driver?, threads to set or None) for a call over B elements."""
+    if not recording and B >= BLOCK_MIN_BATCH and parallel is not False:
+        threaded, n = (True, None) if parallel else threads.plan(B, BLOCK_MIN_BATCH)
+        return (_run_blocks if threaded else _run_blocks_serial), True, (n if threaded else None)
+    if parallel is None:
+        threaded, n = threads.plan(B, PARALLEL_MIN_BATCH)
+    else:
+        threaded, n = parallel, None
+    return (_run_parallel if threaded else _run_serial), False, (n if threaded else None)
+
+
+def run_windows(
+    x: NDArray[np.float64],
+    coef: NDArray[np.float64],
+    V: NDArray[np.float64],
+    c_sh: NDArray[np.float64],
+    h: float,
+    n_sub: int,
+    *,
+    rec: NDArray[np.float64] | None = None,
+    rec_start: int = 1,
+    rec_every: int = 1,
+    stats: NDArray[np.float64] | None = None,
+    acc_out: NDArray[np.float64] | None = None,
+    fail_step: NDArray[np.int64] | None = None,
+    theta_limit: float = 0.5,
+    y_limit: float = 1.0,
+    parallel: bool | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """Advance a batch of states in place over ``W`` windows of ``n_sub`` substeps.
+
+    Parameters
+    ----------
+    x : ndarray, shape (B, 5), float64, C-contiguous
+        States ``[y, theta, y', theta', Delta]`` (SI, ``STATE_NAMES``), updated in place.
+    coef : ndarray, shape (B, N_COEF)
+        Packed coefficients (:func:`shimmy_env.physics.model.pack_coefficients`).
+    V, c_sh : ndarray, shape (B, W)
+        Forward speed [m/s] and damper coefficient [N m s/rad] held over each window.
+    h : float
+        Substep [s].
+    n_sub : int
+        Substeps per window.
+    rec : ndarray, shape (B, R, 6), optional
+        Receives samples ``REC_NAMES`` after substep ``rec_start + j * rec_every``
+        (counted from 1 within this call).
+    stats : ndarray, shape (B, W, 5), optional
+        Receives the per-window statistics ``STAT_NAMES``.
+    acc_out : ndarray, shape (B, 2), optional
+        Receives the accelerations (y'', theta'') [m/s^2, rad/s^2] at the final state.
+    fail_step : ndarray, shape (B,), int64, optional
+        Receives the index of the substep that failed (-1: none).
+    theta_limit, y_limit : float
+        Bounds [rad], [m] beyond which an element is stopped as failed; finite and > 0
+        (ValueError otherwise).
+    parallel : bool, optional
+        Force the threaded (``True``) or serial element driver (``False``); default by the
+        thread policy (:mod:`shimmy_env.physics.threads`).
+
+    Returns
+    -------
+    stats, acc_out, fail_step : ndarray
+    """
+    theta_limit, y_limit = _check_limits(theta_limit, y_limit)
+    B = x.shape[0]
+    W = V.shape[1]
+    if rec is None:
+        rec = _EMPTY_REC
+    if stats is None:
+        stats = np.empty((B, W, N_STATS))
+    if acc_out is None:
+        acc_out = np.empty((B, N_ACC))
+    if fail_step is None:
+        fail_step = np.empty(B, dtype=np.int64)
+    run, block, n_threads = _driver(B, rec.shape[1] > 0, parallel)
+    if n_threads is not None:
+        nb.set_num_threads(n_threads)
+    if block:
+        # many elements, nothing to record: the block-major (vectorised) driver
+        run(x, coef, V, c_sh, float(h), int(n_sub), stats, acc_out, fail_step, float(theta_limit), float(y_limit),
+            _block_work(B))
+    else:
+        run(x, coef, V, c_sh, float(h), int(n_sub), int(rec_start), int(rec_every), rec, stats, acc_out,
+            fail_step, float(theta_limit), float(y_limit), np.empty(_WK_LEN))
+    return stats, acc_out, fail_step
+
+
+def bind_windows(
+    x: NDArray[np.float64],
+    coef: NDArray[np.float64],
+    V: NDArray[np.float64],
+    c_sh: NDArray[np.float64],
+    h: float,
+    n_sub: int,
+    *,
+    stats: NDArray[np.float64],
+    acc_out: NDArray[np.float64],
+    fail_step: NDArray[np.int64],
+    theta_limit: float = 0.5,
+    y_limit: float = 1.0,
+) -> Any:
+    """A zero-argument callable equivalent to ``run_windows(x, coef, V, c_sh, h, n_sub, stats=...,
+    acc_out=..., fail_step=..., theta_limit=..., y_limit=...)`` on these very arrays.
+
+    For a loop that calls the kernel many times on the same buffers (an environment's
+    step): the driver is chosen once (thread policy at bind time) and the compiled entry
+    point is bound to the arguments, removing the per-call argument handling (about 1 us,
+    as much as 32 substeps of one element).  The arrays are used in place: update their
+    contents (e.g. ``c_sh[:] = ...``), never rebind them.  Recording is not supported.
+    """
+    for name, a, dt in (("x", x, np.float64), ("coef", coef, np.float64), ("V", V, np.float64),
+                        ("c_sh", c_sh, np.float64), ("stats", stats, np.float64),
+                        ("acc_out", acc_out, np.float64), ("fail_step", fail_step, np.int64)):
+        if a.dtype != dt or not a.flags.c_contiguous:
+            raise ValueError(f"bind_windows: {name} must be a C-contiguous {np.dtype(dt).name} array")
+    B = x.shape[0]
+    tl, yl = _check_limits(theta_limit, y_limit)
+    h, n_sub = float(h), int(n_sub)
+    drv, block, n_threads = _driver(B, False, None)
+    args: tuple[Any, ...]
+    if block:
+        args = (x, coef, V, c_sh, h, n_sub, stats, acc_out, fail_step, tl, yl, _block_work(B))
+    else:
+        # the work array is allocated once here and reused by every call
+        args = (x, coef, V, c_sh, h, n_sub, 1, 1, _EMPTY_REC, stats, acc_out, fail_step, tl, yl, np.empty(_WK_LEN))
+    fn = entry_point(drv, args)
+
+    if n_threads is None:
+        def step() -> None:
+            fn(*args)
+    else:
+        def step() -> None:
+            nb.set_num_threads(n_threads)
+            fn(*args)
+
+    return step
+
+
+def equilibrium_accel(
+    x: NDArray[np.float64], coef: NDArray[np.float64], V: NDArray[np.float64], c_sh: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Accelerations (y'', theta'') [m/s^2, rad/s^2] satisfying eqs. (1)-(2) at states ``x``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (B, 5)
+        States (``STATE_NAMES``, SI).
+    coef : ndarray, shape (B, N_COEF)
+        Packed coefficients.
+    V, c_sh : ndarray, shape (B,)
+        Forward speed [m/s], damper [N m s/rad].
+
+    Returns
+    -------
+    ndarray, shape (B, 2)
+        Columns ``ACC_NAMES``.
+    """
+    out = np.empty((x.shape[0], N_ACC))
+    _equilibrium_batch(np.ascontiguousarray(x, dtype=np.float64), coef,
+                       np.ascontiguousarray(V, dtype=np.float64),
+                       np.ascontiguousarray(c_sh, dtype=np.float64), out)
+    return out
