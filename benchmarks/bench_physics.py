@@ -39,7 +39,7 @@ TARGET_SWEEP_S = 5.0  # Fig. 7 sweep wall time [s]
 
 def bench_newmark(t_sim: float, repeats: int) -> dict[str, float]:
     """Newmark substeps/s of one run on one core; returns timings [s] and amplitudes."""
-    from shimmy_env.physics import KMH, NLGParams, pack_coefficients, paper_initial_state, run_windows
+    from shimmy_env.physics import KMH, STAT_INDEX, NLGParams, pack_coefficients, paper_initial_state, run_windows
 
     p = NLGParams(theta_fp=5e-4)
     V = 150 * KMH
@@ -52,14 +52,13 @@ def bench_newmark(t_sim: float, repeats: int) -> dict[str, float]:
 
     def once() -> tuple[float, np.ndarray]:
         x = paper_initial_state(p)[None].copy()
-        stats = np.zeros((1, W, 5))
+        stats = np.zeros((1, W, len(STAT_INDEX)))
         t0 = time.perf_counter()
         run_windows(x, coef, Vw, Cw, h, n_sub, stats=stats, parallel=False)
         return time.perf_counter() - t0, stats
 
-    once()  # warm-up (JIT / cache load)
+    _, stats = once()  # warm-up (JIT / cache load)
     best = math.inf
-    stats = None
     for _ in range(repeats):
         dt, stats = once()
         best = min(best, dt)
@@ -67,7 +66,8 @@ def bench_newmark(t_sim: float, repeats: int) -> dict[str, float]:
     last = int(round(1.0 / (n_sub * h)))
     return {
         "t_sim_s": W * n_sub * h, "substeps": n, "best_s": best, "msteps_per_s": n / best / 1e6,
-        "theta_amp_last_1s": float(stats[0, -last:, 1].max()), "y_amp_last_1s": float(stats[0, -last:, 0].max()),
+        "theta_amp_last_1s": float(stats[0, -last:, STAT_INDEX["theta_absmax"]].max()),
+        "y_amp_last_1s": float(stats[0, -last:, STAT_INDEX["y_absmax"]].max()),
     }
 
 
@@ -127,9 +127,7 @@ def bench_lsoda(t_sim: float, rtol: float, atol: float, repeats: int = 2, rhs_ki
 
 def bench_fig7(repeats: int = 3) -> dict[str, float]:
     """Wall time of the paper's Fig. 7 sweep (345 runs x 20 s) including the analysis."""
-    import numba
-
-    from shimmy_env.physics import KMH, NLGParams, sweep
+    from shimmy_env.physics import KMH, NLGParams, get_num_threads, sweep
 
     p = NLGParams()
     V = np.arange(10.0, 350.0 + 1e-9, 5.0) * KMH
@@ -149,7 +147,7 @@ def bench_fig7(repeats: int = 3) -> dict[str, float]:
     hub = res.hub_accel_peak_g  # type: ignore[attr-defined]
     i150 = int(np.argmin(np.abs(V / KMH - 150)))
     return {"runs": V.size * len(fps), "cold_s": cold, "best_s": min(times), "median_s": float(np.median(times)),
-            "threads": numba.get_num_threads(), "hub_150_fp5e-4_g": float(hub[i150, 0, 0]),
+            "threads": get_num_threads(), "hub_150_fp5e-4_g": float(hub[i150, 0, 0]),
             "hub_150_fp5e-3_g": float(hub[i150, 3, 0])}
 
 
@@ -162,7 +160,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--atol", type=float, default=1e-12, help="LSODA absolute tolerance")
     ap.add_argument("--lsoda-repeats", type=int, default=2, help="repeats of the LSODA timing (best is kept)")
     ap.add_argument("--json", action="store_true", help="also print the raw numbers as JSON")
+    ap.add_argument("--threads", type=int, default=None,
+                    help="physics thread count (shimmy_env.physics.set_num_threads; default: the thread policy)")
     a = ap.parse_args(argv)
+    if a.threads is not None:
+        from shimmy_env.physics import set_num_threads
+
+        set_num_threads(a.threads)
 
     print(f"python {platform.python_version()}, {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} CPUs, OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}")

@@ -16,14 +16,16 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 PHYSICS = REPO / "shimmy_env" / "physics"
 FORBIDDEN = ("gymnasium", "gym", "torch", "stable_baselines3")
 ALLOWED_THIRD_PARTY = {"numpy", "scipy", "numba"}
 
 PUBLIC_API = ["NLGParams", "KMH", "simulate", "simulate_batch", "sweep", "critical_speed",
               "eigen_analysis", "state_matrix", "derivative", "paper_initial_state",
-              "pack_coefficients", "run_windows", "dead_zone"]
+              "pack_coefficients", "run_windows", "dead_zone", "bind_windows", "equilibrium_accel", "entry_point",
+              "hub_acceleration", "hub_accel", "COEF_INDEX", "STATE_INDEX", "STAT_INDEX", "REC_INDEX",
+              "set_num_threads", "get_num_threads"]
 
 
 def _fresh(code: str) -> dict:
@@ -106,8 +108,13 @@ MODULES = sorted(PHYSICS.glob("*.py"))
 
 def test_physics_modules_exist() -> None:
     names = {p.name for p in MODULES}
-    assert {"__init__.py", "params.py", "model.py", "integrator.py", "analysis.py",
-            "simulation.py", "results.py"} <= names
+    assert {"__init__.py", "params.py", "model.py", "layout.py", "newmark.py", "drivers.py", "windows.py",
+            "jit.py", "threads.py", "analysis.py", "simulation.py", "results.py"} <= names
+
+
+def test_physics_modules_are_at_most_600_lines() -> None:
+    long = {p.name: n for p in MODULES if (n := len(p.read_text().splitlines())) > 600}
+    assert long == {}
 
 
 def _violations(module_level: bool) -> list[str]:

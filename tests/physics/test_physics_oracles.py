@@ -134,7 +134,7 @@ SPEEDS_KMH = [0.0, 10.0, 63.3, 150.0, 266.6, 350.0]
 @pytest.mark.parametrize("steering_free", [False, True])
 @pytest.mark.parametrize("C_Sh", [0.0, 50.0, 200.0])
 def test_state_matrix_equals_oracle(damping: str, steering_free: bool, C_Sh: float) -> None:
-    p = NLGParams(damping=damping, theta_fp=5e-4)
+    p = NLGParams(damping=damping, theta_fp=5e-4)  # type: ignore[arg-type]
     for v in SPEEDS_KMH:
         A_ref = oracle_A(p, v * KPH, C_Sh, steering_free)
         A = state_matrix(p, v * KPH, C_Sh=C_Sh, steering_free=steering_free)
@@ -357,14 +357,14 @@ class PiecewiseReference:
             events = []
             if region >= 0:
                 up = lambda t, x: x[1] - fp  # noqa: E731
-                up.terminal, up.direction = True, (1.0 if region == 0 else -1.0)
+                up.terminal, up.direction = True, (1.0 if region == 0 else -1.0)  # type: ignore[attr-defined]
                 events.append(up)
             if region <= 0:
                 dn = lambda t, x: x[1] + fp  # noqa: E731
-                dn.terminal, dn.direction = True, (-1.0 if region == 0 else 1.0)
+                dn.terminal, dn.direction = True, (-1.0 if region == 0 else 1.0)  # type: ignore[attr-defined]
                 events.append(dn)
             ext = lambda t, x: x[3]  # noqa: E731
-            ext.terminal, ext.direction = True, ext_dir
+            ext.terminal, ext.direction = True, ext_dir  # type: ignore[attr-defined]
             events.append(ext)
             sol = solve_ivp(lambda t, x, A=A, f=f: A @ x + f, (t, t_end), x, method="DOP853", rtol=rtol,
                             atol=1e-12 * scale, events=events, dense_output=True)
@@ -549,7 +549,7 @@ def test_block_driver_matches_element_driver(n_sub: int) -> None:
     checked once per window and failed windows replayed) gives the element-major driver's
     numbers to round-off (the compiler may fuse multiply-adds differently in vector code),
     failures at the same substep."""
-    from shimmy_env.physics.integrator import BLOCK_MIN_BATCH
+    from shimmy_env.physics import BLOCK_MIN_BATCH
 
     rng = np.random.default_rng(11)
     p = NLGParams()
@@ -582,7 +582,7 @@ def test_block_driver_catches_an_excursion_inside_a_window() -> None:
     end state).  An element that crosses theta_limit mid-window and is back inside by the
     window's end must still fail at the first substep beyond the bound, keeping the state
     before it: the oracle is the element driver's recorded trajectory without bounds."""
-    from shimmy_env.physics.integrator import BLOCK_MIN_BATCH
+    from shimmy_env.physics import BLOCK_MIN_BATCH
 
     p = NLGParams(theta_fp=5e-4)
     B, n_sub, h = BLOCK_MIN_BATCH, 400, 1e-4
@@ -620,7 +620,8 @@ def test_state_bounds_must_be_finite_and_positive(bad: object) -> None:
 
 
 def test_block_work_rows_are_cache_line_aligned() -> None:
-    from shimmy_env.physics.integrator import BLOCK_WORK_LEN, block_work
+    from shimmy_env.physics.drivers import _WK_LEN as BLOCK_WORK_LEN  # (private work layout)
+    from shimmy_env.physics.windows import _block_work as block_work
 
     for B, extra in ((1, 0), (130, 5), (1024, 1344)):
         wk = block_work(B, extra)

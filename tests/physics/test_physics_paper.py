@@ -225,7 +225,7 @@ def test_simulate_rejects_bad_inputs(kwargs: dict, needle: str) -> None:
     args = dict(V=150 * KMH, t_end=1.0)
     args.update(kwargs)
     with pytest.raises(ValueError) as e:
-        simulate(P, **args)
+        simulate(P, **args)  # type: ignore[arg-type]
     assert needle in str(e.value), str(e.value)
 
 
@@ -243,5 +243,5 @@ def test_simulate_batch_rejects_bad_inputs(kwargs: dict, needle: str) -> None:
     args = dict(V=[10.0, 20.0], t_end=1.0)
     args.update(kwargs)
     with pytest.raises(ValueError) as e:
-        simulate_batch(P, **args)
+        simulate_batch(P, **args)  # type: ignore[arg-type]
     assert needle in str(e.value), str(e.value)

@@ -97,7 +97,7 @@ GE0 = re.compile(r">=\s*0")
 @pytest.mark.parametrize("bad", [0.0, -1.0])
 def test_non_positive_mass_stiffness_rejected(name: str, bad: float) -> None:
     with pytest.raises(ValueError) as e:
-        NLGParams(**{name: bad})
+        NLGParams(**{name: bad})  # type: ignore[arg-type]
     msg = str(e.value)
     assert name in msg
     assert GT0.search(msg) and not GE0.search(msg), msg
@@ -106,18 +106,18 @@ def test_non_positive_mass_stiffness_rejected(name: str, bad: float) -> None:
 @pytest.mark.parametrize("name", NONNEG)
 def test_negative_free_play_damping_rejected(name: str) -> None:
     with pytest.raises(ValueError) as e:
-        NLGParams(**{name: -1e-3})
+        NLGParams(**{name: -1e-3})  # type: ignore[arg-type]
     msg = str(e.value)
     assert name in msg
     assert GE0.search(msg), msg
-    NLGParams(**{name: 0.0})  # the boundary itself is allowed
+    NLGParams(**{name: 0.0})  # type: ignore[arg-type]  # the boundary itself is allowed
 
 
 @pytest.mark.parametrize("name", STRICT + NONNEG)
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_non_finite_rejected_naming_field(name: str, bad: float) -> None:
     with pytest.raises(ValueError, match=name):
-        NLGParams(**{name: bad})
+        NLGParams(**{name: bad})  # type: ignore[arg-type]
 
 
 def test_non_finite_messages_state_the_valid_range() -> None:
@@ -126,7 +126,7 @@ def test_non_finite_messages_state_the_valid_range() -> None:
     for name in STRICT + NONNEG:
         for bad in (math.nan, math.inf):
             try:
-                NLGParams(**{name: bad})
+                NLGParams(**{name: bad})  # type: ignore[arg-type]
             except ValueError as e:
                 rng = GT0 if name in STRICT else GE0
                 if not rng.search(str(e)):
@@ -139,7 +139,7 @@ def test_non_finite_messages_state_the_valid_range() -> None:
 @pytest.mark.parametrize("bad", ["ratios", "Literal", "", "damping"])
 def test_bad_damping_string_rejected(bad: str) -> None:
     with pytest.raises(ValueError) as e:
-        NLGParams(damping=bad)
+        NLGParams(damping=bad)  # type: ignore[arg-type]
     msg = str(e.value)
     assert "damping" in msg and "'ratio'" in msg and "'literal'" in msg
     assert repr(bad) in msg
