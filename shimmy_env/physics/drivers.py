@@ -416,7 +416,9 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
                 _lane_store(wk, j, _lane_substep(_lane_load(wk, j), wk, j, h, bb, gg))
         o = (_W_STATS + S_THETADOT_SQ) * BK
         for j in range(BK):
-            wk[o + j] = _trapezoid_close(gg, wk[o + j], wk[(_W_XS0 + X_THETADOT) * BK + j], wk[X_THETADOT * BK + j])
+            v0 = wk[(_W_XS0 + X_THETADOT) * BK + j]
+            vn = wk[X_THETADOT * BK + j]
+            wk[o + j] = _trapezoid_close(gg, wk[o + j], v0, vn)
         k0 = w * n_sub
         for j in range(BK):
             if wk[_W_FAIL * BK + j] >= 0.0:  # dead before this window: back to its frozen state

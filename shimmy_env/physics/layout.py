@@ -65,6 +65,10 @@ REC_INDEX = _index(REC_NAMES)
 
 # Columns as plain ints (numba compile-time constants).
 X_Y, X_THETA, X_YDOT, X_THETADOT, X_DELTA = (STATE_INDEX[n] for n in STATE_NAMES)
+#: The generalised coordinates q = [y, theta] and their rates q' within a state vector.
+Q = slice(X_Y, X_THETA + 1)
+QDOT = slice(X_YDOT, X_THETADOT + 1)
+assert (X_Y, X_THETA, X_YDOT, X_THETADOT) == (0, 1, 2, 3)  # q then q', as the slices assume
 A_Y, A_THETA = ACC_INDEX["y_ddot"], ACC_INDEX["theta_ddot"]
 C_L = COEF_INDEX["L"]
 C_THETA_FP = COEF_INDEX["theta_fp"]

@@ -53,7 +53,21 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .layout import COEF_INDEX, COEF_NAMES, N_COEF, N_STATE, STATE_INDEX, STATE_NAMES, X_THETADOT, X_YDOT
+from .layout import (
+    COEF_INDEX,
+    COEF_NAMES,
+    N_COEF,
+    N_STATE,
+    QDOT,
+    STATE_INDEX,
+    STATE_NAMES,
+    X_DELTA,
+    X_THETA,
+    X_THETADOT,
+    X_Y,
+    X_YDOT,
+    Q,
+)
 from .params import NLGParams
 
 __all__ = [
@@ -152,15 +166,15 @@ def state_matrix(
     M, C, K, b = _matrices(params, float(V), c_sh, k_th)
     Minv = np.linalg.inv(M)
     A = np.zeros((N_STATE, N_STATE))
-    A[0, 2] = 1.0
-    A[1, 3] = 1.0
-    A[2:4, 0:2] = -Minv @ K
-    A[2:4, 2:4] = -Minv @ C
-    A[2:4, 4] = -Minv @ (params.K_Delta * b)
+    A[X_Y, X_YDOT] = 1.0
+    A[X_THETA, X_THETADOT] = 1.0
+    A[QDOT, Q] = -Minv @ K
+    A[QDOT, QDOT] = -Minv @ C
+    A[QDOT, X_DELTA] = -Minv @ (params.K_Delta * b)
     # eq. (5): Delta' = V theta + y' + L theta'
-    A[4, 1] = V
-    A[4, 2] = 1.0
-    A[4, 3] = params.L
+    A[X_DELTA, X_THETA] = V
+    A[X_DELTA, X_YDOT] = 1.0
+    A[X_DELTA, X_THETADOT] = params.L
     return A
 
 
@@ -175,12 +189,15 @@ def derivative(
     x = np.asarray(x, dtype=float)
     c_sh = params.C_Sh if C_Sh is None else float(C_Sh)
     M, C, K0, b = _matrices(params, float(V), c_sh, 0.0)
-    q, v, Delta = x[0:2], x[2:4], x[4]
+    q, v, Delta = x[Q], x[QDOT], x[X_DELTA]  # q = [y, theta], v = q'
     M_theta = params.K_theta * float(dead_zone(q[1], params.theta_fp))
     force = C @ v + K0 @ q + np.array([0.0, M_theta]) + params.K_Delta * Delta * b
     a = np.linalg.solve(M, -force)
-    Delta_dot = V * q[1] + v[0] + params.L * v[1]
-    return np.array([v[0], v[1], a[0], a[1], Delta_dot])
+    out = np.empty(N_STATE)
+    out[Q] = v
+    out[QDOT] = a
+    out[X_DELTA] = V * q[1] + v[0] + params.L * v[1]  # eq. (5)
+    return out
 
 
 def _hub(ay: float, at: float, L: float) -> float:
