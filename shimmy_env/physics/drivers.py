@@ -18,8 +18,11 @@ What is shared
 * :func:`_window` is the one per-window routine of one element: the substep loop with
   the bounds check after every substep, the window statistics and the recording.  The
   element driver calls it for each window; the failure replay is the very same routine
-  applied to the failed slot (from its saved window-start state, recording nothing), so
-  it stops at the same substep, with the same last good state and statistics.
+  applied to the failed slot, from its saved window-start state, so it stops at the
+  same substep with the last good state and the statistics up to it.  Two arguments
+  set the variant: ``branchless`` (the element driver's branchy region search, or the
+  vector pass's branch-free selection, which the replay continues; the two agree to
+  round-off) and ``rec`` (an array of zero samples records nothing).
 * The window set-up (equilibrium accelerations :func:`~.newmark._equilibrium`, then the
   step maps :func:`~.newmark._maps_into`), the coefficient unpacking
   (:func:`~.newmark._coef_tuple`), the substep (:func:`~.newmark._substep`), the maxima
