@@ -4,10 +4,20 @@
 may be fused, nothing else is reassociated: the results do not depend on the compiler's
 other fast-math choices), an on-disk cache, no GIL, numpy's error model (a division by
 zero gives inf/nan, which the bounds checks catch) and no bounds checking.
+
+On-disk cache and the split into modules: numba invalidates a cached kernel when *its
+own* source file changes, not when a function it inlines from another file does, so an
+edit of :mod:`.newmark` would leave the kernels of :mod:`.drivers` stale.  The physics
+therefore registers a cache locator whose source stamp covers every kernel source of
+the package (``_KERNEL_SOURCES``): any edit of them recompiles every physics kernel.  (It
+uses numba's cache-locator hook, ``numba.core.caching``; if that changes, the physics
+falls back to numba's own locators, i.e. per-file invalidation.)
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
 from typing import Any
 
 import numba as nb
@@ -15,6 +25,56 @@ from numba import types as nbtypes
 from numba.extending import intrinsic
 
 __all__ = ["JIT", "entry_point"]
+
+#: Source files of the physics whose functions the cached kernels compile (and inline).
+_KERNEL_SOURCES = ("jit.py", "layout.py", "model.py", "newmark.py", "drivers.py")
+_HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def _kernel_sources_stamp() -> bytes:
+    """sha256 over the kernel sources' contents (the physics kernels' cache stamp)."""
+    h = hashlib.sha256()
+    for name in _KERNEL_SOURCES:
+        with open(os.path.join(_HERE, name), "rb") as f:
+            h.update(f.read())
+    return h.digest()
+
+
+def _install_cache_locators() -> bool:
+    """Put the physics' cache locators first in numba's list; False if numba lacks the hook."""
+    try:
+        from numba.core import caching
+    except ImportError:  # pragma: no cover
+        return False
+    names = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")  # numba's order
+    bases = [getattr(caching, n, None) for n in names]
+    impl = getattr(caching, "CacheImpl", None)
+    if impl is None or not isinstance(getattr(impl, "_locator_classes", None), list) or None in bases:
+        return False  # pragma: no cover - numba's internals changed
+
+    def make(base: Any) -> Any:
+        class _PhysicsLocator(base):  # type: ignore[misc, valid-type]
+            """numba's locator for the physics' files, stamped with all kernel sources."""
+
+            def get_source_stamp(self) -> Any:
+                return (super().get_source_stamp(), _kernel_sources_stamp())
+
+            @classmethod
+            def from_function(cls, py_func: Any, py_file: str) -> Any:
+                if os.path.dirname(os.path.abspath(py_file)) != _HERE:
+                    return None
+                return super().from_function(py_func, py_file)
+
+        _PhysicsLocator.__name__ = _PhysicsLocator.__qualname__ = "Physics" + base.__name__
+        return _PhysicsLocator
+
+    mine = [make(b) for b in bases]
+    impl._locator_classes[:0] = [c for c in mine
+                                 if c.__name__ not in {k.__name__ for k in impl._locator_classes}]
+    return True
+
+
+_install_cache_locators()
 
 #: numba options of every physics kernel.
 JIT: dict[str, Any] = {"fastmath": {"contract"}, "cache": True, "nogil": True, "error_model": "numpy",

@@ -205,3 +205,19 @@ def test_serial_policy_runs_the_block_driver_on_the_calling_thread(policy: None)
     assert 0 < np.count_nonzero(ref[3] >= 0) < B
     np.testing.assert_array_equal(got[3], ref[3])
     assert _rel(got[0], ref[0]) < 1e-12 and _rel(got[2], ref[2]) < 1e-12
+
+
+# ------------------------------------------------------------------------ kernel cache
+def test_kernel_cache_is_stamped_with_every_kernel_source() -> None:
+    """An edit of any file whose functions the cached kernels compile (e.g. newmark.py,
+    inlined into drivers.py's kernels) invalidates every cached physics kernel."""
+    from shimmy_env.physics import drivers, jit
+
+    jitted = {p.name for p in PHYSICS.glob("*.py") if "njit" in p.read_text()} | {"model.py", "layout.py"}
+    assert jitted <= set(jit._KERNEL_SOURCES)
+    try:
+        loc = drivers._run_serial._cache._impl.locator
+    except AttributeError:  # pragma: no cover - numba internals changed
+        pytest.skip("numba's cache internals changed")
+    assert type(loc).__name__.startswith("Physics")
+    assert loc.get_source_stamp()[1] == jit._kernel_sources_stamp()
