@@ -14,8 +14,14 @@ threaded with however many threads numba has (``NUMBA_NUM_THREADS``, all cores b
 default), smaller ones serially.  A request of 1 runs everything serially (the block
 driver still vectorises over elements, on the calling thread); n > 1 runs the same
 batches threaded on ``min(n, NUMBA_NUM_THREADS)`` threads (``numba.set_num_threads``
-before each threaded call).  An explicit ``parallel=`` argument of ``run_windows`` still
-overrides the policy.
+before each threaded call; numba keeps that setting for the calling thread, so later
+numba kernels called from it use it too).  An explicit ``parallel=`` argument of
+``run_windows`` still overrides the policy.
+
+To change the default (e.g. serial physics when the caller already runs one process per
+core), set :data:`DEFAULT_NUM_THREADS` here, or ``SHIMMY_ENV_NUM_THREADS=1`` in the
+environment.  Results do not depend on the choice: every element is computed by the
+same arithmetic whichever driver thread runs it.
 """
 
 from __future__ import annotations
