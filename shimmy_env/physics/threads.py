@@ -20,8 +20,10 @@ numba kernels called from it use it too).  An explicit ``parallel=`` argument of
 
 To change the default (e.g. serial physics when the caller already runs one process per
 core), set :data:`DEFAULT_NUM_THREADS` here, or ``SHIMMY_ENV_NUM_THREADS=1`` in the
-environment.  Results do not depend on the choice: every element is computed by the
-same arithmetic whichever driver thread runs it.
+environment.  Results do not depend on the thread count (each element's arithmetic is
+the same on any thread); the serial and threaded block drivers run the same block
+routine (bit-identical results on the build checked), and the block driver equals the
+element driver to round-off.
 """
 
 from __future__ import annotations
