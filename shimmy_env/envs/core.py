@@ -37,10 +37,17 @@ from gymnasium import spaces
 from numba import types as nbtypes
 from numpy.typing import NDArray
 
-from ..physics import KMH, NLGParams, equilibrium_accel, pack_coefficients, paper_initial_state
+from ..physics import (
+    KMH,
+    NLGParams,
+    bind_windows,
+    entry_point,
+    equilibrium_accel,
+    pack_coefficients,
+    paper_initial_state,
+)
 from . import kernels as kn
 from . import layout as lo
-from ._physics_api import bind_windows, entry_point
 from .config import SPEED_PROFILES, THETA_REF_FLOOR, EnvConfig, RewardWeights, SensorNoise, resolve_params
 from .episodes import OPTION_KEYS, draw_episodes
 from .layout import INFO_KEYS, REWARD_TERM_KEYS

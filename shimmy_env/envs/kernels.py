@@ -34,8 +34,7 @@ from llvmlite import ir as llvm_ir
 from numba import types as nbtypes
 from numba.extending import intrinsic
 
-from ..physics import G0
-from ._physics_api import hub_accel
+from ..physics import G0, hub_accel
 from .layout import (
     ACC_THETA,
     ACC_Y,

@@ -58,8 +58,7 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass
 
-from ..physics import COEF_NAMES, STATE_NAMES
-from ._physics_api import STAT_NAMES
+from ..physics import COEF_NAMES, STAT_NAMES, STATE_NAMES
 
 __all__ = [
     "CFG_NAMES", "E_NAMES", "LOG_SCALES", "ObsChannel", "OBS_CHANNELS", "OBS_NAMES", "STATE_OBS_NAMES",
