@@ -54,19 +54,12 @@ from .layout import INFO_KEYS, REWARD_TERM_KEYS
 from .observation import ObservationCodec
 
 __all__ = [
-    "NLGShimmyCore", "CoreViews", "POST_PARALLEL_MIN_BATCH",
+    "NLGShimmyCore", "CoreViews",
     # the former public names of this module, re-exported from their homes (config, layout,
     # episodes) so that ``from shimmy_env.envs.core import ...`` keeps working
     "RewardWeights", "SensorNoise", "INFO_KEYS", "REWARD_TERM_KEYS", "OPTION_KEYS", "SPEED_PROFILES",
     "THETA_REF_FLOOR", "resolve_params",
 ]
-
-#: Batch size from which the post-step kernel runs threaded (read at construction).
-#: Off by default: it saves ~7 us per step at 1024 envs on an idle 2-core machine, but on
-#: a loaded one every parallel region can stall for a scheduler time slice (~7 ms
-#: measured with numba's omp layer), so one region per step (the physics) is the robust
-#: choice.  Set to e.g. 512 to enable.
-POST_PARALLEL_MIN_BATCH = 2**62
 
 _CONFIG_FIELDS = frozenset(EnvConfig.field_names())
 _F32 = np.dtype(np.float32)
@@ -206,7 +199,7 @@ class NLGShimmyCore:
             ("x", self._x), ("obs", self._obs), ("acc", self._acc), ("V", self._V[:, lo.W0]),
             ("fp", self._coef[:, lo.COEF_THETA_FP]), ("steps", self._E[lo.E_STEP]), ("c", self._csh[:, lo.W0]))}
         # compiled entry points, bound once
-        post = kn.post_step_parallel if B >= POST_PARALLEL_MIN_BATCH else kn.post_step
+        post = kn.post_step
         self._post = entry_point(post, (self._cfg, self._E_full, self._x, self._stats, self._acc, self._fail,
                                         np.empty(B * n_obs, dtype=np.float32), self._new_out_full(),
                                         self.new_flags()))

@@ -113,8 +113,8 @@ from .layout import (
     X_Y_DOT,
 )
 
-__all__ = ["command_of_action", "action_of_command", "pre_step", "post_step", "post_step_parallel",
-           "encode_obs", "NO_ROWS", "POST_BLOCK", "obs_work_len"]
+__all__ = ["command_of_action", "action_of_command", "pre_step", "post_step",
+           "encode_obs", "NO_ROWS", "obs_work_len"]
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
 
@@ -424,24 +424,6 @@ def post_step(cfg, E, x, stats, acc, fail, obs_flat, out, flags):  # type: ignor
     return _post_range(0, B, cfg, E, x, stats, acc, fail, obs, out, flags, np.empty(N_LOG_MAX * B))
 
 
-#: Envs per task of the threaded post-step kernel.
-POST_BLOCK = 256
-
-
-@nb.njit(parallel=True, **_JIT)
-def post_step_parallel(cfg, E, x, stats, acc, fail, obs_flat, out, flags):  # type: ignore[no-untyped-def]
-    """:func:`_post_range` over blocks of POST_BLOCK envs, threaded (large batches)."""
-    B = x.shape[0]
-    obs = obs_flat.reshape((B, obs_flat.shape[0] // B))
-    nblk = (B + POST_BLOCK - 1) // POST_BLOCK
-    n_done = 0
-    for ib in nb.prange(nblk):
-        lo = ib * POST_BLOCK
-        n_done += _post_range(lo, min(B, lo + POST_BLOCK), cfg, E, x, stats, acc, fail, obs, out, flags,
-                              np.empty(N_LOG_MAX * POST_BLOCK))
-    return n_done
-
-
 # ---------------------------------------------------------------------------- cache check
 def _build_key() -> int:
     """63-bit key of what these kernels compile in from other files: the layout's
@@ -473,7 +455,7 @@ def _check_cache() -> None:
     """
     if _compiled_key() == BUILD_KEY:
         return
-    for fn in (_compiled_key, encode_obs, pre_step, _post_range, post_step, post_step_parallel):
+    for fn in (_compiled_key, encode_obs, pre_step, _post_range, post_step):
         cache = getattr(fn, "_cache", None)
         if cache is None or not hasattr(cache, "flush"):  # pragma: no cover - numba internals changed
             raise RuntimeError("numba kernels of shimmy_env/envs/kernels.py are stale (the layout changed): "

@@ -8,10 +8,19 @@ first to last:
 2. the environment variable ``SHIMMY_ENV_NUM_THREADS`` (read at import), a positive int;
 3. :data:`DEFAULT_NUM_THREADS`.
 
-A request of ``None`` (the default) is numba's own default: batches of at least
-``PARALLEL_MIN_BATCH`` (element driver) or ``BLOCK_MIN_BATCH`` (block driver) elements run
-threaded with however many threads numba has (``NUMBA_NUM_THREADS``, all cores by
-default), smaller ones serially.  A request of 1 runs everything serially (the block
+A request of ``None`` (the default) is automatic: batches of at least
+``PARALLEL_MIN_BATCH`` (element driver) or ``BLOCK_MIN_BATCH`` (block driver) elements may
+run threaded with however many threads numba has (``NUMBA_NUM_THREADS``, all cores by
+default), smaller ones serially.  One-shot calls (:func:`run_windows`: ``simulate``,
+``sweep``) run threaded; a bound stepper (:func:`bind_windows`: every environment step)
+times its threaded driver against the serial one while it runs and uses the faster
+(``windows._AdaptiveStep``), because a threaded call waits for its slowest thread: while
+another process keeps a core busy, each short parallel region can stall for a scheduler
+time slice, and the threaded env step then loses to the serial one (measured by
+``benchmarks/bench_contention.py``).  A long one-shot call has no such per-call stall
+(each thread's share takes as long as on the shared core), so it stays threaded.
+
+A request of 1 runs everything serially (the block
 driver still vectorises over elements, on the calling thread); n > 1 runs the same
 batches threaded on ``min(n, NUMBA_NUM_THREADS)`` threads (``numba.set_num_threads``
 before each threaded call; numba keeps that setting for the calling thread, so later
@@ -32,7 +41,7 @@ import os
 
 import numba
 
-__all__ = ["ENV_VAR", "DEFAULT_NUM_THREADS", "set_num_threads", "get_num_threads", "plan"]
+__all__ = ["ENV_VAR", "DEFAULT_NUM_THREADS", "automatic", "set_num_threads", "get_num_threads", "plan"]
 
 #: Environment variable with the physics' thread count (a positive int).
 ENV_VAR = "SHIMMY_ENV_NUM_THREADS"
@@ -82,6 +91,12 @@ def _requested() -> int | None:
     if _explicit is not None:
         return _explicit
     return _env if _env is not None else DEFAULT_NUM_THREADS
+
+
+def automatic() -> bool:
+    """No thread count was requested (the default policy): :func:`shimmy_env.physics.bind_windows`
+    then times its threaded driver against the serial one and runs the faster."""
+    return _requested() is None
 
 
 def get_num_threads() -> int:

@@ -17,6 +17,7 @@ nothing recorded, B >= BLOCK_MIN_BATCH      block driver: threaded if the policy
 
 from __future__ import annotations
 
+from time import perf_counter
 from typing import Any
 
 import numba as nb
@@ -179,7 +180,9 @@ def bind_windows(
     acc_out=..., fail_step=..., theta_limit=..., y_limit=...)`` on these very arrays.
 
     For a loop that calls the kernel many times on the same buffers (an environment's
-    step): the driver is chosen once (thread policy at bind time) and the compiled entry
+    step): the driver is chosen once (thread policy at bind time; where the automatic
+    policy picks a threaded driver, the callable measures it against the serial one as it
+    runs and uses the faster, see :class:`_AdaptiveStep`) and the compiled entry
     point is bound to the arguments, removing the per-call argument handling (about 1 us,
     as much as 32 substeps of one element).  The arrays are used in place: update their
     contents (e.g. ``c_sh[:] = ...``), never rebind them.  Recording is not supported.
@@ -200,6 +203,9 @@ def bind_windows(
         # the work array is allocated once here and reused by every call
         args = (x, coef, V, c_sh, h, n_sub, 1, 1, _EMPTY_REC, stats, acc_out, fail_step, tl, yl, np.empty(_WK_LEN))
     fn = entry_point(drv, args)
+    if drv in _SERIAL_OF and threads.automatic():
+        # threaded by the default policy: measure it against the serial driver as it runs
+        return _AdaptiveStep(fn, entry_point(_SERIAL_OF[drv], args), args, n_threads)
 
     if n_threads is None:
         def step() -> None:
@@ -210,6 +216,91 @@ def bind_windows(
             fn(*args)
 
     return step
+
+
+class _AdaptiveStep:
+    """``step()`` of :func:`bind_windows` when the thread policy is automatic: runs each call
+    on the threaded or the serial driver, whichever measured faster, and re-measures the
+    other now and then.
+
+    Why: a threaded call is only as fast as its slowest thread, so while another process
+    keeps a core busy, the threaded driver runs slower than the serial one (measured: the
+    default-grid evaluation 19.5 s threaded vs 12.6 s serial), whereas on free cores it wins
+    (~1.3x).  Which case holds changes at run time, so it is measured, not guessed: per call
+    ``time.perf_counter`` twice (~0.1 us against a step of >= 20 us at these batch sizes).
+
+    Policy: the first ``2 * _WARM`` calls alternate the two drivers; after that every call
+    runs the faster one by its exponentially weighted mean time, and the other is tried
+    once after ``_gap`` calls, or at once when the current driver's mean has grown past the
+    other's last time.  A probe that confirms the current choice doubles the gap
+    (up to ``_GAP_MAX``), so a driver that is much slower is retried rarely (its cost stays
+    below 1 % even at 10x slower); a probe that finds the other faster switches and resets
+    the gap.  Results do not depend on the choice (each element's arithmetic is the same on
+    any thread; see :mod:`.threads`).
+    """
+
+    _WARM = 3
+    _GAP_MIN = 16
+    _GAP_MAX = 2048
+    _ALPHA = 0.2
+
+    __slots__ = ("_fns", "_args", "_n_threads", "_mean", "_cur", "_calls", "_gap", "_since")
+
+    def __init__(self, threaded: Any, serial: Any, args: tuple[Any, ...], n_threads: int | None) -> None:
+        self._fns = (serial, threaded)
+        self._args = args
+        self._n_threads = n_threads
+        self._mean = [0.0, 0.0]
+        self._cur = 1
+        self._calls = 0
+        self._gap = self._GAP_MIN
+        self._since = 0
+
+    @property
+    def threaded(self) -> bool:
+        """Whether the next call runs the threaded driver (after the warm-up)."""
+        return self._cur == 1
+
+    def _run(self, k: int) -> float:
+        if k == 1 and self._n_threads is not None:
+            nb.set_num_threads(self._n_threads)
+        t0 = perf_counter()
+        self._fns[k](*self._args)
+        return perf_counter() - t0
+
+    def __call__(self) -> None:
+        c = self._calls
+        self._calls = c + 1
+        if c < 2 * self._WARM:  # warm-up: alternate, keep the best of each
+            k = c % 2
+            dt = self._run(k)
+            m = self._mean[k]
+            self._mean[k] = dt if m == 0.0 or dt < m else m
+            if c == 2 * self._WARM - 1:
+                self._cur = 0 if self._mean[0] < self._mean[1] else 1
+            return
+        cur = self._cur
+        # probe the other driver once: when due, or at once when the current one has become
+        # slower than the other was last seen (e.g. another process just took a core)
+        if self._since >= self._gap or self._mean[cur] > self._mean[1 - cur]:
+            self._since = 0
+            other = 1 - cur
+            dt = self._run(other)
+            if dt < self._mean[cur]:
+                self._mean[other] = dt
+                self._cur = other
+                self._gap = self._GAP_MIN
+            else:
+                self._mean[other] = dt
+                self._gap = min(2 * self._gap, self._GAP_MAX)
+            return
+        self._since += 1
+        dt = self._run(cur)
+        self._mean[cur] += self._ALPHA * (dt - self._mean[cur])
+
+
+#: The serial driver with the threaded one's arguments.
+_SERIAL_OF = {_run_blocks: _run_blocks_serial, _run_parallel: _run_serial}
 
 
 def equilibrium_accel(

@@ -211,26 +211,6 @@ def test_large_batch_driver_matches_single_envs() -> None:
             assert V[k][1][i] == pytest.approx(r, rel=1e-9, abs=1e-12)
 
 
-def test_threaded_post_step_kernel_is_identical(monkeypatch: pytest.MonkeyPatch) -> None:
-    import shimmy_env.envs.core as core_mod
-
-    B, n_steps = 100, 20
-    acts = actions_for(n_steps, B, seed=9)
-    res = []
-    for threshold in (2**62, 32):
-        monkeypatch.setattr(core_mod, "POST_PARALLEL_MIN_BATCH", threshold)
-        venv = NLGShimmyVectorEnv(num_envs=B, max_episode_steps=8, observation_mode="sensor")
-        venv.reset(seed=4)
-        res.append([venv.step(acts[k]) for k in range(n_steps)])
-    for (o1, r1, t1, tr1, i1), (o2, r2, t2, tr2, i2) in zip(*res):
-        np.testing.assert_array_equal(o1, o2)
-        np.testing.assert_array_equal(r1, r2)
-        np.testing.assert_array_equal(t1, t2)
-        np.testing.assert_array_equal(tr1, tr2)
-        np.testing.assert_array_equal(i1["C_Sh"], i2["C_Sh"])
-    assert any(tr.any() for _, _, _, tr, _ in res[0])
-
-
 @pytest.mark.parametrize("mode", ["state", "sensor"])
 def test_large_batch_matches_single_envs(mode: str) -> None:
     """Large batches run the physics' block driver (B >= 128; formerly also a fused
