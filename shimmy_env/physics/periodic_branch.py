@@ -1,0 +1,446 @@
+"""Pseudo-arclength continuation of limit cycles in V, folds, and the coexistence zone.
+
+The orbits are those of :mod:`.periodic` (exact solution of the piecewise-linear ODE, units
+of theta_fp).  Unknowns ``X = (x0[5], T, V)``: section state (theta = theta_fp, theta' > 0),
+period [s] and speed [m/s].  Each step predicts along the unit tangent (in a metric scaled by
+the current amplitude, so the large branch is followed in roughly logarithmic steps toward
+the linear critical speed) and corrects with Newton on the shooting equations plus the
+arclength hyperplane, with the exact Jacobian of :func:`.periodic.shooting`.
+
+Two families are followed (the field is odd, f(-x) = -f(x)):
+
+* the **symmetric** branch (x(T/2) = -x0), born at the steering-free critical speed with
+  theta_max / theta_fp -> 1, unstable at first (one multiplier > 1), stable after a
+  symmetry-breaking pitchfork, then the S-shape: a fold near 178 km/h, an unstable part back
+  to a fold near 158 km/h, and the large stable branch that grows without bound toward the
+  linear critical speed (C_Sh = 50);
+* the **asymmetric** pair (touching one side of the free play only; mirror images of each
+  other), stable, from the steering-free critical speed to the pitchfork on the symmetric
+  branch.  The simulator's small LCO below the pitchfork is this orbit.
+
+Folds are where dV/ds changes sign; they are refined by Brent's method on the arclength
+of the step that crossed (the root of the tangent's V component).  A fold of the symmetric
+branch is a multiplier through +1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import brentq
+
+from .analysis import critical_speed
+from .params import KMH, NLGParams
+from .periodic import (
+    OrbitSolveError,
+    _split_multipliers,
+    flow,
+    orbit_from_guess,
+    orbit_measures,
+    pwl_system,
+    shooting,
+)
+
+__all__ = ["BranchPoint", "Branch", "Diagram", "continue_branch", "lco_diagram"]
+
+_V = 6
+#: The continuation toward the branch start stops at theta_max / theta_fp < 1 + _GRAZE (the
+#: section theta = theta_fp degenerates there: the orbit only grazes the free-play edge).
+_GRAZE = 1e-3
+
+
+@dataclass(frozen=True)
+class BranchPoint:
+    """One converged orbit on a branch (units of theta_fp)."""
+
+    X: NDArray[np.float64]
+    tangent: NDArray[np.float64]
+    amp: float
+    hub: float
+    asym: float
+    multipliers: NDArray[np.complex128]
+    s: float
+    xscale: NDArray[np.float64]
+
+    @property
+    def V(self) -> float:
+        """Speed [m/s]."""
+        return float(self.X[_V])
+
+    @property
+    def stable(self) -> bool:
+        """All nontrivial multipliers inside the unit circle."""
+        return bool(np.all(np.abs(self.multipliers) < 1.0))
+
+
+@dataclass(frozen=True)
+class Branch:
+    """A piece of a limit-cycle branch of one stability (SI and km/h, theta in theta_fp).
+
+    Attributes
+    ----------
+    V : ndarray
+        Speeds [m/s], in arclength order.
+    theta_amplitude_rel : ndarray
+        max |theta| / theta_fp over the orbit [-].
+    hub_accel_g_per_rad : ndarray
+        Peak hub lateral acceleration y'' + L theta'' per unit theta_fp [g/rad]
+        (multiply by theta_fp [rad] for g).
+    frequency_hz : ndarray
+        1 / period [Hz].
+    multipliers : ndarray (n, 4) of complex
+        Nontrivial Floquet multipliers [-].
+    stable : bool
+        Every orbit of the piece is stable (inner points; the end points may be the
+        fold / pitchfork points shared with the neighbouring piece).
+    symmetric : bool
+        Odd-symmetric orbits (theta touches both sides of the free play); else the
+        asymmetric pair (one of the two mirror images).
+    C_Sh : float
+        Damper [N m s/rad].
+    """
+
+    V: NDArray[np.float64]
+    theta_amplitude_rel: NDArray[np.float64]
+    hub_accel_g_per_rad: NDArray[np.float64]
+    frequency_hz: NDArray[np.float64]
+    multipliers: NDArray[np.complex128]
+    stable: bool
+    symmetric: bool
+    C_Sh: float
+
+    @property
+    def speeds_kmh(self) -> NDArray[np.float64]:
+        """Speeds [km/h]."""
+        return self.V / KMH
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain-JSON form (the CLI's ``branches`` entries)."""
+        return {"stable": self.stable, "symmetric": self.symmetric,
+                "speeds_kmh": self.speeds_kmh.tolist(),
+                "theta_amplitude_rel": self.theta_amplitude_rel.tolist(),
+                "hub_accel_g_per_rad": self.hub_accel_g_per_rad.tolist(),
+                "frequency_hz": self.frequency_hz.tolist(),
+                "max_abs_multiplier": np.abs(self.multipliers).max(axis=1).tolist()}
+
+
+@dataclass(frozen=True)
+class Diagram:
+    """The limit-cycle diagram at one C_Sh.
+
+    Attributes
+    ----------
+    C_Sh : float
+        Damper [N m s/rad].
+    branches : tuple of Branch
+        Stable / unstable pieces (split at folds and stability changes).
+    folds_kmh : tuple of float
+        Fold speeds of the symmetric branch [km/h], in arclength order.
+    pitchfork_kmh : tuple of float
+        Stability changes of the symmetric branch that are not folds (symmetry breaking) [km/h].
+    start_kmh, end_kmh : float
+        Steering-free and linear critical speeds [km/h]: the branch's birth (amplitude
+        theta_fp) and the asymptote of the large branch.
+    stop_reason : str
+        Why the symmetric continuation stopped.
+    """
+
+    C_Sh: float
+    branches: tuple[Branch, ...]
+    folds_kmh: tuple[float, ...]
+    pitchfork_kmh: tuple[float, ...]
+    start_kmh: float
+    end_kmh: float
+    stop_reason: str
+    n_points: int = 0
+    extra: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def coexistence_kmh(self) -> tuple[float, float] | None:
+        """(lower fold, upper fold) [km/h] where small and large LCOs coexist, or None."""
+        if len(self.folds_kmh) < 2:
+            return None
+        return (min(self.folds_kmh[:2]), max(self.folds_kmh[:2]))
+
+
+class _Cont:
+    """Predictor-corrector machinery for one (params, C_Sh, symmetry)."""
+
+    def __init__(self, params: NLGParams, C_Sh: float, symmetric: bool, tol: float = 1e-10) -> None:
+        self.p, self.c, self.sym, self.tol = params, float(C_Sh), symmetric, tol
+
+    def eval(self, X: NDArray[np.float64], with_dv: bool = True):  # noqa: ANN201 - (sys, Shooting)
+        sys_ = pwl_system(self.p, float(X[_V]), self.c)
+        return sys_, shooting(sys_, X[:5], float(X[5]), symmetric=self.sym, with_dv=with_dv)
+
+    def sigma(self, X: NDArray[np.float64], xscale: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Component scales of the arclength metric: each state's max |x_i| over the orbit, T, 10 km/h."""
+        return np.r_[np.maximum(xscale, 1e-6 * float(xscale.max())), float(X[5]), 10.0 * KMH]
+
+    def correct(self, Xp: NDArray[np.float64], t: NDArray[np.float64], wt: NDArray[np.float64],
+                max_iter: int = 8) -> tuple[NDArray[np.float64], int]:
+        X = Xp.copy()
+        for it in range(1, max_iter + 1):
+            _, sh = self.eval(X)
+            G = np.r_[sh.F, float((t * wt) @ (X - Xp))]
+            JJ = np.vstack([sh.J, t * wt])
+            d = np.linalg.solve(JJ, -G)
+            X = X + d
+            if not (X[5] > 0 and X[_V] > 0 and np.all(np.isfinite(X))):
+                raise OrbitSolveError("corrector left the admissible region")
+            if np.max(np.abs(d) * np.sqrt(wt)) < self.tol:
+                return X, it
+        raise OrbitSolveError("corrector did not converge")
+
+    def point(self, X: NDArray[np.float64], t_prev: NDArray[np.float64] | None, wt: NDArray[np.float64],
+              s: float) -> BranchPoint:
+        sys_, sh = self.eval(X)
+        if t_prev is None:
+            sc = 1.0 / np.sqrt(wt)
+            _, _, vt = np.linalg.svd(sh.J * sc)
+            tan = vt[-1] * sc
+        else:
+            tan = np.linalg.solve(np.vstack([sh.J, t_prev * wt]), np.r_[np.zeros(6), 1.0])
+        amp, hub, asym, xscale = orbit_measures(sys_, sh.flow)
+        mu, _ = _split_multipliers(sh.monodromy)
+        if self.sym:
+            asym = 0.0
+        tan = tan / math.sqrt(float((tan * tan) @ wt))
+        return BranchPoint(X.copy(), tan, amp, hub, asym, mu, s, xscale)
+
+
+def continue_branch(params: NLGParams, C_Sh: float, X0: NDArray[np.float64], direction: int, *,
+                    symmetric: bool = True, ds0: float = 0.02, ds_min: float = 1e-5, ds_max: float = 0.25,
+                    amp_cap: float = 1e3, v_max: float = math.inf, max_steps: int = 3000,
+                    trace: list[tuple[float, int, float]] | None = None) -> tuple[list[BranchPoint], list[BranchPoint], list[BranchPoint], str]:
+    """Follow a branch from the converged orbit ``X0`` in the direction of V given by ``direction``.
+
+    Parameters
+    ----------
+    params : NLGParams
+    C_Sh : float
+        Damper [N m s/rad].
+    X0 : ndarray (7,)
+        Converged ``(x0, T, V)`` (units of theta_fp; s; m/s).
+    direction : {+1, -1}
+        Initial sense of V.
+    symmetric : bool
+        Follow symmetric orbits (half-period shooting) or full-period ones.
+    ds0, ds_min, ds_max : float
+        Initial, smallest and largest arclength step in the scaled metric [-] (0.1 ~ 10 %
+        amplitude or 1 km/h).
+    amp_cap : float
+        Stop when max |theta| / theta_fp exceeds it.
+    v_max : float
+        Stop when V exceeds it [m/s] (the linear critical speed).
+
+    Returns
+    -------
+    points, folds, changes, stop_reason
+        Accepted points in arclength order, the refined fold points, the refined
+        stability changes that are not folds, and why it stopped.
+    """
+    cont = _Cont(params, C_Sh, symmetric)
+    p0 = cont.point(np.asarray(X0, float), None, np.ones(7), 0.0)
+    wt0 = cont.sigma(p0.X, p0.xscale) ** -2.0
+    p0 = cont.point(p0.X, None, wt0, 0.0)
+    if p0.tangent[_V] * direction < 0:
+        p0 = _flip(p0, 0.0)
+    pts: list[BranchPoint] = [p0]
+    folds: list[BranchPoint] = []
+    changes: list[BranchPoint] = []
+    ds, s = ds0, 0.0
+    reason = "max_steps"
+    for _ in range(max_steps):
+        cur = pts[-1]
+        wt = cont.sigma(cur.X, cur.xscale) ** -2.0
+        cur = _with_tangent(cur, cur.tangent / math.sqrt(float((cur.tangent * cur.tangent) @ wt)))
+        pts[-1] = cur
+        try:
+            Xp = cur.X + ds * cur.tangent
+            X, it = cont.correct(Xp, cur.tangent, wt)
+            new = cont.point(X, cur.tangent, wt, s + ds)
+            cosang = float((new.tangent * cur.tangent) @ wt)
+            if trace is not None:
+                trace.append((ds, it, cosang))
+            if cosang < 0.97:
+                raise OrbitSolveError("tangent turned too fast")
+        except (OrbitSolveError, np.linalg.LinAlgError, ValueError):
+            ds *= 0.3
+            if ds < ds_min:
+                reason = "step_failed"
+                break
+            continue
+        if new.stable != cur.stable and new.tangent[_V] * cur.tangent[_V] > 0 and min(new.amp, cur.amp) > 1.0 + _GRAZE:
+            try:
+                changes.append(_refine(cont, cur, ds, wt, "stability"))
+            except (OrbitSolveError, ValueError, np.linalg.LinAlgError):
+                changes.append(new)
+        s += ds
+        if new.tangent[_V] * cur.tangent[_V] < 0 and min(new.amp, cur.amp) > 1.0 + _GRAZE:
+            try:
+                folds.append(_refine(cont, cur, ds, wt))
+            except (OrbitSolveError, ValueError, np.linalg.LinAlgError):  # keep the nearer end point
+                folds.append(min((cur, new), key=lambda q: abs(float(q.tangent[_V]))))
+        pts.append(new)
+        if new.amp > amp_cap:
+            reason = "amplitude_cap"
+            break
+        if new.V > v_max:
+            reason = "linear_critical_speed"
+            break
+        if new.amp < 1.0 + _GRAZE:
+            reason = "grazing_start"  # the branch start: theta_max -> theta_fp at the steering-free V_cr
+            break
+        if not symmetric and (abs(new.asym) < 1e-3 * new.amp or new.asym * p0.asym <= 0):
+            reason = "became_symmetric"  # reached the symmetric branch (pitchfork)
+            break
+        ds = min(ds_max, ds * 1.4) if it <= 3 else (ds * 0.6 if it >= 6 else ds)
+    return pts, folds, changes, reason
+
+
+def _refine(cont: _Cont, cur: BranchPoint, ds: float, wt: NDArray[np.float64], what: str = "fold") -> BranchPoint:
+    """Refine an event inside the step of length ``ds`` from ``cur`` by Brent's method on the arclength.
+
+    ``what = "fold"``: root of the tangent's V component; ``"stability"``: root of
+    max |mu| - 1 (a stability change that is not a fold, e.g. a pitchfork).
+    """
+    cache: dict[float, BranchPoint] = {}
+
+    def val(pt: BranchPoint) -> float:
+        if what == "fold":
+            return float(pt.tangent[_V])
+        return float(np.abs(pt.multipliers).max()) - 1.0
+
+    def g(sig: float) -> float:
+        if sig == 0.0:
+            return val(cur)
+        X, _ = cont.correct(cur.X + sig * cur.tangent, cur.tangent, wt)
+        pt = cont.point(X, cur.tangent, wt, cur.s + sig)
+        cache[sig] = pt
+        return val(pt)
+
+    sig = brentq(g, 0.0, ds, xtol=1e-9 * ds, rtol=1e-12)
+    if sig not in cache:
+        g(sig)
+    return cache[sig]
+
+
+def _start_orbit(params: NLGParams, C_Sh: float, V: float, symmetric: bool, want_asym: bool = False
+                 ) -> NDArray[np.float64] | None:
+    for a in (1.05, 1.1, 1.02, 1.2, 1.5):
+        try:
+            o = orbit_from_guess(params, V, a, C_Sh=C_Sh, symmetric=symmetric)
+        except (OrbitSolveError, np.linalg.LinAlgError, ValueError):
+            continue
+        if o.theta_amplitude_rel <= 1.0 + 1e-6:
+            continue
+        if want_asym:
+            fr = flow(pwl_system(params, V, C_Sh), o.x0, o.period, with_dv=False)
+            if any(seg.r == -1 for seg in fr.segments):
+                continue  # touches both sides: not the asymmetric orbit
+        return np.r_[o.x0, o.period, V]
+    return None
+
+
+def _pieces(pts: list[BranchPoint], cuts: set[int], C_Sh: float, symmetric: bool) -> list[Branch]:
+    """Split a point list at the indices ``cuts`` (shared end points) into Branch pieces."""
+    out: list[Branch] = []
+    bounds = [0, *sorted(cuts), len(pts) - 1]
+    for i0, i1 in zip(bounds[:-1], bounds[1:]):
+        if i1 <= i0:
+            continue
+        seg = pts[i0:i1 + 1]
+        if abs(seg[-1].V - seg[0].V) < 0.02 * KMH and abs(seg[-1].amp - seg[0].amp) < 1e-3:
+            continue  # a sliver between two events at a junction (pitchfork / fold on top of each other)
+        inner = seg[1:-1] if len(seg) > 2 else seg
+        stable = sum(p.stable for p in inner) * 2 > len(inner)
+        out.append(Branch(
+            V=np.array([p.V for p in seg]), theta_amplitude_rel=np.array([p.amp for p in seg]),
+            hub_accel_g_per_rad=np.array([p.hub for p in seg]),
+            frequency_hz=np.array([1.0 / p.X[5] for p in seg]),
+            multipliers=np.array([p.multipliers for p in seg]), stable=bool(stable),
+            symmetric=symmetric, C_Sh=C_Sh))
+    return out
+
+
+def _assemble(pts: list[BranchPoint], events: list[BranchPoint]) -> tuple[list[BranchPoint], set[int]]:
+    """Merge the event points (folds, stability changes) into the point list by arclength; cut there."""
+    allp = sorted(pts + events, key=lambda p: p.s)
+    ids = {id(f) for f in events}
+    return allp, {i for i, p in enumerate(allp) if id(p) in ids}
+
+
+def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float = 1e3,
+                asymmetric: bool = True) -> Diagram:
+    """All limit-cycle branches at one damper value: continuation from near the branch start.
+
+    Parameters
+    ----------
+    params : NLGParams
+        Parameters (theta_fp unused: results in units of theta_fp).
+    C_Sh : float, optional
+        Damper [N m s/rad]; default ``params.C_Sh``.
+    amp_cap : float
+        Stop the large branch at this max |theta| / theta_fp.
+    asymmetric : bool
+        Also follow the asymmetric pair.
+
+    Returns
+    -------
+    Diagram
+    """
+    c_sh = params.C_Sh if C_Sh is None else float(C_Sh)
+    v_sf = critical_speed(params, C_Sh=c_sh, steering_free=True).speed_mps
+    v_lin = critical_speed(params, C_Sh=c_sh).speed_mps
+    if not (v_sf < v_lin):
+        return Diagram(c_sh, (), (), (), v_sf / KMH, v_lin / KMH, "no_free_play_zone")
+    X0 = None
+    for frac in (0.3, 0.2, 0.1, 0.45, 0.05):
+        X0 = _start_orbit(params, c_sh, v_sf + frac * (v_lin - v_sf), True)
+        if X0 is not None:
+            break
+    if X0 is None:
+        return Diagram(c_sh, (), (), (), v_sf / KMH, v_lin / KMH, "no_start_orbit")
+    down, f_down, c_down, _ = continue_branch(params, c_sh, X0, -1, amp_cap=amp_cap, v_max=v_lin)
+    up, f_up, c_up, reason = continue_branch(params, c_sh, X0, +1, amp_cap=amp_cap, v_max=v_lin)
+    # one list in the sense of increasing arclength from the start (down reversed)
+    pts = [_flip(p, -p.s) for p in reversed(down)] + up[1:]
+    folds = sorted([_flip(f, -f.s) for f in f_down] + f_up, key=lambda p: p.s)
+    changes = sorted([_flip(f, -f.s) for f in c_down] + c_up, key=lambda p: p.s)
+    allp, cuts = _assemble(pts, folds + changes)
+    branches = _pieces(allp, cuts, c_sh, True)
+    pitch = tuple(c.V / KMH for c in changes)
+    extra: dict[str, float] = {}
+    if asymmetric and len(pitch) >= 2:
+        Xa = None
+        v0, v1 = pitch[0] * KMH, pitch[1] * KMH
+        for frac in (0.5, 0.3, 0.7, 0.15, 0.4, 0.6, 0.85):
+            Xa = _start_orbit(params, c_sh, v0 + frac * (v1 - v0), False, want_asym=True)
+            if Xa is not None:
+                break
+        if Xa is not None:
+            a_dn, af_dn, ac_dn, _ = continue_branch(params, c_sh, Xa, -1, symmetric=False, v_max=v_lin)
+            a_up, af_up, ac_up, _ = continue_branch(params, c_sh, Xa, +1, symmetric=False, v_max=v_lin)
+            apts = [_flip(p, -p.s) for p in reversed(a_dn)] + a_up[1:]
+            afolds = [_flip(f, -f.s) for f in af_dn] + af_up
+            aall, acuts = _assemble(apts, afolds + [_flip(f, -f.s) for f in ac_dn] + ac_up)
+            branches += _pieces(aall, acuts, c_sh, False)
+            afolds = [f for f in afolds if min(abs(f.V / KMH - v) for v in pitch) > 0.01]  # not the junction
+            for i, f in enumerate(sorted(afolds, key=lambda p: p.s)):
+                extra[f"asymmetric_fold_{i}_kmh"] = f.V / KMH
+            for i, f in enumerate(sorted([_flip(f, -f.s) for f in ac_dn] + ac_up, key=lambda p: p.s)):
+                extra[f"asymmetric_stability_change_{i}_kmh"] = f.V / KMH
+    return Diagram(c_sh, tuple(branches), tuple(f.V / KMH for f in folds), pitch, v_sf / KMH, v_lin / KMH,
+                   reason, n_points=len(allp), extra=extra)
+
+
+def _with_tangent(p: BranchPoint, t: NDArray[np.float64]) -> BranchPoint:
+    return BranchPoint(p.X, t, p.amp, p.hub, p.asym, p.multipliers, p.s, p.xscale)
+
+
+def _flip(p: BranchPoint, s: float) -> BranchPoint:
+    return BranchPoint(p.X, -p.tangent, p.amp, p.hub, p.asym, p.multipliers, s, p.xscale)
