@@ -64,6 +64,8 @@ class BranchPoint:
     multipliers: NDArray[np.complex128]
     s: float
     xscale: NDArray[np.float64]
+    event: str = ""
+    kind: str = ""
 
     @property
     def V(self) -> float:
@@ -101,6 +103,10 @@ class Branch:
         asymmetric pair (one of the two mirror images).
     C_Sh : float
         Damper [N m s/rad].
+    section_states : ndarray (n, 5)
+        Section states x0 / theta_fp (theta = theta_fp, theta' > 0) [SI / rad].
+    periods_s : ndarray (n,)
+        Periods [s].
     """
 
     V: NDArray[np.float64]
@@ -111,6 +117,8 @@ class Branch:
     stable: bool
     symmetric: bool
     C_Sh: float
+    section_states: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 5)))
+    periods_s: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
     @property
     def speeds_kmh(self) -> NDArray[np.float64]:
@@ -157,13 +165,23 @@ class Diagram:
     stop_reason: str
     n_points: int = 0
     extra: dict[str, float] = field(default_factory=dict)
+    lower_folds_kmh: tuple[float, ...] = ()
+    upper_folds_kmh: tuple[float, ...] = ()
 
     @property
     def coexistence_kmh(self) -> tuple[float, float] | None:
-        """(lower fold, upper fold) [km/h] where small and large LCOs coexist, or None."""
-        if len(self.folds_kmh) < 2:
+        """Speed range [km/h] where the large LCO coexists with another attractor, or None.
+
+        From the lowest lower fold (where the large branch turns back) to the small branch's
+        upper fold if there is one, else to the linear critical speed (above it the large
+        orbits no longer exist: the response grows without bound).  Below the steering-free
+        critical speed the other attractor is the rest state, not the small LCO.
+        """
+        if not self.lower_folds_kmh:
             return None
-        return (min(self.folds_kmh[:2]), max(self.folds_kmh[:2]))
+        lo = min(self.lower_folds_kmh)
+        hi = max(self.upper_folds_kmh) if self.upper_folds_kmh else self.end_kmh
+        return (lo, min(hi, self.end_kmh))
 
 
 class _Cont:
@@ -354,7 +372,7 @@ def _pieces(pts: list[BranchPoint], cuts: set[int], C_Sh: float, symmetric: bool
         if i1 <= i0:
             continue
         seg = pts[i0:i1 + 1]
-        if abs(seg[-1].V - seg[0].V) < 0.02 * KMH and abs(seg[-1].amp - seg[0].amp) < 1e-3:
+        if len(seg) <= 3 and abs(seg[-1].V - seg[0].V) < 0.05 * KMH:
             continue  # a sliver between two events at a junction (pitchfork / fold on top of each other)
         inner = seg[1:-1] if len(seg) > 2 else seg
         stable = sum(p.stable for p in inner) * 2 > len(inner)
@@ -363,15 +381,9 @@ def _pieces(pts: list[BranchPoint], cuts: set[int], C_Sh: float, symmetric: bool
             hub_accel_g_per_rad=np.array([p.hub for p in seg]),
             frequency_hz=np.array([1.0 / p.X[5] for p in seg]),
             multipliers=np.array([p.multipliers for p in seg]), stable=bool(stable),
-            symmetric=symmetric, C_Sh=C_Sh))
+            symmetric=symmetric, C_Sh=C_Sh, section_states=np.array([p.X[:5] for p in seg]),
+            periods_s=np.array([p.X[5] for p in seg])))
     return out
-
-
-def _assemble(pts: list[BranchPoint], events: list[BranchPoint]) -> tuple[list[BranchPoint], set[int]]:
-    """Merge the event points (folds, stability changes) into the point list by arclength; cut there."""
-    allp = sorted(pts + events, key=lambda p: p.s)
-    ids = {id(f) for f in events}
-    return allp, {i for i, p in enumerate(allp) if id(p) in ids}
 
 
 def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float = 1e3,
@@ -405,14 +417,21 @@ def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float 
             break
     if X0 is None:
         return Diagram(c_sh, (), (), (), v_sf / KMH, v_lin / KMH, "no_start_orbit")
-    down, f_down, c_down, _ = continue_branch(params, c_sh, X0, -1, amp_cap=amp_cap, v_max=v_lin)
-    up, f_up, c_up, reason = continue_branch(params, c_sh, X0, +1, amp_cap=amp_cap, v_max=v_lin)
-    # one list in the sense of increasing arclength from the start (down reversed)
-    pts = [_flip(p, -p.s) for p in reversed(down)] + up[1:]
-    folds = sorted([_flip(f, -f.s) for f in f_down] + f_up, key=lambda p: p.s)
-    changes = sorted([_flip(f, -f.s) for f in c_down] + c_up, key=lambda p: p.s)
-    allp, cuts = _assemble(pts, folds + changes)
-    branches = _pieces(allp, cuts, c_sh, True)
+    allp, folds, changes, reason = _two_way(params, c_sh, X0, True, amp_cap, v_lin)
+    branches = _pieces(allp, {i for i, p in enumerate(allp) if p.event}, c_sh, True)
+    n_pts = len(allp)
+    if reason != "amplitude_cap":
+        # the large branch is not connected to the small one: start it near the linear V_cr
+        try:
+            o = orbit_from_guess(params, 0.99 * v_lin, 30.0, C_Sh=c_sh)
+            big, bfolds, bchanges, _ = _two_way(params, c_sh, np.r_[o.x0, o.period, o.V], True, amp_cap, v_lin)
+            branches += _pieces(big, {i for i, p in enumerate(big) if p.event}, c_sh, True)
+            folds = sorted(folds + bfolds, key=lambda p: p.V)
+            changes += bchanges
+            n_pts += len(big)
+            allp = allp + big
+        except (OrbitSolveError, np.linalg.LinAlgError, ValueError):
+            pass
     pitch = tuple(c.V / KMH for c in changes)
     extra: dict[str, float] = {}
     if asymmetric and len(pitch) >= 2:
@@ -423,19 +442,45 @@ def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float 
             if Xa is not None:
                 break
         if Xa is not None:
-            a_dn, af_dn, ac_dn, _ = continue_branch(params, c_sh, Xa, -1, symmetric=False, v_max=v_lin)
-            a_up, af_up, ac_up, _ = continue_branch(params, c_sh, Xa, +1, symmetric=False, v_max=v_lin)
-            apts = [_flip(p, -p.s) for p in reversed(a_dn)] + a_up[1:]
-            afolds = [_flip(f, -f.s) for f in af_dn] + af_up
-            aall, acuts = _assemble(apts, afolds + [_flip(f, -f.s) for f in ac_dn] + ac_up)
-            branches += _pieces(aall, acuts, c_sh, False)
+            aall, afolds, achanges, _ = _two_way(params, c_sh, Xa, False, amp_cap, v_lin)
+            branches += _pieces(aall, {i for i, p in enumerate(aall) if p.event}, c_sh, False)
+            n_pts += len(aall)
             afolds = [f for f in afolds if min(abs(f.V / KMH - v) for v in pitch) > 0.01]  # not the junction
-            for i, f in enumerate(sorted(afolds, key=lambda p: p.s)):
+            for i, f in enumerate(afolds):
                 extra[f"asymmetric_fold_{i}_kmh"] = f.V / KMH
-            for i, f in enumerate(sorted([_flip(f, -f.s) for f in ac_dn] + ac_up, key=lambda p: p.s)):
+            for i, f in enumerate(achanges):
                 extra[f"asymmetric_stability_change_{i}_kmh"] = f.V / KMH
-    return Diagram(c_sh, tuple(branches), tuple(f.V / KMH for f in folds), pitch, v_sf / KMH, v_lin / KMH,
-                   reason, n_points=len(allp), extra=extra)
+    lower = [f.V / KMH for f in folds if f.kind == "lower"]
+    upper = [f.V / KMH for f in folds if f.kind == "upper"]
+    return Diagram(c_sh, tuple(branches), tuple(sorted(f.V / KMH for f in folds)), pitch, v_sf / KMH,
+                   v_lin / KMH, reason, n_points=n_pts, extra=extra, lower_folds_kmh=tuple(sorted(lower)),
+                   upper_folds_kmh=tuple(sorted(upper)))
+
+
+def _two_way(params: NLGParams, c_sh: float, X0: NDArray[np.float64], symmetric: bool, amp_cap: float,
+             v_lin: float) -> tuple[list[BranchPoint], list[BranchPoint], list[BranchPoint], str]:
+    """Continue from X0 both ways; one point list in arclength order with events marked."""
+    down, f_dn, c_dn, _ = continue_branch(params, c_sh, X0, -1, symmetric=symmetric, amp_cap=amp_cap, v_max=v_lin)
+    up, f_up, c_up, reason = continue_branch(params, c_sh, X0, +1, symmetric=symmetric, amp_cap=amp_cap,
+                                             v_max=v_lin)
+    pts = [_flip(p, -p.s) for p in reversed(down)] + up[1:]
+    folds = [_flip(f, -f.s) for f in f_dn] + f_up
+    changes = [_flip(f, -f.s) for f in c_dn] + c_up
+    allp = sorted(pts + [_mark(f, "fold") for f in folds] + [_mark(c, "stability") for c in changes],
+                  key=lambda p: p.s)
+    out_folds = []
+    for i, p in enumerate(allp):
+        if p.event == "fold":
+            nb = [allp[j].V for j in (i - 1, i + 1) if 0 <= j < len(allp)]
+            kind = "lower" if nb and min(nb) > p.V else ("upper" if nb and max(nb) < p.V else "fold")
+            allp[i] = p = BranchPoint(p.X, p.tangent, p.amp, p.hub, p.asym, p.multipliers, p.s, p.xscale,
+                                      p.event, kind)
+            out_folds.append(p)
+    return allp, out_folds, [p for p in allp if p.event == "stability"], reason
+
+
+def _mark(p: BranchPoint, event: str) -> BranchPoint:
+    return BranchPoint(p.X, p.tangent, p.amp, p.hub, p.asym, p.multipliers, p.s, p.xscale, event)
 
 
 def _with_tangent(p: BranchPoint, t: NDArray[np.float64]) -> BranchPoint:
