@@ -89,6 +89,9 @@ class PWLSystem:
         Speed [m/s], damper [N m s/rad], caster [m].
     h_sample : float
         Sampling step of the switching search [s] (1/48 of the shortest modal period).
+    fp : float
+        Free play in the state's units: 1 (units of theta_fp, the default everywhere) or
+        theta_fp [rad] for a solve directly in SI.
     """
 
     A: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
@@ -98,6 +101,7 @@ class PWLSystem:
     C_Sh: float
     L: float
     h_sample: float
+    fp: float
     eq: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
     lam: tuple[NDArray[np.complex128], NDArray[np.complex128], NDArray[np.complex128]]
     vec: tuple[NDArray[np.complex128], NDArray[np.complex128], NDArray[np.complex128]]
@@ -122,7 +126,7 @@ class PWLSystem:
         return self.eq[k] + ((np.exp(np.outer(t, self.lam[k])) * c) @ self.vec[k].T).real
 
 
-def pwl_system(params: NLGParams, V: float, C_Sh: float | None = None) -> PWLSystem:
+def pwl_system(params: NLGParams, V: float, C_Sh: float | None = None, *, theta_fp: float = 1.0) -> PWLSystem:
     """Build the affine fields of the three free-play regions at speed ``V`` [m/s].
 
     Parameters
@@ -133,13 +137,16 @@ def pwl_system(params: NLGParams, V: float, C_Sh: float | None = None) -> PWLSys
         Forward speed [m/s], > 0.
     C_Sh : float, optional
         Damper [N m s/rad]; default ``params.C_Sh``.
+    theta_fp : float
+        Free play in the state's units (default 1: states in units of theta_fp; pass the
+        free play in rad to work in SI).
     """
     c_sh = params.C_Sh if C_Sh is None else float(C_Sh)
     V = float(V)
     A_out = state_matrix(params, V, C_Sh=c_sh)
     A_gap = state_matrix(params, V, C_Sh=c_sh, steering_free=True)
     dA = state_matrix(params, V + 1.0, C_Sh=c_sh) - A_out  # A is affine in V
-    a_K = (A_gap - A_out)[:, _THETA]
+    a_K = (A_gap - A_out)[:, _THETA] * float(theta_fp)
     As = (A_out, A_gap, A_out)
     bs = (-a_K, np.zeros(_N), a_K)
     eqs, lams, vecs, vinvs = [], [], [], []
@@ -150,24 +157,24 @@ def pwl_system(params: NLGParams, V: float, C_Sh: float | None = None) -> PWLSys
         vecs.append(vec.astype(np.complex128))
         vinvs.append(np.linalg.inv(vec).astype(np.complex128))
     wmax = max(float(np.abs(lam).max()) for lam in lams)
-    return PWLSystem(As, bs, dA, V, c_sh, params.L, 2 * math.pi / wmax / 48.0,
+    return PWLSystem(As, bs, dA, V, c_sh, params.L, 2 * math.pi / wmax / 48.0, float(theta_fp),
                      tuple(eqs), tuple(lams), tuple(vecs), tuple(vinvs))  # type: ignore[arg-type]
 
 
-def _region(x: NDArray[np.float64]) -> int:
+def _region(x: NDArray[np.float64], fp: float) -> int:
     th, thd = x[_THETA], x[_THETA_DOT]
-    if th > 1.0 or (th == 1.0 and thd > 0):
+    if th > fp or (th == fp and thd > 0):
         return 1
-    if th < -1.0 or (th == -1.0 and thd < 0):
+    if th < -fp or (th == -fp and thd < 0):
         return -1
     return 0
 
 
-def _exit_fn(r: int, theta: NDArray[np.float64] | float) -> NDArray[np.float64] | float:
+def _exit_fn(r: int, theta: NDArray[np.float64] | float, fp: float) -> NDArray[np.float64] | float:
     """< 0 inside region r, >= 0 once it is left."""
     if r == 0:
-        return np.abs(theta) - 1.0
-    return 1.0 - theta if r == 1 else theta + 1.0
+        return np.abs(theta) - fp
+    return fp - theta if r == 1 else theta + fp
 
 
 def _exit_time(sys_: PWLSystem, r: int, x: NDArray[np.float64], t_max: float) -> float:
@@ -180,18 +187,18 @@ def _exit_time(sys_: PWLSystem, r: int, x: NDArray[np.float64], t_max: float) ->
         n = min(n_chunk, int(math.ceil((t_max - t0) / h)))
         ts = t0 + h * np.arange(1, n + 1)
         ts[-1] = min(ts[-1], t_max)
-        g = _exit_fn(r, sys_.theta(r, c, ts))
+        g = _exit_fn(r, sys_.theta(r, c, ts), sys_.fp)
         hit = np.flatnonzero(g >= 0.0)
         if hit.size:
             k = int(hit[0])
             lo = ts[k - 1] if k > 0 else t0
             if k == 0 and t0 == 0.0:
                 lo = 1e-12 * h
-                if _exit_fn(r, float(sys_.theta(r, c, np.array([lo]))[0])) >= 0.0:
+                if _exit_fn(r, float(sys_.theta(r, c, np.array([lo]))[0]), sys_.fp) >= 0.0:
                     return 0.0  # on the boundary moving out (grazing): leaves at once
 
             def gf(t: float) -> float:
-                return float(_exit_fn(r, float(sys_.theta(r, c, np.array([t]))[0])))
+                return float(_exit_fn(r, float(sys_.theta(r, c, np.array([t]))[0]), sys_.fp))
 
             if not gf(lo) < 0.0 <= gf(float(ts[k])):
                 raise OrbitSolveError(f"switching search lost the bracket (non-finite state?) at t = {lo:g} s")
@@ -264,7 +271,7 @@ def flow(sys_: PWLSystem, x0: NDArray[np.float64], T: float, *, with_dv: bool = 
         saltation: the field is continuous at the switchings).
     """
     x = np.array(x0, dtype=float)
-    r = _region(x)
+    r = _region(x, sys_.fp)
     M = np.eye(_N)
     dxdv = np.zeros(_N)
     t = 0.0
@@ -427,7 +434,7 @@ def shooting(sys_: PWLSystem, x0: NDArray[np.float64], T: float, *, symmetric: b
     half = 0.5 if symmetric else 1.0
     sign = 1.0 if symmetric else -1.0
     fr = flow(sys_, x0, half * T, with_dv=with_dv)
-    F = np.r_[fr.x_end + sign * x0, x0[_THETA] - 1.0]
+    F = np.r_[fr.x_end + sign * x0, x0[_THETA] - sys_.fp]
     J = np.zeros((6, 7))
     J[:5, :5] = fr.M + sign * np.eye(5)
     J[:5, 5] = half * sys_.field(fr.x_end, fr.r_end)
@@ -440,7 +447,7 @@ def shooting(sys_: PWLSystem, x0: NDArray[np.float64], T: float, *, symmetric: b
 def _newton(sys_: PWLSystem, x0: NDArray[np.float64], T: float, tol: float, max_iter: int, symmetric: bool
             ) -> tuple[NDArray[np.float64], float, Shooting, int]:
     x, T = np.array(x0, float), float(T)
-    scale = max(1.0, float(np.abs(x).max()))
+    scale = max(sys_.fp, float(np.abs(x).max()))
     for it in range(1, max_iter + 1):
         sh = shooting(sys_, x, T, symmetric=symmetric)
         d = np.linalg.solve(sh.J[:, :6], -sh.F)
@@ -457,11 +464,12 @@ def make_orbit(sys_: PWLSystem, x0: NDArray[np.float64], T: float, sh: Shooting,
     """Assemble an :class:`Orbit` from a converged section state, period and shooting result."""
     mu, triv = _split_multipliers(sh.monodromy)
     th, hub, _, _ = orbit_measures(sys_, sh.flow)
-    return Orbit(sys_.V, sys_.C_Sh, np.asarray(x0, float), float(T), mu, triv, th, hub, iters)
+    return Orbit(sys_.V, sys_.C_Sh, np.asarray(x0, float) / sys_.fp, float(T), mu, triv, th / sys_.fp,
+                 hub / sys_.fp, iters)
 
 
 def solve_orbit(params: NLGParams, V: float, x0: NDArray[np.float64], T: float, *, C_Sh: float | None = None,
-                symmetric: bool = True, tol: float = 1e-11, max_iter: int = 30) -> Orbit:
+                symmetric: bool = True, theta_fp: float = 1.0, tol: float = 1e-11, max_iter: int = 30) -> Orbit:
     """Newton shooting for the periodic orbit near a guess.
 
     Parameters
@@ -477,6 +485,9 @@ def solve_orbit(params: NLGParams, V: float, x0: NDArray[np.float64], T: float, 
         Damper [N m s/rad]; default ``params.C_Sh``.
     symmetric : bool
         Solve for an odd-symmetric orbit over half a period (see :func:`shooting`).
+    theta_fp : float
+        Free play in the units of ``x0`` (default 1: units of theta_fp; the free play in rad
+        solves in SI).  The returned :class:`Orbit` is in units of theta_fp either way.
     tol : float
         Relative Newton step tolerance.
 
@@ -485,7 +496,7 @@ def solve_orbit(params: NLGParams, V: float, x0: NDArray[np.float64], T: float, 
     OrbitSolveError
         If Newton fails.
     """
-    sys_ = pwl_system(params, V, C_Sh)
+    sys_ = pwl_system(params, V, C_Sh, theta_fp=theta_fp)
     x, T, sh, it = _newton(sys_, x0, T, tol, max_iter, symmetric)
     return make_orbit(sys_, x, T, sh, it)
 
