@@ -200,9 +200,18 @@ def _exit_time(sys_: PWLSystem, r: int, x: NDArray[np.float64], t_max: float) ->
             def gf(t: float) -> float:
                 return float(_exit_fn(r, float(sys_.theta(r, c, np.array([t]))[0]), sys_.fp))
 
-            if not gf(lo) < 0.0 <= gf(float(ts[k])):
+            g_lo, hi = gf(lo), float(ts[k])
+            g_hi = gf(hi)
+            tiny = 1e-9 * sys_.fp  # the vectorised and the scalar evaluation may round apart at a touch
+            if not g_hi >= 0.0:
+                if abs(g_hi) < tiny:
+                    return hi
+                raise OrbitSolveError(f"switching search lost the bracket (non-finite state?) at t = {hi:g} s")
+            if not g_lo < 0.0:
+                if abs(g_lo) < tiny:
+                    return lo
                 raise OrbitSolveError(f"switching search lost the bracket (non-finite state?) at t = {lo:g} s")
-            return float(brentq(gf, lo, float(ts[k]), xtol=1e-15, rtol=4 * np.finfo(float).eps))
+            return float(brentq(gf, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps))
         t0 = float(ts[-1])
     return math.inf
 

@@ -35,6 +35,7 @@ from scipy.optimize import brentq
 from .analysis import critical_speed
 from .params import KMH, NLGParams
 from .periodic import (
+    Orbit,
     OrbitSolveError,
     _split_multipliers,
     flow,
@@ -42,9 +43,11 @@ from .periodic import (
     orbit_measures,
     pwl_system,
     shooting,
+    solve_orbit,
 )
 
-__all__ = ["BranchPoint", "Branch", "Diagram", "FoldCurves", "continue_branch", "lco_diagram", "fold_curves"]
+__all__ = ["BranchPoint", "Branch", "Diagram", "FoldCurves", "continue_branch", "lco_diagram", "fold_curves",
+           "orbit_on_branch"]
 
 _V = 6
 #: The continuation toward the branch start stops at theta_max / theta_fp < 1 + _GRAZE (the
@@ -529,3 +532,13 @@ def fold_curves(params: NLGParams, c_sh: NDArray[np.float64] | list[float], *, a
     up = np.array([max(d.upper_folds_kmh) if d.upper_folds_kmh else nan for d in ds])
     zone = np.array([d.coexistence_kmh if d.coexistence_kmh else (nan, nan) for d in ds]).reshape(len(ds), 2)
     return FoldCurves(cs, lo, up, zone, np.array([d.start_kmh for d in ds]), np.array([d.end_kmh for d in ds]), ds)
+
+
+def orbit_on_branch(params: NLGParams, branch: Branch, V: float) -> Orbit:
+    """The exact orbit of ``branch`` at speed ``V`` [m/s] (Newton from the nearest branch point).
+
+    Raises :class:`.periodic.OrbitSolveError` if Newton fails (e.g. V outside the piece).
+    """
+    i = int(np.argmin(np.abs(branch.V - V)))
+    return solve_orbit(params, V, branch.section_states[i], float(branch.periods_s[i]), C_Sh=branch.C_Sh,
+                       symmetric=branch.symmetric)
