@@ -57,10 +57,10 @@ def plot_lco_branches(diagram: Diagram, path: str | Path | None = None, *, df: D
             a_.plot(b.speeds_kmh, b.theta_amplitude_rel, ls, color=col, lw=1.6)
         axf.plot(b.speeds_kmh, b.frequency_hz, ls, color=col, lw=1.5)
     for f in diagram.folds_kmh:
-        a = _amp_at_fold(diagram, f)
+        af = _amp_at_fold(diagram, f)
         for a_ in (ax, axl):
-            a_.plot([f], [a], "kx", ms=8, mew=2)
-        ax.annotate(f"fold {f:.2f} km/h", (f, a), textcoords="offset points", xytext=(6, -12), fontsize=8)
+            a_.plot([f], [af], "kx", ms=8, mew=2)
+        ax.annotate(f"fold {f:.2f} km/h", (f, af), textcoords="offset points", xytext=(6, -12), fontsize=8)
     if df is not None:
         v = df.speeds_kmh
         a = df.theta_amplitude_rel
@@ -76,10 +76,10 @@ def plot_lco_branches(diagram: Diagram, path: str | Path | None = None, *, df: D
             ok = np.isfinite(A[:, j]) & (A[:, j] > 1.0)
             for a_, ms in ((ax, 3.0 if j == 0 else 2.2), (axl, 2.2)):
                 a_.plot(V[ok], A[ok, j], "o", ms=ms, color=col, alpha=0.75, mec="none", zorder=0)
-    for v, lab in ((diagram.start_kmh, "steering-free $V_{cr}$"), (diagram.end_kmh, "linear $V_{cr}$")):
+    for vc, lab in ((diagram.start_kmh, "steering-free $V_{cr}$"), (diagram.end_kmh, "linear $V_{cr}$")):
         for a_ in (ax, axl, axf):
-            a_.axvline(v, color="0.6", lw=0.8, ls="-.")
-        axl.annotate(f"{lab} {v:.2f}", (v, 0.5), xycoords=("data", "axes fraction"), rotation=90, fontsize=7,
+            a_.axvline(vc, color="0.6", lw=0.8, ls="-.")
+        axl.annotate(f"{lab} {vc:.2f}", (vc, 0.5), xycoords=("data", "axes fraction"), rotation=90, fontsize=7,
                      ha="right", va="center")
     ax.set_ylim(0.98, 3.2)
     axl.set_yscale("log")
@@ -103,12 +103,12 @@ def plot_lco_branches(diagram: Diagram, path: str | Path | None = None, *, df: D
     if df is not None:
         handles.append(Line2D([], [], color="0.45", lw=0.8, label="describing function"))
     if sim is not None:
-        S = list(np.asarray(sim["ic_scales"], dtype=float))
+        sc = [float(x) for x in sim["ic_scales"]]
         handles.append(Line2D([], [], color="#1b1b1b", marker="o", ls="none", ms=3,
-                              label=f"simulator, IC x {S[0]:g}"))
-        if len(S) > 1:
+                              label=f"simulator, IC x {sc[0]:g}"))
+        if len(sc) > 1:
             handles.append(Line2D([], [], color=_LARGE, marker="o", ls="none", ms=3,
-                                  label=f"simulator, IC x {S[-1]:g}"))
+                                  label=f"simulator, IC x {sc[-1]:g}"))
     ax.legend(handles=handles, fontsize=7, loc="upper left")
     return save(fig, path)
 
@@ -123,7 +123,8 @@ def _amp_at_fold(diagram: Diagram, v_kmh: float) -> float:
     return amp
 
 
-def plot_coexistence_map(c_sh: Sequence[float], lower_kmh: NDArray[np.float64], upper_kmh: NDArray[np.float64],
+def plot_coexistence_map(c_sh: Sequence[float] | NDArray[np.float64], lower_kmh: NDArray[np.float64],
+                         upper_kmh: NDArray[np.float64],
                          steering_free_kmh: NDArray[np.float64], linear_kmh: NDArray[np.float64],
                          path: str | Path | None = None, *, small_fold_kmh: NDArray[np.float64] | None = None
                          ) -> Figure:

@@ -185,7 +185,7 @@ def _exit_time(sys_: PWLSystem, r: int, x: NDArray[np.float64], t_max: float) ->
     n_chunk = 256
     while t0 < t_max:
         n = min(n_chunk, int(math.ceil((t_max - t0) / h)))
-        ts = t0 + h * np.arange(1, n + 1)
+        ts: NDArray[np.float64] = t0 + h * np.arange(1, n + 1, dtype=np.float64)
         ts[-1] = min(ts[-1], t_max)
         g = _exit_fn(r, sys_.theta(r, c, ts), sys_.fp)
         hit = np.flatnonzero(g >= 0.0)
@@ -364,9 +364,10 @@ def _split_multipliers(M: NDArray[np.float64]) -> tuple[NDArray[np.complex128], 
 
 def orbit_measures(sys_: PWLSystem, fr: FlowResult, n_per_seg: int = 64
                    ) -> tuple[float, float, float, NDArray[np.float64]]:
-    """(max |theta|, max |hub accel.| / G0, theta_max + theta_min, max |x_i|) over the segments of ``fr``.
+    """(max |theta|, max |hub accel.| / G0, theta_max + theta_min, max |x_i|) over the orbit ``fr``.
 
-    In units of theta_fp: [-], [g/rad], [-] (0 for a symmetric orbit; sampled), state units.  The extremum of |theta| is refined to the root
+    In units of theta_fp: [-], [g/rad], [-] (0 for a symmetric orbit; sampled), state units.
+    The extremum of |theta| is refined to the root
     of theta' (Brent), the hub acceleration y'' + L theta'' is taken from the exact field
     on ~64 samples per modal period.
     """
@@ -387,10 +388,8 @@ def orbit_measures(sys_: PWLSystem, fr: FlowResult, n_per_seg: int = 64
         if th[i] > th_max:
             th_max = float(th[i])
             if 0 < i < n - 1 and D[i - 1, _THETA] * D[i + 1, _THETA] < 0:
-                seg, cc = s, c
-
-                def thd(t: float) -> float:
-                    return float(sys_.field(sys_.states(seg.r, cc, np.array([t]))[0], seg.r)[_THETA])
+                def thd(t: float, r: int = s.r, cc: NDArray[np.complex128] = c) -> float:
+                    return float(sys_.field(sys_.states(r, cc, np.array([t]))[0], r)[_THETA])
 
                 tm = brentq(thd, ts[i - 1], ts[i + 1], xtol=1e-14)
                 th_max = max(th_max, abs(float(sys_.states(s.r, c, np.array([tm]))[0, _THETA])))

@@ -236,7 +236,8 @@ class _Cont:
 def continue_branch(params: NLGParams, C_Sh: float, X0: NDArray[np.float64], direction: int, *,
                     symmetric: bool = True, ds0: float = 0.02, ds_min: float = 1e-5, ds_max: float = 0.25,
                     amp_cap: float = 1e3, v_max: float = math.inf, max_steps: int = 3000,
-                    trace: list[tuple[float, int, float]] | None = None) -> tuple[list[BranchPoint], list[BranchPoint], list[BranchPoint], str]:
+                    trace: list[tuple[float, int, float]] | None = None
+                    ) -> tuple[list[BranchPoint], list[BranchPoint], list[BranchPoint], str]:
     """Follow a branch from the converged orbit ``X0`` in the direction of V given by ``direction``.
 
     Parameters
