@@ -161,6 +161,8 @@ def branches_payload(diagram: Any, df: Any = None, sim: dict[str, Any] | None = 
         "folds_kmh": list(diagram.folds_kmh),
         "lower_folds_kmh": list(diagram.lower_folds_kmh),
         "upper_folds_kmh": list(diagram.upper_folds_kmh),
+        "small_fold_kmh": diagram.small_fold_kmh,
+        "large_fold_kmh": diagram.large_fold_kmh,
         "coexistence_kmh": list(diagram.coexistence_kmh) if diagram.coexistence_kmh else None,
         "stability_changes_kmh": list(diagram.pitchfork_kmh),
         "start_kmh": diagram.start_kmh,

@@ -170,21 +170,24 @@ class Diagram:
     extra: dict[str, float] = field(default_factory=dict)
     lower_folds_kmh: tuple[float, ...] = ()
     upper_folds_kmh: tuple[float, ...] = ()
+    small_fold_kmh: float = math.nan
+    large_fold_kmh: float = math.nan
 
     @property
     def coexistence_kmh(self) -> tuple[float, float] | None:
-        """Speed range [km/h] where the large LCO coexists with another attractor, or None.
+        """Speed range [km/h] where the large LCO coexists with a smaller attractor, or None.
 
-        From the lowest lower fold (where the large branch turns back) to the small branch's
-        upper fold if there is one, else to the linear critical speed (above it the large
-        orbits no longer exist: the response grows without bound).  Below the steering-free
-        critical speed the other attractor is the rest state, not the small LCO.
+        From the large branch's fold (``large_fold_kmh``: where it turns back, the lower
+        fold of the S) to the small branch's fold (``small_fold_kmh``: the first upper fold
+        along the branch from its start) if there is one, else to the linear critical speed
+        (the small branch then reaches it; above it the large orbits no longer exist).  If
+        the large fold lies below the steering-free critical speed, the other attractor
+        there is the rest state.
         """
-        if not self.lower_folds_kmh:
+        if not math.isfinite(self.large_fold_kmh):
             return None
-        lo = min(self.lower_folds_kmh)
-        hi = max(self.upper_folds_kmh) if self.upper_folds_kmh else self.end_kmh
-        return (lo, min(hi, self.end_kmh))
+        hi = self.small_fold_kmh if math.isfinite(self.small_fold_kmh) else self.end_kmh
+        return (self.large_fold_kmh, min(hi, self.end_kmh))
 
 
 class _Cont:
@@ -422,6 +425,10 @@ def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float 
     if X0 is None:
         return Diagram(c_sh, (), (), (), v_sf / KMH, v_lin / KMH, "no_start_orbit")
     allp, folds, changes, reason = _two_way(params, c_sh, X0, True, amp_cap, v_lin)
+    # the S: the first upper fold along the branch ends the small LCO, the next lower fold starts the large
+    small_fold = next((f for f in folds if f.kind == "upper"), None)
+    large_fold = next((f for f in folds if f.kind == "lower" and small_fold is not None and f.s > small_fold.s),
+                      None)
     branches = _pieces(allp, {i for i, p in enumerate(allp) if p.event}, c_sh, True)
     n_pts = len(allp)
     if reason != "amplitude_cap":
@@ -430,6 +437,9 @@ def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float 
             o = orbit_from_guess(params, 0.99 * v_lin, 30.0, C_Sh=c_sh)
             big, bfolds, bchanges, _ = _two_way(params, c_sh, np.r_[o.x0, o.period, o.V], True, amp_cap, v_lin)
             branches += _pieces(big, {i for i, p in enumerate(big) if p.event}, c_sh, True)
+            lows = [f for f in bfolds if f.kind == "lower"]
+            if lows:
+                large_fold = min(lows, key=lambda p: p.V)
             folds = sorted(folds + bfolds, key=lambda p: p.V)
             changes += bchanges
             n_pts += len(big)
@@ -458,7 +468,9 @@ def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float 
     upper = [f.V / KMH for f in folds if f.kind == "upper"]
     return Diagram(c_sh, tuple(branches), tuple(sorted(f.V / KMH for f in folds)), pitch, v_sf / KMH,
                    v_lin / KMH, reason, n_points=n_pts, extra=extra, lower_folds_kmh=tuple(sorted(lower)),
-                   upper_folds_kmh=tuple(sorted(upper)))
+                   upper_folds_kmh=tuple(sorted(upper)),
+                   small_fold_kmh=small_fold.V / KMH if small_fold is not None else math.nan,
+                   large_fold_kmh=large_fold.V / KMH if large_fold is not None else math.nan)
 
 
 def _two_way(params: NLGParams, c_sh: float, X0: NDArray[np.float64], symmetric: bool, amp_cap: float,
@@ -504,10 +516,10 @@ class FoldCurves:
     c_sh : ndarray (n,)
         Damper values [N m s/rad].
     lower_fold_kmh : ndarray (n,)
-        Lowest lower fold (the large branch turns back) [km/h]; nan if none.
+        :attr:`Diagram.large_fold_kmh` (the large branch turns back) [km/h]; nan if none.
     upper_fold_kmh : ndarray (n,)
-        Upper fold of the small branch [km/h]; nan if none (the small branch then reaches
-        the linear critical speed).
+        :attr:`Diagram.small_fold_kmh` (the small branch ends) [km/h]; nan if none (the
+        small branch then reaches the linear critical speed).
     coexistence_kmh : ndarray (n, 2)
         :attr:`Diagram.coexistence_kmh` [km/h]; nan if none.
     steering_free_kmh, linear_kmh : ndarray (n,)
@@ -529,8 +541,8 @@ def fold_curves(params: NLGParams, c_sh: NDArray[np.float64] | list[float], *, a
     cs = np.asarray(c_sh, dtype=float)
     ds = tuple(lco_diagram(params, float(c), amp_cap=amp_cap, asymmetric=False) for c in cs)
     nan = math.nan
-    lo = np.array([min(d.lower_folds_kmh) if d.lower_folds_kmh else nan for d in ds])
-    up = np.array([max(d.upper_folds_kmh) if d.upper_folds_kmh else nan for d in ds])
+    lo = np.array([d.large_fold_kmh for d in ds])
+    up = np.array([d.small_fold_kmh for d in ds])
     zone = np.array([d.coexistence_kmh if d.coexistence_kmh else (nan, nan) for d in ds]).reshape(len(ds), 2)
     return FoldCurves(cs, lo, up, zone, np.array([d.start_kmh for d in ds]), np.array([d.end_kmh for d in ds]), ds)
 

@@ -118,9 +118,9 @@ def fold_checks(params: NLGParams | None = None, *, C_Sh: float = 50.0, theta_fp
     """
     p = (params or NLGParams()).replace(theta_fp=theta_fp)
     d = diagram if diagram is not None else lco_diagram(p, C_Sh, asymmetric=False)
-    if not (d.upper_folds_kmh and d.lower_folds_kmh):
+    if not (math.isfinite(d.small_fold_kmh) and math.isfinite(d.large_fold_kmh)):
         return {"folds_kmh": list(d.folds_kmh), "passed": False, "reason": "no fold pair at this C_Sh"}
-    vu, vl = max(d.upper_folds_kmh), min(d.lower_folds_kmh)
+    vu, vl = d.small_fold_kmh, d.large_fold_kmh
     thr = attractor_threshold(d)
     off = np.arange(-bracket_half_kmh, bracket_half_kmh + 1e-9, bracket_step_kmh)
     up_grid = np.r_[vu - delta_kmh, vu + delta_kmh, vu + off]

@@ -119,7 +119,8 @@ def test_branch_diagram_c_sh_50(diagram50) -> None:
     assert d.start_kmh == pytest.approx(63.31, abs=0.01) and d.end_kmh == pytest.approx(266.65, abs=0.01)
     # the S: small stable up to the upper fold, unstable back to the lower fold, large stable
     assert d.upper_folds_kmh and d.lower_folds_kmh
-    vu, vl = max(d.upper_folds_kmh), min(d.lower_folds_kmh)
+    vu, vl = d.small_fold_kmh, d.large_fold_kmh
+    assert d.folds_kmh == (vl, vu)
     assert 178.5 <= vu <= 179.5 and 157.5 <= vl <= 158.5  # brute force (notes 4.3): 178.5 / 158.5
     assert d.coexistence_kmh == (vl, vu)
     sym = [b for b in d.branches if b.symmetric]
