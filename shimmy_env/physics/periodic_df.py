@@ -18,6 +18,7 @@ The state matrix is linear in K_theta, so the equivalent matrix is
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,8 +28,9 @@ from scipy.optimize import brentq
 from .model import state_matrix
 from .params import KMH, NLGParams
 from .periodic import describing_function
+from .periodic_branch import Branch
 
-__all__ = ["DFBranch", "df_branch", "df_speed"]
+__all__ = ["DFBranch", "df_branch", "df_speed", "df_speed_error"]
 
 
 @dataclass(frozen=True)
@@ -132,3 +134,24 @@ def df_branch(params: NLGParams, C_Sh: float | None = None, *, amp_max: float = 
     folds = tuple(float(0.5 * (V[i] + V[i + 1]) / KMH) for i in range(n_amp - 1)
                   if np.isfinite(dV[i]) and np.isfinite(dV[i + 1]) and dV[i] * dV[i + 1] < 0)
     return DFBranch(amps, V, f, stable, folds, c_sh)
+
+
+def df_speed_error(df: DFBranch, branches: Sequence[Branch]) -> dict[str, NDArray[np.float64]]:
+    """Speed error of the describing function at the exact orbits' amplitudes.
+
+    For every point of the symmetric exact branches: ``V_df(A) - V`` [km/h] at the same
+    amplitude A (V_df is single-valued in A).
+
+    Returns
+    -------
+    dict
+        ``speeds_kmh`` (exact V), ``theta_amplitude_rel`` and ``error_kmh`` arrays, ordered
+        by amplitude.
+    """
+    V = np.concatenate([b.speeds_kmh for b in branches if b.symmetric] or [np.zeros(0)])
+    A = np.concatenate([b.theta_amplitude_rel for b in branches if b.symmetric] or [np.zeros(0)])
+    ok = (A > df.theta_amplitude_rel[0]) & (A <= df.theta_amplitude_rel[-1])
+    V, A = V[ok], A[ok]
+    order = np.argsort(A)
+    V, A = V[order], A[order]
+    return {"speeds_kmh": V, "theta_amplitude_rel": A, "error_kmh": df.speed_at(A) / KMH - V}
