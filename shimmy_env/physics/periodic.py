@@ -3,9 +3,9 @@
 This module computes limit-cycle oscillations (LCOs) of paper eqs. (1)-(5) at constant speed V
 and damper C_Sh from the **exact solution of the ODE** (matrix exponentials per free-play
 region, switching times by root finding), not from the Newmark-beta map of
-:mod:`.simulation`.  Newmark at the paper's dtau = 0.01 agrees with it to ~1e-3: the
-simulator's steady amplitudes lie within 0.5 % of the branches (tested in
-``tests/physics/test_periodic_brute.py``).
+:mod:`.simulation`.  Newmark at the paper's dtau = 0.01 agrees with it to ~1e-3 or better: the
+simulator's steady max |theta| lies within 1e-5 (small LCO) and 5e-4 (large LCO) of the
+branches at C_Sh = 50 (tested to 0.5 % in ``tests/physics/test_periodic_brute.py``).
 
 Model in first-order form
 -------------------------
@@ -62,7 +62,8 @@ from .model import state_matrix
 from .params import NLGParams
 
 __all__ = ["PWLSystem", "Orbit", "OrbitSolveError", "Shooting", "FlowResult", "pwl_system", "flow", "shooting",
-           "solve_orbit", "make_orbit", "orbit_from_guess", "orbit_measures", "describing_function"]
+           "solve_orbit", "make_orbit", "orbit_from_guess", "orbit_measures", "describing_function",
+           "split_multipliers"]
 
 _THETA, _THETA_DOT = 1, 3
 _N = 5
@@ -355,9 +356,19 @@ class Orbit:
         return self.x0 * theta_fp
 
 
-def _split_multipliers(M: NDArray[np.float64]) -> tuple[NDArray[np.complex128], complex]:
-    mu = np.linalg.eigvals(M).astype(np.complex128)
-    k = int(np.argmin(np.abs(mu - 1.0)))
+def split_multipliers(M: NDArray[np.float64], f0: NDArray[np.float64]
+                      ) -> tuple[NDArray[np.complex128], complex]:
+    """Floquet multipliers: (the four nontrivial ones by decreasing modulus, the trivial one).
+
+    The trivial multiplier (1 along the flow) is the eigenvalue whose eigenvector is most
+    nearly parallel to the field ``f0`` at the section point (M f0 = f0), not simply the one
+    closest to 1: at a fold a second multiplier approaches 1 too.
+    """
+    mu, vec = np.linalg.eig(M)
+    mu = mu.astype(np.complex128)
+    fn = f0 / max(float(np.linalg.norm(f0)), 1e-300)
+    par = np.abs(vec.conj().T @ fn) / np.maximum(np.linalg.norm(vec, axis=0), 1e-300)
+    k = int(np.argmax(par - 1e-3 * np.abs(mu - 1.0)))
     rest = np.delete(mu, k)
     return rest[np.argsort(-np.abs(rest))], complex(mu[k])
 
@@ -470,7 +481,7 @@ def _newton(sys_: PWLSystem, x0: NDArray[np.float64], T: float, tol: float, max_
 
 def make_orbit(sys_: PWLSystem, x0: NDArray[np.float64], T: float, sh: Shooting, iters: int) -> Orbit:
     """Assemble an :class:`Orbit` from a converged section state, period and shooting result."""
-    mu, triv = _split_multipliers(sh.monodromy)
+    mu, triv = split_multipliers(sh.monodromy, sys_.field(x0, _region(x0, sys_.fp)))
     th, hub, _, _ = orbit_measures(sys_, sh.flow)
     return Orbit(sys_.V, sys_.C_Sh, np.asarray(x0, float) / sys_.fp, float(T), mu, triv, th / sys_.fp,
                  hub / sys_.fp, iters)

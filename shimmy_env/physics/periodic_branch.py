@@ -37,13 +37,15 @@ from .params import KMH, NLGParams
 from .periodic import (
     Orbit,
     OrbitSolveError,
-    _split_multipliers,
+    PWLSystem,
+    Shooting,
     flow,
     orbit_from_guess,
     orbit_measures,
     pwl_system,
     shooting,
     solve_orbit,
+    split_multipliers,
 )
 
 __all__ = ["BranchPoint", "Branch", "Diagram", "FoldCurves", "continue_branch", "lco_diagram", "fold_curves",
@@ -53,6 +55,8 @@ _V = 6
 #: The continuation toward the branch start stops at theta_max / theta_fp < 1 + _GRAZE (the
 #: section theta = theta_fp degenerates there: the orbit only grazes the free-play edge).
 _GRAZE = 1e-3
+#: A refined turning point is a smooth fold if a nontrivial multiplier is within this of +1.
+_FOLD_MU_TOL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -196,7 +200,7 @@ class _Cont:
     def __init__(self, params: NLGParams, C_Sh: float, symmetric: bool, tol: float = 1e-10) -> None:
         self.p, self.c, self.sym, self.tol = params, float(C_Sh), symmetric, tol
 
-    def eval(self, X: NDArray[np.float64], with_dv: bool = True):  # noqa: ANN201 - (sys, Shooting)
+    def eval(self, X: NDArray[np.float64], with_dv: bool = True) -> tuple[PWLSystem, Shooting]:
         sys_ = pwl_system(self.p, float(X[_V]), self.c)
         return sys_, shooting(sys_, X[:5], float(X[5]), symmetric=self.sym, with_dv=with_dv)
 
@@ -229,7 +233,7 @@ class _Cont:
         else:
             tan = np.linalg.solve(np.vstack([sh.J, t_prev * wt]), np.r_[np.zeros(6), 1.0])
         amp, hub, asym, xscale = orbit_measures(sys_, sh.flow)
-        mu, _ = _split_multipliers(sh.monodromy)
+        mu, _ = split_multipliers(sh.monodromy, sys_.field(X[:5], 1 if X[3] > 0 else 0))
         if self.sym:
             asym = 0.0
         tan = tan / math.sqrt(float((tan * tan) @ wt))
@@ -261,6 +265,10 @@ def continue_branch(params: NLGParams, C_Sh: float, X0: NDArray[np.float64], dir
         Stop when max |theta| / theta_fp exceeds it.
     v_max : float
         Stop when V exceeds it [m/s] (the linear critical speed).
+    max_steps : int
+        Largest number of accepted steps.
+    trace : list, optional
+        Receives ``(ds, newton_iterations, cos(tangent angle))`` of every attempted step.
 
     Returns
     -------
@@ -424,19 +432,25 @@ def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float 
             break
     if X0 is None:
         return Diagram(c_sh, (), (), (), v_sf / KMH, v_lin / KMH, "no_start_orbit")
-    allp, folds, changes, reason = _two_way(params, c_sh, X0, True, amp_cap, v_lin)
-    # the S: the first upper fold along the branch ends the small LCO, the next lower fold starts the large
-    small_fold = next((f for f in folds if f.kind == "upper"), None)
-    large_fold = next((f for f in folds if f.kind == "lower" and small_fold is not None and f.s > small_fold.s),
-                      None)
-    branches = _pieces(allp, {i for i, p in enumerate(allp) if p.event}, c_sh, True)
+    allp, folds, changes, (_, reason) = _two_way(params, c_sh, X0, True, amp_cap, v_lin)
+    small_fold, large_fold = _s_folds(folds)
+    branches = _pieces(allp, _cuts(allp), c_sh, True)
     n_pts = len(allp)
     if reason != "amplitude_cap":
-        # the large branch is not connected to the small one: start it near the linear V_cr
+        # the large branch did not come out of the small one: start it near the linear V_cr
         try:
             o = orbit_from_guess(params, 0.99 * v_lin, 30.0, C_Sh=c_sh)
-            big, bfolds, bchanges, _ = _two_way(params, c_sh, np.r_[o.x0, o.period, o.V], True, amp_cap, v_lin)
-            branches += _pieces(big, {i for i, p in enumerate(big) if p.event}, c_sh, True)
+            big, bfolds, bchanges, (r_dn, _) = _two_way(params, c_sh, np.r_[o.x0, o.period, o.V], True,
+                                                        amp_cap, v_lin)
+        except (OrbitSolveError, np.linalg.LinAlgError, ValueError):
+            big = []
+        if big and r_dn == "grazing_start":  # the same branch, traced whole this time: use it alone
+            allp, folds, changes, reason = big, bfolds, bchanges, "amplitude_cap"
+            small_fold, large_fold = _s_folds(folds)
+            branches = _pieces(allp, _cuts(allp), c_sh, True)
+            n_pts = len(allp)
+        elif big:
+            branches += _pieces(big, _cuts(big), c_sh, True)
             lows = [f for f in bfolds if f.kind == "lower"]
             if lows:
                 large_fold = min(lows, key=lambda p: p.V)
@@ -444,10 +458,10 @@ def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float 
             changes += bchanges
             n_pts += len(big)
             allp = allp + big
-        except (OrbitSolveError, np.linalg.LinAlgError, ValueError):
-            pass
     pitch = tuple(c.V / KMH for c in changes)
     extra: dict[str, float] = {}
+    for i, q in enumerate(sorted((q for q in allp if q.event == "corner"), key=lambda q: q.V)):
+        extra[f"corner_{i}_kmh"] = q.V / KMH  # turning points without a unit multiplier (grazing)
     if asymmetric and len(pitch) >= 2:
         Xa = None
         v0, v1 = pitch[0] * KMH, pitch[1] * KMH
@@ -456,8 +470,8 @@ def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float 
             if Xa is not None:
                 break
         if Xa is not None:
-            aall, afolds, achanges, _ = _two_way(params, c_sh, Xa, False, amp_cap, v_lin)
-            branches += _pieces(aall, {i for i, p in enumerate(aall) if p.event}, c_sh, False)
+            aall, afolds, achanges, _ = _two_way(params, c_sh, Xa, False, amp_cap, v_lin)  # noqa: F841
+            branches += _pieces(aall, _cuts(aall), c_sh, False)
             n_pts += len(aall)
             afolds = [f for f in afolds if min(abs(f.V / KMH - v) for v in pitch) > 0.01]  # not the junction
             for i, f in enumerate(afolds):
@@ -474,10 +488,15 @@ def lco_diagram(params: NLGParams, C_Sh: float | None = None, *, amp_cap: float 
 
 
 def _two_way(params: NLGParams, c_sh: float, X0: NDArray[np.float64], symmetric: bool, amp_cap: float,
-             v_lin: float) -> tuple[list[BranchPoint], list[BranchPoint], list[BranchPoint], str]:
-    """Continue from X0 both ways; one point list in arclength order with events marked."""
-    down, f_dn, c_dn, _ = continue_branch(params, c_sh, X0, -1, symmetric=symmetric, amp_cap=amp_cap, v_max=v_lin)
-    up, f_up, c_up, reason = continue_branch(params, c_sh, X0, +1, symmetric=symmetric, amp_cap=amp_cap,
+             v_lin: float) -> tuple[list[BranchPoint], list[BranchPoint], list[BranchPoint], tuple[str, str]]:
+    """Continue from X0 both ways; one point list in arclength order with events marked.
+
+    Returns the points, the smooth folds, the stability changes and the stop reasons
+    (decreasing-V end, increasing-V end).
+    """
+    down, f_dn, c_dn, r_dn = continue_branch(params, c_sh, X0, -1, symmetric=symmetric, amp_cap=amp_cap,
+                                             v_max=v_lin)
+    up, f_up, c_up, r_up = continue_branch(params, c_sh, X0, +1, symmetric=symmetric, amp_cap=amp_cap,
                                              v_max=v_lin)
     pts = [_flip(p, -p.s) for p in reversed(down)] + up[1:]
     folds = [_flip(f, -f.s) for f in f_dn] + f_up
@@ -489,10 +508,27 @@ def _two_way(params: NLGParams, c_sh: float, X0: NDArray[np.float64], symmetric:
         if p.event == "fold":
             nb = [allp[j].V for j in (i - 1, i + 1) if 0 <= j < len(allp)]
             kind = "lower" if nb and min(nb) > p.V else ("upper" if nb and max(nb) < p.V else "fold")
+            # a smooth fold (saddle-node) has a multiplier at +1; a turn without one is a corner of
+            # the branch where the orbit grazes a free-play edge (nonsmooth): not counted as a fold
+            event = "fold" if float(np.min(np.abs(p.multipliers - 1.0))) < _FOLD_MU_TOL else "corner"
             allp[i] = p = BranchPoint(p.X, p.tangent, p.amp, p.hub, p.asym, p.multipliers, p.s, p.xscale,
-                                      p.event, kind)
-            out_folds.append(p)
-    return allp, out_folds, [p for p in allp if p.event == "stability"], reason
+                                      event, kind)
+            if event == "fold":
+                out_folds.append(p)
+    return allp, out_folds, [p for p in allp if p.event == "stability"], (r_dn, r_up)
+
+
+def _s_folds(folds: list[BranchPoint]) -> tuple[BranchPoint | None, BranchPoint | None]:
+    """The S's fold pair: the first upper fold along the branch (the small LCO ends) and the next
+    lower fold after it (the large LCO begins); ``folds`` in arclength order from the start."""
+    small = next((f for f in folds if f.kind == "upper"), None)
+    large = next((f for f in folds if f.kind == "lower" and small is not None and f.s > small.s), None)
+    return small, large
+
+
+def _cuts(pts: list[BranchPoint]) -> set[int]:
+    """Indices where a branch is split into pieces: folds and stability changes (not corners)."""
+    return {i for i, p in enumerate(pts) if p.event in ("fold", "stability")}
 
 
 def _mark(p: BranchPoint, event: str) -> BranchPoint:
