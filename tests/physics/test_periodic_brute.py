@@ -82,3 +82,21 @@ def test_basin_map_around_the_folds(diagram) -> None:
     assert np.all(amp[:2] < thr) and np.all(amp[-2:] > thr)
     for i in (2, 3, 4):
         assert amp[i, 0] < thr < amp[i, -1]
+
+
+@pytest.mark.slow
+def test_simulator_dots_lie_on_the_stable_branches(diagram) -> None:
+    """Every steady simulator amplitude on the CLI's dot grid (78..255 km/h, IC x 0.01 and x 20,
+    40 s) lies within 0.5 % of a stable exact orbit at its speed.  (Below 78 km/h the attractor is
+    a period-doubled asymmetric orbit, which is not continued; near the linear V_cr the transients
+    are too slow for 40 s.)"""
+    speeds = np.arange(78.0, 255.0 + 1e-9, 1.0)
+    amp = steady_amplitudes(P, speeds, [SMALL_IC, LARGE_IC], t_end=40.0)
+    for i, v in enumerate(speeds):
+        exact = []
+        for b in diagram.branches:
+            if b.stable and b.speeds_kmh.min() <= v <= b.speeds_kmh.max():
+                exact.append(orbit_on_branch(P, b, v * KMH).theta_amplitude_rel)
+        for j in range(2):
+            err = min(abs(amp[i, j] / a - 1.0) for a in exact)
+            assert err < 5e-3, (v, j, amp[i, j], exact)
