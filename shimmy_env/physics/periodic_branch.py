@@ -10,17 +10,25 @@ arclength hyperplane, with the exact Jacobian of :func:`.periodic.shooting`.
 Two families are followed (the field is odd, f(-x) = -f(x)):
 
 * the **symmetric** branch (x(T/2) = -x0), born at the steering-free critical speed with
-  theta_max / theta_fp -> 1, unstable at first (one multiplier > 1), stable after a
-  symmetry-breaking pitchfork, then the S-shape: a fold near 178 km/h, an unstable part back
-  to a fold near 158 km/h, and the large stable branch that grows without bound toward the
-  linear critical speed (C_Sh = 50);
-* the **asymmetric** pair (touching one side of the free play only; mirror images of each
-  other), stable, from the steering-free critical speed to the pitchfork on the symmetric
-  branch.  The simulator's small LCO below the pitchfork is this orbit.
+  theta_max / theta_fp -> 1.  At C_Sh = 50: stable to 63.68 km/h, unstable (one real
+  multiplier > 1, symmetry breaking) to the pitchfork at 110.38 km/h, stable to the upper fold
+  at 178.95 km/h, unstable back to the lower fold at 158.24 km/h, then the large stable branch
+  (lateral mode, ~29.6 Hz) that grows without bound toward the linear critical speed 266.65;
+* the **asymmetric** pair (theta touches one side of the free play only; mirror images),
+  between the two pitchforks: unstable 63.90-77.18 km/h (a multiplier through -1: period
+  doubling; the simulator's attractor there is a period-doubled orbit, not continued here),
+  stable 77.18-111.62 km/h (fold), unstable back to the pitchfork at 110.38 km/h.  The
+  simulator's small LCO at 78-110 km/h is this orbit.
+
+If the symmetric branch reaches the linear critical speed without turning (C_Sh >~ 88), the
+large branch is a separate curve; it is found from a large-amplitude orbit near the linear
+critical speed and continued down through its fold.
 
 Folds are where dV/ds changes sign; they are refined by Brent's method on the arclength
-of the step that crossed (the root of the tangent's V component).  A fold of the symmetric
-branch is a multiplier through +1.
+of the step that crossed (the root of the tangent's V component).  A smooth fold has a
+multiplier at +1 (checked); a turning point without one is a *corner* where the orbit grazes a
+free-play edge (the map is only piecewise smooth there) and is reported apart.  Stability
+changes that are not folds (pitchforks, period doublings) are refined on max |mu| = 1.
 """
 
 from __future__ import annotations
