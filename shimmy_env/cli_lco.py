@@ -218,7 +218,7 @@ def run_coexistence_map(args: argparse.Namespace) -> int:
     """Compute, write and print the coexistence zone over the C_Sh list; return the exit status."""
     from .lco_plots import plot_coexistence_map
     from .physics import NLGParams
-    from .physics.periodic_branch import fold_curves
+    from .physics.periodic_folds import fold_curves
 
     cs = sorted(set(float(c) for c in args.c_sh))
     fc = fold_curves(NLGParams(), cs)
