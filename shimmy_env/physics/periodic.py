@@ -49,6 +49,7 @@ Symbols: ``fp`` = theta_fp [rad]; ``T`` period [s]; ``mu`` Floquet multipliers [
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -144,22 +145,33 @@ def pwl_system(params: NLGParams, V: float, C_Sh: float | None = None, *, theta_
     """
     c_sh = params.C_Sh if C_Sh is None else float(C_Sh)
     V = float(V)
-    A_out = state_matrix(params, V, C_Sh=c_sh)
-    A_gap = state_matrix(params, V, C_Sh=c_sh, steering_free=True)
-    dA = state_matrix(params, V + 1.0, C_Sh=c_sh) - A_out  # A is affine in V
+    A0_out, A0_gap, dA = _base_matrices(params, c_sh)
+    A_out = A0_out + V * dA  # state_matrix is affine in V (eq. 5 and the C_Delta V theta force)
+    A_gap = A0_gap + V * dA
     a_K = (A_gap - A_out)[:, _THETA] * float(theta_fp)
     As = (A_out, A_gap, A_out)
     bs = (-a_K, np.zeros(_N), a_K)
-    eqs, lams, vecs, vinvs = [], [], [], []
-    for A, b in zip(As, bs):
-        eqs.append(-np.linalg.solve(A, b))
-        lam, vec = np.linalg.eig(A)
-        lams.append(lam.astype(np.complex128))
-        vecs.append(vec.astype(np.complex128))
-        vinvs.append(np.linalg.inv(vec).astype(np.complex128))
-    wmax = max(float(np.abs(lam).max()) for lam in lams)
-    return PWLSystem(As, bs, dA, V, c_sh, params.L, 2 * math.pi / wmax / 48.0, float(theta_fp),
-                     tuple(eqs), tuple(lams), tuple(vecs), tuple(vinvs))  # type: ignore[arg-type]
+    eig = {}
+    for k in (0, 1):  # regions -1 and +1 share A_out
+        lam, vec = np.linalg.eig(As[k])
+        eig[k] = (lam.astype(np.complex128), vec.astype(np.complex128), np.linalg.inv(vec).astype(np.complex128))
+    e_m = np.asarray(-np.linalg.solve(A_out, bs[0]), dtype=np.float64)  # equilibria x* = -A^-1 b
+    eqs = (e_m, np.zeros(_N), -e_m)
+    wmax = max(float(np.abs(eig[k][0]).max()) for k in (0, 1))
+    o, g = eig[0], eig[1]
+    return PWLSystem(As, bs, dA, V, c_sh, params.L, 2 * math.pi / wmax / 48.0, float(theta_fp), eqs,
+                     (o[0], g[0], o[0]), (o[1], g[1], o[1]), (o[2], g[2], o[2]))
+
+
+@functools.lru_cache(maxsize=64)
+def _base_matrices(params: NLGParams, c_sh: float) -> tuple[NDArray[np.float64], ...]:
+    """(A_out at V = 0, A_gap at V = 0, dA/dV) from :func:`.model.state_matrix` (cached per damper)."""
+    A0_out = state_matrix(params, 0.0, C_Sh=c_sh)
+    A0_gap = state_matrix(params, 0.0, C_Sh=c_sh, steering_free=True)
+    dA = state_matrix(params, 1.0, C_Sh=c_sh) - A0_out
+    for A in (A0_out, A0_gap, dA):
+        A.setflags(write=False)
+    return A0_out, A0_gap, dA
 
 
 def _region(x: NDArray[np.float64], fp: float) -> int:
