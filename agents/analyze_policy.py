@@ -37,10 +37,10 @@ def rollout(policy: Any, speed_kmh: float, free_play_rad: float, ic_scale: float
     """One deterministic episode; per-step theta, theta', C_Sh (after the step)."""
     import gymnasium as gym
 
-    import shimmy_env  # noqa: F401
+    from shimmy_env import ENV_ID
     from shimmy_env.envs.layout import X_THETA, X_THETA_DOT
 
-    env = gym.make("NLGShimmy-v0", max_episode_steps=steps)
+    env = gym.make(ENV_ID, max_episode_steps=steps)
     obs, _ = env.reset(seed=0, options={"speed_kmh": speed_kmh, "free_play_rad": free_play_rad,
                                         "ic_scale": ic_scale})
     core = env.unwrapped.core  # type: ignore[attr-defined]
