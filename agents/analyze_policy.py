@@ -37,9 +37,10 @@ def rollout(policy: Any, speed_kmh: float, free_play_rad: float, ic_scale: float
     """One deterministic episode; per-step theta, theta', C_Sh (after the step)."""
     import gymnasium as gym
 
-    import shimmy_env  # noqa: F401
+    from shimmy_env import ENV_ID
+    from shimmy_env.envs.layout import X_THETA, X_THETA_DOT
 
-    env = gym.make("NLGShimmy-v0", max_episode_steps=steps)
+    env = gym.make(ENV_ID, max_episode_steps=steps)
     obs, _ = env.reset(seed=0, options={"speed_kmh": speed_kmh, "free_play_rad": free_play_rad,
                                         "ic_scale": ic_scale})
     core = env.unwrapped.core  # type: ignore[attr-defined]
@@ -47,8 +48,9 @@ def rollout(policy: Any, speed_kmh: float, free_play_rad: float, ic_scale: float
     state = None  # the policy's recurrent state (a frame-stacked model's frame buffer)
     for k in range(steps):
         # state and command at the decision instant
-        th.append(float(core.x[0, 1]))
-        thd.append(float(core.x[0, 3]))
+        x = core.states()[0]
+        th.append(float(x[X_THETA]))
+        thd.append(float(x[X_THETA_DOT]))
         a, state = policy.predict(obs[None], state, np.array([k == 0]), True)
         obs, _, term, trunc, info = env.step(np.asarray(a)[0])
         c.append(float(info["C_Sh"]))

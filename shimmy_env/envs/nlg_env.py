@@ -10,8 +10,11 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from ..physics.params import KMH, NLGParams
-from .core import _O_INFO, _O_TERMS, INFO_KEYS, REWARD_TERM_KEYS, CoreViews, NLGShimmyCore
+from ..physics import KMH, NLGParams
+from .config import EnvConfig
+from .core import CoreViews, NLGShimmyCore
+from .kernels import action_of_command
+from .layout import INFO_KEYS, O_REW, O_TERM, OUT_INDEX, REWARD_TERM_KEYS, X_THETA, X_Y
 
 __all__ = ["NLGShimmyEnv"]
 
@@ -20,8 +23,8 @@ _RENDER_HISTORY = 250  # steps of time trace in the rendering (0.5 s at 2 ms)
 
 def _make_info_builder() -> Any:
     """``info`` dict from the flat output row, as one literal (the fastest way to build it)."""
-    items = ", ".join(f"{k!r}: v[{_O_INFO + j}]" for j, k in enumerate(INFO_KEYS))
-    terms = ", ".join(f"{k!r}: v[{_O_TERMS + j}]" for j, k in enumerate(REWARD_TERM_KEYS))
+    items = ", ".join(f"{k!r}: v[{OUT_INDEX[k]}]" for k in INFO_KEYS)
+    terms = ", ".join(f"{k!r}: v[{OUT_INDEX['term:' + k]}]" for k in REWARD_TERM_KEYS)
     src = f"def _info(v):\n    return {{{items}, 'reward_terms': {{{terms}}}}}\n"
     ns: dict[str, Any] = {}
     exec(src, ns)  # generated from INFO_KEYS / REWARD_TERM_KEYS only
@@ -46,8 +49,8 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     damping as possible.
 
     The environment adds no physics: each step holds (V, C_Sh) for one control period
-    and advances the Newmark-beta integrator of :mod:`shimmy_env.physics.integrator`
-    over ``n_sub`` substeps.  The substep is the paper's step ``dtau / omega_s``
+    and advances the Newmark-beta integrator of :mod:`shimmy_env.physics`
+    (``bind_windows``) over ``n_sub`` substeps.  The substep is the paper's step ``dtau / omega_s``
     (6.37e-5 s at dtau = 0.01) shortened so that a whole number fills the control
     period: ``n_sub = ceil(control_period_s / (dtau / omega_s))``,
     ``h = control_period_s / n_sub`` (32 substeps of 6.25e-5 s at the 2 ms default).
@@ -55,7 +58,8 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Action Space
 
-    ``Box(-1, 1, (1,), float32)``, mapped affinely to the damper coefficient::
+    ``Box(-1, 1, (1,), float32)``, mapped affinely to the damper coefficient
+    (``shimmy_env.envs.command_of_action``; its inverse ``action_of_command``)::
 
         C_Sh_cmd = c_min + (clip(a, -1, 1) + 1) / 2 * (c_max - c_min)     [N m s/rad]
 
@@ -77,6 +81,9 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     (theta0 = 1e-6 rad, theta_max = ``theta_limit_rad``; the other channels use the
     matching scales for a 20 Hz oscillation, see ``codec.scales()``).
     ``env.unwrapped.codec.decode(obs, mode)`` returns the SI values exactly.
+
+    The channels of each mode are defined in ``shimmy_env.envs.layout.OBS_CHANNELS`` (names,
+    kinds and sources; the spaces and the codec follow from it).
 
     ``observation_mode="state"`` (default), 7 entries:
 
@@ -100,7 +107,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     ## Rewards
 
     Per step, from the step's max |theta| and max |hub acceleration| (over all substeps)
-    and the applied C_Sh (weights in :class:`~shimmy_env.envs.core.RewardWeights`)::
+    and the applied C_Sh (weights in :class:`~shimmy_env.envs.config.RewardWeights`)::
 
         rho    = max|theta| / theta_ref,  theta_ref = max(theta_fp, 1e-5 rad)
         osc    = clip((rho - deadband) / (cap - deadband), 0, 1)   (deadband 0.25, cap 3)
@@ -167,9 +174,9 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     * ``actuator_tau_s``: first-order lag time constant [s], default 0 (ideal);
       ``rate_limit``: max |dC_Sh/dt| [N m s/rad per s], default inf.
     * ``observation_mode``: ``"state"`` or ``"sensor"``; ``sensor_noise``:
-      :class:`~shimmy_env.envs.core.SensorNoise` or mapping (``hub_accel_g``,
+      :class:`~shimmy_env.envs.config.SensorNoise` or mapping (``hub_accel_g``,
       ``theta_rad``, ``theta_dot_radps``), default noise-free.
-    * ``reward``: :class:`~shimmy_env.envs.core.RewardWeights` or mapping of its fields.
+    * ``reward``: :class:`~shimmy_env.envs.config.RewardWeights` or mapping of its fields.
     * ``speed_range_kmh``, ``free_play_range_rad``, ``ic_scale_range``,
       ``random_ic_sign``: the reset distributions (a pair with equal ends fixes a value).
     * ``speed_profile``, ``profile_accel_mps2``: default profile of every episode (see
@@ -182,8 +189,12 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       velocity impulses added to y' and theta' between control steps (Poisson events,
       Gaussian magnitudes with these standard deviations).
     * ``render_mode``: ``"rgb_array"`` or ``"human"``.
+    * ``config``: an :class:`~shimmy_env.envs.config.EnvConfig` whose values the other
+      keywords override (how a variant registration sets its own defaults).
 
-    Every argument is validated: a bad value raises ValueError naming it and its range.
+    The keywords besides ``render_mode`` are the fields of
+    :class:`~shimmy_env.envs.config.EnvConfig` (SI units and ranges documented there), which
+    validates them: a bad value raises ValueError naming it and its range.
 
     ``env.unwrapped`` exposes ``codec``, ``c_min``, ``c_max``, ``params`` (this
     episode's NLGParams), ``speed_mps``, ``free_play_rad``, ``state`` (SI state
@@ -196,16 +207,17 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release.  (Internal refactors since - EnvConfig, the named layout, the
+      removal of the fused large-batch kernel - changed no observation, reward or info.)
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, config: EnvConfig | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} must be None or one of {self.metadata['render_modes']}")
         self.render_mode = render_mode
-        self.core = NLGShimmyCore(1, **kwargs)
+        self.core = NLGShimmyCore(1, EnvConfig.from_kwargs(config, **kwargs))
         self.observation_space = self.core.observation_space
         self.action_space = self.core.action_space
         self._out = self.core.new_out()
@@ -219,7 +231,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
               ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
         core = self.core
-        core.rngs[0] = self.np_random
+        core.set_rng(0, self.np_random)
         if options is not None and not isinstance(options, Mapping):
             raise ValueError(f"options = {options!r} must be a dict")
         obs = core.reset_rows([0], options)[0].copy()
@@ -241,7 +253,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
             self._record()
             if self.render_mode == "human":
                 self.render()
-        return obs, v[0], v[1] != 0.0, False, info
+        return obs, v[O_REW], v[O_TERM] != 0.0, False, info
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -256,7 +268,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
             return self._renderer.draw_empty()
         core = self.core
         frame = self._renderer.draw(
-            history=self._history, theta_fp=float(core.coef[0, 10]), L=float(core.coef[0, 2]),
+            history=self._history, theta_fp=self.free_play_rad, L=self.params.L,
             speed_kmh=self.speed_mps / KMH, time_s=float(core.steps[0]) * core.control_period_s,
         )
         return None if self.render_mode == "human" else frame
@@ -268,9 +280,9 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     def _record(self) -> None:
         core = self.core
-        x = core.x[0]
-        self._history.append((float(core.steps[0]) * core.control_period_s, float(x[0]), float(x[1]),
-                              float(core.csh[0, 0])))
+        x = core.states()[0]
+        self._history.append((float(core.steps[0]) * core.control_period_s, float(x[X_Y]), float(x[X_THETA]),
+                              self.c_sh))
 
     # ------------------------------------------------------------------ views
     @property
@@ -281,22 +293,22 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     @property
     def speed_mps(self) -> float:
         """Current forward speed V [m/s] (held over the last / next step)."""
-        return float(self.core.V[0, 0])
+        return float(self.core.speeds()[0])
 
     @property
     def free_play_rad(self) -> float:
         """This episode's free play theta_fp [rad] (not observed by the agent)."""
-        return float(self.core.coef[0, 10])
+        return float(self.core.free_plays()[0])
 
     @property
     def state(self) -> NDArray[np.float64]:
         """Physical state [y m, theta rad, y' m/s, theta' rad/s, Delta m] (a copy)."""
-        return self.core.x[0].copy()
+        return self.core.states()[0].copy()
 
     @property
     def c_sh(self) -> float:
         """Applied damper coefficient [N m s/rad]."""
-        return float(self.core.csh[0, 0])
+        return float(self.core.c_applied()[0])
 
     @property
     def control_period_s(self) -> float:
@@ -318,4 +330,4 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         if not math.isfinite(float(c_sh)):
             raise ValueError(f"c_sh = {c_sh!r} must be finite")
         c = min(max(float(c_sh), self.c_min), self.c_max)
-        return np.array([2.0 * (c - self.c_min) / (self.c_max - self.c_min) - 1.0], dtype=np.float32)
+        return np.array([action_of_command(c, self.c_min, self.c_max)], dtype=np.float32)
