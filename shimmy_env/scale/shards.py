@@ -35,7 +35,7 @@ from ..evaluation.results import EpisodeTable
 from ..evaluation.store import read_episodes_csv, write_csv
 from .cluster import cluster_cpus, require_ray, single_thread, task_options
 
-__all__ = ["SHARD_DIR", "PaddedPolicy", "ray_runner", "shard_bounds"]
+__all__ = ["SHARD_DIR", "PaddedPolicy", "ray_runner", "remove_empty", "shard_bounds"]
 
 #: Folder of the per-shard results under the output directory.
 SHARD_DIR = "shards"
@@ -47,6 +47,15 @@ def shard_bounds(n: int, n_shards: int) -> list[tuple[int, int]]:
     k = max(1, min(int(n_shards), int(n)))
     edges = [(i * n) // k for i in range(k + 1)]
     return [(edges[i], edges[i + 1]) for i in range(k)]
+
+
+def remove_empty(folder: Path | None) -> None:
+    """Remove ``folder`` if it exists and is empty."""
+    if folder is not None:
+        try:
+            folder.rmdir()
+        except OSError:
+            pass
 
 
 def _shard_key(grid: EvalGrid, names: Sequence[str], specs: Sequence[str], lo: int, hi: int) -> str:
@@ -200,6 +209,7 @@ def ray_runner(out_dir: str | Path | None = None, *, n_shards: int | None = None
                     if path is not None:
                         path.unlink(missing_ok=True)
                 parts[c] = []
+            remove_empty(shard_dir)
         finally:
             for ref in refs:
                 ray.cancel(ref)

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .cluster import cluster_cpus, require_ray, single_thread, task_options
-from .shards import SHARD_DIR, shard_bounds
+from .shards import SHARD_DIR, remove_empty, shard_bounds
 
 __all__ = ["sharded_sweep"]
 
@@ -126,4 +126,5 @@ def sharded_sweep(params: Any, speeds_mps: Any, free_plays_rad: Sequence[float],
     for path in paths:
         if path is not None:
             path.unlink(missing_ok=True)
+    remove_empty(folder)
     return out

@@ -41,7 +41,7 @@ def test_two_shards_equal_the_local_run(ray_local: Any, tmp_path: Path) -> None:
     write_outputs(r1, sh, plots=False)
     assert (sh / "episodes.csv").read_bytes() == (loc / "episodes.csv").read_bytes()
     assert _summary_numbers(sh / "summary.json") == _summary_numbers(loc / "summary.json")
-    assert not list((sh / "shards").glob("*.csv"))  # merged into episodes.csv
+    assert not (sh / "shards").exists()  # merged into episodes.csv
     # a re-run reuses episodes.csv: nothing runs
     r2 = evaluate(CONTROLLERS, GRID, out_dir=sh, traces=False, max_envs=20, runner=ray_runner(sh, n_shards=2))
     assert set(r2.reused) == set(r1.specs)
@@ -98,7 +98,7 @@ def test_sharded_sweep_equals_the_local_sweep(ray_local: Any, tmp_path: Path) ->
     assert main([*common, "--out", str(tmp_path / "a")]) == 0
     assert main([*common, "--out", str(tmp_path / "b"), "--executor", "ray", "--shards", "3"]) == 0
     assert (tmp_path / "b" / "sweep.csv").read_bytes() == (tmp_path / "a" / "sweep.csv").read_bytes()
-    assert not list((tmp_path / "b" / "shards").glob("*.npz"))
+    assert not (tmp_path / "b" / "shards").exists()
 
 
 def test_sweep_shard_resume(ray_local: Any, tmp_path: Path) -> None:
@@ -121,7 +121,7 @@ def test_sweep_shard_resume(ray_local: Any, tmp_path: Path) -> None:
     assert full.theta_amplitude_rad[0, 0, 0] == 7.0
     assert np.array_equal(full.theta_amplitude_rad[1:], ref.theta_amplitude_rad[1:])
     assert np.array_equal(full.classification, ref.classification)
-    assert not list((tmp_path / "shards").glob("*.npz"))
+    assert not (tmp_path / "shards").exists()
 
 
 def test_an_unreachable_address_is_named_at_once() -> None:
