@@ -42,6 +42,7 @@ STUDY_SET = "n_envs=8;n_steps=256;batch_size=512"
 
 
 def _study(out: Path, seeds: int, timesteps: int, t_end: float) -> float:
+    """Wall time [s] of a fresh study (one Ray task per trial)."""
     from shimmy_env.scale.study import run_study
 
     shutil.rmtree(out, ignore_errors=True)
@@ -57,6 +58,7 @@ def _study(out: Path, seeds: int, timesteps: int, t_end: float) -> float:
 
 
 def _evaluate(out: Path, cpus: int, speeds: list[float] | None, t_end: float) -> float:
+    """Wall time [s] of a fresh sharded evaluation (``cpus`` shards per chunk)."""
     from shimmy_env.evaluation import EvalGrid, evaluate
     from shimmy_env.scale import ray_runner
 

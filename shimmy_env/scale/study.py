@@ -165,6 +165,7 @@ def _variant_name(i: int, text: str) -> str:
 
 
 def _eval_grid(trial: Trial) -> Any:
+    """The trial's evaluation grid (with the policy's env settings; passive reference c_max)."""
     from ..evaluation import POLICY_ENV_KEYS, named_grid
     from ..evaluation.rollout import probe
 
@@ -212,6 +213,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
 
 def _prepare(config: str | Path, seeds: Sequence[int], overrides: Sequence[str], out: Path,
              n_timesteps: int | None, grid: Mapping[str, Any]) -> list[Trial]:
+    """The trials (variants x seeds), every variant's config validated (ScaleError naming it)."""
     from ..train import load, validate
 
     base = load(config)
@@ -235,6 +237,7 @@ def _prepare(config: str | Path, seeds: Sequence[int], overrides: Sequence[str],
 
 
 def _finished(trial: Trial) -> dict[str, Any] | None:
+    """The row of a trial finished by an earlier run (``trial.json`` of status ok), or None."""
     path = Path(trial.trial_dir) / "trial.json"
     try:
         row = json.loads(path.read_text())

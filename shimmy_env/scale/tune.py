@@ -200,6 +200,7 @@ def _suggest(trial: Any, space: Mapping[str, Mapping[str, Any]]) -> dict[str, An
 
 
 def _rollout_steps(raw: Mapping[str, Any]) -> int:
+    """Env-steps of one learning round (PPO: n_envs x n_steps; off-policy: n_envs)."""
     hp = raw[ENV_ID]
     n_envs = int(hp.get("n_envs", 1))
     return n_envs * int(hp.get("n_steps", 2048)) if raw.get("shimmy_env", {}).get("algo", "ppo") == "ppo" else n_envs
@@ -224,6 +225,7 @@ def validation_grid(raw: Mapping[str, Any], **overrides: Any) -> Any:
 
 
 def _objective(s: TuneSettings) -> Any:
+    """The Optuna objective: train in stages, evaluate after each, report, prune."""
     import optuna
 
     def objective(trial: Any) -> float:
@@ -384,6 +386,7 @@ def run_tune(config: str | Path, n_trials: int, storage: str, out_dir: str | Pat
 
 def _write_outputs(study: Any, s: TuneSettings, raw: dict[str, Any], base_cfg: Any, out: Path, wall: float,
                    workers: int) -> dict[str, Any]:
+    """Write ``tune_trials.csv``, ``best_config.yaml`` and ``tune_summary.json``; return the summary."""
     from optuna.trial import TrialState
 
     trials = study.get_trials(deepcopy=False)
