@@ -281,7 +281,8 @@ def summarize_study(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def _plot(summary: Mapping[str, Any], rows: Sequence[Mapping[str, Any]], path: Path) -> None:
+def _plot(summary: Mapping[str, Any], rows: Sequence[Mapping[str, Any]], path: Path, grid_name: str) -> None:
+    """``study.png``: suppression vs effort per trial, mean and min-max per variant."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -300,7 +301,7 @@ def _plot(summary: Mapping[str, Any], rows: Sequence[Mapping[str, Any]], path: P
                     yerr=[[100 * (s["mean"] - s["min"])], [100 * (s["max"] - s["mean"])]], fmt="o", color=color,
                     capsize=3, label=f"{name} ({v['n_ok']} seeds) {v['overrides']}"[:60])
     ax.set_xlabel("mean effort (mean C_Sh / c_max) [-]")
-    ax.set_ylabel("suppression rate, held-out grid [%]")
+    ax.set_ylabel(f"suppression rate, {grid_name} grid [%]")
     ax.set_title("study: mean and min-max over seeds")
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
@@ -383,5 +384,5 @@ def run_study(config: str | Path, seeds: Sequence[int], out_dir: str | Path, *, 
     summary = summarize_study(final)
     (out / "study_summary.json").write_text(json.dumps(to_jsonable({"config": str(config), "seeds": list(seeds),
                                                                     "variants": summary}), indent=2) + "\n")
-    _plot(summary, final, out / "study.png")
+    _plot(summary, final, out / "study.png", str((grid or {}).get("name", "heldout")))
     return final
