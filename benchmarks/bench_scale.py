@@ -35,7 +35,6 @@ from pathlib import Path
 from typing import Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("RAY_AUTH_MODE", "disabled")
 
 #: Small PPO rollouts so that short runs are whole rollouts (n_envs x n_steps = 2048).
 STUDY_SET = "n_envs=8;n_steps=256;batch_size=512"

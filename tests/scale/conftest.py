@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
 from typing import Any
 
@@ -13,7 +12,6 @@ import pytest
 def ray_local() -> Iterator[Any]:
     """A local Ray with 2 CPUs, started for the tests and stopped after them."""
     ray = pytest.importorskip("ray", reason="the [scale] extra (ray) is not installed: pip install -e '.[scale]'")
-    os.environ.setdefault("RAY_AUTH_MODE", "disabled")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         yield ray

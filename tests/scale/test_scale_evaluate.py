@@ -68,7 +68,7 @@ def test_resume_per_shard(ray_local: Any, tmp_path: Path) -> None:
     with pytest.raises(KeyboardInterrupt):
         evaluate(CONTROLLERS, GRID, out_dir=out, traces=False, max_envs=20, runner=interrupted)
     files = sorted((out / "shards").glob("*.csv"))
-    assert len(files) == 2
+    assert len(files) >= 2  # the first chunk's two shards (later ones may have finished too)
     # mark a row of a finished shard: a resumed run must take the shard from disk
     tab = read_episodes_csv(files[0])
     tab.columns["energy_J"][0] = 12345.5
