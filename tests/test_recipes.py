@@ -54,7 +54,8 @@ def _copy_package(tmp_path: Path) -> tuple[Path, dict[str, str]]:
     src = tmp_path / "src"
     shutil.copytree(Path(shimmy_env.__file__).parent, src / "shimmy_env",
                     ignore=shutil.ignore_patterns("__pycache__"))
-    env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(tmp_path / "numba_cache")}
+    env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(tmp_path / "numba_cache"),
+           "RECIPE_PACKAGE": str(src / "shimmy_env")}
     return src / "shimmy_env", env
 
 
@@ -68,9 +69,12 @@ def _edit(path: Path, edits: tuple[tuple[str, str], ...]) -> None:
 
 
 def _run(script: str, env: dict[str, str], cwd: Path, *args: str) -> Any:
-    """Run ``script`` in a fresh interpreter; its last stdout line is JSON."""
-    out = subprocess.run([sys.executable, "-c", script, *args], env=env, cwd=cwd, capture_output=True, text=True,
-                         timeout=900)
+    """Run ``script`` in a fresh interpreter (checking that it imports the copy); its last
+    stdout line is JSON."""
+    check = ("import os as _os, shimmy_env as _pkg\n"
+             "assert _os.path.dirname(_pkg.__file__) == _os.environ['RECIPE_PACKAGE'], _pkg.__file__\n")
+    out = subprocess.run([sys.executable, "-c", check + script, *args], env=env, cwd=cwd, capture_output=True,
+                         text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-4000:]
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -350,6 +354,165 @@ def test_recipe_add_a_physics_parameter(tmp_path: Path) -> None:
     # expected direction (from the matrices above): a side brace of half the strut's stiffness
     # lowers the steering-locked critical speed, here from 266.6 to about 244.5 km/h
     assert got["vc0"] - got["vck"] > 15.0 and got["vc0"] == pytest.approx(_critical_kmh(p0, 0.0), abs=2e-3)
+
+
+# A parameter that does NOT fold into an existing coefficient needs the step maps too (four
+# files): K_c [N m/rad], a torsional centring spring acting on theta everywhere (inside the
+# free play as well, unlike K_theta), default 0.  Eq. (2) gains + K_c theta.  It is a new
+# packed coefficient (layout.py), and newmark.py unpacks the coefficients and writes the
+# end-of-step equilibrium by hand: K_c theta1 = K_c (thh + h^2/4 theta''1) adds K_c h^2/4 to
+# S22 and -K_c (theta, h theta', h^2/4 theta'') to the theta row of R.
+_COEF_PARAMS = (
+    ('    theta_fp: float = field(default=0.0, metadata=_unit("rad", "θ_fp", "torsional free play"))\n',
+     '    theta_fp: float = field(default=0.0, metadata=_unit("rad", "θ_fp", "torsional free play"))\n'
+     '    K_c: float = field(default=0.0, metadata=_unit("N m/rad", "K_c", "torsional centring spring"))\n'),
+    ('    damping : {"ratio", "literal"}\n',
+     "    K_c : float\n        Torsional centring spring, acting inside the free play too [N m/rad]. >= 0.\n"
+     '    damping : {"ratio", "literal"}\n'),
+    ('        "theta_fp": (0.0, False),\n', '        "theta_fp": (0.0, False),\n        "K_c": (0.0, False),\n'),
+)
+_COEF_LAYOUT = (
+    ('"K_Delta", "C_Delta", "theta_fp",\n)', '"K_Delta", "C_Delta", "theta_fp", "K_c",\n)'),
+)
+_COEF_MODEL = (
+    ("(C_theta + C_Sh) theta' + M_theta(theta) + F_N L = 0  (2)",
+     "(C_theta + C_Sh) theta' + K_c theta + M_theta(theta) + F_N L = 0  (2)"),
+    ("    K = np.diag([params.K_S, K_theta])", "    K = np.diag([params.K_S, K_theta + params.K_c])"),
+)
+_COEF_NEWMARK = (
+    ('"K_Delta", "C_Delta", "theta_fp")\nassert', '"K_Delta", "C_Delta", "theta_fp", "K_c")\nassert'),
+    ("            a[o + 7 * s], a[o + 8 * s], a[o + 9 * s], a[o + 10 * s])",
+     "            a[o + 7 * s], a[o + 8 * s], a[o + 9 * s], a[o + 10 * s], a[o + 11 * s])"),
+    ("    m, I, L, L_cg, K_S, C_S, K_th, C_th, K_D, C_D, fp = c  # noqa: E741\n    mLcg = m * L_cg\n    Mth",
+     "    m, I, L, L_cg, K_S, C_S, K_th, C_th, K_D, C_D, fp, K_c = c  # noqa: E741\n    mLcg = m * L_cg\n    Mth"),
+    ("    r2 = -((C_th + csh) * vt + Mth + L * FN)\n", "    r2 = -(((C_th + csh) * vt + Mth + L * FN) + K_c * th)\n"),
+    ("    m, I, L, L_cg, K_S, C_S, K_th, C_th, K_D, C_D, fp = c  # noqa: E741\n    mLcg = m * L_cg\n    C_t",
+     "    m, I, L, L_cg, K_S, C_S, K_th, C_th, K_D, C_D, fp, K_c = c  # noqa: E741\n    mLcg = m * L_cg\n    C_t"),
+    ("    S22 = I + C_t * gg + L * fa_t\n", "    S22 = I + C_t * gg + L * fa_t + K_c * bb\n"),
+    ("_put_column(wk, mo, 1, -FN1, -L * FN1,", "_put_column(wk, mo, 1, -FN1, -L * FN1 - K_c,"),
+    # (inside the negations: the compiler's multiply-add contraction of the column, and so the
+    # default results, stay bit for bit; "-(...) - K_c h" would change them in the last bits)
+    ("_put_column(wk, mo, 3, -FN3, -(C_t + L * FN3),", "_put_column(wk, mo, 3, -FN3, -(C_t + L * FN3 + K_c * h),"),
+    ("_put_column(wk, mo, 6, -FN6, -(C_t * gg + L * FN6),",
+     "_put_column(wk, mo, 6, -FN6, -(C_t * gg + L * FN6 + K_c * bb),"),
+)
+_K_C = 0.2 * NLGParams().K_theta  # [N m/rad]
+
+_COEF_PROBE = textwrap.dedent("""
+    import json, sys
+    import numpy as np
+    from shimmy_env.physics import (NLGParams, critical_speed, derivative, equilibrium_accel, pack_coefficients,
+                                    simulate, state_matrix)
+
+    k_c, V, out = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
+    p0 = NLGParams(theta_fp=5e-4)
+    pk = p0.replace(K_c=k_c)
+    res = {"table": NLGParams.markdown_table(), "vck": critical_speed(pk).speed_kmh,
+           "vck_free": critical_speed(pk, steering_free=True).speed_kmh}
+    try:
+        NLGParams(K_c=float("nan"))
+        res["error"] = None
+    except ValueError as e:
+        res["error"] = str(e)
+    x = np.array([[1e-3, 2e-3, -0.05, 0.4, 2e-4]])
+    arrays = {"coefk": pack_coefficients(pk), "Ak": state_matrix(pk, V),
+              "Ak_free": state_matrix(pk, V, steering_free=True),
+              "eq": equilibrium_accel(x, pack_coefficients(pk), np.array([V]), np.array([pk.C_Sh]))[0],
+              "deriv": derivative(x[0], pk, V)}
+    runs = {"sim0": p0, "simk": pk, "lin": pk.replace(theta_fp=0.0), "free": pk.replace(theta_fp=0.0, Omega=0.0)}
+    for name, p in runs.items():
+        r = simulate(p, V, 0.06)
+        arrays[name] = np.stack([r.t, r.y, r.theta, r.y_dot, r.theta_dot, r.Delta, r.hub_accel])
+    np.savez(out, **arrays)
+    print(json.dumps(res))
+""")
+
+
+def _state_matrix_with_k_c(p: NLGParams, V: float, k_c: float, *, steering_free: bool = False) -> NDArray[Any]:
+    """The state matrix of eqs. (1)-(5) with + k_c theta in eq. (2), written out here with numpy."""
+    A = _state_matrix_with_k_y(p, V, 0.0, steering_free=steering_free)
+    Mi = np.linalg.inv(np.array([[p.m, p.m * p.L_cg], [p.m * p.L_cg, p.I]]))
+    A[2:4, 1] -= Mi[:, 1] * k_c  # -M^-1 [0, k_c]^T theta
+    return A
+
+
+def _hub_from_equilibrium(p: NLGParams, V: float, k_c: float, X: NDArray[Any]) -> NDArray[Any]:
+    """y'' + L theta'' solving eqs. (1)-(5) (with + k_c theta in eq. 2) at recorded states X
+    (rows y, theta, y', theta', Delta), written out here with numpy."""
+    y, th, vy, vt, D = X
+    FN = p.K_Delta * D + p.C_Delta * (V * th + vy + p.L * vt)
+    r1 = -(p.C_S * vy + p.K_S * y + FN)
+    r2 = -((p.C_theta + p.C_Sh) * vt + p.K_theta * (th - np.clip(th, -p.theta_fp, p.theta_fp)) + k_c * th + p.L * FN)
+    ay, at = np.linalg.solve(np.array([[p.m, p.m * p.L_cg], [p.m * p.L_cg, p.I]]), np.stack([r1, r2]))
+    return np.asarray(ay + p.L * at)
+
+
+@pytest.mark.slow
+def test_recipe_add_a_physics_parameter_with_a_new_coefficient(tmp_path: Path) -> None:
+    """Physics-parameter recipe for a new packed coefficient: params.py, layout.py, model.py
+    AND newmark.py (four files); default bit-identical, the new term in the linear model, in
+    the equilibrium accelerations and in the Newmark step maps (against expm of the state matrix)."""
+    from scipy.linalg import expm
+
+    pkg, env = _copy_package(tmp_path)
+    _edit(pkg / "physics" / "params.py", _COEF_PARAMS)
+    _edit(pkg / "physics" / "layout.py", _COEF_LAYOUT)
+    _edit(pkg / "physics" / "model.py", _COEF_MODEL)
+    _edit(pkg / "physics" / "newmark.py", _COEF_NEWMARK)
+    npz = tmp_path / "probe.npz"
+    got = _run(_COEF_PROBE, env, tmp_path, repr(_K_C), repr(_V_SIM), str(npz))
+    a = np.load(npz)
+    p0 = NLGParams(theta_fp=5e-4)
+
+    assert "| `K_c` | K_c | N m/rad | 0 |" in got["table"]
+    assert got["error"] is not None and "NLGParams.K_c = nan N m/rad is out of range" in got["error"]
+    # default: the free-play simulation is bit-identical to the unmodified package's
+    ref = simulate(p0, _V_SIM, 0.06)
+    np.testing.assert_array_equal(a["sim0"], np.stack([ref.t, ref.y, ref.theta, ref.y_dot, ref.theta_dot, ref.Delta,
+                                                       ref.hub_accel]))
+    assert not np.array_equal(a["simk"][1:], a["sim0"][1:])
+    # the new column, the linear model and its critical speeds
+    np.testing.assert_array_equal(a["coefk"][0, :-1], pack_coefficients(p0)[0])
+    assert a["coefk"][0, -1] == _K_C
+    np.testing.assert_allclose(a["Ak"], _state_matrix_with_k_c(p0, _V_SIM, _K_C), rtol=1e-14, atol=1e-9)
+    np.testing.assert_allclose(a["Ak_free"], _state_matrix_with_k_c(p0, _V_SIM, _K_C, steering_free=True),
+                               rtol=1e-14, atol=1e-9)
+
+    def crit(steering_free: bool) -> float:
+        def g(v_kmh: float) -> float:
+            A = _state_matrix_with_k_c(p0, v_kmh * KMH, _K_C, steering_free=steering_free)
+            return float(np.linalg.eigvals(A).real.max())
+
+        vs = np.arange(1.0, 1000.0, 1.0)
+        i = int(np.argmax([g(v) >= 0.0 for v in vs]))
+        return float(brentq(g, vs[i - 1], vs[i], xtol=1e-6))
+
+    assert got["vck"] == pytest.approx(crit(False), abs=2e-3)
+    assert got["vck_free"] == pytest.approx(crit(True), abs=2e-3)
+    # newmark's equilibrium (window starts) agrees with model.derivative's accelerations
+    np.testing.assert_allclose(a["eq"], a["deriv"][2:4], rtol=1e-12)
+    # the step maps: every substep ends in exact equilibrium (eqs. 1-5 with K_c at the new state;
+    # the recorded hub acceleration is the scheme's): in and out of the free play, steering free
+    for name, p in (("simk", p0), ("lin", p0.replace(theta_fp=0.0)), ("free", p0.replace(theta_fp=0.0, Omega=0.0))):
+        sim = a[name]
+        scale = float(np.abs(sim[6]).max())
+        assert np.abs(sim[6] - _hub_from_equilibrium(p, _V_SIM, _K_C, sim[1:6])).max() < 1e-9 * scale, name
+        assert np.abs(sim[6] - _hub_from_equilibrium(p, _V_SIM, 0.0, sim[1:6])).max() > 1e-3 * scale, name
+    assert np.abs(a["simk"][2]).max() > 5 * p0.theta_fp  # (the free-play run leaves the gap)
+    # and linear runs (theta_fp = 0: the outer-region update; K_theta = 0 too: the in-gap map)
+    # follow exp(A t) x0 to the scheme's accuracy, far from the K_c = 0 model
+    for name, kw in (("lin", {}), ("free", {"Omega": 0.0})):
+        p = p0.replace(theta_fp=0.0, **kw)
+        sim = a[name]
+        x0 = paper_initial_state(p)
+        t_end = float(sim[0, -1])
+        want = expm(_state_matrix_with_k_c(p, _V_SIM, _K_C) * t_end) @ x0
+        without = expm(_state_matrix_with_k_c(p, _V_SIM, 0.0) * t_end) @ x0
+        got_x = sim[1:6, -1]
+        scale = np.abs(sim[1:6]).max(axis=1)
+        err = np.abs(got_x - want) / scale
+        assert err.max() < 2e-3, (name, err)
+        assert (np.abs(without - want) / scale).max() > 50 * err.max(), name
 
 
 # ---------------------------------------------------------------------------- recipe: a controller
