@@ -257,7 +257,9 @@ _PARAM_PROBE = textwrap.dedent("""
     k_y, V, out = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
     p0 = NLGParams(theta_fp=5e-4)
     pk = p0.replace(K_y=k_y)
+    from shimmy_env.envs import EnvConfig
     res = {"default": NLGParams().K_y, "table": NLGParams.markdown_table(),
+           "env_K_y": EnvConfig(params={"K_y": k_y}).params.K_y,
            "vc0": critical_speed(p0).speed_kmh, "vck": critical_speed(pk).speed_kmh,
            "vck_free": critical_speed(pk, steering_free=True).speed_kmh}
     try:
@@ -324,6 +326,7 @@ def test_recipe_add_a_physics_parameter(tmp_path: Path) -> None:
     assert got["default"] == 0.0
     assert "| `K_y` | K_y | N/m | 0 |" in got["table"]
     assert got["error"] is not None and "NLGParams.K_y = -1.0 N/m is out of range" in got["error"]
+    assert got["env_K_y"] == _K_Y  # the env's params= mapping takes the new field as it is
 
     # default value: bit-identical to the unmodified package (this process)
     np.testing.assert_array_equal(a["coef0"], pack_coefficients(p0))
