@@ -3,13 +3,13 @@ PYTHON ?= python3
 VENV ?= .venv
 # CPU wheel on this machine's disk; override e.g. `make test TORCH_SPEC='torch==2.14.1'`.
 TORCH_SPEC ?= torch==2.13.0
-EXTRAS ?= train,dev,zoo
+EXTRAS ?= train,dev,zoo,docs
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND ?= Agg
 
-.PHONY: install test test-all lint bench demo validate clean
+.PHONY: install test test-all lint bench demo validate clean docs check-dist
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -30,6 +30,16 @@ test-all: install
 lint: install
 	$(PY) -m ruff check shimmy_env agents tests benchmarks
 	$(PY) -m mypy
+
+## The docs site (site/): runs the quickstart (its figure goes into the docs), then
+## `mkdocs build --strict` (a warning fails the build).
+docs: install
+	$(PY) docs/quickstart.py
+	$(PY) -m mkdocs build --strict --site-dir site
+
+## The release check: sdist + wheel contents, the wheel installed and run outside the checkout.
+check-dist: install
+	bash .ci/check_dist.sh $(PY)
 
 bench: install
 	$(PY) benchmarks/bench_physics.py
@@ -53,4 +63,4 @@ demo: install
 	@echo "== demo done: runs/demo/eval/report.md (figures in runs/demo/eval/), runs/demo/train/learning_curve.png, runs/demo/validation/"
 
 clean:
-	rm -rf $(VENV) runs/demo .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) runs/demo .pytest_cache .mypy_cache .ruff_cache site

@@ -20,13 +20,12 @@ POLICY_FILES = ("model.zip", "model_card.json", "vecnormalize.npz", "meta.json")
 
 
 def _have_build_backend() -> bool:
-    """pyproject.toml's build requirements (setuptools >= 68, wheel) are installed here."""
+    """pyproject.toml's build requirement (setuptools >= 77, for the SPDX ``license``) is installed here."""
     try:
         major = int(md.version("setuptools").split(".")[0])
-        md.version("wheel")
     except (md.PackageNotFoundError, ValueError):
         return False
-    return major >= 68
+    return major >= 77
 
 
 def test_wheel_holds_only_shimmy_env_with_its_data(tmp_path: Path) -> None:

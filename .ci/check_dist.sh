@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Release check: build the sdist and the wheel (the wheel from the sdist), check the sdist's
+# file list (no tests; LICENSE, README, pyproject and the package data), install the wheel
+# with --no-deps into a temporary target and run it from outside the checkout (the
+# dependencies come from the running venv). Fails on a setuptools deprecation warning.
+# Usage: bash .ci/check_dist.sh [PYTHON]   (default .venv/bin/python)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${1:-${PY:-.venv/bin/python}}
+PY=$(cd "$(dirname "$PY")" && pwd)/$(basename "$PY")
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+# a clean copy of the source (tracked + untracked-not-ignored files): no egg-info, no caches
+mkdir "$tmp/src"
+if git rev-parse --is-inside-work-tree >/dev/null 2>&1; then
+  git ls-files -z -co --exclude-standard | while IFS= read -r -d '' f; do
+    [ -e "$f" ] && printf '%s\0' "$f"
+  done | tar --null -T - -cf - | tar -xf - -C "$tmp/src"
+else
+  tar --exclude=.venv --exclude=runs --exclude='*.egg-info' -cf - . | tar -xf - -C "$tmp/src"
+fi
+
+echo "== check_dist: build sdist + wheel"
+"$PY" -m build --no-isolation --outdir "$tmp/dist" "$tmp/src" >"$tmp/build.log" 2>&1 || { tail -40 "$tmp/build.log"; exit 1; }
+if grep -iE "deprecat|license classifier" "$tmp/build.log"; then
+  echo "check_dist: the build printed deprecation warnings (above)" >&2; exit 1
+fi
+sdist=$(ls "$tmp"/dist/*.tar.gz); wheel=$(ls "$tmp"/dist/*.whl)
+
+echo "== check_dist: sdist file list ($(basename "$sdist"))"
+tar -tzf "$sdist" | sed 's|^[^/]*/||' | grep -v '/$' | sort >"$tmp/sdist.txt"
+for need in LICENSE README.md CHANGELOG.md CITATION.cff pyproject.toml PKG-INFO shimmy_env/__init__.py \
+            shimmy_env/py.typed shimmy_env/configs/ppo.yaml shimmy_env/configs/sac.yaml shimmy_env/configs/td3.yaml \
+            shimmy_env/policies/ppo_default/model.zip shimmy_env/policies/ppo_default/model_card.json \
+            shimmy_env/policies/ppo_default/vecnormalize.npz shimmy_env/policies/ppo_default/meta.json; do
+  grep -qxF "$need" "$tmp/sdist.txt" || { echo "check_dist: sdist lacks $need" >&2; exit 1; }
+done
+if grep -E '^(tests|benchmarks|agents|pretrained|docs|runs)/|\.pkl$|__pycache__' "$tmp/sdist.txt"; then
+  echo "check_dist: the sdist ships files it must not (above)" >&2; exit 1
+fi
+tar -xzOf "$sdist" --wildcards '*/PKG-INFO' | grep -q '^License-Expression: MIT$' \
+  || { echo "check_dist: PKG-INFO has no License-Expression: MIT" >&2; exit 1; }
+
+echo "== check_dist: install the wheel ($(basename "$wheel")) and run it from outside the checkout"
+"$PY" -m pip install --quiet --no-deps --no-compile --target "$tmp/site" "$wheel"
+cd "$tmp"
+export PYTHONPATH="$tmp/site"
+want=$(sed -n 's/^__version__ = "\(.*\)"$/\1/p' "$tmp/src/shimmy_env/__init__.py")
+"$PY" - "$tmp/site" "$want" <<'PYEOF'
+import importlib.metadata as md
+import sys
+from pathlib import Path
+
+site, want = Path(sys.argv[1]), sys.argv[2]
+import shimmy_env
+from shimmy_env.control import make_controller
+from shimmy_env.resources import CONFIG_NAMES, POLICY_NAMES
+
+assert Path(shimmy_env.__file__).resolve().is_relative_to(site.resolve()), shimmy_env.__file__
+assert shimmy_env.__version__ == want, (shimmy_env.__version__, want)
+dist = md.distribution("shimmy-damper-env")
+assert dist.version == want and dist.metadata["License-Expression"] == "MIT", dict(dist.metadata)
+assert CONFIG_NAMES == ("ppo", "sac", "td3") and "ppo_default" in POLICY_NAMES, (CONFIG_NAMES, POLICY_NAMES)
+ctrl = make_controller("ppo_default")
+print("check_dist: installed", dist.version, "from", site, "->", type(ctrl).__name__)
+PYEOF
+out=$("$tmp/site/bin/shimmy-env" --version)
+[ "$out" = "shimmy-env $want" ] || { echo "check_dist: shimmy-env --version printed '$out'" >&2; exit 1; }
+echo "check_dist: OK ($out)"
