@@ -41,8 +41,9 @@ import yaml
 
 from shimmy_env import ENV_ID
 
-__all__ = ["ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "TrainConfig", "TrainSettings", "action_noise",
-           "algo_kwargs", "frame_stack", "load", "normalize_kwargs", "validate", "with_overrides"]
+__all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "TrainConfig", "TrainSettings",
+           "action_noise", "activation_name", "algo_kwargs", "frame_stack", "load", "normalize_kwargs", "validate",
+           "with_overrides"]
 
 ALGOS = ("ppo", "sac", "td3")
 
@@ -227,22 +228,71 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
     return cls(**kwargs)
 
 
+#: ``torch.nn`` activation classes a config may name in ``policy_kwargs``; rl-zoo3's form
+#: ``"dict(activation_fn=nn.ReLU)"`` (also ``torch.nn.ReLU`` or the string ``"ReLU"``).
+ACTIVATIONS = ("CELU", "ELU", "GELU", "Hardswish", "Hardtanh", "Identity", "LeakyReLU", "Mish", "ReLU", "ReLU6",
+               "SELU", "SiLU", "Sigmoid", "Softplus", "Softsign", "Tanh", "Tanhshrink")
+_ACTIVATION_BY_LOWER = {a.lower(): a for a in ACTIVATIONS}
+
+
+def activation_name(value: Any, key: str = "policy_kwargs.activation_fn", src: str = "<config>") -> str:
+    """The canonical ``torch.nn`` class name of an activation given as ``"nn.ReLU"``,
+    ``"torch.nn.ReLU"``, ``"ReLU"`` or ``"relu"`` (only names in :data:`ACTIVATIONS`)."""
+    text = str(getattr(value, "__name__", value))
+    for prefix in ("torch.nn.", "nn."):
+        text = text.removeprefix(prefix)
+    name = _ACTIVATION_BY_LOWER.get(text.lower())
+    if name is None:
+        raise ConfigError(f"{src}: {key} = {value!r} is not a torch.nn activation; allowed: {', '.join(ACTIVATIONS)}")
+    return name
+
+
+def _dotted(node: ast.expr) -> str | None:
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        base = _dotted(node.value)
+        return None if base is None else f"{base}.{node.attr}"
+    return None
+
+
+def _safe_value(node: ast.expr, key: str, src: str) -> Any:
+    """A literal python expression as rl-zoo3 writes it, without evaluating code: constants,
+    lists, tuples, dicts, ``dict(k=v, ...)`` calls, and ``nn.<Activation>`` names (returned
+    as the string ``"nn.<Activation>"``; :func:`algo_kwargs` turns it into the class)."""
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
+        if any(kw.arg is None for kw in node.keywords):
+            raise ConfigError(f"{src}: {key}: ** is not supported")
+        return {kw.arg: _safe_value(kw.value, f"{key}.{kw.arg}", src) for kw in node.keywords}
+    if isinstance(node, ast.List | ast.Tuple):
+        items = [_safe_value(e, key, src) for e in node.elts]
+        return items if isinstance(node, ast.List) else tuple(items)
+    if isinstance(node, ast.Dict):
+        if any(k is None for k in node.keys):
+            raise ConfigError(f"{src}: {key}: ** is not supported")
+        return {_safe_value(k, key, src): _safe_value(v, key, src) for k, v in zip(node.keys, node.values)
+                if k is not None}
+    dotted = _dotted(node)
+    if dotted is not None and (dotted.startswith(("nn.", "torch.nn.")) or dotted in ACTIVATIONS):
+        return f"nn.{activation_name(dotted, key, src)}"
+    try:
+        return ast.literal_eval(node)
+    except ValueError:
+        raise ConfigError(f"{src}: {key}: only literals, dict(...) and nn.<Activation> names are supported "
+                          f"(got {ast.unparse(node)!r})") from None
+
+
 def _literal(value: Any, key: str, src: str) -> Any:
-    """rl-zoo3 writes policy_kwargs / normalize as python literals in strings."""
+    """rl-zoo3 writes policy_kwargs / normalize as python expressions in strings
+    (``"dict(activation_fn=nn.ReLU, net_arch=dict(pi=[64], vf=[64]))"``): parsed with
+    :mod:`ast`, never evaluated (see :func:`_safe_value`)."""
     if not isinstance(value, str):
         return value
-    text = value.strip()
-    if text.startswith("dict(") and text.endswith(")"):
-        node = ast.parse(text, mode="eval").body
-        assert isinstance(node, ast.Call)
-        try:
-            return {kw.arg: ast.literal_eval(kw.value) for kw in node.keywords}
-        except ValueError as exc:
-            raise ConfigError(f"{src}: {key} = {value!r}: only literal values are supported ({exc})") from None
     try:
-        return ast.literal_eval(text)
-    except (ValueError, SyntaxError):
+        node = ast.parse(value.strip(), mode="eval").body
+    except SyntaxError:
         raise ConfigError(f"{src}: {key} = {value!r} is not a literal dict / bool") from None
+    return _safe_value(node, key, src)
 
 
 def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
@@ -290,6 +340,8 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
         pk = _literal(hp["policy_kwargs"], f"{sec}.policy_kwargs", source)
         if not isinstance(pk, dict):
             raise ConfigError(f"{source}: {sec}.policy_kwargs must be a dict")
+        if "activation_fn" in pk:
+            activation_name(pk["activation_fn"], f"{sec}.policy_kwargs.activation_fn", source)
     if "noise_type" in hp and hp["noise_type"] not in ("normal", "ornstein-uhlenbeck"):
         raise ConfigError(f"{source}: {sec}.noise_type = {hp['noise_type']!r}; allowed: 'normal', 'ornstein-uhlenbeck'")
     if "noise_std" in hp:
@@ -382,7 +434,7 @@ def algo_kwargs(cfg: TrainConfig) -> dict[str, Any]:
 
         name = out["policy_kwargs"]["activation_fn"]
         if isinstance(name, str):
-            out["policy_kwargs"]["activation_fn"] = getattr(torch.nn, name.split(".")[-1])
+            out["policy_kwargs"]["activation_fn"] = getattr(torch.nn, activation_name(name, src=cfg.source))
     return out
 
 
