@@ -39,9 +39,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import ENV_ID
 from ..resources import policy_path
+from .activations import activation_class
 from .model_card import MODEL_CARD_FILE, NORMALIZATION_FILE, ModelCard, ModelCardError, NormalizationStats
 
-__all__ = ["SB3_ALGOS", "SB3Controller", "detect_algo"]
+__all__ = ["SB3_ALGOS", "ZOO_ARGS_FILE", "ZOO_CONFIG_FILE", "ZOO_STATS_FILE", "SB3Controller", "detect_algo",
+           "zoo_params_dir"]
 
 #: Algorithms SB3Controller loads (class names of stable_baselines3).
 SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
@@ -135,6 +137,24 @@ def _constant(entry: Mapping[str, Any]) -> float | None:
     except ValueError:
         return None
     return v if math.isfinite(v) else None
+
+
+def _policy_kwargs(entry: Mapping[str, Any], path: Path) -> dict[str, Any]:
+    """``policy_kwargs`` rebuilt from the zip's text form (SB3 pickles the dict when it holds a
+    class): the activation through the whitelist of :mod:`~shimmy_env.control.activations`;
+    any other class-valued entry cannot be restored without unpickling and is refused."""
+    out: dict[str, Any] = {}
+    for k, v in entry.items():
+        if k.startswith(":"):
+            continue
+        if k == "activation_fn":
+            out[k] = activation_class(v)
+        elif isinstance(v, str) and v.startswith(("<class ", "<function ")):
+            raise ValueError(f"{path}: policy_kwargs.{k} = {v} cannot be restored without unpickling the model; "
+                             "only activation_fn (a torch.nn activation) is rebuilt by name")
+        else:
+            out[k] = v
+    return out
 
 
 def _not_restored(key: str) -> Callable[[float], float]:
@@ -269,6 +289,8 @@ class SB3Controller:
             entry = data[key]
             if key in spaces:
                 out[key] = spaces[key]
+            elif key == "policy_kwargs":
+                out[key] = _policy_kwargs(entry, self.path)
             elif key == "policy_class":
                 out[key] = _policy_class(cls, None if card is None else card.policy, entry, self.path)
             elif key in _SCHEDULES:
@@ -299,9 +321,20 @@ class SB3Controller:
                                             f"which is not in {folder}")
             else:
                 npz, pkl = folder / NORMALIZATION_FILE, folder / "vecnormalize.pkl"
+                zoo = None if npz.is_file() or pkl.is_file() else zoo_params_dir(self.path)
                 if npz.is_file():
                     f = npz
-                elif pkl.is_file():
+                elif pkl.is_file() or zoo is not None:
+                    if zoo is not None:
+                        pkl = zoo / ZOO_STATS_FILE
+                        if not trust_pickle:
+                            raise ValueError(
+                                f"{self.path} is an rl-zoo3 run whose normalisation statistics are the pickle {pkl}, "
+                                f"which is not loaded by default (unpickling runs code stored in the file). Convert "
+                                f"the run once with `python -m shimmy_env.train.zoo {self.path.parent} --trust-pickle` "
+                                f"(writes {MODEL_CARD_FILE} + {NORMALIZATION_FILE} beside the model), pass "
+                                "trust_pickle=True if you trust the file (unsafe), or vecnormalize=False to run "
+                                "without normalisation (wrong inputs for a policy trained with it)")
                     if not trust_pickle:
                         raise ValueError(
                             f"{pkl} beside {self.path.name} is a pickle, which is not loaded by default (unpickling "
@@ -386,6 +419,21 @@ class SB3Controller:
 
     def __repr__(self) -> str:
         return f"SB3Controller({self._spec!r}, algo={self.algo!r})"
+
+
+#: rl-zoo3's run layout: ``<run>/<env>.zip`` (or ``best_model.zip``) beside ``<run>/<env>/``,
+#: which holds ``config.yml`` (the hyperparameters), ``args.yml`` and ``vecnormalize.pkl``.
+ZOO_CONFIG_FILE, ZOO_ARGS_FILE, ZOO_STATS_FILE = "config.yml", "args.yml", "vecnormalize.pkl"
+
+
+def zoo_params_dir(model: Path) -> Path | None:
+    """The rl-zoo3 parameter folder (``<run>/<env>/`` with ``config.yml`` and a
+    ``vecnormalize.pkl``) beside ``model``, or None when ``model`` is not in an rl-zoo3 run
+    that normalises (or the folder is ambiguous)."""
+    found = [d for d in sorted(model.parent.iterdir()) if d.is_dir() and (d / ZOO_CONFIG_FILE).is_file()
+             and (d / ZOO_STATS_FILE).is_file()] if model.parent.is_dir() else []
+    named = [d for d in found if d.name == model.stem]
+    return named[0] if named else (found[0] if len(found) == 1 else None)
 
 
 def card_path(model: Path) -> Path:

@@ -40,6 +40,8 @@ from typing import Any
 import yaml
 
 from shimmy_env import ENV_ID
+from shimmy_env.control.activations import ACTIVATIONS
+from shimmy_env.control.activations import activation_name as _activation_name
 
 __all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "TrainConfig", "TrainSettings",
            "action_noise", "activation_name", "algo_kwargs", "frame_stack", "load", "normalize_kwargs", "validate",
@@ -228,23 +230,14 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
     return cls(**kwargs)
 
 
-#: ``torch.nn`` activation classes a config may name in ``policy_kwargs``; rl-zoo3's form
-#: ``"dict(activation_fn=nn.ReLU)"`` (also ``torch.nn.ReLU`` or the string ``"ReLU"``).
-ACTIVATIONS = ("CELU", "ELU", "GELU", "Hardswish", "Hardtanh", "Identity", "LeakyReLU", "Mish", "ReLU", "ReLU6",
-               "SELU", "SiLU", "Sigmoid", "Softplus", "Softsign", "Tanh", "Tanhshrink")
-_ACTIVATION_BY_LOWER = {a.lower(): a for a in ACTIVATIONS}
-
-
 def activation_name(value: Any, key: str = "policy_kwargs.activation_fn", src: str = "<config>") -> str:
     """The canonical ``torch.nn`` class name of an activation given as ``"nn.ReLU"``,
-    ``"torch.nn.ReLU"``, ``"ReLU"`` or ``"relu"`` (only names in :data:`ACTIVATIONS`)."""
-    text = str(getattr(value, "__name__", value))
-    for prefix in ("torch.nn.", "nn."):
-        text = text.removeprefix(prefix)
-    name = _ACTIVATION_BY_LOWER.get(text.lower())
-    if name is None:
-        raise ConfigError(f"{src}: {key} = {value!r} is not a torch.nn activation; allowed: {', '.join(ACTIVATIONS)}")
-    return name
+    ``"torch.nn.ReLU"``, ``"ReLU"`` or ``"relu"`` (only names in :data:`ACTIVATIONS`;
+    :func:`shimmy_env.control.activations.activation_name` with the config's key in the error)."""
+    try:
+        return _activation_name(value)
+    except ValueError as exc:
+        raise ConfigError(f"{src}: {key}: {exc}") from None
 
 
 def _dotted(node: ast.expr) -> str | None:

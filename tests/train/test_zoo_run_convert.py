@@ -1,0 +1,86 @@
+"""An rl-zoo3 run of NLGShimmy-v0 (issue #15): rl-zoo3 accepts the packaged config with the
+shared ``policy_kwargs`` syntax; the loader refuses its ``vecnormalize.pkl`` with a message that
+names the conversion; ``python -m shimmy_env.train.zoo --trust-pickle`` writes the model card
+and the npz, after which the run loads without any pickle."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("rl_zoo3")
+
+from shimmy_env.control import SB3Controller  # noqa: E402
+from shimmy_env.resources import config_path  # noqa: E402
+from shimmy_env.train.zoo import convert_zoo_run, main, read_zoo_yaml  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+POLICY_KWARGS = "dict(activation_fn=nn.Tanh, net_arch=dict(pi=[16], vf=[16]), log_std_init=-1.0)"
+
+
+@pytest.fixture(scope="module")
+def zoo_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    tmp = tmp_path_factory.mktemp("zoo")
+    raw = yaml.safe_load(config_path("ppo").read_text())
+    raw["NLGShimmy-v0"].update(n_timesteps=128, n_envs=2, n_steps=64, batch_size=64, n_epochs=1,
+                               policy_kwargs=POLICY_KWARGS)
+    conf = tmp / "tiny.yaml"
+    conf.write_text(yaml.safe_dump(raw))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+           "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "NLGShimmy-v0",
+                           "--gym-packages", "shimmy_env", "--conf-file", str(conf), "-f", str(tmp / "logs"),
+                           "--eval-freq", "-1", "--seed", "3"], cwd=tmp, env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    (run,) = (tmp / "logs" / "ppo").iterdir()
+    assert (run / "NLGShimmy-v0.zip").is_file() and (run / "NLGShimmy-v0" / "vecnormalize.pkl").is_file()
+    return run
+
+
+def test_loader_names_the_conversion_and_the_converter_needs_trust(zoo_run: Path) -> None:
+    with pytest.raises(ValueError, match=r"rl-zoo3 run .*shimmy_env\.train\.zoo .*--trust-pickle"):
+        SB3Controller(zoo_run / "NLGShimmy-v0.zip")
+    with pytest.raises(ValueError, match="--trust-pickle"):
+        convert_zoo_run(zoo_run)
+    assert main([str(zoo_run)]) == 2
+    assert not (zoo_run / "model_card.json").exists()
+
+
+def test_converted_run_loads_without_pickle_like_rl_zoo3_normalises(zoo_run: Path) -> None:
+    hyper = read_zoo_yaml(zoo_run / "NLGShimmy-v0" / "config.yml")
+    assert hyper["policy_kwargs"] == POLICY_KWARGS and hyper["n_envs"] == 2
+    assert main([str(zoo_run), "--trust-pickle"]) == 0
+    assert (zoo_run / "model_card.json").is_file() and (zoo_run / "vecnormalize.npz").is_file()
+    ctrl = SB3Controller(zoo_run / "NLGShimmy-v0.zip")
+    assert ctrl.vecnormalize_path == zoo_run / "vecnormalize.npz" and ctrl.model_card is not None
+    assert ctrl.model_card.seed == 3 and ctrl.model_card.algo == "ppo"
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    assert ctrl.model.policy.activation_fn is torch.nn.Tanh
+    # the reference: rl-zoo3's own (pickled) statistics and a plain PPO.load
+    with open(zoo_run / "NLGShimmy-v0" / "vecnormalize.pkl", "rb") as f:
+        import pickle
+
+        vn: VecNormalize = pickle.load(f)  # noqa: S301 - the test's own file
+    ref = PPO.load(zoo_run / "NLGShimmy-v0.zip", device="cpu")
+    obs = np.random.default_rng(0).normal(size=(5, *ctrl.observation_shape)).astype(np.float32)
+    want, _ = ref.predict(vn.normalize_obs(obs), deterministic=True)
+    got, _ = ctrl.predict(obs, deterministic=True)
+    np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
+
+
+def test_read_zoo_yaml_refuses_other_python_tags(tmp_path: Path) -> None:
+    bad = tmp_path / "config.yml"
+    bad.write_text("!!python/object/apply:os.system ['true']\n")
+    with pytest.raises(yaml.YAMLError):
+        read_zoo_yaml(bad)
