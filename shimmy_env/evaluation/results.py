@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from ..common import to_jsonable
 from ..physics import NLGParams
+from ..provenance import code_identity
 from .grid import EvalGrid
 from .metrics import least_passive
 
@@ -275,6 +276,9 @@ class EvaluationResult:
         The command that regenerates the result ('' for the Python API unless given).
     params : NLGParams
         The env's base model parameters.
+    code : dict
+        The code that computed the result (:func:`shimmy_env.provenance.code_identity`:
+        ``package_version``, ``code_hash``).
     """
 
     grid: EvalGrid
@@ -292,6 +296,7 @@ class EvaluationResult:
     reused: tuple[str, ...] = ()
     command: str = ""
     params: NLGParams = field(default_factory=NLGParams)
+    code: dict[str, str] = field(default_factory=code_identity)
 
     def summary_dict(self) -> dict[str, Any]:
         """``{"controllers": {NAME: summary}, "passive_sweep": ..., "grid": ..., ...}`` (JSON-ready)."""
@@ -319,6 +324,7 @@ class EvaluationResult:
             "n_episodes_per_controller": self.grid.n_points,
             "elapsed_s": self.elapsed_s,
             "command": self.command,
+            **self.code,
         })
 
 

@@ -1,9 +1,15 @@
 """Storage of the episode table: ``episodes.csv`` (appended per chunk, flushed and fsynced)
-and the resume lookup of complete results of the same grid."""
+and the resume lookup of complete results of the same grid.
+
+The resume identity of a row is (grid id, controller name, spec) and the code that computed
+it: ``episodes.code.json`` beside the csv holds :func:`~shimmy_env.provenance.code_identity`
+(package version and source hash) of the run that started the file; a csv without it, or
+from other code, is set aside (``episodes.csv.bak``) instead of reused."""
 
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 from collections.abc import Mapping
@@ -13,10 +19,28 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..provenance import code_identity
 from .grid import EvalGrid
 from .results import EPISODE_COLUMNS, EpisodeTable
 
-__all__ = ["read_episodes_csv", "reusable", "write_csv"]
+__all__ = ["CODE_FILE", "code_file", "read_episodes_csv", "reusable", "written_by_this_code", "write_csv"]
+
+#: Beside ``episodes.csv``: the code identity of the run that started it.
+CODE_FILE = "episodes.code.json"
+
+
+def code_file(csv_path: Path) -> Path:
+    """The code-identity file beside ``csv_path``."""
+    return Path(csv_path).with_name(CODE_FILE)
+
+
+def written_by_this_code(csv_path: Path) -> bool:
+    """``csv_path``'s rows were computed by this package version and source (its
+    :data:`CODE_FILE` matches :func:`~shimmy_env.provenance.code_identity`)."""
+    try:
+        return bool(json.loads(code_file(csv_path).read_text()) == code_identity())
+    except (OSError, ValueError):
+        return False
 
 
 def _fmt_cell(v: Any, t: type) -> str:
@@ -42,6 +66,8 @@ def write_csv(path: Path, table: EpisodeTable) -> None:
             w.writerow([_fmt_cell(c[i], t) for c, t in zip(cols, types)])
         f.flush()
         os.fsync(f.fileno())
+    if new:
+        code_file(path).write_text(json.dumps(code_identity(), indent=2) + "\n")
 
 
 def read_episodes_csv(path: str | Path) -> EpisodeTable:
@@ -81,6 +107,8 @@ def reusable(path: Path, grid: EvalGrid, names_specs: Mapping[str, str]) -> dict
     if not path.exists():
         return {}
     try:
+        if not written_by_this_code(path):
+            raise ValueError(f"{path} was written by other code (or its {CODE_FILE} is missing)")
         old = read_episodes_csv(path)
     except ValueError:
         bak = path.with_suffix(".csv.bak")
