@@ -36,8 +36,8 @@ from shimmy_env.control.model_card import MODEL_CARD_FILE, NORMALIZATION_FILE, M
 
 from .config import TrainConfig, frame_stack, normalize_kwargs
 
-__all__ = ["LEGACY_VECNORMALIZE_PKL", "export_model_card", "git_sha", "latest_checkpoint", "plot_learning_curve",
-           "update_meta", "versions", "write_model_card"]
+__all__ = ["LEGACY_VECNORMALIZE_PKL", "export_model_card", "git_sha", "latest_checkpoint", "learning_curve_band",
+           "learning_curve_title", "plot_learning_curve", "update_meta", "versions", "write_model_card"]
 
 #: SB3's VecNormalize pickle that run directories held beside ``model.zip`` before the model
 #: card (only :func:`export_model_card` reads it; the checkpoints keep their own pickles).
@@ -200,10 +200,45 @@ def export_model_card(run_dir: str | Path, config_name: str | None = None) -> Pa
 
 
 # ----------------------------------------------------------------------------- learning curve
+def learning_curve_title(run_dir: Path) -> str:
+    """``"Learning curve: <config name> (<run folder>)"``: the config name from the run's
+    ``meta.json`` (when recorded) and the folder's own name, never a name from elsewhere."""
+    run_dir = Path(run_dir)
+    try:
+        name = json.loads((run_dir / "meta.json").read_text()).get("config_name")
+    except (OSError, ValueError, AttributeError):
+        name = None
+    return f"Learning curve: {name} ({run_dir.name})" if name else f"Learning curve: {run_dir.name}"
+
+
+def learning_curve_band(results: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean return of each evaluation and its ±1 std band clipped to the returns observed at
+    that evaluation and to <= 0 (the attainable range).
+
+    Parameters
+    ----------
+    results : array_like (n_evaluations, n_episodes)
+        Episode returns [-] of each evaluation.
+
+    Returns
+    -------
+    mean, lo, hi : ndarray (n_evaluations,)
+    """
+    res = np.asarray(results, dtype=float)
+    res = res.reshape(res.shape[0], -1)
+    mean, std = res.mean(axis=1), res.std(axis=1)
+    lo = np.maximum(mean - std, res.min(axis=1))
+    hi = np.minimum(np.minimum(mean + std, res.max(axis=1)), 0.0)
+    return mean, np.minimum(lo, hi), hi
+
+
 def plot_learning_curve(run_dir: Path) -> Path | None:
     """``learning_curve.png`` from the EvalCallback's ``eval/evaluations.npz`` (None if absent).
 
-    The mean and spread of the validation episodes' returns against env-steps.
+    The mean return of the validation episodes against env-steps, with a ±1 std band clipped
+    to the returns observed at that evaluation (returns are <= 0, and a band past the worst or
+    best episode shows returns no episode had).  One evaluation (a run shorter than the
+    evaluation interval: its end-of-run point) is drawn as a point with its range.
     """
     path = Path(run_dir) / "eval" / "evaluations.npz"
     if not path.exists():
@@ -214,16 +249,23 @@ def plot_learning_curve(run_dir: Path) -> Path | None:
     import matplotlib.pyplot as plt
 
     data = np.load(path)
-    t, res = data["timesteps"], data["results"]
+    t, res = np.asarray(data["timesteps"]), np.asarray(data["results"], dtype=float)
+    if t.size == 0:
+        return None
+    res = res.reshape(t.size, -1)
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=110)
-    mean, std = res.mean(axis=1), res.std(axis=1)
-    ax.plot(t, mean, "o-", label="validation set, deterministic")
-    ax.fill_between(t, mean - std, mean + std, alpha=0.2, label="±1 std over validation episodes")
+    mean, lo, hi = learning_curve_band(res)
+    ax.plot(t, mean, "o-", label=f"validation set ({res.shape[1]} episodes), deterministic")
+    if t.size > 1:
+        ax.fill_between(t, lo, hi, alpha=0.2, label="±1 std, within the returns observed")
+    else:
+        ax.errorbar(t, mean, yerr=[np.maximum(mean - lo, 0.0), np.maximum(hi - mean, 0.0)], fmt="none", capsize=4,
+                    label="±1 std, within the returns observed")
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("episode return")
-    ax.set_title(f"Learning curve: {Path(run_dir).name}")
+    ax.set_ylabel("episode return (<= 0)")
+    ax.set_title(learning_curve_title(Path(run_dir)))
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right")
+    ax.legend(loc="best")
     fig.tight_layout()
     out = Path(run_dir) / "learning_curve.png"
     fig.savefig(out)

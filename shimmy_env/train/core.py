@@ -93,9 +93,12 @@ def _init_action(model: Any, a0: float) -> None:
 
 def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, start_steps: int,
                remaining: int, show_bar: bool) -> Any:
-    """Checkpoints, the validation EvalCallback, the wall-time limit and (without a progress bar
-    on a terminal) plain progress lines."""
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+    """Checkpoints, the validation EvalCallback (with the domain metrics and an end-of-run
+    point, :class:`~shimmy_env.train.callbacks.DomainEvalCallback`), the wall-time limit and
+    (without a progress bar on a terminal) plain progress lines."""
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+
+    from .callbacks import DomainEvalCallback
 
     settings = cfg.settings
     n_envs = int(cfg.hyperparams["n_envs"])
@@ -137,7 +140,7 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
         CheckpointCallback(save_freq=max(1, settings.checkpoint_freq // n_envs),
                            save_path=str(run_path / "checkpoints"), name_prefix="ckpt",
                            save_vecnormalize=True, save_replay_buffer=settings.algo in ("sac", "td3")),
-        EvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=max(1, settings.eval.freq // n_envs),
+        DomainEvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=max(1, settings.eval.freq // n_envs),
                      log_path=str(run_path / "eval"), best_model_save_path=str(run_path / "best"),
                      deterministic=True, verbose=0),
         WallTime(settings.max_wall_time_s),

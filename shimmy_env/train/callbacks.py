@@ -1,0 +1,111 @@
+"""Training callbacks: the validation EvalCallback with the domain metrics.
+
+:class:`DomainEvalCallback` is SB3's ``EvalCallback`` (``eval/evaluations.npz``, the best model,
+``eval/mean_reward``) that also logs, at each evaluation, to TensorBoard and
+``eval/domain.npz``:
+
+* ``eval/suppression_rate`` - share of validation episodes that end suppressed: not failed
+  and max|theta| / theta_ref <= the evaluation's suppression ratio (0.25) over the last
+  steady window (1 s), the criterion of :mod:`shimmy_env.evaluation` (theta_ref = theta_fp);
+* ``eval/effort`` - mean applied C_Sh / c_max [-];
+* ``eval/mean_c_sh`` - mean applied C_Sh [N m s/rad];
+
+and evaluates once more at the end of training unless the last evaluation was at the final
+step, so that a run shorter than the evaluation interval still has a learning-curve point.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import EvalCallback
+
+from shimmy_env.evaluation import EvalGrid
+
+__all__ = ["DOMAIN_FILE", "DomainEvalCallback"]
+
+#: Beside ``evaluations.npz``: timesteps, suppression_rate, effort, mean_c_sh of each evaluation.
+DOMAIN_FILE = "domain.npz"
+#: The evaluation's suppression criterion (ratio [-] and steady window [s]), one source.
+SUPPRESSION_RATIO = float(EvalGrid.suppression_ratio)
+STEADY_WINDOW_S = float(EvalGrid.steady_window_s)
+
+
+class DomainEvalCallback(EvalCallback):
+    """``EvalCallback`` plus suppression, effort and mean C_Sh at each evaluation (see the module).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Those of ``EvalCallback``.
+    final_eval : bool
+        Evaluate at the end of training when the last evaluation was not at the final step.
+    """
+
+    def __init__(self, *args: Any, final_eval: bool = True, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.final_eval = final_eval
+        self.c_max = 200.0
+        self.domain_history: dict[str, list[float]] = {"timesteps": [], "suppression_rate": [], "effort": [],
+                                                       "mean_c_sh": []}
+        self._reset_domain()
+
+    def _init_callback(self) -> None:
+        super()._init_callback()
+        try:
+            self.c_max = float(self.eval_env.get_attr("c_max")[0])
+        except (AttributeError, IndexError, TypeError):
+            pass
+
+    def _reset_domain(self) -> None:
+        self._episodes: list[tuple[bool, float]] = []  # (suppressed, mean C_Sh) per finished episode
+        self._current: dict[int, list[tuple[float, float, float, float]]] = {}
+
+    def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
+        super()._log_success_callback(locals_, globals_)
+        info, i = locals_["info"], int(locals_["i"])
+        if "C_Sh" not in info:
+            return
+        self._current.setdefault(i, []).append((float(info["time_s"]), float(info["theta_absmax_rel"]),
+                                                float(info["C_Sh"]), float(info["failed"])))
+        if not locals_["done"]:
+            return
+        steps = np.array(self._current.pop(i))
+        t, rel, c, failed = steps.T
+        steady = t > t[-1] - STEADY_WINDOW_S
+        suppressed = not failed.any() and float(rel[steady].max()) <= SUPPRESSION_RATIO
+        self._episodes.append((bool(suppressed), float(c.mean())))
+        if len(self._episodes) == self.n_eval_episodes:
+            self._record_domain()
+
+    def _record_domain(self) -> None:
+        sup = float(np.mean([s for s, _ in self._episodes]))
+        c = float(np.mean([m for _, m in self._episodes]))
+        values = {"suppression_rate": sup, "effort": c / self.c_max, "mean_c_sh": c}
+        for k, v in values.items():
+            self.logger.record(f"eval/{k}", v)
+            self.domain_history[k].append(v)
+        self.domain_history["timesteps"].append(float(self.num_timesteps))
+        if self.log_path is not None:
+            h = self.domain_history
+            np.savez(Path(self.log_path).with_name(DOMAIN_FILE), timesteps=np.asarray(h["timesteps"]),
+                     suppression_rate=np.asarray(h["suppression_rate"]), effort=np.asarray(h["effort"]),
+                     mean_c_sh=np.asarray(h["mean_c_sh"]))
+        self._reset_domain()
+
+    def _on_step(self) -> bool:
+        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            self._reset_domain()
+        return bool(super()._on_step())
+
+    def _on_training_end(self) -> None:
+        super()._on_training_end()
+        if not self.final_eval or self.evaluations_timesteps[-1:] == [self.num_timesteps]:
+            return
+        freq, self.eval_freq = self.eval_freq, 1  # every call is an evaluation call
+        try:
+            self._on_step()
+        finally:
+            self.eval_freq = freq
