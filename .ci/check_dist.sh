@@ -30,13 +30,13 @@ sdist=$(ls "$tmp"/dist/*.tar.gz); wheel=$(ls "$tmp"/dist/*.whl)
 
 echo "== check_dist: sdist file list ($(basename "$sdist"))"
 tar -tzf "$sdist" | sed 's|^[^/]*/||' | grep -v '/$' | sort >"$tmp/sdist.txt"
-for need in LICENSE README.md CHANGELOG.md CITATION.cff pyproject.toml PKG-INFO shimmy_env/__init__.py \
+for need in LICENSE README.md docs/pypi.md CHANGELOG.md CITATION.cff pyproject.toml PKG-INFO shimmy_env/__init__.py \
             shimmy_env/py.typed shimmy_env/configs/ppo.yaml shimmy_env/configs/sac.yaml shimmy_env/configs/td3.yaml \
             shimmy_env/policies/ppo_default/model.zip shimmy_env/policies/ppo_default/model_card.json \
             shimmy_env/policies/ppo_default/vecnormalize.npz shimmy_env/policies/ppo_default/meta.json; do
   grep -qxF "$need" "$tmp/sdist.txt" || { echo "check_dist: sdist lacks $need" >&2; exit 1; }
 done
-if grep -E '^(tests|benchmarks|agents|pretrained|docs|runs)/|\.pkl$|__pycache__' "$tmp/sdist.txt"; then
+if grep -E '^(tests|benchmarks|agents|pretrained|docs|runs)/|\.pkl$|__pycache__' "$tmp/sdist.txt" | grep -vxF docs/pypi.md; then
   echo "check_dist: the sdist ships files it must not (above)" >&2; exit 1
 fi
 tar -xzOf "$sdist" --wildcards '*/PKG-INFO' | grep -q '^License-Expression: MIT$' \
@@ -61,6 +61,8 @@ assert Path(shimmy_env.__file__).resolve().is_relative_to(site.resolve()), shimm
 assert shimmy_env.__version__ == want, (shimmy_env.__version__, want)
 dist = md.distribution("shimmy-damper-env")
 assert dist.version == want and dist.metadata["License-Expression"] == "MIT", dict(dist.metadata)
+desc = dist.metadata.get_payload() or ""  # the PyPI page: no repository-relative image
+assert "Lateral Response of Nonlinear Nose-Wheel" in desc and "](pretrained/" not in desc and "![" not in desc
 assert CONFIG_NAMES == ("ppo", "sac", "td3") and "ppo_default" in POLICY_NAMES, (CONFIG_NAMES, POLICY_NAMES)
 ctrl = make_controller("ppo_default")
 print("check_dist: installed", dist.version, "from", site, "->", type(ctrl).__name__)

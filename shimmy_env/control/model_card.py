@@ -127,7 +127,7 @@ class NormalizationSpec:
     norm_obs, norm_reward : bool
         VecNormalize's switches (only ``norm_obs`` matters for prediction).
     clip_obs : float
-        Normalised observations are clipped to [-clip_obs, clip_obs] [-].
+        Normalised observations are clipped to ``[-clip_obs, clip_obs]`` [-].
     epsilon : float
         Added to the variance before the square root [-].
     """

@@ -227,6 +227,10 @@ def evaluate(
     if progress and total:
         from tqdm.auto import tqdm
 
+        from ..warmup import ensure_compiled
+
+        ensure_compiled()  # a cold numba cache: say so, compile, then start the bar (its ETA excludes it)
+
         bar = tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, leave=False)
     tick = bar.update if bar is not None else None
     results: dict[str, EpisodeTable] = dict(done)

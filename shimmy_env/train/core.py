@@ -223,6 +223,9 @@ def train(
         with (run_path / "config.yaml").open("w") as f:
             yaml.safe_dump(cfg.to_dict(), f, sort_keys=False)
 
+    from shimmy_env.warmup import ensure_compiled
+
+    ensure_compiled()  # a cold numba cache: say so and compile before the progress output starts
     AlgoCls: Any = cfgmod._algo_class(algo)
     venv = build_train_env(cfg, settings.seed, artifacts.checkpoint_vecnormalize(ckpt) if ckpt else None)
     eval_env, n_eval = build_eval_env(cfg, settings.seed)
