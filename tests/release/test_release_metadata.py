@@ -63,3 +63,46 @@ def test_manifest_ships_no_tests_and_ci_checks_the_dist() -> None:
     for d in ("tests", "benchmarks", "agents", "pretrained"):
         assert f"prune {d}" in manifest
     assert "bash .ci/check_dist.sh" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_pypi_page_is_the_readme_without_repository_files(project: dict) -> None:
+    readme = project["project"]["readme"]
+    assert readme == {"file": "docs/pypi.md", "content-type": "text/markdown"}
+    page = (ROOT / "docs" / "pypi.md").read_text()
+    assert "![" not in page and "](pretrained/" not in page and "../shared" not in page
+    assert "Lateral Response of Nonlinear Nose-Wheel Landing Gear Models with Torsional Free Play" in page
+    block = re.compile(r"<!-- results-table -->\n(.*?)\n<!-- /results-table -->", re.S)
+    m_page, m_readme = block.search(page), block.search((ROOT / "README.md").read_text())
+    assert m_page and m_readme and m_page.group(1) == m_readme.group(1)
+    assert "include docs/pypi.md" in (ROOT / "MANIFEST.in").read_text()
+
+
+def test_readme_names_the_paper_not_a_local_path() -> None:
+    text = (ROOT / "README.md").read_text()
+    assert "../shared/reference" not in text
+    assert "Lateral Response of Nonlinear Nose-Wheel" in text
+
+
+def test_docs_site_is_strict_and_its_pages_exist() -> None:
+    import yaml
+
+    cfg = yaml.safe_load((ROOT / "mkdocs.yml").read_text())
+    assert cfg["strict"] is True
+    handler = cfg["plugins"][1]["mkdocstrings"]["handlers"]["python"]
+    assert handler["options"]["docstring_style"] == "numpy"
+
+    def pages(nav: object) -> list[str]:
+        if isinstance(nav, str):
+            return [nav]
+        if isinstance(nav, list):
+            return [p for item in nav for p in pages(item)]
+        if isinstance(nav, dict):
+            return [p for v in nav.values() for p in pages(v)]
+        return []
+
+    for page in pages(cfg["nav"]):
+        assert (ROOT / "docs" / page).is_file(), page
+    assert "::: shimmy_env.envs.nlg_env.NLGShimmyEnv" in (ROOT / "docs" / "env.md").read_text()
+    make = (ROOT / "Makefile").read_text()
+    assert "docs/quickstart.py" in make and "mkdocs build --strict" in make
+    assert "make docs" in (ROOT / ".ci" / "run").read_text()
