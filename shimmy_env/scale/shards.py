@@ -14,8 +14,10 @@ the :mod:`shimmy_env.control` laws and SB3 MLP policies; tested).  :func:`~shimm
 
 Resume per shard: each finished shard is written (by the driver) to
 ``OUT/shards/<key>.csv`` in the ``episodes.csv`` format, ``key`` a hash of the grid, the
-chunk's names and specs and the shard's bounds; a re-run reuses those files, and deletes
-them once their chunk is in ``episodes.csv`` (whose resume then covers it).
+chunk's names and specs, the shard's bounds and the code identity
+(:func:`~shimmy_env.provenance.code_identity`; a task on a node with other code refuses);
+a re-run reuses those files, and deletes them once their chunk is in ``episodes.csv``
+(whose resume then covers it).
 """
 
 from __future__ import annotations
@@ -32,7 +34,8 @@ import numpy as np
 from ..evaluation.api import ChunkRunner, run_chunk
 from ..evaluation.grid import EvalGrid
 from ..evaluation.results import EpisodeTable
-from ..evaluation.store import read_episodes_csv, write_csv
+from ..evaluation.store import CODE_FILE, read_episodes_csv, write_csv
+from ..provenance import code_identity
 from .cluster import cluster_cpus, require_ray, single_thread, task_options
 
 __all__ = ["SHARD_DIR", "PaddedPolicy", "ray_runner", "remove_empty", "shard_bounds"]
@@ -50,16 +53,20 @@ def shard_bounds(n: int, n_shards: int) -> list[tuple[int, int]]:
 
 
 def remove_empty(folder: Path | None) -> None:
-    """Remove ``folder`` if it exists and is empty."""
-    if folder is not None:
-        try:
-            folder.rmdir()
-        except OSError:
-            pass
+    """Remove ``folder`` if it exists and holds nothing but the store's code-identity file."""
+    if folder is None or not folder.is_dir():
+        return
+    if [p.name for p in folder.iterdir()] == [CODE_FILE]:
+        (folder / CODE_FILE).unlink(missing_ok=True)
+    try:
+        folder.rmdir()
+    except OSError:
+        pass
 
 
 def _shard_key(grid: EvalGrid, names: Sequence[str], specs: Sequence[str], lo: int, hi: int) -> str:
-    text = json.dumps({"grid": grid.grid_id, "names": list(names), "specs": list(specs), "lo": lo, "hi": hi})
+    text = json.dumps({"grid": grid.grid_id, "names": list(names), "specs": list(specs), "lo": lo, "hi": hi,
+                       "code": code_identity()})
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
@@ -135,9 +142,16 @@ def _padded(policy: Any, n: int, lo: int, m: int) -> Any:
 
 
 def _shard_task(policies: Sequence[Any], names: Sequence[str], specs: Sequence[str], grid: EvalGrid, lo: int,
-                hi: int, T: float, c_max: float) -> list[EpisodeTable]:
-    """One shard in a Ray task: the chunk's policies on grid points lo..hi-1 (one thread)."""
+                hi: int, T: float, c_max: float, code: Mapping[str, str] | None = None) -> list[EpisodeTable]:
+    """One shard in a Ray task: the chunk's policies on grid points lo..hi-1 (one thread).
+    ``code``: the driver's :func:`~shimmy_env.provenance.code_identity`; a node running other
+    code refuses (its rows would not be the local run's)."""
     single_thread()
+    if code is not None and dict(code) != code_identity():
+        import socket
+
+        raise RuntimeError(f"node {socket.gethostname()} runs shimmy_env {code_identity()}, the driver "
+                           f"{dict(code)}: install the same package on every node")
     V, F, S = grid.points()
     n = grid.n_points
     seeds = grid.seed + np.arange(n, dtype=np.int64)
@@ -190,7 +204,7 @@ def ray_runner(out_dir: str | Path | None = None, *, n_shards: int | None = None
                 paths[c].append(path)
                 if done is None:
                     pols = ray.put([policies[nm] for nm in chunk]) if pols is None else pols
-                    refs[task.remote(pols, list(chunk), sp, grid, lo, hi, T, c_max)] = (c, s)
+                    refs[task.remote(pols, list(chunk), sp, grid, lo, hi, T, c_max, code_identity())] = (c, s)
         try:
             for c, chunk in enumerate(chunks):
                 while any(p is None for p in parts[c]):
