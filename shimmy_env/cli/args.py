@@ -69,23 +69,33 @@ def number(text: str, what: str, unit: str) -> float:
     return x
 
 
-def real(what: str, unit: str = "", low: float | None = None, strict: bool = False) -> Any:
+def _range(low: float | None, high: float | None, strict: bool, u: str) -> str:
+    """``">= low"``, ``"> low"`` or ``"in [low, high]"`` / ``"in (low, high]"``, with the unit."""
+    if high is None:
+        return f"{'>' if strict else '>='} {low:g}{u}"
+    if low is None:
+        return f"<= {high:g}{u}"
+    return f"in {'(' if strict else '['}{low:g}, {high:g}]{u}"
+
+
+def real(what: str, unit: str = "", low: float | None = None, strict: bool = False,
+         high: float | None = None) -> Any:
     """Argument type: a finite float named ``what`` [``unit``], optionally bounded below
-    (``>= low``, or ``> low`` if ``strict``)."""
+    (``>= low``, or ``> low`` if ``strict``) and above (``<= high``)."""
     u = f" [{unit}]" if unit else ""
 
     def conv(text: str) -> float:
         x = number(text, what, u)
-        if low is not None and (x <= low if strict else x < low):
-            rel = ">" if strict else ">="
-            raise argparse.ArgumentTypeError(f"invalid value {text!r}: {what} must be {rel} {low:g}{u}")
+        if (low is not None and (x <= low if strict else x < low)) or (high is not None and x > high):
+            raise argparse.ArgumentTypeError(f"invalid value {text!r}: {what} must be {_range(low, high, strict, u)}")
         return x
 
     conv.__name__ = what  # argparse names the type in some messages
     return conv
 
 
-def parse_float_list(text: str, what: str = "value", unit: str = "", low: float | None = None) -> list[float]:
+def parse_float_list(text: str, what: str = "value", unit: str = "", low: float | None = None,
+                     high: float | None = None) -> list[float]:
     """Parse ``"a:b:step"`` ranges (inclusive of ``b``) and comma lists, e.g. ``"10:100:10,150,200"``.
 
     Parameters
@@ -96,6 +106,8 @@ def parse_float_list(text: str, what: str = "value", unit: str = "", low: float 
         Name and unit for error messages.
     low : float, optional
         Smallest allowed value (inclusive).
+    high : float, optional
+        Largest allowed value (inclusive).
 
     Returns
     -------
@@ -128,17 +140,18 @@ def parse_float_list(text: str, what: str = "value", unit: str = "", low: float 
             out.extend(float(f"{a + i * step:.12g}") for i in range(n))
         else:
             out.append(number(item, what, u))
-    if low is not None:
-        for x in out:
-            if x < low:
-                raise argparse.ArgumentTypeError(f"invalid value {x:g} in {text!r}: {what} must be >= {low:g}{u}")
+    for x in out:
+        if (low is not None and x < low) or (high is not None and x > high):
+            raise argparse.ArgumentTypeError(
+                f"invalid value {x:g} in {text!r}: {what} must be {_range(low, high, False, u)}")
     return out
 
 
-def float_list(what: str, unit: str, low: float | None) -> Any:
-    """Argument type: :func:`parse_float_list` with this name, unit and lower bound."""
+def float_list(what: str, unit: str, low: float | None, high: float | None = None) -> Any:
+    """Argument type: :func:`parse_float_list` with this name, unit and bounds (``high``
+    optional)."""
     def conv(text: str) -> list[float]:
-        return parse_float_list(text, what, unit, low)
+        return parse_float_list(text, what, unit, low, high)
 
     conv.__name__ = what
     return conv

@@ -20,6 +20,13 @@ Subcommands
     Damping controllers (passive, speed-scheduled, on-off, clipped-optimal, saved SB3
     models) over a grid of speeds x free plays x initial conditions in the batched
     environment; tidy CSV, summary JSON, markdown report and plots.
+``lco-branches``
+    Limit-cycle branches against speed at one C_Sh (exact shooting + continuation):
+    stable / unstable pieces, folds, the coexistence zone, describing-function estimate and
+    simulator dots; JSON and figure.
+``coexistence-map``
+    The fold curves over a list of C_Sh: the (V, C_Sh) zone where a large limit cycle
+    coexists with another attractor; JSON and figure.
 
 Units on the command line: speeds in km/h, free play in rad, C_Sh in N m s/rad, times in
 s; ``--initial-state`` and ``--param`` values are SI.
@@ -33,6 +40,8 @@ Examples
     shimmy-env sweep --speeds 10:350:5 --free-play 5e-4,1e-3 --c-sh 50,100 --out sweep_out
     shimmy-env validate --out validation
     shimmy-env evaluate --controllers passive:50,passive:150,scheduled,onoff,clipped --speeds 60,140,220 --json
+    shimmy-env lco-branches --c-sh 50 --out lco --json
+    shimmy-env coexistence-map --c-sh 20:200:5 --out lco
 
 Bad arguments exit with status 2 and one line on stderr naming the bad value.
 
@@ -56,7 +65,8 @@ __all__ = ["SUBCOMMANDS", "build_parser", "main", "subcommand_modules"]
 
 #: The subcommand modules of :mod:`shimmy_env.cli`, in the order of ``shimmy-env --help``;
 #: each has ``register(subparsers) -> None`` and ``run(args) -> int``.
-SUBCOMMANDS: tuple[str, ...] = ("critical_speed", "simulate", "sweep", "validate", "params", "evaluate", "train")
+SUBCOMMANDS: tuple[str, ...] = ("critical_speed", "simulate", "sweep", "validate", "params", "evaluate", "train",
+                                "lco_branches", "coexistence_map")
 
 
 def subcommand_modules() -> list[ModuleType]:

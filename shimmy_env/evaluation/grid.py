@@ -75,6 +75,24 @@ class EvalGrid:
     env_kwargs : mapping
         Constructor arguments of ``NLGShimmy-v0`` (e.g. ``control_period_s``,
         ``observation_mode``); default the registered defaults.
+
+    Notes
+    -----
+    Initial conditions and the coexisting limit cycles.  The model is homogeneous in
+    theta_fp, so an IC ``s`` x paper IC at free play theta_fp behaves like the effective scale
+    ``s * 5e-4 / theta_fp`` at theta_fp = 5e-4 (the response scaled by theta_fp / 5e-4); ``+s``
+    and ``-s`` give mirror-image responses on the same attractor (the field is odd).  Where a
+    large LCO coexists with the small one (passive C_Sh = 50: 158.2-179.0 km/h, 100:
+    220.6-288.2, 150: 273.6-318.3, 200: 329.3-355.9; ``shimmy-env coexistence-map``), only
+    large effective scales reach the large cycle's basin.  On the default grid these are
+    theta_fp = 5e-4 and 1e-3 at +-5, plus 2e-3 at +-5 and 5e-4 at +-1 in the upper part of
+    the C_Sh = 100 zone; on the held-out grid 7e-4 and 1.5e-3 at +-8, plus 3e-3 at +-8 and
+    7e-4, 1.5e-3 at +-2 in the upper part of a zone (not all of them at every speed); every
+    other (free play, IC) pair lands on the small cycle.  So both grids reach both basins at
+    every in-zone grid speed for C_Sh = 50 and 100; for C_Sh = 150 every grid IC lands on the
+    small cycle at the zone's low end (280 / 275 km/h) and only 5e-4 x +-5 (default) /
+    7e-4 x +-8 (held-out) reach the large one higher up; C_Sh = 200's zone lies above both
+    grids.  (40 s simulator runs and the 5 s episodes agree on the basin.)
     """
 
     speeds_kmh: tuple[float, ...] = DEFAULT_SPEEDS_KMH

@@ -8,7 +8,11 @@ coefficients), :mod:`.layout` (named columns of the batched arrays), :mod:`.newm
 (the Newmark-beta step), :mod:`.drivers` (element and block drivers), :mod:`.windows`
 (``run_windows``, ``bind_windows``), :mod:`.threads` (thread policy), :mod:`.simulation`
 (``simulate``, ``simulate_batch``, ``sweep``), :mod:`.results`, :mod:`.analysis`
-(eigenvalues, critical speeds, envelopes).
+(eigenvalues, critical speeds, envelopes); limit cycles (issue #13): :mod:`.periodic` (exact
+shooting, Floquet multipliers), :mod:`.periodic_branch` (continuation in V, folds:
+``lco_diagram``), :mod:`.periodic_folds` (coexistence zone over C_Sh: ``fold_curves``),
+:mod:`.periodic_df` (describing function: ``df_branch``), :mod:`.periodic_brute` (simulator
+cross-checks: ``fold_checks``, ``steady_amplitudes``).
 
 Quick start
 -----------
@@ -18,6 +22,9 @@ Quick start
 266.6
 >>> r = simulate(p, V=150 * KMH, t_end=20.0)
 >>> m = r.steady_state()          # last 1 s: amplitudes, peak hub acceleration, frequency
+>>> d = lco_diagram(p, 50.0)      # limit-cycle branches in theta / theta_fp
+>>> [round(f, 1) for f in d.folds_kmh]
+[158.2, 179.0]
 """
 
 from . import threads
@@ -59,6 +66,11 @@ from .model import (
 )
 from .newmark import hub_accel
 from .params import KMH, PRESETS, NLGParams, preset
+from .periodic import Orbit, OrbitSolveError, solve_orbit
+from .periodic_branch import Branch, BranchPoint, Diagram, lco_diagram
+from .periodic_brute import fold_checks, steady_amplitudes
+from .periodic_df import DFBranch, df_branch
+from .periodic_folds import FoldCurves, fold_curves
 from .results import BatchResult, SimulationResult, SteadyMetrics, SweepResult
 from .simulation import DEFAULT_DTAU, simulate, simulate_batch, substep, sweep
 from .threads import get_num_threads, set_num_threads
@@ -74,4 +86,6 @@ __all__ = [
     "PARALLEL_MIN_BATCH", "BLOCK_MIN_BATCH", "dead_zone", "derivative", "hub_acceleration", "hub_accel",
     "pack_coefficients", "paper_initial_state", "state_matrix", "simulate", "simulate_batch", "substep", "sweep",
     "threads", "set_num_threads", "get_num_threads",
+    "lco_diagram", "fold_curves", "fold_checks", "df_branch", "steady_amplitudes", "solve_orbit",
+    "Branch", "BranchPoint", "Diagram", "FoldCurves", "DFBranch", "Orbit", "OrbitSolveError",
 ]

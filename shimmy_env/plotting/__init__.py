@@ -13,7 +13,8 @@ Units on the axes: speed in km/h, displacements in mm, angles in mrad, accelerat
 g (standard gravity 9.80665 m/s^2), frequencies in Hz.
 
 Modules: :mod:`~shimmy_env.plotting.time_histories`, :mod:`~shimmy_env.plotting.sweeps`,
-:mod:`~shimmy_env.plotting.maps`, :mod:`~shimmy_env.plotting.damping` (shared pieces in
+:mod:`~shimmy_env.plotting.maps`, :mod:`~shimmy_env.plotting.damping`,
+:mod:`~shimmy_env.plotting.lco` (limit-cycle branches, coexistence map; shared pieces in
 :mod:`~shimmy_env.plotting.base`, the palette in :mod:`shimmy_env.plotstyle`).
 """
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 from ..plotstyle import save
 from .base import CLASS_STYLE, MAP_CATEGORIES
 from .damping import plot_free_play_damping, plot_linear_damping, plot_steady_amplitudes
+from .lco import plot_coexistence_map, plot_lco_branches
 from .maps import map_categories, plot_classification_map, plot_stability_map
 from .sweeps import plot_metric_vs_speed, plot_sweep_hub_accel
 from .time_histories import plot_time_history, plot_time_responses
@@ -40,4 +42,6 @@ __all__ = [
     "plot_free_play_damping",
     "plot_steady_amplitudes",
     "map_categories",
+    "plot_lco_branches",
+    "plot_coexistence_map",
 ]

@@ -10,7 +10,9 @@ figures included, takes a few seconds:
 * time-domain responses of the linear system (paper Fig. 2) and of the free-play system
   with the paper's initial condition, 20 s per run, metrics over the last 1 s: the
   decay / limit-cycle zones, amplitudes and peak hub accelerations (paper Figs. 4-9),
-  and three properties any correct implementation shows (PHYSICS_NOTES 4.1-4.3).
+  and three properties any correct implementation shows (PHYSICS_NOTES 4.1-4.3);
+* the limit-cycle continuation's two folds at C_Sh = 50 against brute-force simulation
+  (:func:`shimmy_env.physics.fold_checks`).
 
 Each :class:`Check` carries the paper's statement, the value of the independent
 reference implementation quoted in ``PHYSICS_NOTES.md``, our value, the tolerance and

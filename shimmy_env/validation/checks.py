@@ -19,6 +19,7 @@ from ..physics import (
     NLGParams,
     critical_speed,
     eigen_analysis,
+    fold_checks,
     paper_initial_state,
     simulate,
     simulate_batch,
@@ -97,6 +98,39 @@ def _zone(speeds: NDArray[np.float64], mask: NDArray[np.bool_]) -> tuple[float, 
     while end + 1 < mask.size and mask[end + 1]:
         end += 1
     return float(speeds[start]), float(speeds[end])
+
+
+def _fold_checks(params: NLGParams, c_sh: float = 50.0) -> list[Check]:
+    """The continuation's two folds at ``c_sh`` against brute-force simulation
+    (:func:`shimmy_env.physics.fold_checks`: 40 s runs, 0.25 km/h bracket scan, +-1 km/h
+    existence runs)."""
+    fc = fold_checks(params, C_Sh=c_sh, theta_fp=params.theta_fp)
+    fp = f"{params.theta_fp:.0e}".replace("e-0", "e-")
+    g = f"Limit cycles: continuation folds vs brute-force simulation (C_Sh = {c_sh:g}, θ_fp = {fp} rad)"
+    out = []
+    specs = (  # (id, fold key, bracket key, check below, check above, what, paper, reference)
+        ("lco_upper_fold_50", "upper_fold_kmh", "upper", "small_below_upper_fold", "small_gone_above_upper_fold",
+         "upper fold (the small LCO ends: jump to the large one), small IC", "175 (\"divergence\")", "179–180 (jump)"),
+        ("lco_lower_fold_50", "lower_fold_kmh", "lower", "large_gone_below_lower_fold", "large_above_lower_fold",
+         "lower fold (the large LCO ends), large IC", "-", "158 (coexistence 158–178)"),
+    )
+    bad = math.nan
+    for cid, key, bkey, below, above, what, paper, ref in specs:
+        v = float(fc.get(key, bad))
+        b0, b1 = (fc.get("brute_force_bracket_kmh", {}).get(bkey) or [bad, bad])
+        lo_c, hi_c = fc.get("checks", {}).get(below, {}), fc.get("checks", {}).get(above, {})
+        near = bool(math.isfinite(v) and math.isfinite(b0) and math.isfinite(b1)
+                    and max(abs(b0 - v), abs(b1 - v)) <= 1.0)
+        ok = bool(near and lo_c.get("passed") and hi_c.get("passed"))
+        out.append(Check(
+            cid, g, f"{what}: continuation vs brute-force bracket [km/h]", paper, ref,
+            f"{_fmt(v, 2)}; brute force {_fmt(b0, 2)}–{_fmt(b1, 2)}; θ/θ_fp {lo_c.get('amplitude_rel', bad):.2f} "
+            f"at −1 km/h, {hi_c.get('amplitude_rel', bad):.2f} at +1 km/h",
+            "bracket (0.25 km/h scan, 40 s runs) within 1 km/h of the fold; the LCO changes at fold ± 1 km/h",
+            ok, v, "" if cid != "lco_upper_fold_50" else
+            "folds from shimmy_env.physics.lco_diagram (exact shooting + continuation); the brute-force bracket "
+            "is the last / first speed of the 0.25 km/h scan with the small / large limit cycle"))
+    return out
 
 
 # ---------------------------------------------------------------------- the run
@@ -361,7 +395,7 @@ def run_validation(
     done()
 
     # ------------------------------------------------------------------ 6. special runs
-    done = step("special runs: jump speed, coexisting limit cycles, homogeneity")
+    done = step("special runs: jump speed, coexisting limit cycles, homogeneity, folds vs brute force")
     g = "Properties of the free-play model (PHYSICS_NOTES 4)"
     V_jump = np.arange(170.0, 185.0 + 1e-9, 0.5)
     sj = sweep(pf, V_jump * KMH, [fp0], [50.0], t_end=t_end, dtau=dtau)
@@ -402,6 +436,7 @@ def run_validation(
         f"{ic[2]:.4f}, {ic[3]:.4f}; {dt:.3e}", "|Δ| ≤ 1e-4, dt < 6.5e-5 s",
         bool(_within(ic[2], 0.2356, 1e-4) and _within(ic[3], -3.1416, 1e-4) and dt < 6.5e-5
              and abs(dtau - 0.01) < 1e-12)))
+    checks.extend(_fold_checks(pf))
     done()
 
     # ------------------------------------------------------------------ 7. figures

@@ -235,6 +235,12 @@ def test_validate_full(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> No
 def test_validate_checks_only_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     d = run_json(capsys, "validate", "--out", str(tmp_path), "--no-figures", "--quiet")
     assert d["passed"] is True and d["figures"] == {}
+    folds = {c["id"]: c for c in d["checks"] if c["id"] in ("lco_upper_fold_50", "lco_lower_fold_50")}
+    assert set(folds) == {"lco_upper_fold_50", "lco_lower_fold_50"}  # continuation folds vs brute force
+    assert all(c["passed"] and c["verdict"] == "PASS" for c in folds.values())
+    assert folds["lco_upper_fold_50"]["value"] == pytest.approx(178.95, abs=0.05)
+    assert folds["lco_lower_fold_50"]["value"] == pytest.approx(158.24, abs=0.05)
+    assert "continuation folds vs brute-force" in (tmp_path / "validation.md").read_text()
     assert (tmp_path / "validation.md").exists()
 
 

@@ -1,4 +1,4 @@
-"""``lco-branches`` and ``coexistence-map`` through :func:`shimmy_env.cli_lco.main` (in-process)."""
+"""``lco-branches`` and ``coexistence-map`` through :func:`shimmy_env.cli.main` (in-process)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from shimmy_env.cli_lco import main, register_coexistence_map, register_lco_branches
+from shimmy_env.cli import coexistence_map, lco_branches, main
 
 
 def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
@@ -62,8 +62,8 @@ def test_bad_input_is_one_line_exit_2(capsys: pytest.CaptureFixture[str], argv: 
 def test_register_protocol() -> None:
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="command")
-    register_lco_branches(sub)
-    register_coexistence_map(sub)
+    lco_branches.register(sub)
+    coexistence_map.register(sub)
     a = parser.parse_args(["lco-branches", "--out", "d"])
     assert callable(a.func) and a.c_sh == 50.0 and a.free_play == 5e-4
     b = parser.parse_args(["coexistence-map", "--c-sh", "50:100:25", "--out", "d"])

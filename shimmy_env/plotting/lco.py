@@ -1,8 +1,10 @@
 """Figures of the limit-cycle continuation (matplotlib Figure objects, no pyplot state, Agg-safe).
 
-Plotting only: the branches come from :func:`shimmy_env.physics.periodic_branch.lco_diagram`,
-the describing-function curve from :func:`shimmy_env.physics.periodic_df.df_branch`, the
-simulation dots from :func:`shimmy_env.physics.periodic_brute.steady_amplitudes`.
+Plotting only: the branches come from :func:`shimmy_env.physics.lco_diagram`, the
+describing-function curve from :func:`shimmy_env.physics.df_branch`, the simulation dots
+from :func:`shimmy_env.physics.steady_amplitudes`, the coexistence zone from
+:func:`shimmy_env.physics.fold_curves` (``shimmy-env lco-branches`` and
+``shimmy-env coexistence-map`` draw them).
 
 Units: speed in km/h, amplitude in theta_max / theta_fp (one diagram serves every free play),
 frequency in Hz, damper C_Sh in N m s/rad.
@@ -19,9 +21,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from numpy.typing import NDArray
 
-from .physics.periodic_branch import Diagram
-from .physics.periodic_df import DFBranch
-from .plotting import CLASS_STYLE, save
+from ..physics import DFBranch, Diagram
+from ..plotstyle import save
+from .base import CLASS_STYLE
 
 __all__ = ["plot_lco_branches", "plot_coexistence_map"]
 
