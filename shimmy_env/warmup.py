@@ -28,6 +28,8 @@ __all__ = ["KERNEL_PACKAGES", "MESSAGE", "cold_packages", "ensure_compiled", "ma
 #: Packages whose modules hold cached numba kernels, and the modules to import to see them all.
 KERNEL_PACKAGES = {"shimmy_env.physics": ("shimmy_env.physics",),
                    "shimmy_env.envs": ("shimmy_env.envs.nlg_env", "shimmy_env.envs.vector")}
+#: Kernels compiled at import (the env kernels' cache check), which say nothing about the rest.
+_AT_IMPORT = frozenset({"_compiled_key"})
 #: What :func:`ensure_compiled` prints before compiling.
 MESSAGE = "shimmy_env: compiling kernels (first run only, about 20 s) ..."
 
@@ -45,7 +47,8 @@ def _cached_kernels() -> dict[str, list[Any]]:
         if pkg is None or mod is None:
             continue
         for obj in vars(mod).values():
-            if isinstance(obj, Dispatcher) and hasattr(getattr(obj, "_cache", None), "_cache_file"):
+            if (isinstance(obj, Dispatcher) and hasattr(getattr(obj, "_cache", None), "_cache_file")
+                    and obj.py_func.__name__ not in _AT_IMPORT):
                 if all(obj is not k for k in out[pkg]):
                     out[pkg].append(obj)
     return out

@@ -27,7 +27,7 @@ def test_register_sets_run_as_func() -> None:
         assert sub.choices[name].get_default("func") is module.run, module.__name__
     sp = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     assert list(sp._name_parser_map) == ["critical-speed", "simulate", "sweep", "validate", "params",
-                                         "evaluate", "train", "lco-branches", "coexistence-map"]  # the order of --help
+                                         "evaluate", "train", "lco-branches", "coexistence-map", "study", "tune"]
 
 
 def test_train_subcommand_uses_the_training_parser(capsys) -> None:
