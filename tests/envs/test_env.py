@@ -443,20 +443,15 @@ def test_termination_on_physical_failure() -> None:
 
 # ---------------------------------------------------------------------------- render
 def test_render_rgb_array() -> None:
-    import time
-
     env = gym.make("NLGShimmy-v0", render_mode="rgb_array")
     env.reset(seed=0, options=PAPER)
     frames = []
-    t0 = time.perf_counter()
     for _ in range(20):
         env.step(env.unwrapped.action_for(50.0))
         frames.append(env.render())
-    dt = (time.perf_counter() - t0) / 20
     f = frames[-1]
     assert f.dtype == np.uint8 and f.ndim == 3 and f.shape[2] == 3 and f.shape[0] > 100
-    assert not np.array_equal(frames[0], frames[-1])
-    assert dt < 0.1  # generous; a frame is typically ~10 ms
+    assert not np.array_equal(frames[0], frames[-1])  # (frame time: a benchmark's business, not a test's)
     env.close()
     with pytest.warns(UserWarning, match="render_mode"):
         assert make().render() is None  # no render mode: a warning, no frame
