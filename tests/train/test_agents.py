@@ -258,7 +258,10 @@ def test_evaluate_wrapper_argv(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("algo", ["ppo", "td3"])
 def test_rl_zoo3_accepts_config(algo: str, tmp_path: Path) -> None:
-    pytest.importorskip("rl_zoo3")
+    import importlib.util
+
+    if importlib.util.find_spec("rl_zoo3") is None:  # (not imported here: it patches Gymnasium's TimeLimit)
+        pytest.skip("the [zoo] extra (rl_zoo3) is not installed")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(
         [sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", "NLGShimmy-v0", "--gym-packages",

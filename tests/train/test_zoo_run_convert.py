@@ -5,6 +5,7 @@ and the npz, after which the run loads without any pickle."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -15,7 +16,10 @@ import pytest
 import yaml
 
 pytest.importorskip("stable_baselines3")
-pytest.importorskip("rl_zoo3")
+# rl_zoo3 is run in subprocesses only: importing it here would patch Gymnasium's TimeLimit
+# for every later test in this process (rl_zoo3.gym_patches: no ``truncated`` on a terminated step)
+if importlib.util.find_spec("rl_zoo3") is None:
+    pytest.skip("the [zoo] extra (rl_zoo3) is not installed", allow_module_level=True)
 
 from shimmy_env.control import SB3Controller  # noqa: E402
 from shimmy_env.resources import config_path  # noqa: E402
