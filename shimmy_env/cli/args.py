@@ -7,7 +7,11 @@
 * the shared option groups :func:`model_options` (``--preset``, ``--damping``, ``--param``)
   and :func:`integration_options` (``--dtau``, ``--t-end``), and :func:`params_from_args`;
 * :class:`ProgressBar`, :func:`dump_json`, :func:`fmt`, :func:`one_line`, and
-  :func:`join_negative_values` (``--opt -1e-3`` -> ``--opt=-1e-3``).
+  :func:`join_negative_values` (``--opt -1e-3`` -> ``--opt=-1e-3``);
+* guards that run before any work: :func:`add_no_limits` / :func:`check_cost` (``--no-limits``;
+  the memory and work estimates of :mod:`shimmy_env.limits`), :func:`figure_path` (the file a
+  ``--plot`` really writes), :func:`writable_dir` (an ``--out`` checked up front),
+  :func:`seed_int`, :func:`env_config` and :func:`evaluate_guard`.
 """
 
 from __future__ import annotations
@@ -16,7 +20,10 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import sys
+import tempfile
+from pathlib import Path
 from typing import Any, NoReturn
 
 from ..common import to_jsonable
@@ -41,6 +48,13 @@ __all__ = [
     "fmt",
     "one_line",
     "join_negative_values",
+    "add_no_limits",
+    "check_cost",
+    "figure_path",
+    "writable_dir",
+    "seed_int",
+    "env_config",
+    "evaluate_guard",
 ]
 
 PROG = "shimmy-env"
@@ -307,3 +321,97 @@ def join_negative_values(argv: list[str]) -> list[str]:
         out.append(tok)
         i += 1
     return out
+
+
+# ---------------------------------------------------------------------- guards (before any work)
+def add_no_limits(parser: Any) -> None:
+    """Add ``--no-limits`` to ``parser``."""
+    parser.add_argument("--no-limits", action="store_true",
+                        help="skip the memory and work estimates that refuse requests past this machine's memory "
+                             "or the work budget (1e11 integrator substeps)")
+
+
+def check_cost(args: argparse.Namespace, cost: Any) -> None:
+    """:func:`shimmy_env.limits.check` for ``args.command``, unless ``--no-limits``."""
+    from ..limits import LimitError, check
+
+    try:
+        check(cost, enabled=not getattr(args, "no_limits", False))
+    except LimitError as e:
+        raise UsageError(f"{PROG} {args.command}: error: {e}") from None
+
+
+def figure_path(args: argparse.Namespace, option: str, text: str | None) -> Path | None:
+    """The figure file of ``option`` (``--plot``): ``text`` with ``.png`` added when it has no
+    extension; a directory is refused (UsageError)."""
+    if not text:
+        return None
+    p = Path(text)
+    if p.is_dir() or text.endswith(("/", os.sep)):
+        raise UsageError(f"{PROG} {args.command}: error: argument {option}: {text!r} is a directory; "
+                         "give a file name such as run.png")
+    return p if p.suffix else p.with_name(p.name + ".png")
+
+
+def writable_dir(args: argparse.Namespace, option: str, text: str | Path) -> Path:
+    """Create the directory ``text`` (``option`` names it) and check it can be written;
+    UsageError otherwise."""
+    p = Path(text)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=p):
+            pass
+    except OSError as e:
+        why = e.strerror or type(e).__name__
+        raise UsageError(f"{PROG} {args.command}: error: argument {option}: cannot write to {str(p)!r} ({why})") \
+            from None
+    return p
+
+
+#: Largest seed [-] (numpy's SeedSequence takes any int, but env seeds are seed + index and
+#: must stay inside int64).
+MAX_SEED = 2**32 - 1
+
+
+def seed_int(text: str) -> int:
+    """Argument type: a seed, an integer in [0, 2**32 - 1]."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid value {text!r}: the seed must be an integer in "
+                                         f"[0, {MAX_SEED}]") from None
+    if not 0 <= v <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"invalid value {text!r}: the seed must be an integer in [0, {MAX_SEED}]")
+    return v
+
+
+def env_config(args: argparse.Namespace, env_kwargs: dict[str, Any], option: str = "--env-kwargs") -> Any:
+    """The EnvConfig of ``env_kwargs`` (as the evaluation builds it); UsageError naming a bad key
+    or value."""
+    from ..envs.config import EnvConfig
+
+    names = EnvConfig.field_names()
+    for k in env_kwargs:
+        if k not in names:
+            hint = " (evaluate renders nothing; leave it out)" if k == "render_mode" else ""
+            raise UsageError(f"{PROG} {args.command}: error: argument {option}: unknown env argument {k!r}{hint}; "
+                             f"allowed: {', '.join(names)}")
+    try:
+        return EnvConfig(**env_kwargs)
+    except (TypeError, ValueError, OverflowError) as e:
+        raise UsageError(f"{PROG} {args.command}: error: argument {option}: {e}") from None
+
+
+def evaluate_guard(args: argparse.Namespace, grid: Any, specs: list[str]) -> None:
+    """Check the env arguments of ``grid`` and the cost of evaluating ``specs`` on it (with the
+    passive sweep) before anything is built; UsageError otherwise."""
+    from ..limits import evaluate_cost
+
+    cfg = env_config(args, dict(grid.env_kwargs))
+    T = cfg.control_period_s
+    n_steps, _, block = grid.step_counts(T)
+    n_ctrl = len(dict.fromkeys(specs)) + len(grid.sweep_values(cfg.c_min, cfg.c_max))
+    check_cost(args, evaluate_cost(grid.n_points, n_ctrl, n_steps, cfg.n_sub, args.max_envs,
+                                   n_blocks=n_steps // block,
+                                   what=f"evaluate of {n_ctrl} controllers x {grid.n_points} episodes x {n_steps} "
+                                        f"steps of {T:g} s"))

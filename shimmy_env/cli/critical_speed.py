@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     """Print the critical speeds; returns 0."""
     from ..physics import critical_speed
 
-    p = params_from_args(args)
+    p = params_from_args(args, C_Sh=args.c_sh)  # validates --c-sh against NLGParams' range
     c = p.C_Sh if args.c_sh is None else args.c_sh
     locked = critical_speed(p, C_Sh=c, v_max_kmh=args.v_max)
     free = critical_speed(p, C_Sh=c, steering_free=True, v_max_kmh=args.v_max)

@@ -27,7 +27,20 @@ from ..evaluation import (
     summary_table,
     write_outputs,
 )
-from .args import PROG, Parser, UsageError, float_list, json_object, one_line, positive_int, real
+from .args import (
+    PROG,
+    Parser,
+    UsageError,
+    add_no_limits,
+    evaluate_guard,
+    float_list,
+    json_object,
+    one_line,
+    positive_int,
+    real,
+    seed_int,
+    writable_dir,
+)
 
 __all__ = ["register", "run", "main"]
 
@@ -55,7 +68,7 @@ def register(subparsers: Any) -> None:
                         f"{','.join(f'{x:g}' for x in DEFAULT_IC_SCALES)}), chosen from the seed (default all)")
     p.add_argument("--t-end", type=real("t-end", "s", 0.0, strict=True), default=5.0, metavar="S",
                    help="episode length [s] (default 5)")
-    p.add_argument("--seed", type=int, default=None,
+    p.add_argument("--seed", type=seed_int, default=None,
                    help="seed (IC choice, env seeds; default the grid's: 0, heldout 1)")
     p.add_argument("--passive-sweep", type=float_list("passive-sweep", "N m s/rad", 0.0), default=None, metavar="LIST",
                    help="passive reference dampers [N m s/rad] (default 21 values from c_min to c_max)")
@@ -74,6 +87,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--max-envs", type=positive_int, default=12_000, help="most envs per vector env (default 12000)")
     p.add_argument("--json", action="store_true",
                    help='print {"controllers": {NAME: {suppression_rate, mean_effort, peak_hub_accel_g, ...}}, ...}')
+    add_no_limits(p)
     p.set_defaults(func=run)
 
 
@@ -126,6 +140,8 @@ def run(args: argparse.Namespace) -> int:
     if args.passive_sweep is not None:
         overrides["passive_sweep"] = tuple(args.passive_sweep)
     grid = named_grid(args.grid, **overrides)
+    evaluate_guard(args, grid, specs)
+    writable_dir(args, "--out", args.out)
     cmd = _command_line(args, specs)
     result = evaluate(specs, grid, out_dir=args.out, resume=not args.no_resume, progress=not args.no_progress,
                       traces=not args.no_traces and not args.no_plots, max_envs=args.max_envs, command=cmd)

@@ -100,7 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as e:
         print(one_line(str(e)), file=sys.stderr)
         return 2
-    except ValueError as e:  # invalid physics input (parameter out of range, ...)
+    except (ValueError, TypeError, OverflowError, FileNotFoundError) as e:  # bad input (out of range, no such file)
         print(one_line(f"{PROG} {args.command}: error: {e}"), file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader went away (``shimmy-env ... | head``): not an error
@@ -112,6 +112,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except Exception as e:  # noqa: BLE001 - the error contract: one line, status 1, no traceback
+        print(one_line(f"{PROG} {args.command}: error: {type(e).__name__}: {e}"), file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

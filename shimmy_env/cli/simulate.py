@@ -11,7 +11,10 @@ from typing import Any
 from .args import (
     PROG,
     UsageError,
+    add_no_limits,
+    check_cost,
     dump_json,
+    figure_path,
     fmt,
     integration_options,
     model_options,
@@ -42,6 +45,7 @@ def register(subparsers: Any) -> None:
                    help="steady-state window at the end of the run [s] (default 1)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", metavar="FILE.png", default=None, help="write the time histories to this figure")
+    add_no_limits(p)
     p.set_defaults(func=run)
 
 
@@ -60,6 +64,11 @@ def run(args: argparse.Namespace) -> int:
     dt = p.dt_from_dtau(args.dtau)
     n_steps = int(math.ceil(args.t_end / dt))
     record_every = max(1, int(math.ceil(n_steps / 2_000_000)))  # bound the memory of long runs
+    from ..limits import simulate_cost
+
+    check_cost(args, simulate_cost(args.t_end, dt, record_every=record_every,
+                                   what=f"simulate --t-end {args.t_end:g} --dtau {args.dtau:g}"))
+    plot = figure_path(args, "--plot", args.plot)
     t0 = time.perf_counter()
     r = simulate(p, args.speed * KMH, args.t_end, initial_state=x0, dtau=args.dtau, record_every=record_every)
     wall = time.perf_counter() - t0
@@ -84,11 +93,11 @@ def run(args: argparse.Namespace) -> int:
         "dt_s": r.dt,
         "initial_state": [float(v) for v in x0],
     }
-    if args.plot:
+    if plot is not None:
         from ..plotting import plot_time_history
 
-        plot_time_history(r, args.plot)
-        out["plot"] = str(args.plot)
+        plot_time_history(r, plot)
+        out["plot"] = str(plot)
     if args.json:
         print(dump_json(out))
         return 0
@@ -107,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
         f"  envelope growth    {fmt(m.growth_rate_per_s)} 1/s",
         f"  (metrics over the last {args.window:g} s)",
     ]
-    if args.plot:
-        lines.append(f"  wrote {args.plot}")
+    if plot is not None:
+        lines.append(f"  wrote {plot}")
     print("\n".join(lines))
     return 0

@@ -14,11 +14,14 @@ from .args import (
     PROG,
     ProgressBar,
     UsageError,
+    add_no_limits,
+    check_cost,
     dump_json,
     float_list,
     integration_options,
     model_options,
     params_from_args,
+    writable_dir,
 )
 
 __all__ = ["register", "run"]
@@ -42,6 +45,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--no-plots", action="store_true", help="write the CSV only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
+    add_no_limits(p)
     p.set_defaults(func=run)
 
 
@@ -54,10 +58,17 @@ def run(args: argparse.Namespace) -> int:
     p = params_from_args(args)
     fps = args.free_play if args.free_play is not None else [p.theta_fp]
     cs = args.c_sh if args.c_sh is not None else [p.C_Sh]
+    for c in cs:  # each damper value inside NLGParams' range (ValueError naming it)
+        p.replace(C_Sh=c)
     if args.ic_scales_with_free_play and any(f <= 0 for f in fps):
         raise UsageError(f"{PROG} sweep: error: argument --ic-scales-with-free-play: needs every --free-play > 0")
     out = Path(args.out)
     n_runs = len(args.speeds) * len(fps) * len(cs)
+    from ..limits import sweep_cost
+
+    check_cost(args, sweep_cost(n_runs, args.t_end, p.dt_from_dtau(args.dtau),
+                                what=f"sweep of {n_runs} runs x {args.t_end:g} s at --dtau {args.dtau:g}"))
+    writable_dir(args, "--out", out)
     print(f"sweep: {len(args.speeds)} speeds x {len(fps)} free plays x {len(cs)} C_Sh = {n_runs} runs "
           f"of {args.t_end:g} s", file=sys.stderr)
     t0 = time.perf_counter()

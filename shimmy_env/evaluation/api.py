@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import Controller, ControllerConfig, PassiveController, PolicyLike, make_controller
+from .chunking import n_pieces, rollout_in_pieces
 from .grid import EvalGrid
 from .metrics import episode_metrics
 from .results import EpisodeTable, EvaluationResult, Trace, episode_table
@@ -222,7 +223,8 @@ def evaluate(
     per_chunk = max(1, int(max_envs) // max(1, n))
     chunks = [todo[i:i + per_chunk] for i in range(0, len(todo), per_chunk)]
     trace_names = list(requested) if traces else []
-    total = n_steps * (len(chunks) + (1 if trace_names else 0))
+    pieces = [n_pieces(n, len(ch), max_envs) for ch in chunks]  # more than 1 when the grid exceeds max_envs
+    total = n_steps * (sum(pieces) + (1 if trace_names else 0))
     bar: Any = None
     if progress and total:
         from tqdm.auto import tqdm
@@ -235,7 +237,7 @@ def evaluate(
         for chunk in chunks:
             if bar is not None:
                 bar.set_description(f"evaluate [{', '.join(chunk)[:60]}]")
-            acc, _ = rollout([all_pols[nm] for nm in chunk], V, F, S, seeds, grid, T, tick)
+            acc = rollout_in_pieces([all_pols[nm] for nm in chunk], V, F, S, seeds, grid, T, tick, max_envs)
             new = []
             for p, nm in enumerate(chunk):
                 sub = acc.select(slice(p * n, (p + 1) * n))

@@ -92,7 +92,7 @@ class NLGParams:
         default="ratio", metadata=_unit("-", "-", "reading of C̄_S, C̄_θ: 'ratio' or 'literal'")
     )
 
-    # (lower bound, strict?) for every float field; no upper bounds (the model is linear).
+    # (lower bound, strict?) for every float field; the physical ranges are in _RANGES.
     _BOUNDS = {
         "m": (0.0, True),
         "I_cg": (0.0, True),
@@ -108,6 +108,23 @@ class NLGParams:
         "theta_fp": (0.0, False),
     }
 
+    # physical range [min, max] of every float field (a gear from a model aircraft to a jumbo,
+    # with room): the derived quantities and the integrator's step stay finite inside it.
+    _RANGES = {
+        "m": (1e-3, 1e5),
+        "I_cg": (1e-6, 1e4),
+        "L": (1e-4, 10.0),
+        "L_cg": (0.0, 10.0),
+        "K_S": (1.0, 1e10),
+        "Omega": (0.0, 100.0),
+        "Cbar_S": (0.0, 100.0),
+        "Cbar_theta": (0.0, 100.0),
+        "C_Sh": (0.0, 1e7),
+        "K_Delta": (1.0, 1e10),
+        "C_Delta": (0.0, 1e8),
+        "theta_fp": (0.0, 1.0),
+    }
+
     def __post_init__(self) -> None:
         for name, (low, strict) in self._BOUNDS.items():
             value = getattr(self, name)
@@ -121,10 +138,19 @@ class NLGParams:
                     f"NLGParams.{name} = {value!r} {self.unit(name)} is out of range: "
                     f"must be finite and {rng}"
                 )
+            lo_r, hi_r = self._RANGES[name]
+            if not lo_r <= value <= hi_r:
+                raise ValueError(
+                    f"NLGParams.{name} = {value!r} {self.unit(name)} is out of range: "
+                    f"must be in [{lo_r:g}, {hi_r:g}]"
+                )
         if self.damping not in ("ratio", "literal"):
             raise ValueError(
                 f"NLGParams.damping = {self.damping!r} is invalid: must be 'ratio' or 'literal'"
             )
+        bad = [k for k, v in self.derived().items() if not math.isfinite(v)]
+        if bad:
+            raise ValueError(f"NLGParams: derived {bad[0]} = {self.derived()[bad[0]]!r} is not finite")
 
     # ------------------------------------------------------------------ derived
     @property

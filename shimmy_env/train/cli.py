@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from shimmy_env.resources import CONFIG_NAMES
 
@@ -36,9 +37,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                          "(rl-zoo3 layout + shimmy_env section)")
     parser.add_argument("--resume", help="run directory to resume from its last checkpoint")
     parser.add_argument("--run-dir", help="output directory (default runs/{env}__{algo}__{seed}__{time})")
-    parser.add_argument("--n-timesteps", type=int, help="override n_timesteps [env-steps]")
-    parser.add_argument("--seed", type=int, help="override the seed")
+    parser.add_argument("--n-timesteps", type=_int_in("--n-timesteps", 1, 10**12), help="override n_timesteps "
+                        "[env-steps], >= 1 (with --resume: the new total)")
+    parser.add_argument("--seed", type=_int_in("--seed", 0, 2**32 - 1), help="override the seed, in [0, 2**32 - 1]")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _int_in(option: str, lo: int, hi: int) -> Any:
+    """Argument type: an integer in [lo, hi] (the message names ``option`` and the range)."""
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            v = None
+        if v is None or not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"invalid value {text!r}: must be an integer in [{lo}, {hi}]")
+        return v
+
+    conv.__name__ = option
+    return conv
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """ArgumentParser whose usage errors are one line on stderr (status 2)."""
+
+    def error(self, message: str) -> Any:  # noqa: D102
+        print(_line(f"{self.prog}: error: {message}"), file=sys.stderr)
+        raise SystemExit(EXIT_USAGE)
+
+
+def _line(text: str) -> str:
+    return " ".join(str(text).split())
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,13 +82,13 @@ def run(args: argparse.Namespace) -> int:
         result = train(args.config, run_dir=args.run_dir, resume=args.resume, n_timesteps=args.n_timesteps,
                        seed=args.seed, progress_bar=False if args.no_progress else None)
     except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(_line(f"error: {exc}"), file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except (OSError, RuntimeError, ValueError) as exc:
-        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+    except Exception as exc:  # noqa: BLE001 - the error contract: one line, status 1, no traceback
+        print(_line(f"error: {type(exc).__name__}: {exc}"), file=sys.stderr)
         return EXIT_FAILURE
     print(result.run_dir)
     return EXIT_INTERRUPTED if result.status == "interrupted" else EXIT_OK
@@ -67,6 +96,6 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None, prog: str = "python -m shimmy_env.train") -> int:
     """Command-line entry point; returns the exit status."""
-    parser = argparse.ArgumentParser(prog=prog, description=DESCRIPTION)
+    parser = _OneLineParser(prog=prog, description=DESCRIPTION)
     add_arguments(parser)
     return run(parser.parse_args(argv))

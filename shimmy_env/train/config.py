@@ -41,6 +41,8 @@ import yaml
 
 from shimmy_env import ENV_ID
 
+from . import checks
+
 __all__ = ["ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "TrainConfig", "TrainSettings", "action_noise",
            "algo_kwargs", "frame_stack", "load", "normalize_kwargs", "validate", "with_overrides"]
 
@@ -63,14 +65,23 @@ class ConfigError(ValueError):
     """An invalid training configuration (names the key and the file)."""
 
 
+#: Settings that are an interval [env-steps] >= 1 or null (off).
+_NULLABLE_FREQS = ("checkpoint_freq", "freq")
+#: Smallest value of the integer settings (default 0).
+_INT_LOW = {"max_episode_steps": 1}
+#: Largest seed.
+MAX_SEED = 2**32 - 1
+
+
 @dataclass(frozen=True)
 class EvalSettings:
     """EvalCallback on a fixed validation set of (speed, free play) points.
 
     Attributes
     ----------
-    freq : int
-        Evaluate every ``freq`` env-steps (summed over the vectorised envs).
+    freq : int or None
+        Evaluate every ``freq`` env-steps (summed over the vectorised envs), >= 1; ``null``: no
+        validation.
     speeds_kmh : list of float
         Validation speeds [km/h].
     free_plays_rad : list of float
@@ -79,7 +90,7 @@ class EvalSettings:
         Initial-condition scales (times the paper IC); signed values flip it.
     """
 
-    freq: int = 20_000
+    freq: int | None = 20_000
     speeds_kmh: tuple[float, ...] = (60.0, 150.0, 250.0)
     free_plays_rad: tuple[float, ...] = (5e-4, 3e-3)
     ic_scales: tuple[float, ...] = (1.0, -5.0)
@@ -105,8 +116,9 @@ class TrainSettings:
         last layer are scaled down so the initial policy is nearly constant): 1.0 starts
         from the passive C_max damper, which suppresses everywhere, and lets the effort
         term pull the damping down.  None: the algorithm's own initialisation (mean 0).
-    checkpoint_freq : int
-        Save a resumable checkpoint every this many env-steps.
+    checkpoint_freq : int, "auto" or None
+        Save a resumable checkpoint every this many env-steps (>= 1); ``"auto"`` (default): a
+        tenth of ``n_timesteps``, at most 1e6; ``null``: no checkpoints.
     max_wall_time_s : float
         Stop training after this wall time [s] (the model so far is saved); 0 = no limit.
     runs_dir : str
@@ -121,7 +133,7 @@ class TrainSettings:
     vec_env: str = "batched"
     max_episode_steps: int = 1000
     init_action: float | None = None
-    checkpoint_freq: int = 50_000
+    checkpoint_freq: int | str | None = "auto"
     max_wall_time_s: float = 0.0
     runs_dir: str = "runs"
     progress_bar: bool = True
@@ -175,12 +187,12 @@ def _num(value: Any, key: str, src: str, *, integer: bool = False, low: float | 
             )
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{src}: {key} = {value!r} must be a number")
+    if not math.isfinite(value):
+        raise ConfigError(f"{src}: {key} = {value!r} must be finite")
     if integer:
         if float(value) != int(value):
             raise ConfigError(f"{src}: {key} = {value!r} must be a whole number")
         value = int(value)
-    if not math.isfinite(value):
-        raise ConfigError(f"{src}: {key} = {value!r} must be finite")
     if low is not None and value < low:
         raise ConfigError(f"{src}: {key} = {value!r} must be >= {low}")
     return value
@@ -200,6 +212,18 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
         f = fields[name]
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc,operator]
         key = f"{prefix}.{name}"
+        if name in _NULLABLE_FREQS:  # a frequency >= 1, or null (off); checkpoint_freq also "auto"
+            if value is None or (value == "auto" and name == "checkpoint_freq"):
+                kwargs[name] = value
+                continue
+            if isinstance(value, str) and value != "auto" and value.strip().lower() in ("off", "none", "null"):
+                kwargs[name] = None
+                continue
+            if value == 0 and not isinstance(value, bool):
+                raise ConfigError(f"{src}: {key} = 0 would act every step; write null to switch it off, "
+                                  "or an interval >= 1 [env-steps]")
+            kwargs[name] = _num(value, key, src, integer=True, low=1)
+            continue
         if name == "init_action":
             if value is not None:
                 value = float(_num(value, key, src))
@@ -213,7 +237,9 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
                 raise ConfigError(f"{src}: {key} = {value!r} must be true or false")
             kwargs[name] = value
         elif isinstance(default, int):
-            kwargs[name] = _num(value, key, src, integer=True, low=0)
+            kwargs[name] = _num(value, key, src, integer=True, low=_INT_LOW.get(name, 0))
+            if name == "seed" and kwargs[name] > MAX_SEED:
+                raise ConfigError(f"{src}: {key} = {value!r} must be an integer in [0, {MAX_SEED}]")
         elif isinstance(default, float):
             kwargs[name] = float(_num(value, key, src, low=0))
         elif isinstance(default, tuple):
@@ -233,15 +259,19 @@ def _literal(value: Any, key: str, src: str) -> Any:
         return value
     text = value.strip()
     if text.startswith("dict(") and text.endswith(")"):
-        node = ast.parse(text, mode="eval").body
-        assert isinstance(node, ast.Call)
+        try:
+            node = ast.parse(text, mode="eval").body
+        except SyntaxError:
+            raise ConfigError(f"{src}: {key} = {value!r} is not a dict(...) literal") from None
+        if not isinstance(node, ast.Call) or node.args or any(kw.arg is None for kw in node.keywords):
+            raise ConfigError(f"{src}: {key} = {value!r} must be one dict(name=literal, ...) or a {{...}} literal")
         try:
             return {kw.arg: ast.literal_eval(kw.value) for kw in node.keywords}
         except ValueError as exc:
             raise ConfigError(f"{src}: {key} = {value!r}: only literal values are supported ({exc})") from None
     try:
         return ast.literal_eval(text)
-    except (ValueError, SyntaxError):
+    except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
         raise ConfigError(f"{src}: {key} = {value!r} is not a literal dict / bool") from None
 
 
@@ -286,6 +316,7 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
             bad = sorted(set(norm) - allowed)
             if bad:
                 raise ConfigError(f"{source}: unknown key {sec}.normalize.{bad[0]}; allowed: {sorted(allowed)}")
+    pk = None
     if "policy_kwargs" in hp:
         pk = _literal(hp["policy_kwargs"], f"{sec}.policy_kwargs", source)
         if not isinstance(pk, dict):
@@ -300,7 +331,10 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
     if not isinstance(env_kwargs, dict):
         raise ConfigError(f"{source}: {sec}.env_kwargs must be a mapping")
     _check_env_kwargs(env_kwargs, source, sec)
+    env_cfg = checks.check_env_values(env_kwargs, source, sec)
+    checks.check_eval_points(settings.eval, env_cfg, source)
     algo_cls = _algo_class(settings.algo)
+    checks.check_policy(hp, algo_cls, pk, source, sec)
     allowed_algo = set(inspect.signature(algo_cls.__init__).parameters) - RESERVED_ALGO_KEYS  # type: ignore[misc]
     for k in hp:
         if k in ZOO_KEYS:
@@ -317,6 +351,7 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
             except ValueError:
                 continue
             _num(hp[k], f"{sec}.{k}", source)  # a number written as a string: ConfigError with the hint
+    checks.check_algo_values(hp, source, sec)
     if settings.algo == "ppo" and "batch_size" in hp and "n_steps" in hp:
         total = int(hp["n_steps"]) * hp["n_envs"]
         if total % int(hp["batch_size"]) != 0:
@@ -356,8 +391,18 @@ def load(path: str | Path) -> TrainConfig:
     except FileNotFoundError:
         raise ConfigError(f"config file {str(path)!r} does not exist (packaged configs: "
                           f"{', '.join(CONFIG_NAMES) or 'none'})") from None
-    with file.open() as f:
-        raw = yaml.safe_load(f)
+    try:
+        with file.open(encoding="utf-8") as f:
+            raw = yaml.safe_load(f)
+    except UnicodeDecodeError:
+        raise ConfigError(f"{file}: not a YAML text file (not UTF-8)") from None
+    except yaml.YAMLError as e:  # malformed, or a !!python/ tag (safe_load constructs no objects)
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e)
+        raise ConfigError(" ".join(f"{file}: invalid YAML{where}: {problem}".split())) from None
+    except OSError as e:
+        raise ConfigError(f"{file}: cannot read ({e.strerror or e})") from None
     cfg = validate(raw, str(file))
     return dataclasses.replace(cfg, name=file.stem)
 
@@ -439,7 +484,7 @@ def with_overrides(cfg: TrainConfig, *, n_timesteps: int | None = None, seed: in
     cfg : TrainConfig
         The validated config.
     n_timesteps : int, optional
-        Training budget [env-steps], >= 0.
+        Training budget [env-steps], >= 1.
     seed : int, optional
         Seed of the model and the envs.
     progress_bar : bool, optional
@@ -448,9 +493,11 @@ def with_overrides(cfg: TrainConfig, *, n_timesteps: int | None = None, seed: in
     hp = dict(cfg.hyperparams)
     settings = cfg.settings
     if n_timesteps is not None:
-        hp["n_timesteps"] = _num(n_timesteps, "n_timesteps", "override", integer=True, low=0)
+        hp["n_timesteps"] = _num(n_timesteps, "--n-timesteps", "override", integer=True, low=1)
     if seed is not None:
-        settings = dataclasses.replace(settings, seed=_num(seed, "seed", "override", integer=True, low=0))
+        settings = dataclasses.replace(settings, seed=_num(seed, "--seed", "override", integer=True, low=0))
+        if settings.seed > MAX_SEED:
+            raise ConfigError(f"override: --seed = {seed!r} must be an integer in [0, {MAX_SEED}]")
     if progress_bar is not None:
         settings = dataclasses.replace(settings, progress_bar=bool(progress_bar))
     return dataclasses.replace(cfg, hyperparams=hp, settings=settings)

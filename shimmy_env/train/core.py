@@ -9,7 +9,6 @@ default.  An interrupted run continues from its last checkpoint with ``resume=RU
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import sys
 import time
@@ -25,6 +24,7 @@ from shimmy_env.control.model_card import MODEL_CARD_FILE
 
 from . import artifacts
 from . import config as cfgmod
+from . import resume as resmod
 from .config import ConfigError, TrainConfig
 from .envs import build_eval_env, build_train_env
 
@@ -133,13 +133,20 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
             return True
 
     extra = [] if show_bar or not settings.progress_bar else [ProgressLines(remaining)]
-    return CallbackList([
-        CheckpointCallback(save_freq=max(1, settings.checkpoint_freq // n_envs),
+    ckpt_every = resmod.checkpoint_interval(settings.checkpoint_freq, int(cfg.hyperparams["n_timesteps"]))
+    ckpt_cb = [] if ckpt_every is None else [
+        CheckpointCallback(save_freq=max(1, ckpt_every // n_envs),
                            save_path=str(run_path / "checkpoints"), name_prefix="ckpt",
-                           save_vecnormalize=True, save_replay_buffer=settings.algo in ("sac", "td3")),
+                           save_vecnormalize=True, save_replay_buffer=settings.algo in ("sac", "td3"))]
+    eval_cb = [] if settings.eval.freq is None else [
         EvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=max(1, settings.eval.freq // n_envs),
                      log_path=str(run_path / "eval"), best_model_save_path=str(run_path / "best"),
-                     deterministic=True, verbose=0),
+                     deterministic=True, verbose=0)]
+    for cb in eval_cb:  # a resumed run keeps its earlier validation points and best model
+        resmod.restore_eval_history(cb, run_path, start_steps)
+    return CallbackList([
+        *ckpt_cb,
+        *eval_cb,
         WallTime(settings.max_wall_time_s),
         *extra,
     ])
@@ -203,31 +210,44 @@ def train(
         run_path = Path(resume)
         if not (run_path / "config.yaml").is_file():
             raise ConfigError(f"--resume {str(run_path)!r}: no config.yaml in that run directory")
+        prior_meta = resmod.read_meta(run_path)
         cfg = cfgmod.load(run_path / "config.yaml")
-        if (run_path / "meta.json").is_file():
-            prior_meta = json.loads((run_path / "meta.json").read_text())
         cfg = dataclasses.replace(cfg, name=prior_meta.get("config_name"))
-        ckpt = artifacts.latest_checkpoint(run_path)
     else:
         cfg = _resolve(config)
     cfg = cfgmod.with_overrides(cfg, n_timesteps=n_timesteps, seed=seed, progress_bar=progress_bar)
     settings, algo = cfg.settings, cfg.settings.algo
+    point: resmod.ResumePoint | None = None
+    if resume is not None:
+        point = resmod.resume_point(run_path, prior_meta, artifacts.latest_checkpoint(run_path),
+                                    artifacts.checkpoint_vecnormalize, artifacts.checkpoint_replay_buffer,
+                                    int(cfg.hyperparams["n_timesteps"]))
+        ckpt = (point.path, point.steps)
     if resume is None:
         stamp = time.strftime("%Y%m%d-%H%M%S")
         run_path = Path(run_dir) if run_dir is not None else Path(settings.runs_dir) / (
             f"{ENV_ID}__{algo}__{settings.seed}__{stamp}")
-        run_path.mkdir(parents=True, exist_ok=True)
-        with (run_path / "config.yaml").open("w") as f:
-            yaml.safe_dump(cfg.to_dict(), f, sort_keys=False)
+        try:
+            run_path.mkdir(parents=True, exist_ok=True)
+            with (run_path / "config.yaml").open("w") as f:
+                yaml.safe_dump(cfg.to_dict(), f, sort_keys=False)
+            resmod.mark_started(run_path, {"env_id": ENV_ID, "algo": algo, "seed": settings.seed,
+                                           "config_name": cfg.name})
+        except OSError as e:
+            raise ConfigError(f"--run-dir {str(run_path)!r}: cannot write there "
+                              f"({e.strerror or type(e).__name__})") from None
 
     AlgoCls: Any = cfgmod._algo_class(algo)
-    venv = build_train_env(cfg, settings.seed, artifacts.checkpoint_vecnormalize(ckpt) if ckpt else None)
+    venv = build_train_env(cfg, settings.seed, point.vecnormalize_pkl if point is not None else None)
+    if point is not None and point.from_final_model:
+        resmod.load_npz_normalization(venv, run_path)
     eval_env, n_eval = build_eval_env(cfg, settings.seed)
     start_steps = 0
     if ckpt is not None:
         path, start_steps = ckpt
         model = AlgoCls.load(str(path), env=venv, device="cpu")
-        rb = artifacts.checkpoint_replay_buffer(ckpt)
+        start_steps = int(model.num_timesteps) if point is not None and point.from_final_model else start_steps
+        rb = point.replay_buffer if point is not None else None
         if rb is not None and hasattr(model, "load_replay_buffer"):
             model.load_replay_buffer(str(rb))
         print(f"resuming {run_path} from {path.name} ({start_steps} steps)", file=sys.stderr)
@@ -256,6 +276,9 @@ def train(
     except KeyboardInterrupt:
         status = "interrupted"
         print("interrupted: saving the model so far (resume with --resume)", file=sys.stderr)
+    except Exception:
+        model.save(str(run_path / "model_at_failure.zip"))  # keep the work; not resumed from
+        raise
     wall = time.perf_counter() - t0
     steps = model.num_timesteps - steps0
     model.save(str(run_path / "model.zip"))

@@ -1,0 +1,143 @@
+"""Resource limits: estimate the memory and the work of a request before allocating it, and
+refuse what the machine cannot do with one line naming the value and the limit.
+
+* :func:`available_memory` [bytes]: ``MemAvailable`` of ``/proc/meminfo``, else the physical
+  memory (``os.sysconf`` page size x physical pages);
+* :data:`WORK_BUDGET`: the most integrator substeps (summed over runs) one command may ask
+  for (about an hour of this machine's physics);
+* :func:`check` raises :class:`LimitError` (a ValueError) when an estimate is past a limit;
+* estimators of the commands: :func:`simulate_cost`, :func:`sweep_cost`,
+  :func:`evaluate_cost`.
+
+``--no-limits`` on the command line (``enabled=False`` here) skips the checks.  Standard
+library only (the physics layout sizes are imported lazily).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+__all__ = ["WORK_BUDGET", "Cost", "LimitError", "available_memory", "check", "evaluate_cost", "simulate_cost",
+           "sweep_cost"]
+
+#: Most integrator substeps (summed over all runs / episodes) one request may take [-].
+WORK_BUDGET = 1e11
+#: Bytes per float64.
+_F8 = 8
+#: Fraction of the available memory a request may use.
+_MEMORY_FRACTION = 0.8
+#: Rough bytes held per env of a vector env (state, RNG, accumulators, observations) and per
+#: stored episode row of an evaluation; a deliberately generous estimate.
+_ENV_BYTES = 4096
+_ROW_BYTES = 1024
+
+
+class LimitError(ValueError):
+    """A request past the machine's memory or the work budget (a bad argument: exit 2)."""
+
+
+@dataclass(frozen=True)
+class Cost:
+    """Estimated cost of a request.
+
+    Attributes
+    ----------
+    memory_bytes : float
+        Peak memory of the arrays it allocates [bytes].
+    work : float
+        Integrator substeps summed over runs [-].
+    what : str
+        The request, for the message (e.g. ``"simulate --t-end 1e+09 --dtau 0.01"``).
+    """
+
+    memory_bytes: float
+    work: float
+    what: str
+
+
+def available_memory() -> float:
+    """Memory a new allocation can get [bytes]: ``MemAvailable`` (Linux), else the physical
+    memory, else infinity (unknown)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE")) * float(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):
+        return math.inf
+
+
+def _gib(x: float) -> str:
+    return f"{x / 2**30:.3g} GiB"
+
+
+def check(cost: Cost, *, enabled: bool = True, work_budget: float = WORK_BUDGET,
+          memory_bytes: float | None = None) -> None:
+    """Raise :class:`LimitError` when ``cost`` is past the memory or the work budget.
+
+    Parameters
+    ----------
+    cost : Cost
+    enabled : bool
+        False (``--no-limits``): no check.
+    work_budget : float
+        Most substeps [-] (default :data:`WORK_BUDGET`).
+    memory_bytes : float, optional
+        Memory limit [bytes] (default 80 % of :func:`available_memory`).
+    """
+    if not enabled:
+        return
+    limit = _MEMORY_FRACTION * available_memory() if memory_bytes is None else float(memory_bytes)
+    if not math.isfinite(cost.memory_bytes) or cost.memory_bytes > limit:
+        raise LimitError(f"{cost.what} needs about {_gib(cost.memory_bytes)} of memory; this machine has "
+                         f"{_gib(limit)} to spare (shorten the run or the grid, or pass --no-limits)")
+    if not math.isfinite(cost.work) or cost.work > work_budget:
+        raise LimitError(f"{cost.what} needs {cost.work:.3g} integrator substeps, more than the work budget "
+                         f"{work_budget:.3g} (raise --dtau / the control period, shorten the run or the grid, "
+                         "or pass --no-limits)")
+
+
+def _windows(t_end: float, h: float, window_s: float) -> tuple[float, float]:
+    """(windows, substeps per window) of the physics drivers for a run of ``t_end`` [s]."""
+    n_sub = max(1.0, float(round(window_s / h))) if window_s / h < 1e300 else math.inf
+    return max(1.0, math.ceil(t_end / (n_sub * h) - 1e-9)), n_sub
+
+
+def simulate_cost(t_end: float, h: float, *, record_every: int = 1, window_s: float = 0.05,
+                  what: str = "simulate") -> Cost:
+    """Cost of :func:`shimmy_env.physics.simulate` (one run of ``t_end`` [s], substep ``h`` [s])."""
+    from .physics import N_REC, N_STATS
+
+    W, n_sub = _windows(t_end, h, window_s)
+    n_total = W * n_sub
+    mem = W * (N_STATS + 2) * _F8 + (n_total / max(1, record_every)) * N_REC * _F8
+    return Cost(memory_bytes=2.0 * mem, work=n_total, what=what)
+
+
+def sweep_cost(n_runs: int, t_end: float, h: float, *, window_s: float = 0.05, record_tail_s: float = 1.0,
+               record_every: int = 4, what: str = "sweep") -> Cost:
+    """Cost of :func:`shimmy_env.physics.sweep` / ``simulate_batch`` (``n_runs`` runs)."""
+    from .physics import N_REC, N_STATS
+
+    W, n_sub = _windows(t_end, h, window_s)
+    n_total = W * n_sub
+    n_rec = min(n_total, record_tail_s / h) / max(1, record_every)
+    mem = n_runs * (W * (N_STATS + 2) * _F8 + n_rec * N_REC * _F8)
+    return Cost(memory_bytes=2.0 * mem, work=n_runs * n_total, what=what)
+
+
+def evaluate_cost(n_points: int, n_controllers: int, n_steps: int, n_sub: int, max_envs: int, *,
+                  n_blocks: int = 0, what: str = "evaluate") -> Cost:
+    """Cost of :func:`shimmy_env.evaluation.evaluate`: ``n_controllers`` (sweep included) x
+    ``n_points`` episodes of ``n_steps`` control steps of ``n_sub`` substeps, at most
+    ``max_envs`` envs at once (``n_blocks`` envelope blocks per episode)."""
+    episodes = float(n_points) * float(n_controllers)
+    envs = min(float(max_envs), episodes)
+    mem = envs * (_ENV_BYTES + n_blocks * _F8) + episodes * _ROW_BYTES
+    return Cost(memory_bytes=mem, work=episodes * n_steps * (n_sub + 1), what=what)

@@ -1,0 +1,114 @@
+"""Value checks of a training config beyond its layout (used by :func:`shimmy_env.train.config.validate`):
+every value is checked before any SB3 model or env is built, so a bad config fails in
+validation with a :class:`~shimmy_env.train.config.ConfigError` naming the key, the value and
+the allowed range.
+
+* :func:`check_env_values`: ``env_kwargs`` build an :class:`~shimmy_env.envs.config.EnvConfig`;
+* :func:`check_eval_points`: the validation speeds / free plays / IC scales are inside the env's ranges;
+* :func:`check_policy`: ``policy`` is one of the algorithm's policy names, and ``policy_kwargs``
+  are keywords of that policy class;
+* :func:`check_algo_values`: numeric algorithm keywords (``batch_size``, ``learning_rate``, ...)
+  have the right type and range.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from typing import Any
+
+__all__ = ["check_algo_values", "check_env_values", "check_eval_points", "check_policy"]
+
+#: name -> (integer?, low, high, low strict?) of numeric algorithm keywords.
+ALGO_RANGES: dict[str, tuple[bool, float, float, bool]] = {
+    "learning_rate": (False, 0.0, 10.0, True),
+    "n_steps": (True, 1, 1e9, False),
+    "batch_size": (True, 1, 1e9, False),
+    "n_epochs": (True, 1, 1e6, False),
+    "gamma": (False, 0.0, 1.0, False),
+    "gae_lambda": (False, 0.0, 1.0, False),
+    "clip_range": (False, 0.0, 1e3, True),
+    "vf_coef": (False, 0.0, 1e6, False),
+    "max_grad_norm": (False, 0.0, 1e9, True),
+    "buffer_size": (True, 1, 1e10, False),
+    "learning_starts": (True, 0, 1e10, False),
+    "tau": (False, 0.0, 1.0, False),
+    "gradient_steps": (True, -1, 1e9, False),
+    "policy_delay": (True, 1, 1e9, False),
+    "target_policy_noise": (False, 0.0, 1e3, False),
+    "target_noise_clip": (False, 0.0, 1e3, False),
+    "target_update_interval": (True, 1, 1e9, False),
+}
+
+
+def _fail(source: str, msg: str) -> Any:
+    from .config import ConfigError
+
+    raise ConfigError(f"{source}: {msg}")
+
+
+def check_algo_values(hp: dict[str, Any], source: str, sec: str) -> None:
+    """Type and range of the numeric algorithm keywords in ``hp`` (``lin_<x>`` schedules allowed
+    where SB3 takes a schedule)."""
+    for key, (integer, lo, hi, strict) in ALGO_RANGES.items():
+        if key not in hp:
+            continue
+        v = hp[key]
+        if isinstance(v, str) and v.startswith("lin_") and key in ("learning_rate", "clip_range"):
+            try:
+                v = float(v.split("_", 1)[1])
+            except ValueError:
+                _fail(source, f"{sec}.{key} = {hp[key]!r}: a schedule is lin_<number>, e.g. lin_3e-4")
+        kind = "an integer" if integer else "a number"
+        rng = f"{'(' if strict else '['}{lo:g}, {hi:g}]"
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            _fail(source, f"{sec}.{key} = {hp[key]!r} must be {kind} in {rng}")
+        x = float(v)
+        if not math.isfinite(x) or x < lo or x > hi or (strict and x <= lo) or (integer and x != int(x)):
+            _fail(source, f"{sec}.{key} = {hp[key]!r} must be {kind} in {rng}")
+
+
+def check_env_values(env_kwargs: dict[str, Any], source: str, sec: str) -> Any:
+    """The EnvConfig of ``env_kwargs`` (``render_mode`` aside); ConfigError naming a bad value."""
+    from shimmy_env.envs.config import EnvConfig
+
+    kw = {k: v for k, v in env_kwargs.items() if k != "render_mode"}
+    mode = env_kwargs.get("render_mode")
+    if mode not in (None, "rgb_array", "ansi", "human"):
+        _fail(source, f"{sec}.env_kwargs.render_mode = {mode!r} must be null, 'rgb_array', 'ansi' or 'human'")
+    try:
+        return EnvConfig(**kw)
+    except (TypeError, ValueError, OverflowError) as e:
+        return _fail(source, f"{sec}.env_kwargs: {e}")
+
+
+def check_eval_points(ev: Any, env: Any, source: str) -> None:
+    """The validation set of ``shimmy_env.eval`` inside the env's ranges (``env`` an EnvConfig)."""
+    for v in ev.speeds_kmh:
+        if not 0.0 <= v <= env.max_speed_kmh:
+            _fail(source, f"shimmy_env.eval.speeds_kmh has {v!r}: every speed must be in "
+                          f"[0, {env.max_speed_kmh:g}] km/h (the env's max_speed_kmh)")
+    for fp in ev.free_plays_rad:
+        if not 0.0 < fp <= 0.5 * env.theta_limit_rad:
+            _fail(source, f"shimmy_env.eval.free_plays_rad has {fp!r}: every free play must be in "
+                          f"(0, {0.5 * env.theta_limit_rad:g}] rad (half the env's theta_limit_rad)")
+    for s in ev.ic_scales:
+        if s == 0.0 or abs(s) > 1e3:
+            _fail(source, f"shimmy_env.eval.ic_scales has {s!r}: every IC scale must be nonzero with |scale| <= 1000")
+
+
+def check_policy(hp: dict[str, Any], algo_cls: Any, policy_kwargs: Any, source: str, sec: str) -> None:
+    """``policy`` is a policy name of ``algo_cls`` and ``policy_kwargs`` are keywords of it."""
+    name = hp.get("policy", "MlpPolicy")
+    aliases = dict(getattr(algo_cls, "policy_aliases", {}) or {})
+    if not isinstance(name, str) or name not in aliases:
+        _fail(source, f"{sec}.policy = {name!r}; allowed for {algo_cls.__name__}: {sorted(aliases)}")
+    if policy_kwargs is None:
+        return
+    params = inspect.signature(aliases[name].__init__).parameters
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    allowed = set(params) - {"self", "observation_space", "action_space", "lr_schedule"}
+    for k in policy_kwargs:
+        if k not in allowed:
+            _fail(source, f"unknown key {sec}.policy_kwargs.{k} for {name}; allowed: {sorted(allowed)}")
