@@ -295,7 +295,7 @@ class EnvConfig:
         (optionally with ``"preset"``), or None (the paper's Table 1).  ``theta_fp`` is
         replaced by each episode's free play and ``C_Sh`` by the action.
     c_min, c_max : float
-        Damper range [N m s/rad], ``0 <= c_min < c_max <= 1e7``.
+        Damper range [N m s/rad], ``0 <= c_min < c_max``, ``1e-3 <= c_max <= 1e7``.
     control_period_s : float
         Control period T [s], in (0, 1].
     dtau : float
@@ -369,7 +369,7 @@ class EnvConfig:
         put("params", resolve_params(self.params))
         c_min_arg, c_max_arg = self.c_min, self.c_max
         put("c_min", check_real("c_min", self.c_min, 0.0, 1e7, "N m s/rad"))
-        put("c_max", check_real("c_max", self.c_max, 0.0, 1e7, "N m s/rad", lo_strict=True))
+        put("c_max", check_real("c_max", self.c_max, 1e-3, 1e7, "N m s/rad"))  # 1/c_max stays finite
         if not self.c_max > self.c_min:
             raise ValueError(f"c_max = {c_max_arg!r} must exceed c_min = {c_min_arg!r} N m s/rad")
         T_arg = self.control_period_s

@@ -366,7 +366,7 @@ class NLGShimmyCore:
             if a.dtype not in (_F32, _F64):  # ints, float16, longdouble, non-native byte order
                 a = a.astype(np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"action = {action!r} must be {self.num_envs} real number(s)") from None
+            raise ValueError(f"action ({_describe(action)}) must be {self.num_envs} real number(s)") from None
         return a.reshape(-1)
 
     def _set_pre_args(self) -> None:
@@ -454,3 +454,12 @@ _P = inspect.Parameter
 NLGShimmyCore.__init__.__signature__ = EnvConfig.signature(  # type: ignore[attr-defined]
     _P("self", _P.POSITIONAL_OR_KEYWORD), _P("num_envs", _P.POSITIONAL_OR_KEYWORD, default=1),
     _P("config", _P.POSITIONAL_OR_KEYWORD, default=None))
+
+
+def _describe(action: Any) -> str:
+    """A short description of a bad action for a one-line message (no full array repr)."""
+    shape = getattr(action, "shape", None)
+    if shape is not None:
+        return f"{type(action).__name__} of shape {tuple(shape)}, dtype {getattr(action, 'dtype', '?')}"
+    text = repr(action)
+    return text if len(text) <= 80 else text[:77] + "..."

@@ -81,7 +81,10 @@ def _option_array(options: Mapping[str, Any], name: str, n: int, lo: float, hi: 
                   unit: str) -> NDArray[np.float64] | None:
     if name not in options or options[name] is None:
         return None
-    arr = np.asarray(options[name], dtype=float) if not isinstance(options[name], bool) else None
+    try:
+        arr = np.asarray(options[name], dtype=float) if not isinstance(options[name], bool) else None
+    except (TypeError, ValueError):  # e.g. "fast": name the option, not only the value
+        arr = None
     if arr is None or arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != n):
         raise ValueError(f"options[{name!r}] = {options[name]!r} must be a number or {n} numbers")
     arr = np.broadcast_to(arr, (n,)).astype(float)

@@ -109,6 +109,7 @@ from .layout import (
     STATE_OBS_C,
     STATE_OBS_V,
     W0,
+    X_THETA,
     X_THETA_DOT,
     X_Y_DOT,
 )
@@ -408,6 +409,8 @@ def _post_range(lo, hi, cfg, E, x, stats, acc, fail, obs, out, flags, work):  # 
         failed = fail[b] >= 0
         k, truncated = _env_values(pc, E, b, out, stats[b, W0, ST_THETA_ABSMAX], stats[b, W0, ST_HUB_ABSMAX],
                                    stats[b, W0, ST_THETA_DOT_SQ], failed, x[b, X_THETA_DOT])
+        if failed and out[O_TH_MAX, b] == 0.0:  # failed in the first substep: no window stats (info only)
+            out[O_TH_MAX, b] = abs(x[b, X_THETA])
         E[E_STEP, b] = k
         flags[F_TERM, b] = failed
         flags[F_TRUNC, b] = truncated

@@ -225,6 +225,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         self._out_col = self._out[:, 0]
         self._renderer: Any = None
         self._history: Any = None
+        self._needs_reset = True  # step() before the first reset() raises ResetNeeded
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -235,6 +236,7 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         if options is not None and not isinstance(options, Mapping):
             raise ValueError(f"options = {options!r} must be a dict")
         obs = core.reset_rows([0], options)[0].copy()
+        self._needs_reset = False
         info = {k: float(v[0]) for k, v in core.reset_info([0]).items()}
         if self.render_mode is not None:
             from collections import deque
@@ -246,6 +248,8 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         return obs, info
 
     def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise gym.error.ResetNeeded("NLGShimmyEnv.step() called before reset(): call reset() first")
         obs, _, _, _ = self.core.step(action, self._out, self._flags)
         v = self._out_col.tolist()
         info = _info(v)

@@ -99,6 +99,7 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         self.reset_infos = [{k: float(v[i]) for k, v in info.items()} for i in range(n)]
         self._reset_seeds()
         self._reset_options()
+        self._was_reset = True
         if self._render_env is not None:
             self._render_env.reset_history()
             self._render_env.record()
@@ -111,9 +112,12 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         core = self.core
         if self._actions is None:
             raise RuntimeError("step_wait() called without step_async()")
-        obs_flat, out, flags, n_done = core.step(self._actions)
+        if not getattr(self, "_was_reset", False):
+            self._actions = None
+            raise RuntimeError("NLGShimmySB3VecEnv.step() called before reset(): call reset() first")
+        actions, self._actions = self._actions, None  # a failed step does not keep its actions
+        obs_flat, out, flags, n_done = core.step(actions)
         obs = obs_flat.reshape(self.num_envs, core.n_obs)
-        self._actions = None
         terminated = flags[F_TERM]
         truncated = flags[F_TRUNC]
         dones = terminated | truncated

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -87,6 +88,7 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
         self._info_keys = INFO_KEYS
         self._obs_shape = (self.num_envs, self.core.n_obs)
         self._masks = {"_" + k: self._true for k in (*INFO_KEYS, "reward_terms")}
+        self._needs_reset = True  # step() before the first reset() raises ResetNeeded
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
@@ -116,6 +118,7 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
             rows = np.flatnonzero(mask)
         if rows.size:
             core.reset_rows(rows, opts)
+            self._needs_reset = self._needs_reset and rows.size < n
         if self._any_prev_done:  # envs reset now need no autoreset any more
             self._prev_done[rows] = False
             self._any_prev_done = bool(self._prev_done.any())
@@ -130,6 +133,8 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
 
     def step(self, actions: NDArray[np.float32]) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         core = self.core
+        if self._needs_reset:
+            raise gym.error.ResetNeeded("NLGShimmyVectorEnv.step() called before reset(): call reset() first")
         obs_flat, out, flags, n_done = core.step(actions)
         obs = obs_flat.reshape(self._obs_shape)
         terminated = flags[F_TERM]
