@@ -95,10 +95,10 @@ class ScheduledPassiveController(Controller):
     Parameters
     ----------
     margin : float
-        Relative speed margin [-], >= 0 (default 0.1: the damper is sized for a speed 10 %
+        Relative speed margin [-], in [0, 10] (default 0.1: the damper is sized for a speed 10 %
         above the current one).
     min_decay : float
-        Smallest decay rate required of the steering-free linearisation at V [1/s], >= 0
+        Smallest decay rate required of the steering-free linearisation at V [1/s], in [0, 1000]
         (default 0: only the speed margin).
     config : ControllerConfig, optional
 
@@ -113,9 +113,9 @@ class ScheduledPassiveController(Controller):
 
     def __init__(self, margin: float = 0.1, min_decay: float = 0.0, config: ControllerConfig | None = None) -> None:
         super().__init__(config)
-        for name, val in (("margin", margin), ("min_decay", min_decay)):
-            if not (math.isfinite(float(val)) and float(val) >= 0.0):
-                raise ValueError(f"scheduled {name} = {val!r} must be a finite number >= 0")
+        for name, val, hi in (("margin", margin, 10.0), ("min_decay", min_decay, 1e3)):
+            if not (math.isfinite(float(val)) and 0.0 <= float(val) <= hi):
+                raise ValueError(f"scheduled {name} = {val!r} must be a finite number in [0, {hi:g}]")
         self.margin = float(margin)
         self.min_decay = float(min_decay)
         self._v_tab, self._c_tab = speed_schedule_table(self.config.params, self.config.c_min, self.config.c_max,
