@@ -111,7 +111,7 @@ def resume_point(run_path: Path, meta: dict[str, Any], latest_ckpt: tuple[Path, 
     if meta.get("status") == "completed" and done >= target:
         raise ConfigError(f"--resume {str(run_path)!r}: the run is complete at {done} env-steps; ask for more with "
                           f"--n-timesteps N (N > {done})")
-    final_ok = model.is_file() and done > 0
+    final_ok = model.is_file() and meta.get("status") in ("interrupted", "completed")
     if latest_ckpt is not None and not (final_ok and done >= latest_ckpt[1]):
         return ResumePoint(latest_ckpt[0], latest_ckpt[1], ckpt_vecnormalize(latest_ckpt),
                            ckpt_replay_buffer(latest_ckpt), False)
