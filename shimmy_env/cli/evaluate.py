@@ -170,7 +170,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args_in = ["evaluate", *args_in]
     try:
         return run(parser.parse_args(args_in))
-    except (UsageError, ValueError) as e:
+    except (UsageError, ValueError, TypeError, OverflowError, FileNotFoundError) as e:
         if not console:
             raise
         msg = str(e) if isinstance(e, UsageError) else f"{PROG} evaluate: error: {e}"

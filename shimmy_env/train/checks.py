@@ -1,7 +1,7 @@
 """Value checks of a training config beyond its layout (used by :func:`shimmy_env.train.config.validate`):
 every value is checked before any SB3 model or env is built, so a bad config fails in
-validation with a :class:`~shimmy_env.train.config.ConfigError` naming the key, the value and
-the allowed range.
+validation with a :class:`CheckFailed` (re-raised by ``validate`` as its ConfigError) naming
+the key, the value and the allowed range.
 
 * :func:`check_env_values`: ``env_kwargs`` build an :class:`~shimmy_env.envs.config.EnvConfig`;
 * :func:`check_eval_points`: the validation speeds / free plays / IC scales are inside the env's ranges;
@@ -17,7 +17,7 @@ import inspect
 import math
 from typing import Any
 
-__all__ = ["check_algo_values", "check_env_values", "check_eval_points", "check_policy"]
+__all__ = ["CheckFailed", "check_algo_values", "check_env_values", "check_eval_points", "check_policy"]
 
 #: name -> (integer?, low, high, low strict?) of numeric algorithm keywords.
 ALGO_RANGES: dict[str, tuple[bool, float, float, bool]] = {
@@ -41,10 +41,12 @@ ALGO_RANGES: dict[str, tuple[bool, float, float, bool]] = {
 }
 
 
-def _fail(source: str, msg: str) -> Any:
-    from .config import ConfigError
+class CheckFailed(ValueError):
+    """A value out of range (``config.validate`` re-raises it as a ConfigError)."""
 
-    raise ConfigError(f"{source}: {msg}")
+
+def _fail(source: str, msg: str) -> Any:
+    raise CheckFailed(f"{source}: {msg}")
 
 
 def check_algo_values(hp: dict[str, Any], source: str, sec: str) -> None:

@@ -35,7 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     names = ", ".join(CONFIG_NAMES) or "none"
     parser.add_argument("--config", help=f"a packaged config name ({names}) or a YAML file "
                                          "(rl-zoo3 layout + shimmy_env section)")
-    parser.add_argument("--resume", help="run directory to resume from its last checkpoint")
+    parser.add_argument("--resume", help="run directory to resume from the newer of its last checkpoint and its "
+                                         "model.zip; reads the run's own SB3 pickles, so resume only runs you wrote")
     parser.add_argument("--run-dir", help="output directory (default runs/{env}__{algo}__{seed}__{time})")
     parser.add_argument("--n-timesteps", type=_int_in("--n-timesteps", 1, 10**12), help="override n_timesteps "
                         "[env-steps], >= 1 (with --resume: the new total)")

@@ -331,10 +331,13 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
     if not isinstance(env_kwargs, dict):
         raise ConfigError(f"{source}: {sec}.env_kwargs must be a mapping")
     _check_env_kwargs(env_kwargs, source, sec)
-    env_cfg = checks.check_env_values(env_kwargs, source, sec)
-    checks.check_eval_points(settings.eval, env_cfg, source)
     algo_cls = _algo_class(settings.algo)
-    checks.check_policy(hp, algo_cls, pk, source, sec)
+    try:
+        env_cfg = checks.check_env_values(env_kwargs, source, sec)
+        checks.check_eval_points(settings.eval, env_cfg, source)
+        checks.check_policy(hp, algo_cls, pk, source, sec)
+    except checks.CheckFailed as e:
+        raise ConfigError(str(e)) from None
     allowed_algo = set(inspect.signature(algo_cls.__init__).parameters) - RESERVED_ALGO_KEYS  # type: ignore[misc]
     for k in hp:
         if k in ZOO_KEYS:
@@ -351,7 +354,10 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
             except ValueError:
                 continue
             _num(hp[k], f"{sec}.{k}", source)  # a number written as a string: ConfigError with the hint
-    checks.check_algo_values(hp, source, sec)
+    try:
+        checks.check_algo_values(hp, source, sec)
+    except checks.CheckFailed as e:
+        raise ConfigError(str(e)) from None
     if settings.algo == "ppo" and "batch_size" in hp and "n_steps" in hp:
         total = int(hp["n_steps"]) * hp["n_envs"]
         if total % int(hp["batch_size"]) != 0:

@@ -156,7 +156,7 @@ def load_npz_normalization(venv: Any, run_path: Path) -> None:
 
     from shimmy_env.control.model_card import NormalizationStats
 
-    vn = unwrap_vec_normalize(venv)
+    vn: Any = unwrap_vec_normalize(venv)
     f = run_path / "vecnormalize.npz"
     if vn is None or not f.is_file():
         return
