@@ -9,6 +9,7 @@ import math
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -124,3 +125,14 @@ def test_fuzz_vector_env(kwargs: dict, seed: int, n: int, acts: list[float]) -> 
         assert np.all(np.isfinite(obs)) and np.all(np.isfinite(r))
         assert venv.observation_space.contains(obs)
     assert gym.make("NLGShimmy-v0") is not None
+
+
+#: The long fuzz (``make test-all``): 10,000 episodes of the single-env fuzz (issue #14).
+LONG = settings(SETTINGS, max_examples=10_000)
+
+
+@pytest.mark.slow
+@LONG
+@given(kwargs=ctor_kwargs, options=reset_options, acts=actions, seed=st.integers(0, 2**31))
+def test_fuzz_single_env_10000_episodes(kwargs: dict, options: dict, acts: list[float], seed: int) -> None:
+    test_fuzz_single_env.hypothesis.inner_test(kwargs, options, acts, seed)  # type: ignore[attr-defined]
