@@ -6,7 +6,7 @@ pickles (``checkpoints/ckpt_vecnormalize_<N>_steps.pkl``, the replay buffer) amo
 **resume only run directories you wrote yourself** (unpickling a file runs its code).
 
 * :func:`resume_point`: the newer of the last checkpoint and the ``model.zip`` saved when the
-  run stopped (at its true step count); refuses a completed run unless more steps are asked
+  run stopped (at its true step count; the checkpoint on a tie); refuses a completed run unless more steps are asked
   for, and a directory with nothing to resume;
 * :func:`checkpoint_interval`: ``checkpoint_freq`` with ``"auto"`` resolved (a tenth of the
   run, at most 1e6 env-steps) and ``None`` kept (no checkpoints);
@@ -112,7 +112,7 @@ def resume_point(run_path: Path, meta: dict[str, Any], latest_ckpt: tuple[Path, 
         raise ConfigError(f"--resume {str(run_path)!r}: the run is complete at {done} env-steps; ask for more with "
                           f"--n-timesteps N (N > {done})")
     final_ok = model.is_file() and meta.get("status") in ("interrupted", "completed")
-    if latest_ckpt is not None and not (final_ok and done >= latest_ckpt[1]):
+    if latest_ckpt is not None and not (final_ok and done > latest_ckpt[1]):  # a tie: the checkpoint (its pickles)
         return ResumePoint(latest_ckpt[0], latest_ckpt[1], ckpt_vecnormalize(latest_ckpt),
                            ckpt_replay_buffer(latest_ckpt), False)
     if final_ok:
