@@ -105,6 +105,8 @@ def check(cost: Cost, *, enabled: bool = True, work_budget: float = WORK_BUDGET,
 
 def _windows(t_end: float, h: float, window_s: float) -> tuple[float, float]:
     """(windows, substeps per window) of the physics drivers for a run of ``t_end`` [s]."""
+    if not (h > 0.0 and math.isfinite(h)):  # a denormal step: nothing finite fits
+        return math.inf, math.inf
     n_sub = max(1.0, float(round(window_s / h))) if window_s / h < 1e300 else math.inf
     return max(1.0, math.ceil(t_end / (n_sub * h) - 1e-9)), n_sub
 

@@ -218,7 +218,7 @@ def integration_options() -> Parser:
     """Parent parser of the integration options: ``--dtau``, ``--t-end`` [s]."""
     sim_common = Parser(add_help=False)
     g2 = sim_common.add_argument_group("integration")
-    g2.add_argument("--dtau", type=real("dtau", "-", 0.0, strict=True), default=0.01,
+    g2.add_argument("--dtau", type=real("dtau", "-", 1e-12), default=0.01,
                     help="nondimensional time step, tau = omega_s t (default 0.01, the paper's)")
     g2.add_argument("--t-end", type=real("t-end", "s", 0.0, strict=True), default=20.0,
                     help="simulated time per run [s] (default 20)")

@@ -299,7 +299,7 @@ class EnvConfig:
     control_period_s : float
         Control period T [s], in (0, 1].
     dtau : float
-        Nondimensional bound of the integrator substep (the paper's step), in (0, 1]; the
+        Nondimensional bound of the integrator substep (the paper's step), in [1e-9, 1]; the
         substep is ``T / ceil(T omega_s / dtau)`` (at most 100000 substeps per step).
     actuator_tau_s : float
         First-order lag time constant of the damper [s], in [0, 1e3] (0: ideal).
@@ -375,7 +375,7 @@ class EnvConfig:
         T_arg = self.control_period_s
         put("control_period_s", check_real("control_period_s", self.control_period_s, 0.0, 1.0, "s",
                                            lo_strict=True))
-        put("dtau", check_real("dtau", self.dtau, 0.0, 1.0, "", lo_strict=True))
+        put("dtau", check_real("dtau", self.dtau, 1e-9, 1.0, ""))  # the substep count stays finite
         if self.n_sub > 100_000:
             raise ValueError(f"control_period_s = {T_arg!r} s needs {self.n_sub} substeps (> 100000)")
         put("actuator_tau_s", check_real("actuator_tau_s", self.actuator_tau_s, 0.0, 1e3, "s"))

@@ -41,6 +41,9 @@ def _one_line(err: str) -> str:
 CLI_CASES: list[tuple[str, list[str], int, str]] = [
     # item 3: huge inputs refused before allocating, naming the value and the limit
     ("simulate-dtau-tiny", ["simulate", "--speed", "100", "--dtau", "1e-12"], 2, "work budget"),
+    ("simulate-dtau-denormal", ["simulate", "--speed", "100", "--dtau", "5e-324"], 2, "dtau must be >= 1e-12"),
+    ("sweep-dtau-denormal", ["sweep", "--speeds", "100", "--dtau", "1e-310", "--out", "{tmp}/sw"], 2, "dtau"),
+    ("evaluate-dtau-denormal", ["evaluate", "--env-kwargs", '{"dtau": 1e-310}', "--out", "{tmp}/ev"], 2, "dtau"),
     ("simulate-t-end-huge", ["simulate", "--speed", "100", "--t-end", "1e9"], 2, "memory"),
     ("sweep-t-end-huge", ["sweep", "--speeds", "10:100:10", "--t-end", "1e9", "--out", "{tmp}/sw"], 2, "memory"),
     ("sweep-1e9-runs", ["sweep", "--speeds", "0:999:1", "--free-play", "0:0.999:0.001", "--c-sh", "0:999:1",
