@@ -369,13 +369,17 @@ class EnvConfig:
         put("params", resolve_params(self.params))
         c_min_arg, c_max_arg = self.c_min, self.c_max
         put("c_min", check_real("c_min", self.c_min, 0.0, 1e7, "N m s/rad"))
-        put("c_max", check_real("c_max", self.c_max, 1e-3, 1e7, "N m s/rad"))  # 1/c_max stays finite
+        put("c_max", check_real("c_max", self.c_max, 0.0, 1e7, "N m s/rad", lo_strict=True))
+        if self.c_max < 1e-3:  # 1 / c_max must stay finite (a denormal c_max gave non-finite observations)
+            raise ValueError(f"c_max = {c_max_arg!r} N m s/rad is out of range: must be in [0.001, 1e+07]")
         if not self.c_max > self.c_min:
             raise ValueError(f"c_max = {c_max_arg!r} must exceed c_min = {c_min_arg!r} N m s/rad")
         T_arg = self.control_period_s
         put("control_period_s", check_real("control_period_s", self.control_period_s, 0.0, 1.0, "s",
                                            lo_strict=True))
-        put("dtau", check_real("dtau", self.dtau, 1e-9, 1.0, ""))  # the substep count stays finite
+        put("dtau", check_real("dtau", self.dtau, 0.0, 1.0, "", lo_strict=True))
+        if self.dtau < 1e-9:  # the substep count must stay finite (a denormal dtau overflowed it)
+            raise ValueError(f"dtau = {self.dtau!r} is out of range: must be in [1e-09, 1]")
         if self.n_sub > 100_000:
             raise ValueError(f"control_period_s = {T_arg!r} s needs {self.n_sub} substeps (> 100000)")
         put("actuator_tau_s", check_real("actuator_tau_s", self.actuator_tau_s, 0.0, 1e3, "s"))
