@@ -120,7 +120,7 @@ class TrainSettings:
         Save a resumable checkpoint every this many env-steps (>= 1); ``"auto"`` (default): a
         tenth of ``n_timesteps``, at most 1e6; ``null``: no checkpoints.
     max_wall_time_s : float
-        Stop training after this wall time [s] (the model so far is saved); 0 = no limit.
+        Stop training after this wall time [s] (the model so far is saved); 0 or ``null`` = no limit.
     runs_dir : str
         Parent of the run directories.
     progress_bar : bool
@@ -241,6 +241,9 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
             if name == "seed" and kwargs[name] > MAX_SEED:
                 raise ConfigError(f"{src}: {key} = {value!r} must be an integer in [0, {MAX_SEED}]")
         elif isinstance(default, float):
+            if name == "max_wall_time_s" and value is None:  # null: no limit (as 0)
+                kwargs[name] = 0.0
+                continue
             kwargs[name] = float(_num(value, key, src, low=0))
         elif isinstance(default, tuple):
             if not isinstance(value, (list, tuple)) or not value:
