@@ -93,9 +93,12 @@ def _init_action(model: Any, a0: float) -> None:
 
 def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, start_steps: int,
                remaining: int, show_bar: bool) -> Any:
-    """Checkpoints, the validation EvalCallback, the wall-time limit and (without a progress bar
-    on a terminal) plain progress lines."""
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+    """Checkpoints, the validation EvalCallback (with the domain metrics and an end-of-run
+    point, :class:`~shimmy_env.train.callbacks.DomainEvalCallback`), the wall-time limit and
+    (without a progress bar on a terminal) plain progress lines."""
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+
+    from .callbacks import DomainEvalCallback
 
     settings = cfg.settings
     n_envs = int(cfg.hyperparams["n_envs"])
@@ -139,7 +142,7 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
                            save_path=str(run_path / "checkpoints"), name_prefix="ckpt",
                            save_vecnormalize=True, save_replay_buffer=settings.algo in ("sac", "td3"))]
     eval_cb = [] if settings.eval.freq is None else [
-        EvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=max(1, settings.eval.freq // n_envs),
+        DomainEvalCallback(eval_env, n_eval_episodes=n_eval, eval_freq=max(1, settings.eval.freq // n_envs),
                      log_path=str(run_path / "eval"), best_model_save_path=str(run_path / "best"),
                      deterministic=True, verbose=0)]
     for cb in eval_cb:  # a resumed run keeps its earlier validation points and best model
@@ -237,6 +240,9 @@ def train(
             raise ConfigError(f"--run-dir {str(run_path)!r}: cannot write there "
                               f"({e.strerror or type(e).__name__})") from None
 
+    from shimmy_env.warmup import ensure_compiled
+
+    ensure_compiled()  # a cold numba cache: say so and compile before the progress output starts
     AlgoCls: Any = cfgmod._algo_class(algo)
     venv = build_train_env(cfg, settings.seed, point.vecnormalize_pkl if point is not None else None)
     if point is not None and point.from_final_model:

@@ -11,7 +11,7 @@ pickles (``checkpoints/ckpt_vecnormalize_<N>_steps.pkl``, the replay buffer) amo
 * :func:`checkpoint_interval`: ``checkpoint_freq`` with ``"auto"`` resolved (a tenth of the
   run, at most 1e6 env-steps) and ``None`` kept (no checkpoints);
 * :func:`restore_eval_history`: the EvalCallback of a resumed run starts from the earlier
-  ``eval/evaluations.npz`` points and best mean reward, so the history is merged and
+  ``eval/evaluations.npz`` (and ``eval/domain.npz``) points and best mean reward, so the history is merged and
   ``best/best_model.zip`` is only replaced by a better model;
 * :func:`load_npz_normalization`: VecNormalize statistics from the run's ``vecnormalize.npz``.
 """
@@ -147,6 +147,18 @@ def restore_eval_history(eval_cb: Any, run_path: Path, start_steps: int) -> None
     eval_cb.evaluations_length = [list(map(int, lens[i])) for i in keep]
     if keep and (run_path / "best" / "best_model.zip").is_file():
         eval_cb.best_mean_reward = float(max(np.mean(res[i]) for i in keep))
+    history = getattr(eval_cb, "domain_history", None)  # DomainEvalCallback's eval/domain.npz
+    dom = run_path / "eval" / "domain.npz"
+    if isinstance(history, dict) and dom.is_file():
+        try:
+            with np.load(dom, allow_pickle=False) as z:
+                cols = {k: np.asarray(z[k], dtype=float) for k in history if k in z.files}
+        except (OSError, ValueError):
+            return
+        if set(cols) == set(history):
+            rows = [i for i, t in enumerate(cols["timesteps"]) if t <= start_steps]
+            for k in history:
+                history[k] = [float(cols[k][i]) for i in rows]
 
 
 def load_npz_normalization(venv: Any, run_path: Path) -> None:

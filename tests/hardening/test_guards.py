@@ -171,5 +171,8 @@ def test_interrupt_exits_130_and_resume_continues_from_model_zip(tmp_path: Path,
     assert meta["status"] == "completed" and meta["num_timesteps"] == 256
     with np.load(run / "eval" / "evaluations.npz") as z:
         assert list(z["timesteps"]) == [128, 256]  # the first session's point survives
+    if (run / "eval" / "domain.npz").is_file():
+        with np.load(run / "eval" / "domain.npz") as z:
+            assert list(z["timesteps"]) == [128.0, 256.0]
     assert main(["train", "--resume", str(run)]) == 2  # complete: refused
     assert "complete at 256" in capsys.readouterr().err
