@@ -83,9 +83,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success, 1 if ``validate`` found a failing check (or an output file could
-        not be written), 2 for a bad command line (one line on stderr, no traceback),
-        130 on Ctrl-C.
+        0 on success, 1 if ``validate`` found a failing check or a runtime failure (an
+        output file could not be written, ...), 2 for a bad command line or input (a value
+        out of range, a request past the memory / work limits of :mod:`shimmy_env.limits`,
+        a missing file), 130 on Ctrl-C; every error is one line on stderr, no traceback.
     """
     try:
         parser = build_parser()
