@@ -28,7 +28,20 @@ from ..evaluation import (
     write_outputs,
 )
 from ..scale.options import add_executor_options, check_executor
-from .args import PROG, Parser, UsageError, float_list, json_object, one_line, positive_int, real
+from .args import (
+    PROG,
+    Parser,
+    UsageError,
+    add_no_limits,
+    evaluate_guard,
+    float_list,
+    json_object,
+    one_line,
+    positive_int,
+    real,
+    seed_int,
+    writable_dir,
+)
 
 __all__ = ["register", "run", "main"]
 
@@ -56,7 +69,7 @@ def register(subparsers: Any) -> None:
                         f"{','.join(f'{x:g}' for x in DEFAULT_IC_SCALES)}), chosen from the seed (default all)")
     p.add_argument("--t-end", type=real("t-end", "s", 0.0, strict=True), default=5.0, metavar="S",
                    help="episode length [s] (default 5)")
-    p.add_argument("--seed", type=int, default=None,
+    p.add_argument("--seed", type=seed_int, default=None,
                    help="seed (IC choice, env seeds; default the grid's: 0, heldout 1)")
     p.add_argument("--passive-sweep", type=float_list("passive-sweep", "N m s/rad", 0.0), default=None, metavar="LIST",
                    help="passive reference dampers [N m s/rad] (default 21 values from c_min to c_max)")
@@ -76,6 +89,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true",
                    help='print {"controllers": {NAME: {suppression_rate, mean_effort, peak_hub_accel_g, ...}}, ...}')
     add_executor_options(p)
+    add_no_limits(p)
     p.set_defaults(func=run)
 
 
@@ -129,6 +143,8 @@ def run(args: argparse.Namespace) -> int:
         overrides["passive_sweep"] = tuple(args.passive_sweep)
     grid = named_grid(args.grid, **overrides)
     check_executor(args, "evaluate")
+    evaluate_guard(args, grid, specs)
+    writable_dir(args, "--out", args.out)
     cmd = _command_line(args, specs)
     kw: dict[str, Any] = {"out_dir": args.out, "resume": not args.no_resume, "progress": not args.no_progress,
                           "traces": not args.no_traces and not args.no_plots, "max_envs": args.max_envs,
@@ -166,7 +182,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args_in = ["evaluate", *args_in]
     try:
         return run(parser.parse_args(args_in))
-    except (UsageError, ValueError) as e:
+    except (UsageError, ValueError, TypeError, OverflowError, FileNotFoundError) as e:
         if not console:
             raise
         msg = str(e) if isinstance(e, UsageError) else f"{PROG} evaluate: error: {e}"

@@ -93,9 +93,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success, 1 if ``validate`` found a failing check (or an output file could
-        not be written), 2 for a bad command line (one line on stderr, no traceback),
-        130 on Ctrl-C.
+        0 on success, 1 if ``validate`` found a failing check or a runtime failure (an
+        output file could not be written, ...), 2 for a bad command line or input (a value
+        out of range, a request past the memory / work limits of :mod:`shimmy_env.limits`,
+        a missing file), 130 on Ctrl-C; every error is one line on stderr, no traceback.
     """
     try:
         parser = build_parser()
@@ -110,7 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as e:
         print(one_line(str(e)), file=sys.stderr)
         return 2
-    except ValueError as e:  # invalid physics input (parameter out of range, ...)
+    except (ValueError, TypeError, OverflowError, FileNotFoundError) as e:  # bad input (out of range, no such file)
         print(one_line(f"{PROG} {args.command}: error: {e}"), file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader went away (``shimmy-env ... | head``): not an error
@@ -122,6 +123,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except Exception as e:  # noqa: BLE001 - the error contract: one line, status 1, no traceback
+        print(one_line(f"{PROG} {args.command}: error: {type(e).__name__}: {e}"), file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import Controller, ControllerConfig, PassiveController, PolicyLike, make_controller
+from .chunking import n_pieces, rollout_in_pieces
 from .grid import EvalGrid
 from .metrics import episode_metrics
 from .results import EpisodeTable, EvaluationResult, Trace, episode_table
@@ -237,7 +238,8 @@ def evaluate(
     per_chunk = max(1, int(max_envs) // max(1, n))
     chunks = [todo[i:i + per_chunk] for i in range(0, len(todo), per_chunk)]
     trace_names = list(requested) if traces else []
-    total = n_steps * ((len(chunks) if runner is None else 0) + (1 if trace_names else 0))
+    pieces = [n_pieces(n, len(ch), max_envs) for ch in chunks]  # more than 1 when the grid exceeds max_envs
+    total = n_steps * ((sum(pieces) if runner is None else 0) + (1 if trace_names else 0))
     bar: Any = None
     if progress and total:
         from tqdm.auto import tqdm
@@ -255,7 +257,7 @@ def evaluate(
             if bar is not None:
                 bar.set_description(f"evaluate [{', '.join(chunk)[:60]}]")
             yield run_chunk([all_pols[nm] for nm in chunk], chunk, [all_specs[nm] for nm in chunk], grid,
-                            V, F, S, seeds, T, config.c_max, tick)
+                            V, F, S, seeds, T, config.c_max, tick, max_envs=max_envs)
 
     try:
         ran = local_chunks() if runner is None else runner(
@@ -296,7 +298,7 @@ def evaluate(
 def run_chunk(policies: Sequence[PolicyLike], names: Sequence[str], specs: Sequence[str], grid: EvalGrid,
               V: NDArray[np.float64], F: NDArray[np.float64], S: NDArray[np.float64], seeds: NDArray[np.int64],
               T: float, c_max: float, tick: Callable[[int], None] | None = None,
-              episode0: int = 0) -> list[EpisodeTable]:
+              episode0: int = 0, max_envs: int | None = None) -> list[EpisodeTable]:
     """The episode tables of a chunk of controllers over grid points (one rollout).
 
     Parameters
@@ -317,6 +319,9 @@ def run_chunk(policies: Sequence[PolicyLike], names: Sequence[str], specs: Seque
         Progress, called with 1 per step.
     episode0 : int
         Grid-point index of the first point (the ``episode`` column starts there).
+    max_envs : int, optional
+        Most envs in one vector env: the points are run in pieces when the chunk exceeds it
+        (results identical to one rollout; default: one rollout).
 
     Returns
     -------
@@ -324,7 +329,10 @@ def run_chunk(policies: Sequence[PolicyLike], names: Sequence[str], specs: Seque
         One per policy, in episode order.
     """
     n = V.size
-    acc, _ = rollout(list(policies), V, F, S, seeds, grid, T, tick)
+    if max_envs is None:
+        acc, _ = rollout(list(policies), V, F, S, seeds, grid, T, tick)
+    else:
+        acc = rollout_in_pieces(list(policies), V, F, S, seeds, grid, T, tick, max_envs)
     out = []
     for p, (nm, spec) in enumerate(zip(names, specs)):
         sub = acc.select(slice(p * n, (p + 1) * n))
