@@ -29,6 +29,7 @@ aliasing) and handed to the kernels as C-contiguous arrays.
 from __future__ import annotations
 
 import inspect
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any, NoReturn
 
@@ -108,6 +109,14 @@ class CoreViews:
     def config(self) -> EnvConfig:
         """The validated configuration."""
         return self.core.config
+
+    def action_for(self, c_sh: float) -> NDArray[np.float32]:
+        """The action that commands damper coefficient ``c_sh`` [N m s/rad] (clipped to the
+        range); the same for every env of a batch (SB3: ``venv.env_method("action_for", 50.0)``)."""
+        if not math.isfinite(float(c_sh)):
+            raise ValueError(f"c_sh = {c_sh!r} must be finite")
+        c = min(max(float(c_sh), self.c_min), self.c_max)
+        return np.array([kn.action_of_command(c, self.c_min, self.c_max)], dtype=np.float32)
 
 
 class NLGShimmyCore:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -13,7 +12,6 @@ from numpy.typing import NDArray
 from ..physics import KMH, NLGParams
 from .config import EnvConfig
 from .core import CoreViews, NLGShimmyCore
-from .kernels import action_of_command
 from .layout import INFO_KEYS, O_REW, O_TERM, OUT_INDEX, REWARD_TERM_KEYS, X_THETA, X_Y
 
 __all__ = ["NLGShimmyEnv"]
@@ -328,10 +326,3 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     def n_sub(self) -> int:
         """Integrator substeps per control step."""
         return self.core.n_sub
-
-    def action_for(self, c_sh: float) -> NDArray[np.float32]:
-        """The action that commands damper coefficient ``c_sh`` [N m s/rad] (clipped to the range)."""
-        if not math.isfinite(float(c_sh)):
-            raise ValueError(f"c_sh = {c_sh!r} must be finite")
-        c = min(max(float(c_sh), self.c_min), self.c_max)
-        return np.array([action_of_command(c, self.c_min, self.c_max)], dtype=np.float32)

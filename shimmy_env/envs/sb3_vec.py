@@ -25,6 +25,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from .config import EnvConfig
 from .core import CoreViews, NLGShimmyCore
 from .layout import F_TERM, F_TRUNC, INFO_KEYS, O_INFO, O_REW, O_TERMS, REWARD_TERM_KEYS
+from .nlg_env import NLGShimmyEnv
 
 __all__ = ["NLGShimmySB3VecEnv"]
 
@@ -62,7 +63,14 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
     ``set_options(dict)`` before ``reset()`` applies reset options (per env dicts, or one
     dict for all); they apply to that reset only, as in SB3.  Attributes ``codec``,
     ``c_min``, ``c_max``, ``observation_mode`` are shared; ``get_attr`` also serves the
-    per-env ``speed_mps``, ``free_play_rad``, ``params``, ``state``, ``c_sh``.
+    per-env ``speed_mps``, ``free_play_rad``, ``params``, ``state``, ``c_sh``, and
+    ``env_method`` the env methods that hold for every env, such as
+    ``env_method("action_for", 50.0)``.
+
+    Video: ``metadata["render_fps"]`` is the single env's (50), and a frame is one control
+    step, so with the default 2 ms control period a ``VecVideoRecorder`` video plays at 1/10
+    of real time. For real time keep every ``round(1 / (render_fps * control_period_s))``-th
+    frame (every 10th), or write the frames at ``1 / control_period_s`` frames per second.
     """
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int = 1000, seed: int | None = None,
@@ -80,6 +88,8 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         self._actions: NDArray[np.float32] | None = None
         self._render_env: Any = None
         super().__init__(self.core.num_envs, self.core.observation_space, self.core.action_space)
+        # SB3 sets only render_modes; VecVideoRecorder reads render_fps (else 30): the single env's
+        self.metadata = {**self.metadata, "render_fps": NLGShimmyEnv.metadata["render_fps"]}
         if seed is not None:
             self.seed(seed)
 
