@@ -27,6 +27,13 @@ Subcommands
 ``coexistence-map``
     The fold curves over a list of C_Sh: the (V, C_Sh) zone where a large limit cycle
     coexists with another attractor; JSON and figure.
+``study``
+    Training studies: seeds x config overrides, each trained and evaluated on the held-out
+    grid, locally or as Ray tasks (the ``[scale]`` extra).
+``tune``
+    Hyperparameter search (Optuna TPE with pruning) on suppression and effort.
+``warmup``
+    Compile the numba kernels into the on-disk cache (first run only, about 20 s).
 
 Units on the command line: speeds in km/h, free play in rad, C_Sh in N m s/rad, times in
 s; ``--initial-state`` and ``--param`` values are SI.
@@ -66,7 +73,7 @@ __all__ = ["SUBCOMMANDS", "build_parser", "main", "subcommand_modules"]
 #: The subcommand modules of :mod:`shimmy_env.cli`, in the order of ``shimmy-env --help``;
 #: each has ``register(subparsers) -> None`` and ``run(args) -> int``.
 SUBCOMMANDS: tuple[str, ...] = ("critical_speed", "simulate", "sweep", "validate", "params", "evaluate", "train",
-                                "lco_branches", "coexistence_map", "study", "tune")
+                                "lco_branches", "coexistence_map", "study", "tune", "warmup")
 
 
 def subcommand_modules() -> list[ModuleType]:

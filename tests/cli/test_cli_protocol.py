@@ -27,7 +27,8 @@ def test_register_sets_run_as_func() -> None:
         assert sub.choices[name].get_default("func") is module.run, module.__name__
     sp = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     assert list(sp._name_parser_map) == ["critical-speed", "simulate", "sweep", "validate", "params",
-                                         "evaluate", "train", "lco-branches", "coexistence-map", "study", "tune"]
+                                         "evaluate", "train", "lco-branches", "coexistence-map", "study", "tune",
+                                         "warmup"]
 
 
 def test_train_subcommand_uses_the_training_parser(capsys) -> None:
@@ -36,3 +37,11 @@ def test_train_subcommand_uses_the_training_parser(capsys) -> None:
     assert main(["train", "--config", "no_such_config"]) == 2
     assert "no_such_config" in capsys.readouterr().err
     assert main(["train"]) == 2  # neither --config nor --resume
+
+
+def test_warmup_subcommand_runs(capsys) -> None:
+    from shimmy_env.cli import main
+
+    assert main(["warmup"]) == 0
+    cap = capsys.readouterr()
+    assert "shimmy_env" in cap.out + cap.err
