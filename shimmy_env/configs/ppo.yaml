@@ -55,7 +55,7 @@ shimmy_env:
   vec_env: batched
   max_episode_steps: 1000
   init_action: 1.0
-  checkpoint_freq: 1000000
+  checkpoint_freq: auto
   max_wall_time_s: 880.0
   eval:
     freq: 1000000
