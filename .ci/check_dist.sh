@@ -39,7 +39,9 @@ done
 if grep -E '^(tests|benchmarks|agents|pretrained|docs|runs)/|\.pkl$|__pycache__' "$tmp/sdist.txt" | grep -vxF docs/pypi.md; then
   echo "check_dist: the sdist ships files it must not (above)" >&2; exit 1
 fi
-tar -xzOf "$sdist" --wildcards '*/PKG-INFO' | grep -q '^License-Expression: MIT$' \
+# (to a file first: `tar | grep -q` fails under pipefail when grep exits before tar is done)
+tar -xzOf "$sdist" --wildcards '*/PKG-INFO' >"$tmp/PKG-INFO"
+grep -q '^License-Expression: MIT$' "$tmp/PKG-INFO" \
   || { echo "check_dist: PKG-INFO has no License-Expression: MIT" >&2; exit 1; }
 
 echo "== check_dist: install the wheel ($(basename "$wheel")) and run it from outside the checkout"
