@@ -14,8 +14,8 @@ shooting, Floquet multipliers), :mod:`.periodic_branch` (continuation in V, fold
 :mod:`.periodic_df` (describing function: ``df_branch``), :mod:`.periodic_brute` (simulator
 cross-checks: ``fold_checks``, ``steady_amplitudes``).
 
-Quick start
------------
+Examples
+--------
 >>> from shimmy_env.physics import NLGParams, simulate, critical_speed, KMH
 >>> p = NLGParams(theta_fp=5e-4)
 >>> round(critical_speed(p).speed_kmh, 1)
