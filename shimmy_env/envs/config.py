@@ -338,6 +338,14 @@ class EnvConfig:
         Std of a disturbance's theta' impulse [rad/s], in [0, 1000].
     profile_steps : int
         Steps tabulated for a speed profile [steps], in [1, 1e7] (later steps hold the last).
+    encoder_bits : int
+        Bit depth of the absolute swivel-angle encoder of the sensor mode, in [0, 32]: the
+        theta reading is quantised to 2 pi / 2^bits [rad] (0: not quantised).
+    track_rms_m : float
+        Rms lateral runway track irregularity [m], in [0, 1] (0: no track input; see
+        ``kernels.track_step``): a continuous random lateral excitation, seeded per episode.
+    track_length_m : float
+        Correlation length of the track irregularity [m], in (0, 1e4].
     """
 
     params: Any = None
@@ -363,6 +371,9 @@ class EnvConfig:
     disturbance_y_dot_mps: float = 0.05
     disturbance_theta_dot_radps: float = 0.5
     profile_steps: int = 1000
+    encoder_bits: int = 0
+    track_rms_m: float = 0.0
+    track_length_m: float = 1.0
 
     def __post_init__(self) -> None:
         put = self._put
@@ -404,6 +415,9 @@ class EnvConfig:
         put("disturbance_theta_dot_radps", check_real("disturbance_theta_dot_radps",
                                                       self.disturbance_theta_dot_radps, 0.0, 1000.0, "rad/s"))
         put("profile_steps", _check_int("profile_steps", self.profile_steps, 1, 10_000_000, "1e7"))
+        put("encoder_bits", _check_int("encoder_bits", self.encoder_bits, 0, 32, "32"))
+        put("track_rms_m", check_real("track_rms_m", self.track_rms_m, 0.0, 1.0, "m"))
+        put("track_length_m", check_real("track_length_m", self.track_length_m, 0.0, 1e4, "m", lo_strict=True))
         if self.profile_accel_mps2 is not None:
             put("profile_accel_mps2", check_real("profile_accel_mps2", self.profile_accel_mps2, 0.0, 1e4, "m/s^2"))
         if self.speed_profile is not None:  # validate now (raises ValueError on a bad spec)
@@ -454,6 +468,11 @@ class EnvConfig:
         return self.control_period_s / self.n_sub
 
     @property
+    def theta_quantum(self) -> float:
+        """Quantum of the swivel-angle reading 2 pi / 2^encoder_bits [rad] (0: not quantised)."""
+        return 2.0 * math.pi / 2.0 ** self.encoder_bits if self.encoder_bits > 0 else 0.0
+
+    @property
     def y_limit(self) -> float:
         """Failure bound of |y| [m] (``y_limit_m``, default L * theta_limit_rad)."""
         return self.params.L * self.theta_limit_rad if self.y_limit_m is None else float(self.y_limit_m)
@@ -500,6 +519,9 @@ class EnvConfig:
         cfg[lo.C_VOBS] = self.v_obs_max
         cfg[lo.C_MODE] = float(lo.OBSERVATION_MODES.index(self.observation_mode))
         cfg[lo.C_TLIM] = float(time_limit)
+        cfg[lo.C_QTH] = self.theta_quantum
+        cfg[lo.C_TRK_SIG] = self.track_rms_m
+        cfg[lo.C_TRK_INVL] = 1.0 / self.track_length_m
         sc = codec.scales()
         for k, ch in enumerate(lo.LOG_SCALES):
             x0, xm = sc[ch]

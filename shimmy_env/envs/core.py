@@ -209,6 +209,8 @@ class NLGShimmyCore:
                                  stats=self._stats, acc_out=self._acc, fail_step=self._fail,
                                  theta_limit=self.theta_limit_rad, y_limit=self.y_limit_m)
         self._set_pre_args()
+        # the runway track input (a separate kernel: the no-input path is the v0 code)
+        self._track_args = (self._cfg, self._E_full, self._coef, self._x) if cfg.track_rms_m > 0.0 else None
 
     def __getattr__(self, name: str) -> Any:
         """The other configuration values (``core.speed_range_kmh``, ...) read from :attr:`config`."""
@@ -325,6 +327,8 @@ class NLGShimmyCore:
                              f"({self.num_envs}, 1))")
         if pre(action, *self._pre_args) >= 0:
             self._non_finite(action, int(np.flatnonzero(~np.isfinite(action))[0]))
+        if self._track_args is not None:
+            kn.track_step(*self._track_args)
         self._adv()
         if out is None:
             full = self._new_out_full()

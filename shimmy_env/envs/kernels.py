@@ -54,12 +54,19 @@ from .layout import (
     C_SIG_YD,
     C_T,
     C_TLIM,
+    C_TRK_INVL,
+    C_TRK_SIG,
     C_VOBS,
     C_VREF,
     C_W_ACC,
     C_W_EFF,
     C_W_OSC,
     C_X0,
+    COEF_C_DELTA,
+    COEF_I,
+    COEF_L,
+    COEF_LCG,
+    COEF_M,
     E_CAPP,
     E_CCMD,
     E_KEY,
@@ -67,6 +74,7 @@ from .layout import (
     E_PROF,
     E_STEP,
     E_THREF,
+    E_TRK,
     E_V,
     F_TERM,
     F_TRUNC,
@@ -76,6 +84,8 @@ from .layout import (
     NOISE_CH_DIST_EVENT,
     NOISE_CH_DIST_TD,
     NOISE_CH_DIST_YD,
+    NOISE_CH_TRACK,
+    NOISE_CH_TRACK0,
     O_ACC_G,
     O_C_CMD,
     O_C_SH,
@@ -95,6 +105,7 @@ from .layout import (
     SENSOR_LOG_COL,
     SENSOR_LOG_NCH,
     SENSOR_LOG_NROW,
+    SENSOR_LOG_QROW,
     SENSOR_LOG_SCALE,
     SENSOR_LOG_SRC,
     SENSOR_OBS_C,
@@ -109,11 +120,12 @@ from .layout import (
     STATE_OBS_C,
     STATE_OBS_V,
     W0,
+    X_DELTA,
     X_THETA_DOT,
     X_Y_DOT,
 )
 
-__all__ = ["command_of_action", "action_of_command", "pre_step", "post_step",
+__all__ = ["command_of_action", "action_of_command", "pre_step", "track_step", "post_step",
            "encode_obs", "NO_ROWS", "obs_work_len"]
 
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
@@ -265,6 +277,11 @@ def encode_obs(cfg, E, x, acc, obs, rows, lo, hi, work):  # type: ignore[no-unty
                     sigma = cfg[nrow]
                     if sigma > 0.0:
                         v += sigma * _hash_normal(key, k, SENSOR_LOG_NCH[i])
+                qrow = SENSOR_LOG_QROW[i]
+                if qrow >= 0:
+                    q = cfg[qrow]
+                    if q > 0.0:  # quantised reading (absolute encoder)
+                        v = q * math.floor(v / q + 0.5)
                 buf[i * n + j] = v / cfg[C_X0 + SENSOR_LOG_SCALE[i]]
     for j in range(nch * n):  # vectorised
         buf[j] = _asinh(buf[j])
@@ -331,6 +348,51 @@ def pre_step(action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
                 x[b, X_Y_DOT] += cfg[C_SIG_YD] * _hash_normal(key, k, NOISE_CH_DIST_YD)
                 x[b, X_THETA_DOT] += cfg[C_SIG_TD] * _hash_normal(key, k, NOISE_CH_DIST_TD)
     return -1
+
+
+# ---------------------------------------------------------------------------- runway track input
+@nb.njit(**_JIT)
+def track_step(cfg, E, coef, x):  # type: ignore[no-untyped-def]
+    """Runway track irregularity over the coming step, for every env (called after
+    :func:`pre_step` only when ``cfg[C_TRK_SIG] > 0``: the no-input path never runs it).
+
+    The track's lateral position r is an Ornstein-Uhlenbeck process in distance rolled
+    (rms ``sigma = cfg[C_TRK_SIG]`` [m], correlation length ``1 / cfg[C_TRK_INVL]`` [m]; its
+    spatial PSD falls as 1/wavenumber^2 above the corner, the slope of ISO 8608 road
+    profiles), sampled exactly at the control rate: r1 = a r + sigma sqrt(1 - a^2) xi with
+    a = exp(-V T / length), xi from the episode's counter-based noise (common random numbers:
+    the same seed gives the same track whatever the controller does).
+
+    It enters the tire kinematics, eq. (5) Delta' = V theta + y' + L theta' - w(t), with
+    w = r' the track's lateral rate.  r is held piecewise constant over a step and moves by
+    dr = r1 - r at the step start, so w is an impulse dr delta(t): the tire deflection
+    jumps by -dr and the impulse -C_Delta dr of F_N (eq. 4) changes the velocities by
+    M^-1 C_Delta dr (1, L) (eqs. 1-2 integrated over the impulse; M the mass matrix).  Over
+    each step this has the same integral effect as a continuous w of the same increment.
+    """
+    sigma = cfg[C_TRK_SIG]
+    inv_len = cfg[C_TRK_INVL]
+    T = cfg[C_T]
+    for b in range(x.shape[0]):
+        key = np.int64(E[E_KEY, b])
+        k = np.int64(E[E_STEP, b])
+        r = E[E_TRK, b]
+        if k == 0:  # stationary start
+            r = sigma * _hash_normal(key, 0, NOISE_CH_TRACK0)
+        s = abs(E[E_V, b]) * T * inv_len
+        a = math.exp(-s)
+        r1 = a * r + sigma * math.sqrt(-math.expm1(-2.0 * s)) * _hash_normal(key, k, NOISE_CH_TRACK)
+        dr = r1 - r
+        E[E_TRK, b] = r1
+        m = coef[b, COEF_M]
+        inertia = coef[b, COEF_I]
+        mLcg = m * coef[b, COEF_LCG]
+        j1 = coef[b, COEF_C_DELTA] * dr  # impulse of -F_N on eq. (1) [N s]
+        j2 = coef[b, COEF_L] * j1  # and on eq. (2) [N m s]
+        det = m * inertia - mLcg * mLcg
+        x[b, X_Y_DOT] += (inertia * j1 - mLcg * j2) / det
+        x[b, X_THETA_DOT] += (m * j2 - mLcg * j1) / det
+        x[b, X_DELTA] -= dr
 
 
 # ---------------------------------------------------------------------------- post-step
@@ -455,7 +517,7 @@ def _check_cache() -> None:
     """
     if _compiled_key() == BUILD_KEY:
         return
-    for fn in (_compiled_key, encode_obs, pre_step, _post_range, post_step):
+    for fn in (_compiled_key, encode_obs, pre_step, track_step, _post_range, post_step):
         cache = getattr(fn, "_cache", None)
         if cache is None or not hasattr(cache, "flush"):  # pragma: no cover - numba internals changed
             raise RuntimeError("numba kernels of shimmy_env/envs/kernels.py are stale (the layout changed): "

@@ -83,6 +83,7 @@ ACC_Y, ACC_THETA = 0, 1
 _COEF = _index(tuple(COEF_NAMES))
 COEF_L = _COEF["L"]  # caster length [m]
 COEF_THETA_FP = _COEF["theta_fp"]  # free play [rad]
+COEF_M, COEF_I, COEF_LCG, COEF_C_DELTA = (_COEF[n] for n in ("m", "I", "L_cg", "C_Delta"))  # [kg, kg m^2, m, N s/m]
 _ST = _index(tuple(STAT_NAMES))
 ST_THETA_ABSMAX = _ST["theta_absmax"]  # max |theta| over the window [rad]
 ST_HUB_ABSMAX = _ST["hub_accel_absmax"]  # max |hub acceleration| [m/s^2]
@@ -120,6 +121,9 @@ CFG_NAMES = (
     "v_obs_max",  # upper bound of the speed observation [-]
     "mode",  # observation mode code (OBSERVATION_MODES index)
     "time_limit",  # truncation horizon [steps] (0: none)
+    "theta_quantum",  # swivel encoder quantum 2 pi / 2^bits [rad] (0: none)
+    "track_sigma",  # rms lateral track irregularity [m] (0: no runway track input)
+    "track_inv_length",  # 1 / correlation length of the track irregularity [1/m]
 )
 CFG = _index(CFG_NAMES)
 C_CMIN, C_CMAX, C_ALPHA, C_MAXDC, C_T = (CFG[n] for n in ("c_min", "c_max", "alpha", "max_dc", "T"))
@@ -129,6 +133,7 @@ C_DEAD, C_CAP, C_AREF = (CFG[n] for n in ("deadband", "cap", "accel_ref_g"))
 C_PEN, C_HOR = CFG["failure_penalty"], CFG["failure_horizon"]
 C_N_HUB, C_N_TH, C_N_TD = (CFG[n] for n in ("noise_hub_accel", "noise_theta", "noise_theta_dot"))
 C_VREF, C_VOBS, C_MODE, C_TLIM = (CFG[n] for n in ("V_ref", "v_obs_max", "mode", "time_limit"))
+C_QTH, C_TRK_SIG, C_TRK_INVL = (CFG[n] for n in ("theta_quantum", "track_sigma", "track_inv_length"))
 #: Log-scaled channels of the observation codec (``ObservationCodec.scales()`` keys): the
 #: config vector holds x0 of scale k at ``C_X0 + k`` and asinh(x_max / x0) at ``C_ASINH + k``.
 LOG_SCALES = ("y", "theta", "y_dot", "theta_dot", "Delta", "hub_accel")
@@ -147,9 +152,10 @@ E_NAMES = (
     "L",  # caster length of the episode [m]
     "noise_key",  # counter-based noise key (an integer < 2^53, exact in float64)
     "step",  # steps taken in the episode
+    "track_r",  # lateral position of the runway track irregularity [m] (track input only)
 )
 _E = _index(E_NAMES)
-E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP = (_E[n] for n in E_NAMES)
+E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK = (_E[n] for n in E_NAMES)
 N_E = len(E_NAMES)
 
 # ---------------------------------------------------------------------------- observation
@@ -161,6 +167,10 @@ SRC_HUB = -1
 NOISE_SOURCES = {"hub_accel_g": (C_N_HUB, 3), "theta_rad": (C_N_TH, 4), "theta_dot_radps": (C_N_TD, 5)}
 #: Counter-noise channels of the runway disturbance (y', theta' magnitudes; event draw).
 NOISE_CH_DIST_YD, NOISE_CH_DIST_TD, NOISE_CH_DIST_EVENT = 0, 1, 12
+#: Counter-noise channels of the runway track irregularity (per-step increment; initial value).
+NOISE_CH_TRACK, NOISE_CH_TRACK0 = 7, 8
+#: Quantised sensor channels: config row name of the quantum -> its row.
+QUANTUM_SOURCES = {"theta_quantum": C_QTH}
 
 
 @dataclass(frozen=True)
@@ -178,12 +188,16 @@ class ObsChannel:
         For a log channel: the state column ``X_*`` or :data:`SRC_HUB`.
     noise : str or None
         SensorNoise field of the channel's Gaussian noise (a key of :data:`NOISE_SOURCES`).
+    quantum : str or None
+        Config row of the channel's quantisation step (a key of :data:`QUANTUM_SOURCES`):
+        the reading is ``q * round((value + noise) / q)`` when that row is > 0.
     """
 
     name: str
     kind: str = LOG
     source: int = 0
     noise: str | None = None
+    quantum: str | None = None
 
 
 #: Observation channels of each mode, in order.
@@ -199,7 +213,7 @@ OBS_CHANNELS: dict[str, tuple[ObsChannel, ...]] = {
     ),
     "sensor": (
         ObsChannel("hub_accel", LOG, SRC_HUB, "hub_accel_g"),
-        ObsChannel("theta", LOG, X_THETA, "theta_rad"),
+        ObsChannel("theta", LOG, X_THETA, "theta_rad", "theta_quantum"),
         ObsChannel("theta_dot", LOG, X_THETA_DOT, "theta_dot_radps"),
         ObsChannel("V", SPEED),
         ObsChannel("C_Sh", DAMPER),
@@ -237,6 +251,9 @@ def mode_tables(channels: tuple[ObsChannel, ...]) -> tuple[tuple[int, ...], ...]
  (STATE_OBS_C,)) = mode_tables(OBS_CHANNELS["state"])
 (SENSOR_LOG_COL, SENSOR_LOG_SRC, SENSOR_LOG_SCALE, SENSOR_LOG_NROW, SENSOR_LOG_NCH, (SENSOR_OBS_V,),
  (SENSOR_OBS_C,)) = mode_tables(OBS_CHANNELS["sensor"])
+#: Config row of each sensor-mode log channel's quantum (-1: not quantised).
+SENSOR_LOG_QROW = tuple(QUANTUM_SOURCES[c.quantum] if c.quantum else -1
+                        for c in OBS_CHANNELS["sensor"] if c.kind == LOG)
 #: Scratch floats per env the observation encoder needs.
 N_LOG_MAX = max(len(STATE_LOG_COL), len(SENSOR_LOG_COL))
 

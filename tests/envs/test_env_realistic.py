@@ -1,0 +1,102 @@
+"""NLGShimmyRealistic-v0: the preset, the quantised encoder, the runway track input."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import shimmy_env  # noqa: F401  (registers the envs)
+from shimmy_env.envs import EnvConfig, NLGShimmyVectorEnv
+from shimmy_env.envs import layout as lo
+from shimmy_env.envs.realistic import REALISTIC, REALISTIC_KWARGS, preset_kwargs
+
+
+def test_v0_registration_and_defaults_unchanged():
+    env = gym.make("NLGShimmy-v0")
+    cfg = env.unwrapped.config
+    assert cfg == EnvConfig()
+    assert (cfg.encoder_bits, cfg.track_rms_m, cfg.observation_mode) == (0, 0.0, "state")
+    assert cfg.config_vector()[lo.C_TRK_SIG] == 0.0 and cfg.config_vector()[lo.C_QTH] == 0.0
+    assert env.unwrapped.core._track_args is None  # the no-input path never runs the track kernel
+    env.close()
+
+
+def test_realistic_preset():
+    env = gym.make("NLGShimmyRealistic-v0")
+    cfg = env.unwrapped.config
+    assert cfg == REALISTIC == EnvConfig(**REALISTIC_KWARGS)
+    assert cfg.actuator_tau_s == 0.015 and cfg.c_min == pytest.approx(0.1 * cfg.c_max)
+    assert cfg.observation_mode == "sensor" and env.observation_space.shape == (5,)
+    assert cfg.theta_quantum == pytest.approx(9.5874e-5, rel=1e-4)
+    assert cfg.track_rms_m > 0
+    env.close()
+    # keyword arguments override the preset
+    env = gym.make("NLGShimmyRealistic-v0", c_min=0.0)
+    assert env.unwrapped.config.c_min == 0.0 and env.unwrapped.config.actuator_tau_s == 0.015
+    env.close()
+    assert preset_kwargs("NLGShimmy-v0") == {}
+    assert EnvConfig(**preset_kwargs("NLGShimmyRealistic-v0")) == REALISTIC
+    with pytest.raises(ValueError, match="known environments"):
+        preset_kwargs("CartPole-v1")
+
+
+@pytest.mark.parametrize("bad", [{"encoder_bits": -1}, {"encoder_bits": 33}, {"track_rms_m": -1.0},
+                                 {"track_length_m": 0.0}])
+def test_new_fields_validated(bad):
+    with pytest.raises(ValueError):
+        EnvConfig(**bad)
+
+
+def test_encoder_quantises_theta():
+    env = gym.make("NLGShimmy-v0", observation_mode="sensor", encoder_bits=10)
+    q = 2 * math.pi / 2**10
+    obs, _ = env.reset(seed=3, options={"speed_kmh": 200.0, "free_play_rad": 5e-3, "ic_scale": 50.0})
+    thetas = []
+    for _ in range(200):
+        obs, *_ = env.step(np.array([-1.0], dtype=np.float32))
+        thetas.append(env.unwrapped.codec.decode(obs, "sensor")["theta"])
+    th = np.array(thetas)
+    assert np.count_nonzero(th) > 10  # the gear moves by several quanta
+    np.testing.assert_allclose(th / q, np.round(th / q), atol=1e-3)
+    env.close()
+
+
+def _track_rows(actions, seed=5, n=400, **kw):
+    venv = NLGShimmyVectorEnv(num_envs=1, max_episode_steps=10_000, **{**REALISTIC_KWARGS, **kw})
+    venv.reset(seed=seed, options={"speed_kmh": 150.0, "free_play_rad": 1e-3})
+    r = []
+    for k in range(n):
+        venv.step(np.array([[actions[k % len(actions)]]], dtype=np.float32))
+        r.append(venv.core._E[lo.E_TRK, 0])
+    venv.close()
+    return np.array(r)
+
+
+def test_track_common_random_numbers_and_intensity():
+    a = _track_rows([1.0])
+    b = _track_rows([-1.0, 0.3])
+    np.testing.assert_array_equal(a, b)  # the same track whatever the controller does
+    assert not np.array_equal(a, _track_rows([1.0], seed=6))
+    # stationary OU in distance: rms sigma (V T / length = 0.083 per step; 2000 steps ~ 170 lengths)
+    r = _track_rows([1.0], n=4000, track_rms_m=1e-3, track_length_m=1.0)
+    assert np.sqrt(np.mean(r**2)) == pytest.approx(1e-3, rel=0.25)
+    assert abs(np.corrcoef(r[:-1], r[1:])[0, 1] - math.exp(-150 / 3.6 * 2e-3)) < 0.05
+
+
+def test_track_excites_the_gear():
+    def hub(track):
+        venv = NLGShimmyVectorEnv(num_envs=1, max_episode_steps=10_000,
+                                  **{**REALISTIC_KWARGS, "track_rms_m": track})
+        venv.reset(seed=0, options={"speed_kmh": 100.0, "free_play_rad": 1e-3, "ic_scale": 1e-3})
+        out = []
+        for _ in range(1000):
+            *_, info = venv.step(np.ones((1, 1), dtype=np.float32))
+            out.append(info["hub_accel_absmax_g"][0])
+        venv.close()
+        return np.array(out[500:])
+
+    quiet, excited = hub(0.0), hub(3e-5)
+    assert excited.mean() > 10 * quiet.mean()
