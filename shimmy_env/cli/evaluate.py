@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .. import ENV_ID, REALISTIC_ENV_ID
 from ..evaluation import (
     DEFAULT_CONTROLLERS,
     DEFAULT_IC_SCALES,
@@ -63,6 +64,11 @@ def register(subparsers: Any) -> None:
                    help="env control period [s] (default: the env's, 2e-3)")
     p.add_argument("--observation-mode", choices=("state", "sensor"), default=None,
                    help="env observation mode (default state; must match any SB3 model)")
+    p.add_argument("--env", default=ENV_ID, choices=(ENV_ID, REALISTIC_ENV_ID), metavar="ID",
+                   help=f"environment: {ENV_ID} (default) or {REALISTIC_ENV_ID} (damper lag, sensors, runway "
+                        "excitation; its own grid seeds); --env-kwargs override its settings")
+    p.add_argument("--allow-env-mismatch", action="store_true",
+                   help="run models in an env other than their training env (the report lists the differences)")
     p.add_argument("--env-kwargs", type=json_object, default=None, metavar="JSON",
                    help='more env constructor arguments as a JSON object, e.g. \'{"actuator_tau_s": 0.01}\'')
     p.add_argument("--out", default="runs/evaluate", metavar="DIR", help="output directory (default runs/evaluate)")
@@ -79,6 +85,10 @@ def register(subparsers: Any) -> None:
 
 def _command_line(args: argparse.Namespace, specs: Sequence[str]) -> str:
     parts = ["shimmy-env", "evaluate", "--controllers", ",".join(specs)]
+    if args.env != ENV_ID:
+        parts += ["--env", args.env]
+    if args.allow_env_mismatch:
+        parts.append("--allow-env-mismatch")
     if args.grid != "default":
         parts += ["--grid", args.grid]
     if args.speeds is not None:
@@ -125,10 +135,13 @@ def run(args: argparse.Namespace) -> int:
         overrides["seed"] = args.seed
     if args.passive_sweep is not None:
         overrides["passive_sweep"] = tuple(args.passive_sweep)
-    grid = named_grid(args.grid, **overrides)
+    grid = named_grid(args.grid, env=args.env, **overrides)
     cmd = _command_line(args, specs)
     result = evaluate(specs, grid, out_dir=args.out, resume=not args.no_resume, progress=not args.no_progress,
-                      traces=not args.no_traces and not args.no_plots, max_envs=args.max_envs, command=cmd)
+                      traces=not args.no_traces and not args.no_plots, max_envs=args.max_envs, command=cmd,
+                      allow_env_mismatch=args.allow_env_mismatch)
+    for name, diff in result.env_mismatch.items():
+        print(f"{PROG} evaluate: note: {name} runs outside its training env ({'; '.join(diff)})", file=sys.stderr)
     write_outputs(result, args.out, plots=not args.no_plots)
     if args.json:
         print(json.dumps(result.summary_dict(), indent=2, allow_nan=False))

@@ -34,6 +34,7 @@ from .model_card import (
     NormalizationSpec,
     NormalizationStats,
 )
+from .observer import ClippedKalmanController
 from .registry import CONTROLLER_KINDS, make_controller, parse_spec, valid_specs
 from .sb3 import SB3_ALGOS, SB3Controller, detect_algo
 
@@ -46,6 +47,7 @@ __all__ = [
     "ScheduledPassiveController",
     "OnOffController",
     "ClippedOptimalController",
+    "ClippedKalmanController",
     "SB3Controller",
     "CONTROLLER_KINDS",
     "make_controller",

@@ -1,5 +1,6 @@
 """Controller specs: ``passive:50``, ``scheduled:margin=0.1``, ``onoff:threshold=2e-3,low=0,high=200``,
-``clipped:q=0.1``, a path to a saved SB3 ``model.zip`` or a packaged policy name (``ppo_default``).
+``clipped:q=0.1``, ``clipped_kf:q=0.1``, a path to a saved SB3 ``model.zip`` or a packaged policy
+name (``ppo_default``).
 
 :func:`parse_spec` splits a spec, :func:`make_controller` builds the controller,
 :data:`CONTROLLER_KINDS` lists the laws and :func:`valid_specs` the accepted forms.
@@ -12,6 +13,7 @@ from typing import Any
 from ..resources import POLICY_NAMES, is_name
 from .base import Controller, ControllerConfig
 from .laws import ClippedOptimalController, OnOffController, PassiveController, ScheduledPassiveController
+from .observer import ClippedKalmanController
 from .sb3 import SB3Controller
 
 __all__ = ["CONTROLLER_KINDS", "parse_spec", "make_controller", "valid_specs"]
@@ -26,6 +28,9 @@ CONTROLLER_KINDS: dict[str, tuple[type[Controller], tuple[str, ...], str]] = {
               "onoff[:threshold=2e-3,low=C_MIN,high=C_MAX]  (high when |theta'| > threshold [rad/s])"),
     "clipped": (ClippedOptimalController, ("q",),
                 "clipped[:q=0.1]  (clip(LQR moment / theta') on the in-gap model at the current speed)"),
+    "clipped_kf": (ClippedKalmanController, ("q", "proc", "r_scale", "lead_s", "tau_s"),
+                   "clipped_kf[:q=0.1,proc=1,r_scale=1,lead_s=0.008]  (clipped-optimal on a Kalman estimate "
+                   "from the sensors; sensor mode)"),
 }
 
 

@@ -55,16 +55,20 @@ def _spec_of(policy: Any, name: str) -> str:
 
 
 def _check_policy(name: str, policy: Any, obs_shape: tuple[int, ...], config: ControllerConfig,
-                  env_kwargs: Mapping[str, Any]) -> None:
+                  env_kwargs: Mapping[str, Any], allow_env_mismatch: bool = False) -> list[str]:
+    """Raise ValueError if the policy cannot run in the evaluation env; returns the differences
+    between its training env and the evaluation env when ``allow_env_mismatch`` lets it run."""
     if not callable(getattr(policy, "predict", None)):
         raise ValueError(f"controller {name!r} ({policy!r}) has no predict(obs, state, episode_start, deterministic)")
     train_kw = getattr(policy, "train_env_kwargs", None)
+    bad: list[str] = []
     if isinstance(train_kw, Mapping):
         bad = _env_mismatch(train_kw, env_kwargs)
-        if bad:
+        if bad and not allow_env_mismatch:
             raise ValueError(f"controller {name!r} was trained in a different env ({'; '.join(bad)}); evaluate "
-                             "it with the same settings (EvalGrid.env_kwargs, or --env-kwargs / --control-period / "
-                             "--observation-mode on the command line)")
+                             "it with the same settings (EvalGrid.env_kwargs, or --env / --env-kwargs / "
+                             "--control-period / --observation-mode on the command line), or allow the mismatch "
+                             "(--allow-env-mismatch)")
     shape = getattr(policy, "observation_shape", None)
     if not isinstance(shape, tuple):
         space = getattr(getattr(policy, "model", policy), "observation_space", None)
@@ -80,19 +84,21 @@ def _check_policy(name: str, policy: Any, obs_shape: tuple[int, ...], config: Co
             raise ValueError(f"controller {name!r} was built for damper range [{c.c_min:g}, {c.c_max:g}] / "
                              f"observation mode {c.observation_mode!r}, which differ from the evaluation env's "
                              f"[{config.c_min:g}, {config.c_max:g}] / {config.observation_mode!r}")
+    return bad
 
 
 #: Env arguments that change what a policy observes or what its action does: a model must be
 #: evaluated with the values it was trained with.
 POLICY_ENV_KEYS: tuple[str, ...] = ("observation_mode", "control_period_s", "c_min", "c_max", "dtau",
-                                    "actuator_tau_s", "rate_limit", "params", "theta_limit_rad")
+                                    "actuator_tau_s", "rate_limit", "params", "theta_limit_rad", "encoder_bits",
+                                    "sensor_noise", "track_rms_m", "track_length_m")
 
 
 def _env_mismatch(train: Mapping[str, Any], evalkw: Mapping[str, Any]) -> list[str]:
     """Keys of :data:`POLICY_ENV_KEYS` whose effective values differ (defaults filled in)."""
     import dataclasses
 
-    from ..envs.config import EnvConfig, resolve_params
+    from ..envs.config import EnvConfig, SensorNoise, resolve_params
 
     defaults = {f.name: f.default for f in dataclasses.fields(EnvConfig)}
     out = []
@@ -102,6 +108,11 @@ def _env_mismatch(train: Mapping[str, Any], evalkw: Mapping[str, Any]) -> list[s
         if k == "params":
             try:
                 same = resolve_params(a) == resolve_params(b)
+            except (TypeError, ValueError):
+                same = a == b
+        elif k == "sensor_noise":
+            try:
+                same = SensorNoise.from_any(a) == SensorNoise.from_any(b)
             except (TypeError, ValueError):
                 same = a == b
         else:
@@ -135,6 +146,7 @@ def evaluate(
     trace_point: int | None = None,
     max_envs: int = 12_000,
     command: str = "",
+    allow_env_mismatch: bool = False,
 ) -> EvaluationResult:
     """Run controllers over the grid, with the passive sweep as the reference.
 
@@ -163,6 +175,9 @@ def evaluate(
         Most envs in one vector env (controllers are grouped into chunks below this).
     command : str
         Command line to record in the result (for the report).
+    allow_env_mismatch : bool
+        Run models whose training env differs from the grid's env (robustness studies);
+        the differences are recorded in ``EvaluationResult.env_mismatch`` and the report.
 
     Returns
     -------
@@ -185,8 +200,11 @@ def evaluate(
                 policies[s] = make_controller(s, config)
     if not policies:
         raise ValueError("no controllers to evaluate")
+    mismatch: dict[str, list[str]] = {}
     for name, pol in policies.items():
-        _check_policy(name, pol, obs_shape, config, grid.env_kwargs)
+        diff = _check_policy(name, pol, obs_shape, config, grid.env_kwargs, allow_env_mismatch)
+        if diff:
+            mismatch[name] = diff
     requested = tuple(policies)
     specs = {n: _spec_of(p, n) for n, p in policies.items()}
     # --- the passive sweep (shares runs with requested passive controllers of the same spec)
@@ -269,7 +287,7 @@ def evaluate(
         grid=grid, controllers=requested, specs={nm: all_specs[nm] for nm in names_out}, episodes=episodes,
         summaries=summaries, sweep=sweep, traces=trace_out, c_min=config.c_min, c_max=config.c_max,
         control_period_s=T, t_end_s=n_steps * T, elapsed_s=time.perf_counter() - t0, reused=reused,
-        command=command, params=config.params,
+        command=command, params=config.params, env_mismatch=mismatch,
     )
 
 

@@ -14,7 +14,8 @@ from numpy.typing import NDArray
 from ..common import check_int, check_real, check_reals
 
 __all__ = ["DEFAULT_SPEEDS_KMH", "DEFAULT_FREE_PLAYS_RAD", "DEFAULT_IC_SCALES", "ENVELOPE_BLOCK_S", "EvalGrid",
-           "GRID_NAMES", "HELDOUT_SPEEDS_KMH", "HELDOUT_FREE_PLAYS_RAD", "HELDOUT_IC_SCALES", "named_grid"]
+           "GRID_NAMES", "REALISTIC_GRID_SEEDS", "HELDOUT_SPEEDS_KMH", "HELDOUT_FREE_PLAYS_RAD", "HELDOUT_IC_SCALES",
+           "named_grid"]
 
 #: Default grid speeds [km/h]: 10, 20, ..., 300.
 DEFAULT_SPEEDS_KMH: tuple[float, ...] = tuple(float(v) for v in range(10, 301, 10))
@@ -116,6 +117,18 @@ class EvalGrid:
 
     # ------------------------------------------------------------------ derived
     @property
+    def excited(self) -> bool:
+        """Whether the grid's env is forced (runway track input ``track_rms_m`` > 0 or impulse
+        disturbances ``disturbance_rate_hz`` > 0): episodes are then scored by the
+        sustained-contact LCO criterion (:func:`shimmy_env.evaluation.metrics.lco_free`)."""
+        kw = self.env_kwargs
+        try:
+            return float(kw.get("track_rms_m", 0.0) or 0.0) > 0.0 or float(kw.get("disturbance_rate_hz", 0.0)
+                                                                           or 0.0) > 0.0
+        except (TypeError, ValueError):
+            return False
+
+    @property
     def selected_ic_scales(self) -> tuple[float, ...]:
         """The ICs used: all candidates, or ``n_initial_conditions`` of them chosen by ``seed``
         (kept in candidate order)."""
@@ -192,9 +205,13 @@ class EvalGrid:
 
 #: Names of the standard grids (:func:`named_grid`).
 GRID_NAMES = ("default", "tuning", "heldout")
+#: Grid seeds of the realistic track (``named_grid(name, env="NLGShimmyRealistic-v0")``): the
+#: env seed of episode i is seed + i, so these keep the runway excitation of the tuning and
+#: held-out episodes apart (and apart from the v0 grids' seeds 0 and 1).
+REALISTIC_GRID_SEEDS = {"default": 100_000, "tuning": 100_000, "heldout": 200_001}
 
 
-def named_grid(name: str, **overrides: Any) -> EvalGrid:
+def named_grid(name: str, *, env: str | None = None, **overrides: Any) -> EvalGrid:
     """A standard grid by name.
 
     * ``"default"`` = ``"tuning"``: :class:`EvalGrid`'s defaults (30 speeds 10-300 km/h x 5 free
@@ -207,9 +224,23 @@ def named_grid(name: str, **overrides: Any) -> EvalGrid:
     ----------
     name : str
         One of :data:`GRID_NAMES`.
+    env : str, optional
+        Environment id (default ``NLGShimmy-v0``).  ``"NLGShimmyRealistic-v0"``: the same
+        speeds, free plays and ICs, the preset's env arguments under ``env_kwargs`` (which
+        override them) and the seeds :data:`REALISTIC_GRID_SEEDS` (other runway excitations
+        on the tuning and held-out grids).
     **overrides
         Other :class:`EvalGrid` fields (e.g. ``t_end_s``, ``env_kwargs``).
     """
+    if env is not None:
+        from ..envs.realistic import preset_kwargs
+
+        base = preset_kwargs(env)
+        if base:
+            if name not in REALISTIC_GRID_SEEDS:
+                raise ValueError(f"grid = {name!r} is not a standard grid; choose one of {', '.join(GRID_NAMES)}")
+            overrides = {"seed": REALISTIC_GRID_SEEDS[name], **overrides,
+                         "env_kwargs": {**base, **dict(overrides.get("env_kwargs") or {})}}
     if name in ("default", "tuning"):
         return EvalGrid(**overrides)
     if name == "heldout":

@@ -13,13 +13,18 @@ from numpy.typing import NDArray
 from ..physics import classify_envelope
 from .grid import EvalGrid
 
-__all__ = ["GROWING_RATE_PER_S", "EpisodeAccumulator", "episode_metrics", "growing", "least_passive"]
+__all__ = ["GROWING_RATE_PER_S", "LCO_CONTACT_FRACTION", "EpisodeAccumulator", "episode_metrics", "growing",
+           "least_passive", "lco_free"]
 
 #: Envelope growth rate above which a suppressed episode is flagged as still growing [1/s].
 GROWING_RATE_PER_S = 0.1
+#: Sustained-contact LCO test under excitation: an episode has a limit cycle if at least this
+#: fraction of the envelope blocks (ENVELOPE_BLOCK_S) of its second half reach |theta| > theta_fp.
+LCO_CONTACT_FRACTION = 0.5
 
 #: Per-env accumulator arrays (1-D, one entry per env) of :class:`EpisodeAccumulator`.
-_PER_ENV = ("c_sum", "c_last", "energy", "th_last", "hub_last", "hub_all", "last_violation", "fail_step", "steps")
+_PER_ENV = ("c_sum", "c_last", "energy", "th_last", "hub_last", "hub_all", "last_violation", "fail_step", "steps",
+            "th_sq", "hub_sq")
 
 
 @dataclass
@@ -46,6 +51,8 @@ class EpisodeAccumulator:
     fail_step: NDArray[np.int64] = field(init=False)
     steps: NDArray[np.int64] = field(init=False)
     env_blocks: NDArray[np.float64] = field(init=False)
+    th_sq: NDArray[np.float64] = field(init=False)  # sum over the second half of (max abs theta per step)^2
+    hub_sq: NDArray[np.float64] = field(init=False)  # and of (max abs hub accel per step [g])^2
 
     def __post_init__(self) -> None:
         B = self.B
@@ -59,6 +66,8 @@ class EpisodeAccumulator:
         self.fail_step = np.full(B, -1, dtype=np.int64)
         self.steps = np.zeros(B, dtype=np.int64)
         self.env_blocks = np.zeros((self.n_steps // self.block, B))
+        self.th_sq = np.zeros(B)
+        self.hub_sq = np.zeros(B)
 
     def add(self, k: int, c: NDArray[np.float64], power: NDArray[np.float64], th: NDArray[np.float64],
             hub: NDArray[np.float64], failed: NDArray[np.bool_], T: float) -> None:
@@ -77,6 +86,9 @@ class EpisodeAccumulator:
             self.c_last += c
             np.maximum(self.th_last, th, out=self.th_last)
             np.maximum(self.hub_last, hub, out=self.hub_last)
+        if k >= self.n_steps - self.n_steps // 2:
+            self.th_sq += th * th
+            self.hub_sq += hub * hub
         viol = th > self.thr
         self.last_violation[viol] = k + 1
         b = k // self.block
@@ -95,9 +107,41 @@ class EpisodeAccumulator:
         return out
 
 
+def lco_free(env_blocks: NDArray[np.float64], free_play: NDArray[np.float64], failed: NDArray[np.bool_]
+             ) -> NDArray[np.bool_]:
+    """The LCO criterion that works under forcing: no sustained free-play contact.
+
+    An episode is LCO-free if it did not fail and fewer than :data:`LCO_CONTACT_FRACTION` of
+    the envelope blocks (max abs(theta) per ENVELOPE_BLOCK_S = 0.05 s, about one shimmy
+    cycle) of its second half exceed theta_fp.  A limit cycle of the free-play gear has an
+    amplitude above theta_fp and touches the stops every cycle (every block), while the
+    forced response of a damped gear stays mostly inside the gap; without excitation an
+    episode that today's criterion (max abs(theta) over the last 1 s <= 0.25 theta_fp) calls
+    suppressed has no contact at all at the end.
+
+    Parameters
+    ----------
+    env_blocks : ndarray (n_blocks, B)
+        Block maxima of abs(theta) over the episode [rad].
+    free_play : ndarray (B,)
+        theta_fp of each episode [rad].
+    failed : ndarray (B,) of bool
+    """
+    half = env_blocks[env_blocks.shape[0] // 2:]
+    if half.shape[0] == 0:
+        return ~np.asarray(failed, dtype=bool)
+    contact = np.mean(half > np.asarray(free_play)[None, :], axis=0)
+    return ~np.asarray(failed, dtype=bool) & (contact < LCO_CONTACT_FRACTION)
+
+
 def episode_metrics(acc: EpisodeAccumulator, F: NDArray[np.float64], grid: EvalGrid, T: float,
                     c_max: float) -> dict[str, NDArray[Any]]:
     """Per-episode metric columns (see :data:`EPISODE_COLUMNS`) from a rollout's accumulators.
+
+    On a grid whose env is excited (:attr:`EvalGrid.excited`: runway track input or
+    impulse disturbances) ``suppressed`` is the sustained-contact criterion :func:`lco_free`;
+    otherwise it is max abs(theta) over the steady window <= suppression_ratio x theta_fp, as
+    ever.  Both are also columns of their own (``lco_free``; ``theta_amp_over_fp``).
 
     Parameters
     ----------
@@ -114,7 +158,9 @@ def episode_metrics(acc: EpisodeAccumulator, F: NDArray[np.float64], grid: EvalG
     steps = np.maximum(acc.steps, 1)
     th = np.where(failed, np.inf, acc.th_last)
     ratio = th / F
-    suppressed = ~failed & (acc.th_last <= acc.thr)
+    free = lco_free(acc.env_blocks, F, failed)
+    suppressed = free if grid.excited else ~failed & (acc.th_last <= acc.thr)
+    n_half = max(acc.n_steps // 2, 1)
     cat = np.where(failed, "diverged", np.where(suppressed, "suppressed",
                                                 np.where(ratio > grid.large_lco_ratio, "large_lco", "small_lco")))
     t_block = (np.arange(acc.env_blocks.shape[0]) + 1) * acc.block * T
@@ -141,6 +187,9 @@ def episode_metrics(acc: EpisodeAccumulator, F: NDArray[np.float64], grid: EvalG
         "terminated": failed,
         "failure_time_s": np.where(failed, acc.fail_step * T, np.nan),
         "steps": acc.steps.astype(np.int64),
+        "lco_free": free,
+        "rms_theta_rad": np.where(failed, np.inf, np.sqrt(acc.th_sq / n_half)),
+        "rms_hub_accel_g": np.where(failed, np.inf, np.sqrt(acc.hub_sq / n_half)),
     }
 
 

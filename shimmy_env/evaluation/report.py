@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 
 from ..common import to_jsonable
-from .metrics import GROWING_RATE_PER_S
+from .grid import ENVELOPE_BLOCK_S
+from .metrics import GROWING_RATE_PER_S, LCO_CONTACT_FRACTION
 from .results import EvaluationResult
 
 __all__ = ["least_passive_table", "markdown_report", "summary_table", "write_outputs"]
@@ -91,6 +92,15 @@ def markdown_report(result: EvaluationResult, figures: Mapping[str, str] | None 
         f"suppressed episodes whose θ envelope still grows (> {GROWING_RATE_PER_S:g} 1/s) fast enough to leave the "
         "band within another episode length (small ICs just above a stability edge).",
         "",
+        *([f"*This grid's env is excited* (runway track input / impulse disturbances): *suppressed* here means "
+           f"*LCO-free*: no failure and fewer than {LCO_CONTACT_FRACTION:.0%} of the {ENVELOPE_BLOCK_S:g}-s envelope "
+           "blocks of the second half of the episode with |θ| > θ_fp (sustained free-play contact is a limit "
+           "cycle; the forced response of a damped gear stays mostly inside the gap). RMS values are over the "
+           "second half, of the per-step peaks.", ""] if g.excited else []),
+        *(["## Environment mismatch", "",
+           "These models ran in an env other than their training env (`--allow-env-mismatch`):", ""]
+          + [f"* `{n}`: " + "; ".join(d) for n, d in result.env_mismatch.items()] + [""]
+          if result.env_mismatch else []),
         "## Passive reference",
         "",
         "Passive sweep (suppression rate / effort): "

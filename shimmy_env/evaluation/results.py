@@ -4,6 +4,7 @@ summaries, the passive reference sweep, time histories and the whole result."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -48,6 +49,9 @@ EPISODE_COLUMNS: dict[str, type] = {
     "terminated": bool,
     "failure_time_s": float,
     "steps": int,
+    "lco_free": bool,
+    "rms_theta_rad": float,
+    "rms_hub_accel_g": float,
 }
 
 
@@ -145,6 +149,14 @@ class ControllerSummary:
         of the run > :data:`GROWING_RATE_PER_S`) fast enough to leave the suppression band
         within another episode length: small ICs just above a stability edge, which a longer
         episode would not count as suppressed (PHYSICS_NOTES 4.4).
+    rms_hub_accel_g : float
+        Mean over non-failed episodes of the rms over the second half of the per-step max
+        abs(hub lateral acceleration) [g] (an upper bound of the rms acceleration).
+    rms_theta_rad : float
+        The same for abs(theta) [rad].
+    lco_free_rate : float
+        Fraction of episodes without sustained free-play contact (the sustained-contact
+        criterion, ``metrics.lco_free``; = suppression_rate on an excited grid) [-].
     """
 
     name: str
@@ -166,6 +178,9 @@ class ControllerSummary:
     effort_vs_pointwise_least_passive: float | None
     missed_vs_passive_max: int | None
     suppressed_but_growing: int = 0
+    rms_hub_accel_g: float = math.nan
+    rms_theta_rad: float = math.nan
+    lco_free_rate: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict (non-finite floats become None)."""
@@ -275,6 +290,9 @@ class EvaluationResult:
         The command that regenerates the result ('' for the Python API unless given).
     params : NLGParams
         The env's base model parameters.
+    env_mismatch : dict
+        Name -> differences between a model's training env and the evaluation env, for the
+        models run in another env on purpose (``evaluate(..., allow_env_mismatch=True)``).
     """
 
     grid: EvalGrid
@@ -292,6 +310,7 @@ class EvaluationResult:
     reused: tuple[str, ...] = ()
     command: str = ""
     params: NLGParams = field(default_factory=NLGParams)
+    env_mismatch: dict[str, list[str]] = field(default_factory=dict)
 
     def summary_dict(self) -> dict[str, Any]:
         """``{"controllers": {NAME: summary}, "passive_sweep": ..., "grid": ..., ...}`` (JSON-ready)."""
@@ -302,7 +321,9 @@ class EvaluationResult:
         cmax_idx = np.flatnonzero(np.isclose(self.sweep.c_sh, self.c_max))
         cmax_sup = (self.sweep.suppressed[cmax_idx[0]].reshape(nV, nF, nS).all(axis=2).tolist()
                     if cmax_idx.size else None)
+        extra: dict[str, Any] = {"env_mismatch": self.env_mismatch} if self.env_mismatch else {}
         return to_jsonable({
+            **extra,
             "controllers": {n: self.summaries[n].to_dict() for n in self.controllers},
             "passive_sweep": self.sweep.to_dict(),
             "least_passive_c_sh_all_ics": {

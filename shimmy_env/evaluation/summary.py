@@ -77,4 +77,7 @@ def summarize(name: str, table: EpisodeTable, sweep: PassiveSweep, spec: str = "
         missed_vs_passive_max=missed,
         suppressed_but_growing=int(np.sum(growing(table["growth_rate_per_s"], table["theta_amp_over_fp"],
                                                        suppression_ratio, horizon_s) & sup)),
+        rms_hub_accel_g=float(np.mean(table["rms_hub_accel_g"][ok])) if ok.any() else math.nan,
+        rms_theta_rad=float(np.mean(table["rms_theta_rad"][ok])) if ok.any() else math.nan,
+        lco_free_rate=float(np.mean(table["lco_free"])) if len(table) else math.nan,
     )

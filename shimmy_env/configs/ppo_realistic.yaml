@@ -1,0 +1,62 @@
+# PPO on the realistic track (NLGShimmyRealistic-v0's settings spelled out as NLGShimmy-v0 env_kwargs,
+# so the model card records every value): by name --config ppo_realistic.
+# Evaluate with: shimmy-env evaluate --env NLGShimmyRealistic-v0 --grid heldout --controllers PATH/model.zip
+# Numbers in YAML: write 1.0e+6, not 1e6 (PyYAML reads 1e6 as a string).
+#
+# What differs from the v0 recipe (ppo.yaml) and why (README "Realistic track"):
+# * env_kwargs: the NLGShimmyRealistic-v0 preset (shimmy_env/envs/realistic.py): MR damper lag
+#   15 ms, c_min 20, sensor observations (16-bit encoder, gyro, accelerometer noise), runway track
+#   irregularity 3e-5 m rms.  A test checks that these stay equal to the preset.
+# * frame_stack 4: the sensors give no y, y', Delta and the lag hides the applied damping's effect
+#   for ~15 ms; four 2 ms frames let the policy see the oscillation's phase and growth.
+# * reward deadband 0.5 (v0: 0.05): under the runway excitation even passive C_max keeps a forced
+#   swivel response of a few tenths of theta_fp; with v0's deadband that response is penalised
+#   everywhere and more damping always lowers it, so the v0 recipe holds C_max (the issue's run:
+#   mean effort 0.997).  The LCO criterion is sustained contact (|theta| > theta_fp), not 0.25 theta_fp.
+NLGShimmy-v0:
+  n_timesteps: 3.0e+6
+  policy: MlpPolicy
+  n_envs: 32
+  frame_stack: 4
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  n_steps: 256
+  batch_size: 2048
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+  env_kwargs:
+    actuator_tau_s: 0.015
+    c_min: 20.0
+    observation_mode: sensor
+    encoder_bits: 16
+    sensor_noise:
+      hub_accel_g: 0.005
+      theta_rad: 5.0e-5
+      theta_dot_radps: 3.0e-3
+    track_rms_m: 3.0e-5
+    track_length_m: 1.0
+    speed_range_kmh: [10.0, 310.0]
+    reward:
+      oscillation: 10.0
+      acceleration: 0.5
+      accel_ref_g: 1.0
+      effort: 0.5
+      deadband: 0.5
+      cap: 20.0
+shimmy_env:
+  algo: ppo
+  seed: 0
+  vec_env: batched
+  max_episode_steps: 1000
+  init_action: 1.0
+  checkpoint_freq: 1000000
+  max_wall_time_s: 1800.0
+  eval:
+    freq: 1000000
+    speeds_kmh: [10.0, 150.0, 300.0]
+    free_plays_rad: [5.0e-4, 1.0e-2]
+    ic_scales: [1.0, -5.0]
