@@ -13,8 +13,13 @@
 #   swivel response of a few tenths of theta_fp; with v0's deadband that response is penalised
 #   everywhere and more damping always lowers it, so the v0 recipe holds C_max (the issue's run:
 #   mean effort 0.997).  The LCO criterion is sustained contact (|theta| > theta_fp), not 0.25 theta_fp.
+# * cap 3 (v0: 20) and acceleration 2: a contact limit cycle (rho ~ 1.2-2) must cost far more than
+#   C_max's effort term; with cap 20 and acceleration 0.5 (pilot, 1.5e6 steps) PPO settled on low
+#   damping with limit cycles at 70-160 km/h (70 % LCO-free on the tuning grid, effort 0.575).
+#   init_action 1.0 starts from passive C_max, so the large-rho plateau of cap 3 (the v0 concern)
+#   is not where training starts.
 NLGShimmy-v0:
-  n_timesteps: 3.0e+6
+  n_timesteps: 2.5e+6
   policy: MlpPolicy
   n_envs: 32
   frame_stack: 4
@@ -42,11 +47,11 @@ NLGShimmy-v0:
     speed_range_kmh: [10.0, 310.0]
     reward:
       oscillation: 10.0
-      acceleration: 0.5
+      acceleration: 2.0
       accel_ref_g: 1.0
       effort: 0.5
       deadband: 0.5
-      cap: 20.0
+      cap: 3.0
 shimmy_env:
   algo: ppo
   seed: 0

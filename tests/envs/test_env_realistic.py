@@ -100,3 +100,13 @@ def test_track_excites_the_gear():
 
     quiet, excited = hub(0.0), hub(3e-5)
     assert excited.mean() > 10 * quiet.mean()
+
+
+def test_ppo_realistic_config_trains_in_the_preset():
+    pytest.importorskip("stable_baselines3")
+    from shimmy_env.train.config import load
+
+    cfg = load("ppo_realistic")
+    kw = cfg.hyperparams["env_kwargs"]
+    assert EnvConfig(**{k: kw[k] for k in REALISTIC_KWARGS}) == REALISTIC
+    assert cfg.hyperparams.get("frame_stack") == 4
