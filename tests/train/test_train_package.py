@@ -67,13 +67,14 @@ def test_packaged_config_names_load(tmp_path: Path) -> None:
     assert {"ppo", "sac", "td3"} <= set(CONFIG_NAMES)
     for name in CONFIG_NAMES:
         cfg = load(name)
-        assert cfg.name == name and cfg.settings.algo == name
+        # the algorithm configs are named by their algorithm; a track config by algorithm_track
+        assert cfg.name == name and cfg.settings.algo == name.split("_")[0]
         assert Path(cfg.source) == config_path(name)
     # a path still works, and names the config by its stem
     own = tmp_path / "mine.yaml"
     own.write_text(config_path("ppo").read_text())
     assert load(own).name == "mine"
-    with pytest.raises(ConfigError, match="ppo, sac, td3"):
+    with pytest.raises(ConfigError, match="ppo, ppo_realistic, sac, td3"):
         load("no_such_config")
     assert main(["--config", "no_such_config"]) == 2
 
