@@ -84,14 +84,18 @@ def test_cli_env_flag(tmp_path, capsys):
 
     from shimmy_env.cli.evaluate import main
 
-    rc = main(["--env", "NLGShimmyRealistic-v0", "--controllers", "passive:200,clipped_kf", "--speeds", "150",
+    pytest.importorskip("stable_baselines3")
+    rc = main(["--env", "NLGShimmyRealistic-v0", "--controllers",
+               "passive:200,scheduled,onoff,clipped_kf,ppo_realistic", "--speeds", "150",
                "--free-play", "1e-3", "--initial-conditions", "1", "--t-end", "1", "--passive-sweep", "20,200",
                "--json", "--no-plots", "--no-progress", "--out", str(tmp_path)])
     assert rc == 0
     d = json.loads(capsys.readouterr().out)
-    for name in ("passive:200", "clipped_kf"):
+    for name in ("passive:200", "scheduled", "onoff", "clipped_kf", "ppo_realistic"):
         c = d["controllers"][name]
         for key in ("suppression_rate", "mean_effort", "rms_hub_accel_g", "peak_hub_accel_g"):
             assert c[key] is not None
     assert d["grid"]["env_kwargs"]["track_rms_m"] == repr(3e-5)
     assert "--env NLGShimmyRealistic-v0" in d["command"]
+    assert "env_mismatch" not in d  # the shipped realistic policy runs in its own training env
+    assert d["controllers"]["ppo_realistic"]["suppression_rate"] == 1.0
