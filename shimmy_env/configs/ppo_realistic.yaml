@@ -18,6 +18,9 @@
 #   damping with limit cycles at 70-160 km/h (70 % LCO-free on the tuning grid, effort 0.575).
 #   init_action 1.0 starts from passive C_max, so the large-rho plateau of cap 3 (the v0 concern)
 #   is not where training starts.
+# * effort 0.75 (tuning grid, 3 seeds x 2.5e6 steps each; effort, LCO-free): 0.5 -> 0.640-0.766,
+#   100 %; 0.75 -> 0.532-0.643, 100 %; 1.0 -> 0.414-0.487, 98.8-100 % (misses at theta_fp = 5e-4,
+#   which the policy cannot observe); 1.0 with deadband 0.7 -> 0.379-0.413, 94.7-99.6 %.
 NLGShimmy-v0:
   n_timesteps: 2.5e+6
   policy: MlpPolicy
@@ -49,7 +52,7 @@ NLGShimmy-v0:
       oscillation: 10.0
       acceleration: 2.0
       accel_ref_g: 1.0
-      effort: 0.5
+      effort: 0.75
       deadband: 0.5
       cap: 3.0
 shimmy_env:
