@@ -49,12 +49,12 @@ echo "== check_dist: install the wheel ($(basename "$wheel")) and run it from ou
 cd "$tmp"
 export PYTHONPATH="$tmp/site"
 want=$(sed -n 's/^__version__ = "\(.*\)"$/\1/p' "$tmp/src/shimmy_env/__init__.py")
-"$PY" - "$tmp/site" "$want" <<'PYEOF'
+"$PY" - "$tmp/site" "$want" "$tmp/src" <<'PYEOF'
 import importlib.metadata as md
 import sys
 from pathlib import Path
 
-site, want = Path(sys.argv[1]), sys.argv[2]
+site, want, src = Path(sys.argv[1]), sys.argv[2], Path(sys.argv[3])
 import shimmy_env
 from shimmy_env.control import make_controller
 from shimmy_env.resources import CONFIG_NAMES, POLICY_NAMES
@@ -65,8 +65,13 @@ dist = md.distribution("shimmy-damper-env")
 assert dist.version == want and dist.metadata["License-Expression"] == "MIT", dict(dist.metadata)
 desc = dist.metadata.get_payload() or ""  # the PyPI page: no repository-relative image
 assert "Lateral Response of Nonlinear Nose-Wheel" in desc and "](pretrained/" not in desc and "![" not in desc
-assert CONFIG_NAMES == ("ppo", "sac", "td3") and "ppo_default" in POLICY_NAMES, (CONFIG_NAMES, POLICY_NAMES)
-ctrl = make_controller("ppo_default")
+# every config and policy of the source tree is in the installed wheel, addressable by name
+configs = tuple(sorted(p.stem for p in (src / "shimmy_env" / "configs").glob("*.yaml")))
+policies = tuple(sorted(p.parent.name for p in (src / "shimmy_env" / "policies").glob("*/model.zip")))
+assert {"ppo", "sac", "td3"} <= set(configs) and "ppo_default" in policies, (configs, policies)
+assert CONFIG_NAMES == configs and POLICY_NAMES == policies, (CONFIG_NAMES, configs, POLICY_NAMES, policies)
+for name in policies:
+    ctrl = make_controller(name)
 print("check_dist: installed", dist.version, "from", site, "->", type(ctrl).__name__)
 PYEOF
 out=$("$tmp/site/bin/shimmy-env" --version)
