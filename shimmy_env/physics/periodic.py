@@ -59,6 +59,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from .analysis import G0
+from .layout import STATE_INDEX
 from .model import state_matrix
 from .params import NLGParams
 
@@ -66,9 +67,23 @@ __all__ = ["PWLSystem", "Orbit", "OrbitSolveError", "Shooting", "FlowResult", "p
            "solve_orbit", "make_orbit", "orbit_from_guess", "orbit_measures", "describing_function",
            "split_multipliers"]
 
-_THETA, _THETA_DOT = 1, 3
+_THETA, _THETA_DOT = STATE_INDEX["theta"], STATE_INDEX["theta_dot"]
 _N = 5
 _MAX_SEGMENTS = 400
+# Block layout of the augmented segment maps (:func:`_segment_maps`): the state x (rows and
+# columns ``_X``), the affine input 1 (column ``_ONE``), and, with the V-derivative, a
+# second copy of both after ``_AUG`` (Van Loan: the top-right block is d expm / dV).
+_X = slice(0, _N)
+_ONE = _N
+_AUG = _N + 1
+_DX = slice(_AUG, _AUG + _N)
+_DONE = _AUG + _N
+# Unknowns of the shooting problem and of the continuation, X = (x0, T, V): the section
+# state (``UX``), the period (``UT``), the speed (``UV``); rows of F / J: the return
+# condition (``UX``) and the phase condition theta0 = theta_fp (row ``UT``).
+UX = slice(0, _N)
+UT = _N
+UV = _N + 1
 
 
 class OrbitSolveError(RuntimeError):
@@ -248,17 +263,17 @@ class Segment:
 def _segment_maps(sys_: PWLSystem, r: int, tau: float, with_dv: bool) -> NDArray[np.float64]:
     """expm of the augmented affine field over tau: (12, 12) with the V-derivative block, or (6, 6)."""
     k = r + 1
-    Ah = np.zeros((6, 6))
-    Ah[:5, :5] = sys_.A[k]
-    Ah[:5, 5] = sys_.b[k]
+    Ah = np.zeros((_AUG, _AUG))
+    Ah[_X, _X] = sys_.A[k]
+    Ah[_X, _ONE] = sys_.b[k]
     if not with_dv:
         return np.asarray(expm(Ah * tau))
-    dAh = np.zeros((6, 6))
-    dAh[:5, :5] = sys_.dA_dV
-    big = np.zeros((12, 12))
-    big[:6, :6] = Ah
-    big[:6, 6:] = dAh
-    big[6:, 6:] = Ah
+    dAh = np.zeros((_AUG, _AUG))
+    dAh[_X, _X] = sys_.dA_dV
+    big = np.zeros((2 * _AUG, 2 * _AUG))
+    big[:_AUG, :_AUG] = Ah
+    big[:_AUG, _AUG:] = dAh
+    big[_AUG:, _AUG:] = Ah
     return np.asarray(expm(big * tau))
 
 
@@ -306,11 +321,11 @@ def flow(sys_: PWLSystem, x0: NDArray[np.float64], T: float, *, with_dv: bool = 
         exited = t_exit <= rem
         tau = t_exit if exited else rem
         E = _segment_maps(sys_, r, tau, with_dv)
-        Phi = E[:5, :5]
+        Phi = E[_X, _X]
         segs.append(Segment(r, t, tau, x.copy()))
         if with_dv:
-            dxdv = Phi @ dxdv + E[:5, 6:11] @ x + E[:5, 11]
-        x = Phi @ x + E[:5, 5]
+            dxdv = Phi @ dxdv + E[_X, _DX] @ x + E[_X, _DONE]
+        x = Phi @ x + E[_X, _ONE]
         M = Phi @ M
         t += tau
         if exited:
@@ -466,11 +481,11 @@ def shooting(sys_: PWLSystem, x0: NDArray[np.float64], T: float, *, symmetric: b
     sign = 1.0 if symmetric else -1.0
     fr = flow(sys_, x0, half * T, with_dv=with_dv)
     F = np.r_[fr.x_end + sign * x0, x0[_THETA] - sys_.fp]
-    J = np.zeros((6, 7))
-    J[:5, :5] = fr.M + sign * np.eye(5)
-    J[:5, 5] = half * sys_.field(fr.x_end, fr.r_end)
-    J[:5, 6] = fr.dx_dV
-    J[5, _THETA] = 1.0
+    J = np.zeros((_N + 1, _N + 2))
+    J[UX, UX] = fr.M + sign * np.eye(_N)
+    J[UX, UT] = half * sys_.field(fr.x_end, fr.r_end)
+    J[UX, UV] = fr.dx_dV
+    J[UT, _THETA] = 1.0
     Mfull = fr.M @ fr.M if symmetric else fr.M
     return Shooting(F, J, fr, Mfull)
 
@@ -481,12 +496,12 @@ def _newton(sys_: PWLSystem, x0: NDArray[np.float64], T: float, tol: float, max_
     scale = max(sys_.fp, float(np.abs(x).max()))
     for it in range(1, max_iter + 1):
         sh = shooting(sys_, x, T, symmetric=symmetric)
-        d = np.linalg.solve(sh.J[:, :6], -sh.F)
-        x = x + d[:5]
-        T = T + d[5]
+        d = np.linalg.solve(sh.J[:, :UV], -sh.F)
+        x = x + d[UX]
+        T = T + d[UT]
         if not (math.isfinite(T) and T > 0):
             raise OrbitSolveError(f"Newton left the admissible periods (T = {T:g} s)")
-        if np.abs(d[:5]).max() <= tol * scale and abs(d[5]) <= tol * T:
+        if np.abs(d[UX]).max() <= tol * scale and abs(d[UT]) <= tol * T:
             return x, T, shooting(sys_, x, T, symmetric=symmetric), it
     raise OrbitSolveError(f"Newton did not converge in {max_iter} iterations at V = {sys_.V:g} m/s")
 

@@ -43,6 +43,10 @@ from scipy.optimize import brentq
 from .analysis import critical_speed
 from .params import KMH, NLGParams
 from .periodic import (
+    _THETA_DOT,
+    UT,
+    UV,
+    UX,
     Orbit,
     OrbitSolveError,
     PWLSystem,
@@ -58,7 +62,7 @@ from .periodic import (
 
 __all__ = ["BranchPoint", "Branch", "Diagram", "continue_branch", "lco_diagram", "orbit_on_branch"]
 
-_V = 6
+_V = UV
 #: The continuation toward the branch start stops at theta_max / theta_fp < 1 + _GRAZE (the
 #: section theta = theta_fp degenerates there: the orbit only grazes the free-play edge).
 _GRAZE = 1e-3
@@ -209,11 +213,11 @@ class _Cont:
 
     def eval(self, X: NDArray[np.float64], with_dv: bool = True) -> tuple[PWLSystem, Shooting]:
         sys_ = pwl_system(self.p, float(X[_V]), self.c)
-        return sys_, shooting(sys_, X[:5], float(X[5]), symmetric=self.sym, with_dv=with_dv)
+        return sys_, shooting(sys_, X[UX], float(X[UT]), symmetric=self.sym, with_dv=with_dv)
 
     def sigma(self, X: NDArray[np.float64], xscale: NDArray[np.float64]) -> NDArray[np.float64]:
         """Component scales of the arclength metric: each state's max |x_i| over the orbit, T, 10 km/h."""
-        return np.r_[np.maximum(xscale, 1e-6 * float(xscale.max())), float(X[5]), 10.0 * KMH]
+        return np.r_[np.maximum(xscale, 1e-6 * float(xscale.max())), float(X[UT]), 10.0 * KMH]
 
     def correct(self, Xp: NDArray[np.float64], t: NDArray[np.float64], wt: NDArray[np.float64],
                 max_iter: int = 8) -> tuple[NDArray[np.float64], int]:
@@ -224,7 +228,7 @@ class _Cont:
             JJ = np.vstack([sh.J, t * wt])
             d = np.linalg.solve(JJ, -G)
             X = X + d
-            if not (X[5] > 0 and X[_V] > 0 and np.all(np.isfinite(X))):
+            if not (X[UT] > 0 and X[_V] > 0 and np.all(np.isfinite(X))):
                 raise OrbitSolveError("corrector left the admissible region")
             if np.max(np.abs(d) * np.sqrt(wt)) < self.tol:
                 return X, it
@@ -240,7 +244,7 @@ class _Cont:
         else:
             tan = np.linalg.solve(np.vstack([sh.J, t_prev * wt]), np.r_[np.zeros(6), 1.0])
         amp, hub, asym, xscale = orbit_measures(sys_, sh.flow)
-        mu, _ = split_multipliers(sh.monodromy, sys_.field(X[:5], 1 if X[3] > 0 else 0))
+        mu, _ = split_multipliers(sh.monodromy, sys_.field(X[UX], 1 if X[_THETA_DOT] > 0 else 0))
         if self.sym:
             asym = 0.0
         tan = tan / math.sqrt(float((tan * tan) @ wt))
@@ -401,10 +405,10 @@ def _pieces(pts: list[BranchPoint], cuts: set[int], C_Sh: float, symmetric: bool
         out.append(Branch(
             V=np.array([p.V for p in seg]), theta_amplitude_rel=np.array([p.amp for p in seg]),
             hub_accel_g_per_rad=np.array([p.hub for p in seg]),
-            frequency_hz=np.array([1.0 / p.X[5] for p in seg]),
+            frequency_hz=np.array([1.0 / p.X[UT] for p in seg]),
             multipliers=np.array([p.multipliers for p in seg]), stable=bool(stable),
-            symmetric=symmetric, C_Sh=C_Sh, section_states=np.array([p.X[:5] for p in seg]),
-            periods_s=np.array([p.X[5] for p in seg])))
+            symmetric=symmetric, C_Sh=C_Sh, section_states=np.array([p.X[UX] for p in seg]),
+            periods_s=np.array([p.X[UT] for p in seg])))
     return out
 
 
