@@ -2,10 +2,11 @@
 
 Collection speed = env-steps/s of random actions pushed through the SB3 VecEnv API
 (``step_async`` / ``step_wait`` with auto-reset), the same ``n_envs`` and episode length for
-both; no learning.  Also prints the env-steps/s and wall time of a training run from its
-``meta.json`` (default: ``shimmy_env/policies/ppo_default/meta.json``).
+both; no learning.  Also prints the env-steps/s and wall time of training runs from their
+``meta.json`` (default: the shipped ``ppo_default`` and ``ppo_realistic`` policies'; pass the
+seed runs' to get the training time per seed).
 
-    OMP_NUM_THREADS=1 python benchmarks/bench_training.py [--n-envs 32] [--steps 200000] [--meta PATH]
+    OMP_NUM_THREADS=1 python benchmarks/bench_training.py [--n-envs 32] [--steps 200000] [--meta PATH ...]
 """
 
 from __future__ import annotations
@@ -50,8 +51,9 @@ def main(argv: list[str] | None = None) -> int:
                          "with each VecEnv (default 0: off)")
     from shimmy_env.resources import policy_dir
 
-    ap.add_argument("--meta", default=str(policy_dir() / "ppo_default" / "meta.json"),
-                    help="meta.json of a training run (default: the shipped policy's)")
+    ap.add_argument("--meta", nargs="*",
+                    default=[str(policy_dir() / name / "meta.json") for name in ("ppo_default", "ppo_realistic")],
+                    help="meta.json of training runs, or their run directories (default: the shipped policies')")
     args = ap.parse_args(argv)
 
     import torch
@@ -89,19 +91,23 @@ def main(argv: list[str] | None = None) -> int:
                 ppo[kind] = json.loads((run / "meta.json").read_text())["sessions"][-1]["env_steps_per_s"]
         print(f"PPO.learn ({args.ppo_steps:,} env-steps, packaged ppo config): batched {ppo['batched']:,.0f}, "
               f"dummy {ppo['dummy']:,.0f} env-steps/s, ratio {ppo['batched'] / ppo['dummy']:.2f} x")
-    meta = Path(args.meta)
-    if meta.is_file():
+    runs: dict[str, dict[str, float]] = {}
+    for arg in args.meta:
+        meta = Path(arg) / "meta.json" if Path(arg).is_dir() else Path(arg)
+        if not meta.is_file():
+            print(f"(no training meta.json at {meta})")
+            continue
         m = json.loads(meta.read_text())
         sess = m.get("sessions", [])
         steps = sum(s["env_steps"] for s in sess)
         wall = m.get("wall_time_s_total", sum(s["wall_time_s"] for s in sess))
-        print(f"training run {meta.parent}: {m.get('algo')} {steps:,} env-steps in {wall:.0f} s "
-              f"= {steps / wall:,.0f} env-steps/s ({m.get('vec_env')}, n_envs={m.get('n_envs')}, "
-              f"git {m.get('git_sha')})")
-    else:
-        print(f"(no training meta.json at {meta})")
+        runs[str(meta.parent)] = {"env_steps": steps, "wall_time_s": wall}
+        print(f"training run {meta.parent}: {m.get('config_name', '?')} seed {m.get('seed')}, {m.get('algo')} "
+              f"{steps:,} env-steps in {wall:.0f} s = {steps / wall:,.0f} env-steps/s ({m.get('vec_env')}, "
+              f"n_envs={m.get('n_envs')}, {len(sess)} session(s), git {str(m.get('git_sha'))[:10]})")
     print(json.dumps({"n_envs": args.n_envs, "batched_steps_per_s": sb, "dummy_steps_per_s": sd,
-                      "ratio": sb / sd, "ppo_learn_steps_per_s": ppo}))
+                      "ratio": sb / sd, "ppo_learn_steps_per_s": ppo,
+                      "training_runs": runs}))
     return 0
 
 

@@ -33,3 +33,17 @@ def test_results_table_comes_from_the_shipped_report() -> None:
     m = re.search(r"<!-- results-table -->\n(.*?)\n<!-- /results-table -->", text, re.S)
     assert m, "README lacks the results-table block"
     assert m.group(1).strip() == results_table(json.loads(DEFAULT.read_text())).strip()
+
+
+def test_realistic_ablation_table_comes_from_its_csv() -> None:
+    from agents.realistic_ablation import DEFAULT, FIGURE, ablation_table, read_rows
+
+    m = re.search(r"<!-- realistic-ablation -->\n(.*?)\n<!-- /realistic-ablation -->", README.read_text(), re.S)
+    assert m, "README lacks the realistic-ablation block"
+    rows = read_rows(DEFAULT)
+    assert m.group(1).strip() == ablation_table(rows).strip()
+    assert FIGURE.is_file()
+    # every ablation config of the CSV is a file of configs/realistic_ablation/
+    cfgs = {r["config"] for r in rows if r["kind"] == "policy"} - {"ppo_realistic"}
+    folder = README.parent / "configs" / "realistic_ablation"
+    assert cfgs == {p.stem for p in folder.glob("*.yaml")}

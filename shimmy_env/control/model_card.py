@@ -165,7 +165,8 @@ class ModelCard:
     Parameters
     ----------
     algo : str
-        SB3 algorithm, lower case (``ppo``, ``sac``, ``td3``, ``a2c``, ``ddpg``).
+        SB3 algorithm, lower case (``ppo``, ``sac``, ``td3``, ``a2c``, ``ddpg``; ``ppo_lstm``:
+        sb3-contrib's RecurrentPPO).
     policy : str
         SB3 policy alias (``MlpPolicy``).
     env_id : str

@@ -45,8 +45,9 @@ from .model_card import MODEL_CARD_FILE, NORMALIZATION_FILE, ModelCard, ModelCar
 __all__ = ["SB3_ALGOS", "ZOO_ARGS_FILE", "ZOO_CONFIG_FILE", "ZOO_STATS_FILE", "SB3Controller", "detect_algo",
            "zoo_params_dir"]
 
-#: Algorithms SB3Controller loads (class names of stable_baselines3).
-SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
+#: Algorithms SB3Controller loads (class names of stable_baselines3; PPO_LSTM is sb3-contrib's
+#: RecurrentPPO, by rl-zoo3's name).
+SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG", "PPO_LSTM")
 #: Entries of the zip's data that are replaced by the rebuilt spaces.
 _SPACES = ("observation_space", "action_space")
 #: Schedule-like entries: replaced by their constant value when the text form shows one.
@@ -81,6 +82,8 @@ def detect_algo(path: str | Path, data: Mapping[str, Any] | None = None) -> str:
     p = Path(path)
     d = _zip_data(p) if data is None else data
     module = str(d.get("policy_class", {}).get("__module__", "")).lower()
+    if module.startswith("sb3_contrib.common.recurrent."):
+        return "PPO_LSTM"
     for name in ("SAC", "TD3", "DDPG", "PPO", "A2C"):
         if f"stable_baselines3.{name.lower()}." in module:
             return "TD3" if name == "DDPG" else name
@@ -155,6 +158,18 @@ def _policy_kwargs(entry: Mapping[str, Any], path: Path) -> dict[str, Any]:
         else:
             out[k] = v
     return out
+
+
+def _algo_class(sb3: Any, name: str) -> Any:
+    """The algorithm class of an upper-case name of :data:`SB3_ALGOS` (None if unknown)."""
+    if name == "PPO_LSTM":
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError:
+            raise ImportError("this model is a RecurrentPPO (ppo_lstm) policy: loading it needs sb3-contrib "
+                              "(pip install 'shimmy-damper-env[zoo]')") from None
+        return RecurrentPPO
+    return getattr(sb3, name, None) if name in SB3_ALGOS else None
 
 
 def _not_restored(key: str) -> Callable[[float], float]:
@@ -250,7 +265,7 @@ class SB3Controller:
         card = self.model_card
         data = _zip_data(self.path)
         algo_name = (algo or (card.algo if card is not None else None) or detect_algo(self.path, data)).upper()
-        cls = getattr(sb3, algo_name, None) if algo_name in SB3_ALGOS else None
+        cls = _algo_class(sb3, algo_name)
         if cls is None:
             raise ValueError(f"unknown SB3 algorithm {algo_name!r} for {self.path}: expected one of {SB3_ALGOS}")
         self.algo = algo_name

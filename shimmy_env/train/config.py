@@ -49,7 +49,9 @@ __all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "Tra
            "action_noise", "activation_name", "algo_kwargs", "frame_stack", "load", "normalize_kwargs", "validate",
            "with_overrides"]
 
-ALGOS = ("ppo", "sac", "td3")
+ALGOS = ("ppo", "ppo_lstm", "sac", "td3")
+#: On-policy algorithms (rollout buffer: ``batch_size`` divides ``n_steps * n_envs``; no action noise).
+ON_POLICY = ("ppo", "ppo_lstm")
 
 #: rl-zoo3 keys that are not algorithm constructor arguments.
 ZOO_KEYS = {
@@ -106,7 +108,8 @@ class TrainSettings:
     Attributes
     ----------
     algo : str
-        ``ppo``, ``sac`` or ``td3``.
+        ``ppo``, ``ppo_lstm`` (sb3-contrib's RecurrentPPO, rl-zoo3's name; the ``[zoo]`` extra),
+        ``sac`` or ``td3``.
     seed : int
         Seed of the model, the training envs (env i gets seed + i) and the evaluation.
     vec_env : str
@@ -172,6 +175,13 @@ class TrainConfig:
 
 
 def _algo_class(algo: str) -> type:
+    if algo == "ppo_lstm":
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError:
+            raise ConfigError("algo ppo_lstm (RecurrentPPO) needs sb3-contrib: "
+                              "pip install 'shimmy-damper-env[zoo]'") from None
+        return RecurrentPPO
     import stable_baselines3 as sb3
 
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
@@ -369,7 +379,7 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
         raise ConfigError(f"{source}: {sec}.noise_type = {hp['noise_type']!r}; allowed: 'normal', 'ornstein-uhlenbeck'")
     if "noise_std" in hp:
         hp["noise_std"] = float(_num(hp["noise_std"], f"{sec}.noise_std", source, low=0))
-    if ("noise_type" in hp or "noise_std" in hp) and settings.algo == "ppo":
+    if ("noise_type" in hp or "noise_std" in hp) and settings.algo in ON_POLICY:
         raise ConfigError(f"{source}: {sec}.noise_type / noise_std are for off-policy algorithms (sac, td3)")
     env_kwargs = hp.get("env_kwargs", {}) or {}
     if not isinstance(env_kwargs, dict):
@@ -402,7 +412,10 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
         checks.check_algo_values(hp, source, sec)
     except checks.CheckFailed as e:
         raise ConfigError(str(e)) from None
-    if settings.algo == "ppo" and "batch_size" in hp and "n_steps" in hp:
+    if settings.algo == "ppo_lstm" and hp.get("frame_stack", 1) > 1:
+        raise ConfigError(f"{source}: {sec}.frame_stack = {hp['frame_stack']} with algo ppo_lstm: the LSTM "
+                          "keeps the history; use one or the other")
+    if settings.algo in ON_POLICY and "batch_size" in hp and "n_steps" in hp:
         total = int(hp["n_steps"]) * hp["n_envs"]
         if total % int(hp["batch_size"]) != 0:
             raise ConfigError(

@@ -1,0 +1,135 @@
+"""The realistic-track ablation: README table and figure from ``pretrained/realistic_ablation/summary.csv``.
+
+Each row of the CSV is one controller scored on the realistic *tuning* grid
+(``shimmy-env evaluate --env NLGShimmyRealistic-v0 --grid tuning``, 900 episodes, seed
+100000): the baselines, the packaged ``ppo_realistic`` config and every variant of
+``configs/realistic_ablation/`` per training seed (a row per ``(config, seed)``; columns
+``lco_free_rate`` [-], ``mean_effort`` [-], ``peak_hub_accel_g`` (worst steady, [g]),
+``rms_hub_accel_g`` [g], ``env_steps``, ``wall_time_s`` of the training run [s]).
+
+``python -m agents.realistic_ablation [CSV] [--plot PNG]`` prints the markdown block that
+README.md shows between ``<!-- realistic-ablation -->`` markers (a test keeps them equal) and,
+with ``--plot``, draws effort against LCO-free rate per seed.
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from agents import REPO
+
+DEFAULT = REPO / "pretrained" / "realistic_ablation" / "summary.csv"
+FIGURE = REPO / "pretrained" / "realistic_ablation" / "ablation.png"
+
+
+def read_rows(path: Path = DEFAULT) -> list[dict[str, str]]:
+    """The CSV rows, as written (strings)."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    need = {"config", "kind", "seed", "lco_free_rate", "mean_effort", "peak_hub_accel_g"}
+    if not rows or not need <= set(rows[0]):
+        raise ValueError(f"{path}: expected columns {sorted(need)}")
+    return rows
+
+
+def _by_config(rows: Sequence[dict[str, str]]) -> dict[str, list[dict[str, str]]]:
+    out: dict[str, list[dict[str, str]]] = {}
+    for r in rows:
+        if r["kind"] == "policy":
+            out.setdefault(r["config"], []).append(r)
+    for v in out.values():
+        v.sort(key=lambda r: int(r["seed"]))
+    return out
+
+
+def _peak(v: float) -> str:
+    return f"{v:.2f}" if v < 10 else f"{v:.0f}"
+
+
+def ablation_table(rows: Sequence[dict[str, str]]) -> str:
+    """Markdown: a line per baseline, then per config its seeds' LCO-free rate, effort and peak."""
+    lines = ["| controller / config (`configs/realistic_ablation/`) | seeds | LCO-free per seed | mean effort per seed "
+             "(mean) | steady peak hub accel per seed [g] |", "|---|---|---|---|---|"]
+    for r in rows:
+        if r["kind"] == "baseline":
+            lines.append(f"| `{r['config']}` | – | {100 * float(r['lco_free_rate']):.1f} % | "
+                         f"{float(r['mean_effort']):.3f} | {_peak(float(r['peak_hub_accel_g']))} |")
+    for cfg, rs in _by_config(rows).items():
+        lco = " / ".join(f"{100 * float(r['lco_free_rate']):.1f}" for r in rs)
+        eff = [float(r["mean_effort"]) for r in rs]
+        effs = " / ".join(f"{e:.3f}" for e in eff) + (f" ({sum(eff) / len(eff):.3f})" if len(eff) > 1 else "")
+        peak = " / ".join(_peak(float(r["peak_hub_accel_g"])) for r in rs)
+        name = f"**`{cfg}`** (shipped)" if cfg == "ppo_realistic" else f"`{cfg}`"
+        lines.append(f"| {name} | {', '.join(r['seed'] for r in rs)} | {lco} % | {effs} | {peak} |")
+    return "\n".join(lines)
+
+
+def plot_ablation(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path:
+    """Mean effort vs LCO-free rate, a point per (config, seed); baselines as stars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9.0, 5.4))
+    y_floor = 91.5  # rates below are drawn on the floor, with their value
+    for j, r in enumerate(rr for rr in rows if rr["kind"] == "baseline"):
+        x, y = float(r["mean_effort"]), 100 * float(r["lco_free_rate"])
+        ax.plot(x, y, "k*", ms=12, zorder=3)
+        ax.annotate(r["config"], (x, y), textcoords="offset points", xytext=(-10, 9 if j % 2 else -14), fontsize=8)
+    cmap = plt.get_cmap("tab20")
+    markers = "os^vD<>ph"
+    for i, (cfg, rs) in enumerate(_by_config(rows).items()):
+        xs = [float(r["mean_effort"]) for r in rs]
+        ys = [100 * float(r["lco_free_rate"]) for r in rs]
+        shipped = cfg == "ppo_realistic"
+        style: dict[str, Any] = (dict(ms=11, mfc="gold", mec="k", color="k") if shipped
+                                 else dict(ms=7, color=cmap(i % 20)))
+        ax.plot(xs, [max(y, y_floor) for y in ys], "o" if shipped else markers[i % len(markers)], linestyle="none",
+                label=f"{cfg} (shipped)" if shipped else cfg, zorder=4 if shipped else 2, **style)
+        for x, y in zip(xs, ys):
+            if y < y_floor:
+                ax.annotate(f"{y:.1f} %", (x, y_floor), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.set_xlabel("mean effort C_Sh / C_max [-] (lower is better)")
+    ax.set_ylabel("LCO-free episodes [%]")
+    ax.set_ylim(y_floor - 0.3, 100.6)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2, loc="lower right")
+    ax.set_title("Realistic track, tuning grid (900 episodes): a point per training seed", fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if args and args[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0
+    plot = None
+    if "--plot" in args:
+        i = args.index("--plot")
+        if i + 1 >= len(args):
+            print("realistic_ablation: --plot needs a PNG path", file=sys.stderr)
+            return 2
+        plot = Path(args[i + 1])
+        del args[i:i + 2]
+    path = Path(args[0]) if args else DEFAULT
+    if not path.is_file():
+        print(f"realistic_ablation: {str(path)!r} does not exist (the ablation's summary.csv)", file=sys.stderr)
+        return 2
+    rows = read_rows(path)
+    print(ablation_table(rows))
+    if plot is not None:
+        print(f"figure: {plot_ablation(rows, plot)}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

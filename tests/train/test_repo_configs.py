@@ -1,0 +1,25 @@
+"""Every experiment config of the repository's ``configs/`` folder is a valid strict config."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from shimmy_env.train.config import load  # noqa: E402
+
+CONFIGS = sorted((Path(__file__).resolve().parents[2] / "configs").rglob("*.yaml"))
+
+
+def test_there_are_repo_configs() -> None:
+    assert len(CONFIGS) >= 10
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: str(p.relative_to(p.parents[1])))
+def test_repo_config_loads(path: Path) -> None:
+    if "lstm" in path.name:
+        pytest.importorskip("sb3_contrib")
+    cfg = load(path)
+    assert cfg.hyperparams["n_timesteps"] >= 1_000_000
