@@ -42,8 +42,8 @@ from ..resources import policy_path
 from .activations import activation_class
 from .model_card import MODEL_CARD_FILE, NORMALIZATION_FILE, ModelCard, ModelCardError, NormalizationStats
 
-__all__ = ["SB3_ALGOS", "ZOO_ARGS_FILE", "ZOO_CONFIG_FILE", "ZOO_STATS_FILE", "SB3Controller", "detect_algo",
-           "zoo_params_dir"]
+__all__ = ["SB3_ALGOS", "ZOO_ARGS_FILE", "ZOO_CONFIG_FILE", "ZOO_STATS_FILE", "SB3Controller", "algo_class",
+           "detect_algo", "zoo_params_dir"]
 
 #: Algorithms SB3Controller loads (class names of stable_baselines3; PPO_LSTM is sb3-contrib's
 #: RecurrentPPO, by rl-zoo3's name).
@@ -160,15 +160,25 @@ def _policy_kwargs(entry: Mapping[str, Any], path: Path) -> dict[str, Any]:
     return out
 
 
-def _algo_class(sb3: Any, name: str) -> Any:
-    """The algorithm class of an upper-case name of :data:`SB3_ALGOS` (None if unknown)."""
+def algo_class(name: str) -> Any:
+    """The algorithm class of a name of :data:`SB3_ALGOS`, any case (None if unknown); the
+    one name-to-class map of the package (training uses it too).
+
+    Raises
+    ------
+    ImportError
+        ``PPO_LSTM`` without sb3-contrib installed.
+    """
+    name = name.upper()
     if name == "PPO_LSTM":
         try:
             from sb3_contrib import RecurrentPPO
         except ImportError:
-            raise ImportError("this model is a RecurrentPPO (ppo_lstm) policy: loading it needs sb3-contrib "
+            raise ImportError("RecurrentPPO (ppo_lstm) needs sb3-contrib "
                               "(pip install 'shimmy-damper-env[zoo]')") from None
         return RecurrentPPO
+    import stable_baselines3 as sb3
+
     return getattr(sb3, name, None) if name in SB3_ALGOS else None
 
 
@@ -258,14 +268,12 @@ class SB3Controller:
         except FileNotFoundError:
             raise FileNotFoundError(f"SB3 model {self._spec!r} does not exist (a model.zip, a folder holding one, "
                                     "or a packaged policy name)") from None
-        import stable_baselines3 as sb3
-
         card_file = self.path.with_name(MODEL_CARD_FILE)
         self.model_card: ModelCard | None = ModelCard.read(card_file) if card_file.is_file() else None
         card = self.model_card
         data = _zip_data(self.path)
         algo_name = (algo or (card.algo if card is not None else None) or detect_algo(self.path, data)).upper()
-        cls = _algo_class(sb3, algo_name)
+        cls = algo_class(algo_name)
         if cls is None:
             raise ValueError(f"unknown SB3 algorithm {algo_name!r} for {self.path}: expected one of {SB3_ALGOS}")
         self.algo = algo_name

@@ -175,16 +175,14 @@ class TrainConfig:
 
 
 def _algo_class(algo: str) -> type:
-    if algo == "ppo_lstm":
-        try:
-            from sb3_contrib import RecurrentPPO
-        except ImportError:
-            raise ConfigError("algo ppo_lstm (RecurrentPPO) needs sb3-contrib: "
-                              "pip install 'shimmy-damper-env[zoo]'") from None
-        return RecurrentPPO
-    import stable_baselines3 as sb3
+    """The SB3 class of an :data:`ALGOS` name (the loader's map, ``control.sb3.algo_class``)."""
+    from shimmy_env.control.sb3 import algo_class
 
-    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+    try:
+        cls: type = algo_class(algo)
+    except ImportError as e:
+        raise ConfigError(f"algo {algo}: {e}") from None
+    return cls
 
 
 def _num(value: Any, key: str, src: str, *, integer: bool = False, low: float | None = None) -> Any:

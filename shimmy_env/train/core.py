@@ -259,7 +259,6 @@ def train(
         print(f"resuming {run_path} from {path.name} ({start_steps} steps)", file=sys.stderr)
     else:
         kwargs = cfgmod.algo_kwargs(cfg)
-        kwargs.pop("policy", None)
         policy = str(cfg.hyperparams.get("policy", "MlpPolicy"))  # a zoo key: not among the algo kwargs
         noise = cfgmod.action_noise(cfg, int(np.prod(venv.action_space.shape)))
         if noise is not None:
