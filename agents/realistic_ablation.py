@@ -81,6 +81,7 @@ def plot_ablation(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path:
         x, y = float(r["mean_effort"]), 100 * float(r["lco_free_rate"])
         ax.plot(x, y, "k*", ms=12, zorder=3)
         ax.annotate(r["config"], (x, y), textcoords="offset points", xytext=(-10, 9 if j % 2 else -14), fontsize=8)
+    floor: list[tuple[float, float]] = []  # (effort, rate) of the points drawn on the floor
     cmap = plt.get_cmap("tab20")
     markers = "os^vD<>ph"
     for i, (cfg, rs) in enumerate(_by_config(rows).items()):
@@ -93,7 +94,9 @@ def plot_ablation(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path:
                 label=f"{cfg} (shipped)" if shipped else cfg, zorder=4 if shipped else 2, **style)
         for x, y in zip(xs, ys):
             if y < y_floor:
-                ax.annotate(f"{y:.1f} %", (x, y_floor), textcoords="offset points", xytext=(4, 4), fontsize=7)
+                floor.append((x, y))
+    for k, (x, y) in enumerate(sorted(floor)):  # staggered in effort order, so neighbours stay readable
+        ax.annotate(f"{y:.1f} %", (x, y_floor), textcoords="offset points", xytext=(4, 4 + 9 * (k % 4)), fontsize=7)
     ax.set_xlabel("mean effort C_Sh / C_max [-] (lower is better)")
     ax.set_ylabel("LCO-free episodes [%]")
     ax.set_ylim(y_floor - 0.3, 100.6)

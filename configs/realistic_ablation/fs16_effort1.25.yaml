@@ -1,5 +1,5 @@
-# Realistic-track ablation 'fs16_effort1.25' (README "Realistic track", tuning grid): the packaged
-# ppo_realistic config with: frame_stack: 16; effort: 1.25.
+# Realistic-track ablation 'fs16_effort1.25' (README "Realistic track", tuning grid): the
+# ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: frame_stack: 16; effort: 1.25.
 # Train: shimmy-env train --config configs/realistic_ablation/fs16_effort1.25.yaml --seed S
 NLGShimmy-v0:
   n_timesteps: 2.5e+6

@@ -1,5 +1,5 @@
-# Realistic-track ablation 'lr_linear_5M' (README "Realistic track", tuning grid): the packaged
-# ppo_realistic config with: n_timesteps: 5.0e+6; learning_rate: lin_3.0e-4.
+# Realistic-track ablation 'lr_linear_5M' (README "Realistic track", tuning grid): the
+# ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: n_timesteps: 5.0e+6; learning_rate: lin_3.0e-4.
 # Train: shimmy-env train --config configs/realistic_ablation/lr_linear_5M.yaml --seed S
 NLGShimmy-v0:
   n_timesteps: 5.0e+6

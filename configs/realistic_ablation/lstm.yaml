@@ -1,6 +1,6 @@
-# Realistic-track ablation 'lstm' (README "Realistic track", tuning grid): the packaged
-# ppo_realistic config as sb3-contrib's RecurrentPPO: policy MlpLstmPolicy (LSTM 64) instead of 4 stacked
-# frames, n_epochs 5 (10 in ppo_realistic).
+# Realistic-track ablation 'lstm' (README "Realistic track", tuning grid): the
+# ppo_realistic_from_cmax config (ppo_realistic before the warm start) as sb3-contrib's RecurrentPPO: policy MlpLstmPolicy (LSTM 64) instead of 4 stacked
+# frames, n_epochs 5 (10 in ppo_realistic_from_cmax).
 # Train: shimmy-env train --config configs/realistic_ablation/lstm.yaml --seed S
 NLGShimmy-v0:
   n_timesteps: 2.5e+6

@@ -16,11 +16,21 @@
 # * cap 3 (v0: 20) and acceleration 2: a contact limit cycle (rho ~ 1.2-2) must cost far more than
 #   C_max's effort term; with cap 20 and acceleration 0.5 (pilot, 1.5e6 steps) PPO settled on low
 #   damping with limit cycles at 70-160 km/h (70 % LCO-free on the tuning grid, effort 0.575).
-#   init_action 1.0 starts from passive C_max, so the large-rho plateau of cap 3 (the v0 concern)
-#   is not where training starts.
+#   init_action 1.0 (the output bias before the cloning) starts from passive C_max.
 # * effort 0.75 (tuning grid, 3 seeds x 2.5e6 steps each; effort, LCO-free): 0.5 -> 0.640-0.766,
 #   100 %; 0.75 -> 0.532-0.643, 100 %; 1.0 -> 0.414-0.487, 98.8-100 % (misses at theta_fp = 5e-4,
 #   which the policy cannot observe); 1.0 with deadband 0.7 -> 0.379-0.413, 94.7-99.6 %.
+# * the imitation warm start (shimmy_env.pretrain; README "A third round"): scored by this
+#   reward on these training episodes, the tuned laws beat every seed of PPO started from passive
+#   C_max (python -m agents.training_reward), so PPO stopped short of the reward's better solutions.
+#   Now the policy first clones onoff:threshold=0.02 (4e5 demonstration env-steps), the critic
+#   learns for 1e6 env-steps with the actor frozen, then PPO fine-tunes with learning_rate 5e-5
+#   (3e-4 and 1e-4 gave up LCO-freedom for effort: 82.6-84.0 % and 90.3 % on the tuning grid),
+#   gamma 0.998 and 5-s training episodes (max_episode_steps 2500: a 1-s discount horizon instead
+#   of 0.2 s, against limit cycles that grow over seconds).  Chosen on the tuning grid, 3 seeds:
+#   every seed >= 99.5 % LCO-free, then the lowest mean effort: 99.9 / 100 / 100 % at 0.416 /
+#   0.397 / 0.417 (PPO from C_max, configs/realistic_ablation/ppo_realistic_from_cmax.yaml:
+#   100 / 100 / 100 % at 0.532 / 0.643 / 0.564).
 NLGShimmy-v0:
   n_timesteps: 2.5e+6
   policy: MlpPolicy
@@ -30,9 +40,9 @@ NLGShimmy-v0:
   n_steps: 256
   batch_size: 2048
   n_epochs: 10
-  gamma: 0.99
+  gamma: 0.998
   gae_lambda: 0.95
-  learning_rate: 3.0e-4
+  learning_rate: 5.0e-5
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
@@ -59,7 +69,7 @@ shimmy_env:
   algo: ppo
   seed: 0
   vec_env: batched
-  max_episode_steps: 1000
+  max_episode_steps: 2500
   init_action: 1.0
   checkpoint_freq: 1000000
   max_wall_time_s: 1800.0
@@ -68,3 +78,6 @@ shimmy_env:
     speeds_kmh: [10.0, 150.0, 300.0]
     free_plays_rad: [5.0e-4, 1.0e-2]
     ic_scales: [1.0, -5.0]
+  pretrain:
+    controller: "onoff:threshold=0.02"
+    critic_env_steps: 1.0e+6

@@ -45,9 +45,9 @@ from shimmy_env.control.activations import activation_name as _activation_name
 
 from . import checks
 
-__all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "TrainConfig", "TrainSettings",
-           "action_noise", "activation_name", "algo_kwargs", "frame_stack", "load", "normalize_kwargs", "validate",
-           "with_overrides"]
+__all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "PretrainSettings", "TrainConfig",
+           "TrainSettings", "action_noise", "activation_name", "algo_kwargs", "frame_stack", "load", "normalize_kwargs",
+           "validate", "with_overrides"]
 
 ALGOS = ("ppo", "ppo_lstm", "sac", "td3")
 #: On-policy algorithms (rollout buffer: ``batch_size`` divides ``n_steps * n_envs``; no action noise).
@@ -73,7 +73,7 @@ class ConfigError(ValueError):
 #: Settings that are an interval [env-steps] >= 1 or null (off).
 _NULLABLE_FREQS = ("checkpoint_freq", "freq")
 #: Smallest value of the integer settings (default 0).
-_INT_LOW = {"max_episode_steps": 1}
+_INT_LOW = {"max_episode_steps": 1, "env_steps": 1, "epochs": 1, "batch_size": 1}
 #: Largest seed.
 MAX_SEED = 2**32 - 1
 
@@ -99,6 +99,36 @@ class EvalSettings:
     speeds_kmh: tuple[float, ...] = (60.0, 150.0, 250.0)
     free_plays_rad: tuple[float, ...] = (5e-4, 3e-3)
     ic_scales: tuple[float, ...] = (1.0, -5.0)
+
+
+@dataclass(frozen=True)
+class PretrainSettings:
+    """Imitation warm start (PPO only; :mod:`shimmy_env.train.pretrain`).
+
+    Attributes
+    ----------
+    controller : str or None
+        Spec of the law to imitate (``"onoff:threshold=0.02"``; any law of
+        ``shimmy-env evaluate``'s registry, not a model file); None: no warm start.
+    env_steps : int
+        Demonstration env-steps (summed over the envs), >= 1; outside ``n_timesteps``.
+    epochs : int
+        Behaviour-cloning passes over the demonstrations, >= 1.
+    batch_size : int
+        Behaviour-cloning minibatch [samples], >= 1.
+    learning_rate : float
+        Behaviour-cloning Adam step size, > 0.
+    critic_env_steps : int
+        The first env-steps of PPO with the actor frozen (value-function warm-up), >= 0,
+        < ``n_timesteps``.
+    """
+
+    controller: str | None = None
+    env_steps: int = 400_000
+    epochs: int = 60
+    batch_size: int = 4096
+    learning_rate: float = 1e-3
+    critic_env_steps: int = 300_000
 
 
 @dataclass(frozen=True)
@@ -132,6 +162,8 @@ class TrainSettings:
     progress_bar : bool
         SB3's progress bar (tqdm + rich).
     eval : EvalSettings
+    pretrain : PretrainSettings
+        Imitation warm start (off unless ``pretrain.controller`` is set).
     """
 
     algo: str = "ppo"
@@ -144,6 +176,7 @@ class TrainSettings:
     runs_dir: str = "runs"
     progress_bar: bool = True
     eval: EvalSettings = field(default_factory=EvalSettings)
+    pretrain: PretrainSettings = field(default_factory=PretrainSettings)
 
 
 @dataclass(frozen=True)
@@ -235,7 +268,11 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
                                   "or an interval >= 1 [env-steps]")
             kwargs[name] = _num(value, key, src, integer=True, low=1)
             continue
-        if name == "init_action":
+        if name == "controller":  # PretrainSettings: a controller spec, or null
+            if value is not None:
+                _check_controller(value, key, src)
+            kwargs[name] = value
+        elif name == "init_action":
             if value is not None:
                 value = float(_num(value, key, src))
                 if not -1.0 <= value <= 1.0:
@@ -265,6 +302,19 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
                 raise ConfigError(f"{src}: {key} = {value!r} must be a string")
             kwargs[name] = value
     return cls(**kwargs)
+
+
+def _check_controller(value: Any, key: str, src: str) -> None:
+    from shimmy_env.control.registry import parse_spec
+
+    if not isinstance(value, str):
+        raise ConfigError(f"{src}: {key} = {value!r} must be a controller spec string (or null)")
+    try:
+        kind, _ = parse_spec(value)
+    except ValueError as e:
+        raise ConfigError(f"{src}: {key}: {e}") from None
+    if kind == "sb3":
+        raise ConfigError(f"{src}: {key} = {value!r}: imitate a law of the controller registry, not a model")
 
 
 def activation_name(value: Any, key: str = "policy_kwargs.activation_fn", src: str = "<config>") -> str:
@@ -413,6 +463,15 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
     if settings.algo == "ppo_lstm" and hp.get("frame_stack", 1) > 1:
         raise ConfigError(f"{source}: {sec}.frame_stack = {hp['frame_stack']} with algo ppo_lstm: the LSTM "
                           "keeps the history; use one or the other")
+    pre = settings.pretrain
+    if pre.controller is not None:
+        if settings.algo != "ppo":
+            raise ConfigError(f"{source}: shimmy_env.pretrain is for algo ppo (got {settings.algo!r})")
+        if pre.critic_env_steps >= hp["n_timesteps"]:
+            raise ConfigError(f"{source}: shimmy_env.pretrain.critic_env_steps = {pre.critic_env_steps} must be "
+                              f"below n_timesteps = {hp['n_timesteps']} (the actor would never train)")
+        if pre.learning_rate <= 0:
+            raise ConfigError(f"{source}: shimmy_env.pretrain.learning_rate must be > 0")
     if settings.algo in ON_POLICY and "batch_size" in hp and "n_steps" in hp:
         total = int(hp["n_steps"]) * hp["n_envs"]
         if total % int(hp["batch_size"]) != 0:

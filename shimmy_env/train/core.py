@@ -136,6 +136,10 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
             return True
 
     extra = [] if show_bar or not settings.progress_bar else [ProgressLines(remaining)]
+    if settings.pretrain.controller is not None:  # the critic warm-up (also after a resume inside it)
+        from .pretrain import freeze_actor
+
+        extra.append(freeze_actor(settings.pretrain.critic_env_steps))
     ckpt_every = resmod.checkpoint_interval(settings.checkpoint_freq, int(cfg.hyperparams["n_timesteps"]))
     ckpt_cb = [] if ckpt_every is None else [
         CheckpointCallback(save_freq=max(1, ckpt_every // n_envs),
@@ -249,6 +253,7 @@ def train(
         resmod.load_npz_normalization(venv, run_path)
     eval_env, n_eval = build_eval_env(cfg, settings.seed)
     start_steps = 0
+    pretrain_record: dict[str, Any] = {}
     if ckpt is not None:
         path, start_steps = ckpt
         model = AlgoCls.load(str(path), env=venv, device="cpu")
@@ -267,6 +272,13 @@ def train(
                         tensorboard_log=str(run_path / "tb"), **kwargs)
         if settings.init_action is not None:
             _init_action(model, settings.init_action)
+        if settings.pretrain.controller is not None:
+            from .pretrain import pretrain
+
+            print(f"[train] imitation warm start: {settings.pretrain.controller}, "
+                  f"{settings.pretrain.env_steps:,} demonstration env-steps", file=sys.stderr, flush=True)
+            env_kw = dict(cfg.hyperparams.get("env_kwargs") or {})
+            pretrain_record["pretrain"] = pretrain(model, venv, settings.pretrain, env_kw, settings.seed)
 
     total = int(cfg.hyperparams["n_timesteps"])
     remaining = max(0, total - start_steps)
@@ -297,6 +309,7 @@ def train(
         "versions": artifacts.versions(), "n_timesteps_target": total, "num_timesteps": int(model.num_timesteps),
         "status": status, "vec_env": settings.vec_env, "n_envs": int(cfg.hyperparams["n_envs"]),
         "omp_num_threads": os.environ.get("OMP_NUM_THREADS"), "torch_threads": torch.get_num_threads(),
+        **pretrain_record,
     }, {"started_from_steps": int(steps0), "env_steps": int(steps), "wall_time_s": wall,
         "env_steps_per_s": steps / wall if wall > 0 else None, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
     artifacts.plot_learning_curve(run_path)

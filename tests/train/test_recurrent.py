@@ -30,6 +30,7 @@ def _lstm_raw(n_timesteps: int = 256) -> dict:
     hp.update(n_timesteps=n_timesteps, n_envs=2, n_steps=64, batch_size=64, n_epochs=1, policy="MlpLstmPolicy",
               policy_kwargs="dict(net_arch=[16], lstm_hidden_size=8, log_std_init=-1.0)")
     s = raw["shimmy_env"]
+    s.pop("pretrain", None)  # the imitation warm start is for ppo
     s.update(algo="ppo_lstm", checkpoint_freq=None, progress_bar=False, max_episode_steps=100, max_wall_time_s=0.0)
     s["eval"] = {"freq": 128, "speeds_kmh": [150.0], "free_plays_rad": [1.0e-3], "ic_scales": [1.0]}
     return raw

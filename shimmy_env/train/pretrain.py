@@ -1,0 +1,241 @@
+"""Imitation warm start of a PPO policy: behaviour cloning of a classical controller, then a
+value-function warm-up with the actor frozen, then ordinary PPO.
+
+Why: on the realistic track PPO started from passive C_max settles on policies that score worse
+under their own training reward than the tuned ``onoff`` law on the gyro rate (README,
+"Realistic track"), i.e. it stops at a local optimum, not at the reward's.  Starting the actor
+from a law that already suppresses everywhere cheaply, and fitting the critic to that actor
+before the actor moves (otherwise the first updates follow the advantages of an untrained
+value function and undo the imitation), lets PPO improve from there.  This is the recipe of
+demonstration-augmented policy gradient (Rajeswaran et al., RSS 2018: behaviour cloning, then
+policy-gradient fine-tuning) with the critic warm-up of "jump-start" / offline-to-online RL.
+
+Three steps, configured by :class:`~shimmy_env.train.config.PretrainSettings`:
+
+1. :func:`collect_demonstrations`: the controller drives the training envs for ``env_steps``
+   env-steps (VecNormalize's statistics update as in training); the raw frames and its actions
+   are recorded and the policy inputs rebuilt afterwards with the final statistics and SB3's
+   own frame stacking, so they are exactly what the policy will see.
+2. :func:`behaviour_clone`: the Gaussian mean (clipped to the action box, as the env clips)
+   is regressed on the controller's actions (mean squared error, Adam).
+3. :func:`freeze_actor`: during the first ``critic_env_steps`` of PPO the actor's parameters
+   (and log-std) get no gradient; only the value function learns.
+
+The demonstration steps are env interactions outside ``n_timesteps``; the run's
+``meta.json`` records them (``pretrain``).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Demonstrations", "actor_parameters", "behaviour_clone", "collect_demonstrations", "freeze_actor",
+           "pretrain"]
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """Policy inputs and the demonstrator's actions.
+
+    Attributes
+    ----------
+    obs : ndarray, shape (n, n_obs)
+        Normalised, frame-stacked observations (the policy's input), float32.
+    actions : ndarray, shape (n, 1)
+        The demonstrator's actions in [-1, 1], float32.
+    wall_time_s : float
+        Collection time [s].
+    """
+
+    obs: NDArray[np.float32]
+    actions: NDArray[np.float32]
+    wall_time_s: float
+
+
+def _vecnormalize(venv: Any) -> Any:
+    from stable_baselines3.common.vec_env import unwrap_vec_normalize
+
+    return unwrap_vec_normalize(venv)
+
+
+def collect_demonstrations(venv: Any, controller: Any, env_steps: int) -> Demonstrations:
+    """Run ``controller`` in the training VecEnv and record what the policy would observe.
+
+    Parameters
+    ----------
+    venv : VecEnv
+        The training env stack (:func:`~shimmy_env.train.envs.build_train_env`): VecNormalize
+        and/or VecFrameStack over the adapter.
+    controller : PolicyLike
+        Acts on the raw (unnormalised, single-frame) env observation, e.g. a law of
+        :mod:`shimmy_env.control`.
+    env_steps : int
+        Demonstration env-steps, summed over the envs (rounded down to whole vector steps, at
+        least one).
+
+    Returns
+    -------
+    Demonstrations
+    """
+    from stable_baselines3.common.vec_env import VecFrameStack
+    from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
+
+    t0 = time.perf_counter()
+    n = venv.num_envs
+    vn = _vecnormalize(venv)
+    n_stack = venv.stacked_obs.n_stack if isinstance(venv, VecFrameStack) else 1
+    stacked = venv.reset()
+    frame_dim = stacked.shape[-1] // n_stack
+    T = max(1, int(env_steps) // n)
+    raw = np.empty((T, n, frame_dim), dtype=np.float32)
+    act = np.empty((T, n, 1), dtype=np.float32)
+    done = np.zeros((T, n), dtype=bool)
+    start = np.ones(n, dtype=bool)
+    state: Any = None
+    for t in range(T):
+        frame = vn.get_original_obs() if vn is not None else stacked[:, -frame_dim:]
+        raw[t] = frame
+        a, state = controller.predict(frame, state=state, episode_start=start, deterministic=True)
+        act[t] = np.asarray(a, dtype=np.float32).reshape(n, 1)
+        stacked, _, done[t], _ = venv.step(act[t])
+        start = done[t]
+    norm = raw if vn is None or not vn.norm_obs else vn.normalize_obs(raw.reshape(T * n, frame_dim)).reshape(raw.shape)
+    obs = np.empty((T, n, frame_dim * n_stack), dtype=np.float32)
+    if n_stack > 1:
+        from gymnasium import spaces
+
+        frame_space = spaces.Box(-np.inf, np.inf, (frame_dim,), np.float32)
+        stacker = StackedObservations(n, n_stack, frame_space)
+        obs[0] = stacker.reset(norm[0])
+        with warnings.catch_warnings():  # no terminal observations are needed here
+            warnings.filterwarnings("ignore", message="VecFrameStack wrapping a VecEnv without terminal")
+            for t in range(1, T):  # as VecFrameStack: zeroed where the previous step ended an episode
+                obs[t], _ = stacker.update(norm[t], done[t - 1], [{} for _ in range(n)])
+    else:
+        obs[:] = norm
+    return Demonstrations(obs=obs.reshape(T * n, -1), actions=act.reshape(T * n, 1),
+                          wall_time_s=time.perf_counter() - t0)
+
+
+def actor_parameters(model: Any) -> list[Any]:
+    """The parameters of a PPO policy's action mean (shared feature extractor excluded) and its log-std."""
+    pol = model.policy
+    params = list(pol.mlp_extractor.policy_net.parameters()) + list(pol.action_net.parameters())
+    if pol.share_features_extractor is False:
+        params += list(pol.pi_features_extractor.parameters())
+    log_std = getattr(pol, "log_std", None)
+    return params + ([log_std] if log_std is not None else [])
+
+
+def _actor_mean(model: Any, obs: Any) -> Any:
+    pol = model.policy
+    feat = pol.extract_features(obs, pol.pi_features_extractor)
+    return pol.action_net(pol.mlp_extractor.forward_actor(feat))
+
+
+def behaviour_clone(model: Any, demos: Demonstrations, *, epochs: int, batch_size: int, learning_rate: float,
+                    seed: int) -> dict[str, float]:
+    """Fit the actor mean of a PPO ``model`` to the demonstrated actions (in place).
+
+    The loss is the mean squared error between the Gaussian mean and the action, on the mean
+    itself and not on ``clip(mean, -1, 1)`` (what the env applies): with the clipped mean a
+    bang-bang law's +-1 would be fitted by means anywhere beyond the box, where PPO's
+    exploration noise no longer changes the applied action and the policy gradient vanishes.
+    The log-std and the critic are left alone.
+
+    Parameters
+    ----------
+    model : stable_baselines3.PPO
+    demos : Demonstrations
+    epochs, batch_size : int
+        Passes over the data and minibatch size.
+    learning_rate : float
+        Adam step size.
+    seed : int
+        Seed of the minibatch order.
+
+    Returns
+    -------
+    dict
+        ``mse`` (final, over all samples), ``agreement`` (fraction with |clip(mean) - a| < 0.1,
+        i.e. C_Sh within 5 % of the range), ``mean_action`` of the demonstrations and
+        ``wall_time_s``.
+    """
+    import torch
+
+    t0 = time.perf_counter()
+    X = torch.as_tensor(demos.obs)
+    Y = torch.as_tensor(demos.actions)
+    params = [p for p in actor_parameters(model) if p is not getattr(model.policy, "log_std", None)]
+    opt = torch.optim.Adam(params, lr=learning_rate)
+    g = torch.Generator().manual_seed(int(seed))
+    n = X.shape[0]
+    model.policy.set_training_mode(True)
+    for _ in range(int(epochs)):
+        perm = torch.randperm(n, generator=g)
+        for i in range(0, n, int(batch_size)):
+            idx = perm[i:i + int(batch_size)]
+            loss = ((_actor_mean(model, X[idx]) - Y[idx]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    model.policy.set_training_mode(False)
+    with torch.no_grad():
+        err = torch.clamp(_actor_mean(model, X), -1.0, 1.0) - Y
+    return {"mse": float((err ** 2).mean()), "agreement": float((err.abs() < 0.1).float().mean()),
+            "mean_action": float(Y.mean()), "wall_time_s": time.perf_counter() - t0}
+
+
+def freeze_actor(critic_env_steps: int) -> Any:
+    """A callback: no gradient to the actor (mean and log-std) while ``model.num_timesteps <
+    critic_env_steps``.
+
+    Checked at the start of every rollout, so each PPO update of the warm-up fits only the
+    value function to the returns of the imitated actor.  (Adam skips parameters without a
+    gradient; its moments for the actor start when the actor is released.)  The callback's
+    ``frozen`` attribute says which phase the last rollout was in.
+    """
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class FreezeActor(BaseCallback):  # type: ignore[misc]
+        def __init__(self) -> None:
+            super().__init__()
+            self.critic_env_steps = int(critic_env_steps)
+            self.frozen: bool | None = None
+
+        def _on_rollout_start(self) -> None:
+            frozen = self.model.num_timesteps < self.critic_env_steps
+            if frozen != self.frozen:
+                for p in actor_parameters(self.model):
+                    p.requires_grad_(not frozen)
+                self.frozen = frozen
+
+        def _on_step(self) -> bool:
+            return True
+
+    return FreezeActor()
+
+
+def pretrain(model: Any, venv: Any, settings: Any, env_kwargs: dict[str, Any], seed: int) -> dict[str, Any]:
+    """Steps 1 and 2 for a config's :class:`~shimmy_env.train.config.PretrainSettings`.
+
+    Returns the record for ``meta.json``: the controller spec, demonstration env-steps,
+    the cloning statistics and the times [s].
+    """
+    from shimmy_env.control import ControllerConfig, make_controller
+    from shimmy_env.envs.core import NLGShimmyCore
+
+    core = NLGShimmyCore(1, **env_kwargs)
+    controller = make_controller(settings.controller, ControllerConfig.from_env(core))
+    demos = collect_demonstrations(venv, controller, settings.env_steps)
+    stats = behaviour_clone(model, demos, epochs=settings.epochs, batch_size=settings.batch_size,
+                            learning_rate=settings.learning_rate, seed=seed)
+    return {"controller": settings.controller, "demo_env_steps": int(demos.actions.shape[0]),
+            "demo_wall_time_s": demos.wall_time_s, "critic_env_steps": int(settings.critic_env_steps),
+            **{f"bc_{k}": v for k, v in stats.items()}}
