@@ -105,6 +105,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"training run {meta.parent}: {m.get('config_name', '?')} seed {m.get('seed')}, {m.get('algo')} "
               f"{steps:,} env-steps in {wall:.0f} s = {steps / wall:,.0f} env-steps/s ({m.get('vec_env')}, "
               f"n_envs={m.get('n_envs')}, {len(sess)} session(s), git {str(m.get('git_sha'))[:10]})")
+        pre = m.get("pretrain")
+        if isinstance(pre, dict):  # the imitation warm start runs before the PPO sessions
+            pre_s = float(pre.get("demo_wall_time_s", 0.0)) + float(pre.get("bc_wall_time_s", 0.0))
+            runs[str(meta.parent)]["pretrain_wall_time_s"] = pre_s
+            print(f"  + warm start from {pre.get('controller')}: {int(pre.get('demo_env_steps', 0)):,} "
+                  f"demonstration env-steps and cloning in {pre_s:.0f} s (total {wall + pre_s:.0f} s)")
     print(json.dumps({"n_envs": args.n_envs, "batched_steps_per_s": sb, "dummy_steps_per_s": sd,
                       "ratio": sb / sd, "ppo_learn_steps_per_s": ppo,
                       "training_runs": runs}))

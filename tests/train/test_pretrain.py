@@ -110,7 +110,13 @@ def test_behaviour_cloning_fits_the_law() -> None:
     log_std = model.policy.log_std.detach().clone()
     value = [p.detach().clone() for p in model.policy.value_net.parameters()]
     after = behaviour_clone(model, demos, epochs=150, batch_size=512, learning_rate=3e-3, seed=0)
-    assert after["mse"] < 0.2 * before["mse"] and after["agreement"] > 0.8 > before["agreement"]
+    assert after["mse"] < 0.2 * before["mse"] and after["agreement"] > before["agreement"] + 0.5
+    # the law is bang-bang: the cloned mean is on the law's side of the box's middle
+    from shimmy_env.train.pretrain import _actor_mean
+
+    with torch.no_grad():
+        mean = _actor_mean(model, torch.as_tensor(demos.obs)).numpy()
+    assert np.mean(np.sign(mean) == np.sign(demos.actions)) > 0.95
     assert torch.equal(model.policy.log_std, log_std)  # only the mean is fitted
     assert all(torch.equal(p, q) for p, q in zip(model.policy.value_net.parameters(), value))
 

@@ -22,4 +22,8 @@ def test_repo_config_loads(path: Path) -> None:
     if "lstm" in path.name:
         pytest.importorskip("sb3_contrib")
     cfg = load(path)
-    assert cfg.hyperparams["n_timesteps"] >= 1_000_000
+    hp, pre = cfg.hyperparams, cfg.settings.pretrain
+    rollout = int(hp.get("n_steps", 1)) * int(hp["n_envs"])
+    # a full budget, or a warm start only: every PPO rollout starts with the actor frozen
+    assert hp["n_timesteps"] >= 1_000_000 or (
+        pre.controller is not None and pre.critic_env_steps > hp["n_timesteps"] - rollout)
