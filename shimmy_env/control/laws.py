@@ -135,7 +135,7 @@ class ScheduledPassiveController(Controller):
 
 # ---------------------------------------------------------------------------- on-off
 class OnOffController(Controller):
-    """On-off semi-active damper: ``high`` when abs(theta') exceeds ``threshold``, else ``low``.
+    """On-off semi-active damper: ``high`` when abs(theta') exceeds the threshold, else ``low``.
 
     The swivel rate theta' is the relative velocity of a torsional shimmy damper.  While the
     wheel rests inside the gap the rate is small and the damper is soft; as soon as the
@@ -149,25 +149,43 @@ class OnOffController(Controller):
         = 5e-4 rad, or the law settles into a small cycle that is not suppressed).
     low, high : float, optional
         Damper levels [N m s/rad]; default c_min and c_max.
+    speed_exponent : float
+        Speed schedule of the threshold [-], in [0, 2]: the threshold is ``threshold *
+        (ref_speed_kmh / V) ** speed_exponent`` (V floored at 1 m/s), so with an exponent > 0
+        the damper switches on at smaller rates at high speed, where free-play limit cycles
+        grow fastest, and at larger rates at low speed.  Default 0: a constant threshold.
+    ref_speed_kmh : float
+        Speed at which the threshold is ``threshold`` [km/h], > 0 (default 150).
     config : ControllerConfig, optional
 
     Notes
     -----
-    Measures only the swivel rate theta' (available in both observation modes).
+    Measures the swivel rate theta' (available in both observation modes), and the speed V
+    when ``speed_exponent`` > 0.
     """
 
     kind = "onoff"
-    measures = ("theta_dot",)
+    # per instance: V joins when the threshold is speed-scheduled (base: a ClassVar)
+    measures: tuple[str, ...] = ("theta_dot",)  # type: ignore[misc]
 
     def __init__(self, threshold: float = 2e-3, low: float | None = None, high: float | None = None,
+                 speed_exponent: float = 0.0, ref_speed_kmh: float = 150.0,
                  config: ControllerConfig | None = None) -> None:
         super().__init__(config)
         cfg = self.config
         self.threshold = float(threshold)
         self.low = cfg.c_min if low is None else float(low)
         self.high = cfg.c_max if high is None else float(high)
+        self.speed_exponent = float(speed_exponent)
+        self.ref_speed_kmh = float(ref_speed_kmh)
         if not (math.isfinite(self.threshold) and self.threshold >= 0.0):
             raise ValueError(f"onoff threshold = {threshold!r} rad/s must be a finite number >= 0")
+        if not (math.isfinite(self.speed_exponent) and 0.0 <= self.speed_exponent <= 2.0):
+            raise ValueError(f"onoff speed_exponent = {speed_exponent!r} must be in [0, 2]")
+        if not (math.isfinite(self.ref_speed_kmh) and self.ref_speed_kmh > 0.0):
+            raise ValueError(f"onoff ref_speed_kmh = {ref_speed_kmh!r} km/h must be > 0")
+        if self.speed_exponent > 0.0:
+            self.measures = ("theta_dot", "V")
         for name, val in (("low", self.low), ("high", self.high)):
             if not (math.isfinite(val) and cfg.c_min <= val <= cfg.c_max):
                 raise ValueError(f"onoff {name} = {val!r} N m s/rad is outside the damper range "
@@ -177,10 +195,22 @@ class OnOffController(Controller):
 
     @property
     def spec(self) -> str:
-        return f"onoff:threshold={_fmt(self.threshold)},low={_fmt(self.low)},high={_fmt(self.high)}"
+        out = f"onoff:threshold={_fmt(self.threshold)},low={_fmt(self.low)},high={_fmt(self.high)}"
+        if self.speed_exponent > 0.0:
+            out += f",speed_exponent={_fmt(self.speed_exponent)},ref_speed_kmh={_fmt(self.ref_speed_kmh)}"
+        return out
+
+    def thresholds(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
+        """Switching rate [rad/s] at speeds ``speed_mps`` [m/s]."""
+        if self.speed_exponent == 0.0:
+            return np.full(np.shape(speed_mps), self.threshold)
+        V = np.maximum(np.asarray(speed_mps, dtype=np.float64), 1.0)
+        return self.threshold * (self.ref_speed_kmh / 3.6 / V) ** self.speed_exponent
 
     def damping(self, phys: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
-        return np.where(np.abs(np.asarray(phys["theta_dot"])) > self.threshold, self.high, self.low)
+        rate = np.abs(np.asarray(phys["theta_dot"]))
+        thr = self.threshold if self.speed_exponent == 0.0 else self.thresholds(phys["V"])
+        return np.where(rate > thr, self.high, self.low)
 
 
 # ---------------------------------------------------------------------------- clipped optimal

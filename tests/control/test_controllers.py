@@ -181,6 +181,27 @@ def test_onoff_switches_on_the_swivel_rate() -> None:
         ClippedOptimalController(config=sensor)
 
 
+def test_onoff_speed_schedule_of_the_threshold() -> None:
+    """threshold * (ref / V)^p: at the reference speed the plain threshold, at 4x the speed half
+    of it for p = 0.5; the rate that switches differs accordingly; p = 0 is the plain law."""
+    ctl = OnOffController(threshold=2e-2, speed_exponent=0.5, ref_speed_kmh=75.0)
+    np.testing.assert_allclose(ctl.thresholds(np.array([75.0, 300.0, 18.75]) * KMH), [2e-2, 1e-2, 4e-2])
+    assert ctl.measures == ("theta_dot", "V") and OnOffController().measures == ("theta_dot",)
+    x = np.zeros((4, 5))
+    x[:, 3] = 1.5e-2  # above the threshold at 300 km/h (1e-2), below it at 75 km/h (2e-2)
+    c = ctl.c_sh(_obs(x, np.array([300.0, 75.0, 300.0, 18.75])))
+    np.testing.assert_allclose(c, [200.0, 0.0, 200.0, 0.0])
+    plain = OnOffController(threshold=2e-2)
+    np.testing.assert_allclose(plain.c_sh(_obs(x, np.array([300.0, 75.0, 300.0, 18.75]))), 0.0)
+    # the spec carries the schedule and rebuilds the same law
+    again = make_controller(ctl.spec)
+    assert isinstance(again, OnOffController) and again.spec == ctl.spec and "speed_exponent=0.5" in ctl.spec
+    assert "speed_exponent" not in plain.spec  # the plain law's spec is unchanged
+    for bad in ({"speed_exponent": -0.1}, {"speed_exponent": 3.0}, {"ref_speed_kmh": 0.0}):
+        with pytest.raises(ValueError, match="speed_exponent|ref_speed_kmh"):
+            OnOffController(threshold=2e-2, **bad)
+
+
 def test_clipped_lqr_stabilises_the_in_gap_model_and_clips() -> None:
     p = NLGParams()
     ctl = ClippedOptimalController(q=0.1)
