@@ -275,6 +275,12 @@ def train(
         if settings.pretrain.controller is not None:
             from .pretrain import pretrain
 
+            if settings.pretrain.critic_env_steps >= int(cfg.hyperparams["n_timesteps"]):
+                # the config check refuses this; an --n-timesteps override (a quick run) gets here
+                print(f"[train] warning: n_timesteps = {int(cfg.hyperparams['n_timesteps']):,} is within the "
+                      f"critic warm-up (pretrain.critic_env_steps = {settings.pretrain.critic_env_steps:,}): "
+                      "the actor stays the cloned law", file=sys.stderr, flush=True)
+
             print(f"[train] imitation warm start: {settings.pretrain.controller}, "
                   f"{settings.pretrain.env_steps:,} demonstration env-steps", file=sys.stderr, flush=True)
             env_kw = dict(cfg.hyperparams.get("env_kwargs") or {})

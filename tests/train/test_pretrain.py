@@ -145,6 +145,14 @@ def test_training_with_warm_start_freezes_the_actor_then_releases_it(tmp_path: P
     assert SB3Controller(run / "model.zip").frame_stack == 4  # loads for the evaluation
 
 
+def test_a_short_override_inside_the_warm_up_says_the_actor_stays_the_clone(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    train(copy.deepcopy(_raw(n_timesteps=512)), n_timesteps=256, run_dir=tmp_path / "run")
+    assert "the actor stays the cloned law" in capsys.readouterr().err
+    train(copy.deepcopy(_raw(n_timesteps=512)), run_dir=tmp_path / "run2")
+    assert "the actor stays the cloned law" not in capsys.readouterr().err
+
+
 def test_freeze_actor_keeps_the_actor_during_the_warm_up(tmp_path: Path) -> None:
     import torch
 
