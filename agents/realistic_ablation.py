@@ -77,10 +77,11 @@ def plot_ablation(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path:
 
     fig, ax = plt.subplots(figsize=(9.0, 5.4))
     y_floor = 91.5  # rates below are drawn on the floor, with their value
+    base_markers = "*PXdh8sp"  # baselines: black, one marker each, named in the legend (they sit close)
     for j, r in enumerate(rr for rr in rows if rr["kind"] == "baseline"):
         x, y = float(r["mean_effort"]), 100 * float(r["lco_free_rate"])
-        ax.plot(x, y, "k*", ms=12, zorder=3)
-        ax.annotate(r["config"], (x, y), textcoords="offset points", xytext=(-10, 9 if j % 2 else -14), fontsize=8)
+        ax.plot(x, y, base_markers[j % len(base_markers)], color="k", mfc="none" if j % 2 else "k", ms=11,
+                linestyle="none", zorder=5, label=f"baseline {r['config']}")
     floor: list[tuple[float, float]] = []  # (effort, rate) of the points drawn on the floor
     cmap = plt.get_cmap("tab20")
     markers = "os^vD<>ph"
