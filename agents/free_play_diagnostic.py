@@ -92,8 +92,6 @@ def run(config: str, seed: int, free_play: bool, n_timesteps: int | None = None)
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from shimmy_env.control import ControllerConfig, make_controller
-    from shimmy_env.envs.core import NLGShimmyCore
     from shimmy_env.envs.sb3_vec import NLGShimmySB3VecEnv
     from shimmy_env.train import config as cfgmod
     from shimmy_env.train import envs, pretrain
@@ -115,11 +113,8 @@ def run(config: str, seed: int, free_play: bool, n_timesteps: int | None = None)
         _init_action(model, st.init_action)
     callbacks: list[Any] = []
     if st.pretrain.controller is not None:
-        law = make_controller(st.pretrain.controller, ControllerConfig.from_env(NLGShimmyCore(1, **kw)))
-        demos = pretrain.collect_demonstrations(venv, _WithoutChannel(law) if free_play else law,
-                                                st.pretrain.env_steps)
-        pretrain.behaviour_clone(model, demos, epochs=st.pretrain.epochs, batch_size=st.pretrain.batch_size,
-                                 learning_rate=st.pretrain.learning_rate, seed=seed)
+        law = pretrain.demonstrator(st.pretrain.controller, kw)
+        pretrain.pretrain(model, venv, st.pretrain, kw, seed, controller=_WithoutChannel(law) if free_play else law)
         callbacks.append(pretrain.freeze_actor(st.pretrain.critic_env_steps))
     total = int(hp["n_timesteps"])
     returns: list[tuple[int, float]] = []
@@ -169,8 +164,8 @@ def main(argv: list[str] | None = None) -> int:
     for fp in (False, True):
         curve = run(a.config, a.seed, fp, n)
         label = "with the free play observed" if fp else "sensors only (the config)"
-        print(f"PPO seed {a.seed}, {label}: mean training return per tenth of training: "
-              + ", ".join(f"{s / 1e6:.2f}M: {r:.0f}" for s, r in curve), flush=True)
+        text = ", ".join(f"{s / 1e6:.2f}M: {r:.0f}" for s, r in curve) or "no episode ended (too short a run)"
+        print(f"PPO seed {a.seed}, {label}: mean training return per tenth of training: {text}", flush=True)
     return 0
 
 

@@ -202,14 +202,12 @@ class OnOffController(Controller):
 
     def thresholds(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
         """Switching rate [rad/s] at speeds ``speed_mps`` [m/s]."""
-        if self.speed_exponent == 0.0:
-            return np.full(np.shape(speed_mps), self.threshold)
         V = np.maximum(np.asarray(speed_mps, dtype=np.float64), 1.0)
-        return self.threshold * (self.ref_speed_kmh / 3.6 / V) ** self.speed_exponent
+        return self.threshold * (self.ref_speed_kmh * KMH / V) ** self.speed_exponent
 
     def damping(self, phys: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
         rate = np.abs(np.asarray(phys["theta_dot"]))
-        thr = self.threshold if self.speed_exponent == 0.0 else self.thresholds(phys["V"])
+        thr = self.threshold if self.speed_exponent == 0.0 else self.thresholds(phys["V"])  # plain law: no array
         return np.where(rate > thr, self.high, self.low)
 
 

@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Demonstrations", "actor_parameters", "behaviour_clone", "collect_demonstrations", "freeze_actor",
-           "pretrain"]
+__all__ = ["Demonstrations", "actor_parameters", "behaviour_clone", "collect_demonstrations", "demonstrator",
+           "freeze_actor", "pretrain"]
 
 
 @dataclass(frozen=True)
@@ -123,14 +123,15 @@ def collect_demonstrations(venv: Any, controller: Any, env_steps: int) -> Demons
                           wall_time_s=time.perf_counter() - t0)
 
 
-def actor_parameters(model: Any) -> list[Any]:
-    """The parameters of a PPO policy's action mean (shared feature extractor excluded) and its log-std."""
+def actor_parameters(model: Any, log_std: bool = True) -> list[Any]:
+    """The parameters of a PPO policy's action mean (shared feature extractor excluded) and,
+    with ``log_std``, its log-std."""
     pol = model.policy
     params = list(pol.mlp_extractor.policy_net.parameters()) + list(pol.action_net.parameters())
     if pol.share_features_extractor is False:
         params += list(pol.pi_features_extractor.parameters())
-    log_std = getattr(pol, "log_std", None)
-    return params + ([log_std] if log_std is not None else [])
+    std = getattr(pol, "log_std", None) if log_std else None
+    return params + ([std] if std is not None else [])
 
 
 def _actor_mean(model: Any, obs: Any) -> Any:
@@ -172,8 +173,7 @@ def behaviour_clone(model: Any, demos: Demonstrations, *, epochs: int, batch_siz
     t0 = time.perf_counter()
     X = torch.as_tensor(demos.obs)
     Y = torch.as_tensor(demos.actions)
-    params = [p for p in actor_parameters(model) if p is not getattr(model.policy, "log_std", None)]
-    opt = torch.optim.Adam(params, lr=learning_rate)
+    opt = torch.optim.Adam(actor_parameters(model, log_std=False), lr=learning_rate)
     g = torch.Generator().manual_seed(int(seed))
     n = X.shape[0]
     model.policy.set_training_mode(True)
@@ -222,18 +222,24 @@ def freeze_actor(critic_env_steps: int) -> Any:
     return FreezeActor()
 
 
-def pretrain(model: Any, venv: Any, settings: Any, env_kwargs: dict[str, Any], seed: int) -> dict[str, Any]:
-    """Steps 1 and 2 for a config's :class:`~shimmy_env.train.config.PretrainSettings`.
-
-    Returns the record for ``meta.json``: the controller spec, demonstration env-steps,
-    the cloning statistics and the times [s].
-    """
-    from shimmy_env.control import ControllerConfig, make_controller
+def demonstrator(spec: str, env_kwargs: dict[str, Any]) -> Any:
+    """The law of ``spec`` for the env of ``env_kwargs`` (its damper range, codec and mode)."""
+    from shimmy_env.control import make_controller
     from shimmy_env.envs.core import NLGShimmyCore
 
-    core = NLGShimmyCore(1, **env_kwargs)
-    controller = make_controller(settings.controller, ControllerConfig.from_env(core))
-    demos = collect_demonstrations(venv, controller, settings.env_steps)
+    return make_controller(spec, NLGShimmyCore(1, **env_kwargs))
+
+
+def pretrain(model: Any, venv: Any, settings: Any, env_kwargs: dict[str, Any], seed: int,
+             controller: Any = None) -> dict[str, Any]:
+    """Steps 1 and 2 for a config's :class:`~shimmy_env.train.config.PretrainSettings`.
+
+    ``controller`` (default: :func:`demonstrator` of ``settings.controller``) acts on the raw
+    frames of ``venv``.  Returns the record for ``meta.json``: the controller spec,
+    demonstration env-steps, the cloning statistics and the times [s].
+    """
+    law = demonstrator(settings.controller, env_kwargs) if controller is None else controller
+    demos = collect_demonstrations(venv, law, settings.env_steps)
     stats = behaviour_clone(model, demos, epochs=settings.epochs, batch_size=settings.batch_size,
                             learning_rate=settings.learning_rate, seed=seed)
     return {"controller": settings.controller, "demo_env_steps": int(demos.actions.shape[0]),
