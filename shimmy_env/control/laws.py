@@ -156,6 +156,11 @@ class OnOffController(Controller):
         grow fastest, and at larger rates at low speed.  Default 0: a constant threshold.
     ref_speed_kmh : float
         Speed at which the threshold is ``threshold`` [km/h], > 0 (default 150).
+    max_threshold : float
+        Upper bound of the scheduled threshold [rad/s], > 0 (default inf: none).  With
+        ``max_threshold = threshold`` the schedule only lowers the threshold above
+        ``ref_speed_kmh`` and keeps it constant below, where a larger threshold lets small
+        free plays (5e-4 rad at 40-100 km/h) settle into limit cycles.
     config : ControllerConfig, optional
 
     Notes
@@ -170,7 +175,7 @@ class OnOffController(Controller):
 
     def __init__(self, threshold: float = 2e-3, low: float | None = None, high: float | None = None,
                  speed_exponent: float = 0.0, ref_speed_kmh: float = 150.0,
-                 config: ControllerConfig | None = None) -> None:
+                 max_threshold: float = math.inf, config: ControllerConfig | None = None) -> None:
         super().__init__(config)
         cfg = self.config
         self.threshold = float(threshold)
@@ -178,12 +183,17 @@ class OnOffController(Controller):
         self.high = cfg.c_max if high is None else float(high)
         self.speed_exponent = float(speed_exponent)
         self.ref_speed_kmh = float(ref_speed_kmh)
+        self.max_threshold = float(max_threshold)
         if not (math.isfinite(self.threshold) and self.threshold >= 0.0):
             raise ValueError(f"onoff threshold = {threshold!r} rad/s must be a finite number >= 0")
         if not (math.isfinite(self.speed_exponent) and 0.0 <= self.speed_exponent <= 2.0):
             raise ValueError(f"onoff speed_exponent = {speed_exponent!r} must be in [0, 2]")
         if not (math.isfinite(self.ref_speed_kmh) and self.ref_speed_kmh > 0.0):
             raise ValueError(f"onoff ref_speed_kmh = {ref_speed_kmh!r} km/h must be > 0")
+        if not (self.max_threshold > 0.0):  # inf allowed (no bound); nan and <= 0 refused
+            raise ValueError(f"onoff max_threshold = {max_threshold!r} rad/s must be > 0")
+        if self.max_threshold < math.inf and self.speed_exponent == 0.0:
+            raise ValueError("onoff max_threshold bounds the speed schedule: it needs speed_exponent > 0")
         if self.speed_exponent > 0.0:
             self.measures = ("theta_dot", "V")
         for name, val in (("low", self.low), ("high", self.high)):
@@ -198,12 +208,15 @@ class OnOffController(Controller):
         out = f"onoff:threshold={_fmt(self.threshold)},low={_fmt(self.low)},high={_fmt(self.high)}"
         if self.speed_exponent > 0.0:
             out += f",speed_exponent={_fmt(self.speed_exponent)},ref_speed_kmh={_fmt(self.ref_speed_kmh)}"
+        if self.max_threshold < math.inf:
+            out += f",max_threshold={_fmt(self.max_threshold)}"
         return out
 
     def thresholds(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
         """Switching rate [rad/s] at speeds ``speed_mps`` [m/s]."""
         V = np.maximum(np.asarray(speed_mps, dtype=np.float64), 1.0)
-        return self.threshold * (self.ref_speed_kmh * KMH / V) ** self.speed_exponent
+        return np.minimum(self.threshold * (self.ref_speed_kmh * KMH / V) ** self.speed_exponent,
+                          self.max_threshold)
 
     def damping(self, phys: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
         rate = np.abs(np.asarray(phys["theta_dot"]))

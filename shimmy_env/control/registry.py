@@ -24,9 +24,9 @@ CONTROLLER_KINDS: dict[str, tuple[type[Controller], tuple[str, ...], str]] = {
     "passive": (PassiveController, ("c_sh",), "passive:C  (constant C_Sh [N m s/rad], e.g. passive:50)"),
     "scheduled": (ScheduledPassiveController, ("margin", "min_decay"),
                   "scheduled[:margin=0.1,min_decay=0]  (least C_Sh(V) with steering-free V_cr >= (1+margin) V)"),
-    "onoff": (OnOffController, ("threshold", "low", "high", "speed_exponent", "ref_speed_kmh"),
-              "onoff[:threshold=2e-3,low=C_MIN,high=C_MAX,speed_exponent=0,ref_speed_kmh=150]  (high when "
-              "|theta'| > threshold * (ref_speed / V)^speed_exponent [rad/s])"),
+    "onoff": (OnOffController, ("threshold", "low", "high", "speed_exponent", "ref_speed_kmh", "max_threshold"),
+              "onoff[:threshold=2e-3,low=C_MIN,high=C_MAX,speed_exponent=0,ref_speed_kmh=150,max_threshold=inf]  "
+              "(high when |theta'| > min(threshold * (ref_speed / V)^speed_exponent, max_threshold) [rad/s])"),
     "clipped": (ClippedOptimalController, ("q",),
                 "clipped[:q=0.1]  (clip(LQR moment / theta') on the in-gap model at the current speed)"),
     "clipped_kf": (ClippedKalmanController, ("q", "proc", "r_scale", "lead_s", "tau_s"),

@@ -202,6 +202,30 @@ def test_onoff_speed_schedule_of_the_threshold() -> None:
             OnOffController(threshold=2e-2, **bad)
 
 
+
+def test_onoff_max_threshold_bounds_the_schedule_from_above() -> None:
+    """min(threshold * (ref / V)^p, max_threshold): with max_threshold = threshold the schedule
+    lowers the threshold above the reference speed only and is constant below it."""
+    ctl = OnOffController(threshold=2e-2, speed_exponent=2.0, ref_speed_kmh=150.0, max_threshold=2e-2)
+    np.testing.assert_allclose(ctl.thresholds(np.array([15.0, 75.0, 150.0, 300.0]) * KMH),
+                               [2e-2, 2e-2, 2e-2, 5e-3])
+    unbounded = OnOffController(threshold=2e-2, speed_exponent=2.0, ref_speed_kmh=150.0)
+    np.testing.assert_allclose(unbounded.thresholds(np.array([75.0]) * KMH), [8e-2])
+    x = np.zeros((3, 5))
+    x[:, 3] = 3e-2  # above the bounded threshold at 75 km/h (2e-2), below the unbounded one (8e-2)
+    V = np.array([75.0, 75.0, 300.0])
+    np.testing.assert_allclose(ctl.c_sh(_obs(x, V)), [200.0, 200.0, 200.0])
+    np.testing.assert_allclose(unbounded.c_sh(_obs(x, V)), [0.0, 0.0, 200.0])
+    again = make_controller(ctl.spec)
+    assert isinstance(again, OnOffController) and again.spec == ctl.spec and "max_threshold=0.02" in ctl.spec
+    assert "max_threshold" not in unbounded.spec  # specs without the bound are unchanged
+    np.testing.assert_allclose(again.thresholds(np.array([300.0]) * KMH), [5e-3])
+    for bad in ({"max_threshold": 0.0}, {"max_threshold": -1.0}, {"max_threshold": float("nan")}):
+        with pytest.raises(ValueError, match="max_threshold"):
+            OnOffController(threshold=2e-2, speed_exponent=1.0, **bad)
+    with pytest.raises(ValueError, match="needs speed_exponent"):
+        OnOffController(threshold=2e-2, max_threshold=1e-2)
+
 def test_clipped_lqr_stabilises_the_in_gap_model_and_clips() -> None:
     p = NLGParams()
     ctl = ClippedOptimalController(q=0.1)
