@@ -39,6 +39,7 @@ from .layout import (
     ACC_THETA,
     ACC_Y,
     C_ALPHA,
+    C_ALIM,
     C_AREF,
     C_ASINH,
     C_CAP,
@@ -60,6 +61,7 @@ from .layout import (
     C_VREF,
     C_W_ACC,
     C_W_EFF,
+    C_W_EXC,
     C_W_OSC,
     C_X0,
     COEF_C_DELTA,
@@ -96,6 +98,7 @@ from .layout import (
     O_SPEED,
     O_T_ACC,
     O_T_EFF,
+    O_T_EXC,
     O_T_FAIL,
     O_T_OSC,
     O_TERM,
@@ -398,8 +401,8 @@ def track_step(cfg, E, coef, x):  # type: ignore[no-untyped-def]
 
 # ---------------------------------------------------------------------------- post-step
 #: Constants of the post-step, read once per call from the config vector.
-PostConsts = namedtuple("PostConsts", ("w_osc", "w_acc", "w_eff", "w_sum", "dead", "inv_span", "inv_g",
-                                       "inv_cmax", "pen_fixed", "horizon", "t_lim", "T", "inv_T"))
+PostConsts = namedtuple("PostConsts", ("w_osc", "w_acc", "w_eff", "w_exc", "w_sum", "dead", "inv_span", "inv_g",
+                                       "inv_glim", "inv_cmax", "pen_fixed", "horizon", "t_lim", "T", "inv_T"))
 
 
 @nb.njit(inline="always", **_JIT)
@@ -407,9 +410,11 @@ def _post_consts(cfg):  # type: ignore[no-untyped-def]
     w_osc = cfg[C_W_OSC]
     w_acc = cfg[C_W_ACC]
     w_eff = cfg[C_W_EFF]
+    w_exc = cfg[C_W_EXC]
     dead = cfg[C_DEAD]
-    return PostConsts(w_osc, w_acc, w_eff, w_osc + w_acc + w_eff, dead, 1.0 / (cfg[C_CAP] - dead),
-                      1.0 / (G0 * cfg[C_AREF]), 1.0 / cfg[C_CMAX], cfg[C_PEN], cfg[C_HOR], cfg[C_TLIM], cfg[C_T],
+    return PostConsts(w_osc, w_acc, w_eff, w_exc, ((w_osc + w_acc) + w_eff) + w_exc, dead,
+                      1.0 / (cfg[C_CAP] - dead), 1.0 / (G0 * cfg[C_AREF]), 1.0 / (G0 * cfg[C_ALIM]),
+                      1.0 / cfg[C_CMAX], cfg[C_PEN], cfg[C_HOR], cfg[C_TLIM], cfg[C_T],
                       1.0 / cfg[C_T])
 
 
@@ -429,16 +434,20 @@ def _env_values(pc, E, b, out, th_max, a_max, s_int, failed, vt):  # type: ignor
     acc_t = a_max * pc.inv_g
     acc_t = acc_t if acc_t <= 1.0 else 1.0  # (also maps NaN / inf to 1)
     eff = c * pc.inv_cmax
+    exc = a_max * pc.inv_glim - 1.0
+    exc = exc if exc <= 1.0 else 1.0  # (also maps NaN / inf to 1)
+    exc = exc if exc >= 0.0 else 0.0
     truncated = (pc.t_lim > 0.0) & (k >= pc.t_lim)
     pen_auto = pc.w_sum * max(pc.horizon - k, 1.0)
     pen = (pc.pen_fixed if pc.pen_fixed >= 0.0 else pen_auto) if failed else 0.0
     t_osc = -pc.w_osc * osc
     t_acc = -pc.w_acc * acc_t
     t_eff = -pc.w_eff * eff
+    t_exc = -pc.w_exc * exc
     f = 1.0 if failed else 0.0
     power = c * s_int * pc.inv_T
     a_g = a_max * (1.0 / G0)
-    out[O_REW, b] = ((t_osc + t_acc) + t_eff) - pen
+    out[O_REW, b] = (((t_osc + t_acc) + t_eff) + t_exc) - pen
     out[O_TERM, b] = f
     out[O_C_SH, b] = c
     out[O_C_CMD, b] = E[E_CCMD, b]
@@ -453,6 +462,7 @@ def _env_values(pc, E, b, out, th_max, a_max, s_int, failed, vt):  # type: ignor
     out[O_T_OSC, b] = t_osc
     out[O_T_ACC, b] = t_acc
     out[O_T_EFF, b] = t_eff
+    out[O_T_EXC, b] = t_exc
     out[O_T_FAIL, b] = -pen
     return k, truncated
 

@@ -112,6 +112,8 @@ CFG_NAMES = (
     "deadband",  # oscillation term shape [-]
     "cap",
     "accel_ref_g",  # acceleration term saturation [g]
+    "w_accel_excess",  # weight of the hinge on hub acceleration above accel_limit_g [-]
+    "accel_limit_g",  # hub acceleration where the excess term starts [g]
     "failure_penalty",  # fixed failure penalty [-] (< 0: automatic)
     "failure_horizon",  # horizon of the automatic penalty [steps]
     "noise_hub_accel",  # sensor noise std [m/s^2]
@@ -130,6 +132,7 @@ C_CMIN, C_CMAX, C_ALPHA, C_MAXDC, C_T = (CFG[n] for n in ("c_min", "c_max", "alp
 C_PDIST, C_SIG_YD, C_SIG_TD = (CFG[n] for n in ("p_dist", "sigma_y_dot", "sigma_theta_dot"))
 C_W_OSC, C_W_ACC, C_W_EFF = (CFG[n] for n in ("w_oscillation", "w_acceleration", "w_effort"))
 C_DEAD, C_CAP, C_AREF = (CFG[n] for n in ("deadband", "cap", "accel_ref_g"))
+C_W_EXC, C_ALIM = CFG["w_accel_excess"], CFG["accel_limit_g"]
 C_PEN, C_HOR = CFG["failure_penalty"], CFG["failure_horizon"]
 C_N_HUB, C_N_TH, C_N_TD = (CFG[n] for n in ("noise_hub_accel", "noise_theta", "noise_theta_dot"))
 C_VREF, C_VOBS, C_MODE, C_TLIM = (CFG[n] for n in ("V_ref", "v_obs_max", "mode", "time_limit"))
@@ -287,6 +290,7 @@ REWARD_TERMS = (
     ("oscillation", "-w_osc * clip((rho - deadband) / (cap - deadband), 0, 1)"),
     ("acceleration", "-w_acc * min(max|hub accel| / accel_ref, 1)"),
     ("effort", "-w_eff * C_Sh / c_max"),
+    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, 1)"),
     ("failure", "-penalty on the step of a physical failure"),
 )
 REWARD_TERM_KEYS = tuple(k for k, _ in REWARD_TERMS)
@@ -302,7 +306,7 @@ O_C_SH, O_C_CMD, O_MOMENT, O_POWER = (OUT_INDEX[k] for k in ("C_Sh", "C_Sh_comma
 O_TH_MAX, O_TH_REL, O_ACC_G = (OUT_INDEX[k] for k in ("theta_absmax_rad", "theta_absmax_rel",
                                                       "hub_accel_absmax_g"))
 O_SPEED, O_TIME, O_FAILED = (OUT_INDEX[k] for k in ("speed_kmh", "time_s", "failed"))
-O_T_OSC, O_T_ACC, O_T_EFF, O_T_FAIL = (OUT_INDEX[f"term:{k}"] for k in REWARD_TERM_KEYS)
+O_T_OSC, O_T_ACC, O_T_EFF, O_T_EXC, O_T_FAIL = (OUT_INDEX[f"term:{k}"] for k in REWARD_TERM_KEYS)
 # the vector env and the SB3 adapter read the rows in this order
 assert (O_REW, O_TERM, O_INFO, O_TERMS) == (0, 1, 2, 2 + len(INFO_KEYS))
 
