@@ -89,25 +89,25 @@ _REWARD_LAYOUT = (
     ('C_W_OSC, C_W_ACC, C_W_EFF = (CFG[n] for n in ("w_oscillation", "w_acceleration", "w_effort"))\n',
      'C_W_OSC, C_W_ACC, C_W_EFF = (CFG[n] for n in ("w_oscillation", "w_acceleration", "w_effort"))\n'
      'C_W_DRATE = CFG["w_damper_rate"]\n'),
-    ('    "step",  # steps taken in the episode\n)',
-     '    "step",  # steps taken in the episode\n'
+    ('    "track_r",  # lateral position of the runway track irregularity [m] (track input only)\n)',
+     '    "track_r",  # lateral position of the runway track irregularity [m] (track input only)\n'
      '    "C_Sh_prev",  # applied damper coefficient before the current step [N m s/rad]\n)'),
-    ("E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP = (",
-     "E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_CPREV = ("),
-    ('    ("failure", "-penalty on the step of a physical failure"),\n',
-     '    ("failure", "-penalty on the step of a physical failure"),\n'
+    ("E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK = (",
+     "E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK, E_CPREV = ("),
+    ('    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, 1)"),\n',
+     '    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, 1)"),\n'
      '    ("damper_rate", "-w_rate * |C_Sh - C_Sh_prev| / c_max"),\n'),
-    ("O_T_OSC, O_T_ACC, O_T_EFF, O_T_FAIL = (", "O_T_OSC, O_T_ACC, O_T_EFF, O_T_FAIL, O_T_DRATE = ("),
+    ("O_T_OSC, O_T_ACC, O_T_EFF, O_T_FAIL, O_T_EXC = (", "O_T_OSC, O_T_ACC, O_T_EFF, O_T_FAIL, O_T_EXC, O_T_DRATE = ("),
 )
 _REWARD_CONFIG = (
     ("    effort: float = 0.2\n", "    effort: float = 0.2\n    damper_rate: float = 0.0\n"),
     ("    deadband : float\n",
      "    damper_rate : float\n        Weight of the damper-rate term |C_Sh - C_Sh_prev| / c_max [-], in [0, 1e6].\n"
      "    deadband : float\n"),
-    ('for name in ("oscillation", "acceleration", "effort", "deadband"):',
-     'for name in ("oscillation", "acceleration", "effort", "damper_rate", "deadband"):'),
-    ("return float(self.oscillation + self.acceleration + self.effort)",
-     "return float(self.oscillation + self.acceleration + self.effort + self.damper_rate)"),
+    ('for name in ("oscillation", "acceleration", "effort", "deadband", "accel_excess"):',
+     'for name in ("oscillation", "acceleration", "effort", "damper_rate", "deadband", "accel_excess"):'),
+    ("return float(self.oscillation + self.acceleration + self.effort + self.accel_excess)",
+     "return float(self.oscillation + self.acceleration + self.effort + self.accel_excess + self.damper_rate)"),
     ("        cfg[lo.C_W_EFF] = rw.effort\n",
      "        cfg[lo.C_W_EFF] = rw.effort\n        cfg[lo.C_W_DRATE] = rw.damper_rate\n"),
 )
@@ -118,12 +118,12 @@ _REWARD_KERNELS = (
     ("        c_old = E[E_CAPP, b]\n", "        c_old = E[E_CAPP, b]\n        E[E_CPREV, b] = c_old\n"),
     ('"t_lim", "T", "inv_T"))', '"t_lim", "T", "inv_T", "w_drate"))'),
     ("    w_eff = cfg[C_W_EFF]\n", "    w_eff = cfg[C_W_EFF]\n    w_drate = cfg[C_W_DRATE]\n"),
-    ("w_osc + w_acc + w_eff, dead,", "w_osc + w_acc + w_eff + w_drate, dead,"),
+    ("w_osc + w_acc + w_eff + w_exc, dead,", "w_osc + w_acc + w_eff + w_exc + w_drate, dead,"),
     ("                      1.0 / cfg[C_T])\n", "                      1.0 / cfg[C_T], w_drate)\n"),
     ("    t_eff = -pc.w_eff * eff\n",
      "    t_eff = -pc.w_eff * eff\n    t_drate = -pc.w_drate * abs(c - E[E_CPREV, b]) * pc.inv_cmax\n"),
-    ("    out[O_REW, b] = ((t_osc + t_acc) + t_eff) - pen\n",
-     "    out[O_REW, b] = (((t_osc + t_acc) + t_eff) - pen) + t_drate\n"),
+    ("    out[O_REW, b] = (((t_osc + t_acc) + t_eff) - pen) + t_exc",
+     "    out[O_REW, b] = ((((t_osc + t_acc) + t_eff) - pen) + t_exc) + t_drate"),
     ("    out[O_T_FAIL, b] = -pen\n", "    out[O_T_FAIL, b] = -pen\n    out[O_T_DRATE, b] = t_drate\n"),
 )
 
@@ -226,6 +226,7 @@ _PARAM_PARAMS = (
      "    K_y : float\n        Extra lateral spring in parallel with the strut [N/m]. >= 0 (0: the paper's model).\n"
      '    damping : {"ratio", "literal"}\n'),
     ('        "theta_fp": (0.0, False),\n', '        "theta_fp": (0.0, False),\n        "K_y": (0.0, False),\n'),
+    ('        "theta_fp": (0.0, 1.0),\n', '        "theta_fp": (0.0, 1.0),\n        "K_y": (0.0, 1e10),\n'),
 )
 _PARAM_MODEL = (
     ("C_S y' + K_S y + F_N = 0                          (1)", "C_S y' + (K_S + K_y) y + F_N = 0                  (1)"),
@@ -373,6 +374,7 @@ _COEF_PARAMS = (
      "    K_c : float\n        Torsional centring spring, acting inside the free play too [N m/rad]. >= 0.\n"
      '    damping : {"ratio", "literal"}\n'),
     ('        "theta_fp": (0.0, False),\n', '        "theta_fp": (0.0, False),\n        "K_c": (0.0, False),\n'),
+    ('        "theta_fp": (0.0, 1.0),\n', '        "theta_fp": (0.0, 1.0),\n        "K_c": (0.0, 1e8),\n'),
 )
 _COEF_LAYOUT = (
     ('"K_Delta", "C_Delta", "theta_fp",\n)', '"K_Delta", "C_Delta", "theta_fp", "K_c",\n)'),

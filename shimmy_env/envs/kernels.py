@@ -412,7 +412,7 @@ def _post_consts(cfg):  # type: ignore[no-untyped-def]
     w_eff = cfg[C_W_EFF]
     w_exc = cfg[C_W_EXC]
     dead = cfg[C_DEAD]
-    return PostConsts(w_osc, w_acc, w_eff, w_exc, ((w_osc + w_acc) + w_eff) + w_exc, dead,
+    return PostConsts(w_osc, w_acc, w_eff, w_exc, w_osc + w_acc + w_eff + w_exc, dead,
                       1.0 / (cfg[C_CAP] - dead), 1.0 / (G0 * cfg[C_AREF]), 1.0 / (G0 * cfg[C_ALIM]),
                       1.0 / cfg[C_CMAX], cfg[C_PEN], cfg[C_HOR], cfg[C_TLIM], cfg[C_T],
                       1.0 / cfg[C_T])
@@ -447,7 +447,7 @@ def _env_values(pc, E, b, out, th_max, a_max, s_int, failed, vt):  # type: ignor
     f = 1.0 if failed else 0.0
     power = c * s_int * pc.inv_T
     a_g = a_max * (1.0 / G0)
-    out[O_REW, b] = (((t_osc + t_acc) + t_eff) + t_exc) - pen
+    out[O_REW, b] = (((t_osc + t_acc) + t_eff) - pen) + t_exc  # added last: default rewards bit-identical
     out[O_TERM, b] = f
     out[O_C_SH, b] = c
     out[O_C_CMD, b] = E[E_CCMD, b]

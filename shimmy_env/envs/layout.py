@@ -290,8 +290,8 @@ REWARD_TERMS = (
     ("oscillation", "-w_osc * clip((rho - deadband) / (cap - deadband), 0, 1)"),
     ("acceleration", "-w_acc * min(max|hub accel| / accel_ref, 1)"),
     ("effort", "-w_eff * C_Sh / c_max"),
-    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, 1)"),
     ("failure", "-penalty on the step of a physical failure"),
+    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, 1)"),
 )
 REWARD_TERM_KEYS = tuple(k for k, _ in REWARD_TERMS)
 #: Rows of a step's output array: reward, terminated (1.0 / 0.0), the info values, the terms.
@@ -306,7 +306,7 @@ O_C_SH, O_C_CMD, O_MOMENT, O_POWER = (OUT_INDEX[k] for k in ("C_Sh", "C_Sh_comma
 O_TH_MAX, O_TH_REL, O_ACC_G = (OUT_INDEX[k] for k in ("theta_absmax_rad", "theta_absmax_rel",
                                                       "hub_accel_absmax_g"))
 O_SPEED, O_TIME, O_FAILED = (OUT_INDEX[k] for k in ("speed_kmh", "time_s", "failed"))
-O_T_OSC, O_T_ACC, O_T_EFF, O_T_EXC, O_T_FAIL = (OUT_INDEX[f"term:{k}"] for k in REWARD_TERM_KEYS)
+O_T_OSC, O_T_ACC, O_T_EFF, O_T_FAIL, O_T_EXC = (OUT_INDEX[f"term:{k}"] for k in REWARD_TERM_KEYS)
 # the vector env and the SB3 adapter read the rows in this order
 assert (O_REW, O_TERM, O_INFO, O_TERMS) == (0, 1, 2, 2 + len(INFO_KEYS))
 

@@ -111,16 +111,19 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         osc    = clip((rho - deadband) / (cap - deadband), 0, 1)   (deadband 0.25, cap 3)
         acc    = min(max|hub accel| / (accel_ref_g * g), 1)          (accel_ref_g 1)
         effort = C_Sh / c_max
-        r = -(w_osc * osc + w_acc * acc + w_effort * effort)        (defaults 1, 0.1, 0.2)
+        exc    = clip(max|hub accel| / (accel_limit_g * g) - 1, 0, 1)  (accel_limit_g 0.3)
+        r = -(w_osc * osc + w_acc * acc + w_effort * effort + w_exc * exc)
+                                                      (defaults 1, 0.1, 0.2, 0: exc off)
 
-    so ``-(w_osc + w_acc + w_effort) <= r <= 0``.  The oscillation term is invariant in
+    so ``-(w_osc + w_acc + w_effort + w_exc) <= r <= 0``.  The oscillation term is invariant in
     theta_fp (the response is homogeneous in it) and exactly 0 while the wheel stays
     inside a quarter of the free-play gap (the "suppressed" criterion); the acceleration
     term is the ride-quality measure of the paper.  On a physical failure the step also
-    pays ``failure_penalty`` (default ``(w_osc + w_acc + w_effort) * max(1000 - k, 1)``,
-    k = steps taken: failing never pays off).  Every signed term is in
-    ``info["reward_terms"]`` (keys oscillation, acceleration, effort, failure; they sum
-    to the reward).
+    pays ``failure_penalty`` (default ``(w_osc + w_acc + w_effort + w_exc) * max(1000 - k, 1)``,
+    k = steps taken: failing never pays off).  The hinge ``exc`` (``accel_excess``) prices
+    only the hub-acceleration peaks above a ride-quality limit.  Every signed term is in
+    ``info["reward_terms"]`` (keys oscillation, acceleration, effort, failure, accel_excess;
+    they sum to the reward).
 
     ## Starting State
 
@@ -207,6 +210,9 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     * v0: initial release.  (Internal refactors since - EnvConfig, the named layout, the
       removal of the fused large-batch kernel - changed no observation, reward or info.)
+      The optional ``accel_excess`` reward term (weight 0 by default) added the key
+      ``accel_excess`` (0.0 by default) to ``info["reward_terms"]``; the default
+      observations, rewards and dynamics are bit-identical, so the suffix stays.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
