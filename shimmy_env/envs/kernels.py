@@ -38,8 +38,8 @@ from ..physics import G0, hub_accel
 from .layout import (
     ACC_THETA,
     ACC_Y,
-    C_ALPHA,
     C_ALIM,
+    C_ALPHA,
     C_AREF,
     C_ASINH,
     C_CAP,
