@@ -94,8 +94,8 @@ _REWARD_LAYOUT = (
      '    "C_Sh_prev",  # applied damper coefficient before the current step [N m s/rad]\n)'),
     ("E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK = (",
      "E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK, E_CPREV = ("),
-    ('    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, 1)"),\n',
-     '    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, 1)"),\n'
+    ('    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, accel_excess_cap)"),\n',
+     '    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, accel_excess_cap)"),\n'
      '    ("damper_rate", "-w_rate * |C_Sh - C_Sh_prev| / c_max"),\n'),
     ("O_T_OSC, O_T_ACC, O_T_EFF, O_T_FAIL, O_T_EXC = (", "O_T_OSC, O_T_ACC, O_T_EFF, O_T_FAIL, O_T_EXC, O_T_DRATE = ("),
 )
@@ -106,8 +106,9 @@ _REWARD_CONFIG = (
      "    deadband : float\n"),
     ('for name in ("oscillation", "acceleration", "effort", "deadband", "accel_excess"):',
      'for name in ("oscillation", "acceleration", "effort", "damper_rate", "deadband", "accel_excess"):'),
-    ("return float(self.oscillation + self.acceleration + self.effort + self.accel_excess)",
-     "return float(self.oscillation + self.acceleration + self.effort + self.accel_excess + self.damper_rate)"),
+    ("return float(self.oscillation + self.acceleration + self.effort + self.accel_excess * self.accel_excess_cap)",
+     "return float(self.oscillation + self.acceleration + self.effort + self.accel_excess * self.accel_excess_cap"
+     " + self.damper_rate)"),
     ("        cfg[lo.C_W_EFF] = rw.effort\n",
      "        cfg[lo.C_W_EFF] = rw.effort\n        cfg[lo.C_W_DRATE] = rw.damper_rate\n"),
 )
@@ -116,9 +117,10 @@ _REWARD_KERNELS = (
     ("    E_CCMD,\n", "    E_CCMD,\n    E_CPREV,\n"),
     ("    O_T_ACC,\n", "    O_T_ACC,\n    O_T_DRATE,\n"),
     ("        c_old = E[E_CAPP, b]\n", "        c_old = E[E_CAPP, b]\n        E[E_CPREV, b] = c_old\n"),
-    ('"t_lim", "T", "inv_T"))', '"t_lim", "T", "inv_T", "w_drate"))'),
+    ('"t_lim", "T",\n                                       "inv_T"))',
+     '"t_lim", "T",\n                                       "inv_T", "w_drate"))'),
     ("    w_eff = cfg[C_W_EFF]\n", "    w_eff = cfg[C_W_EFF]\n    w_drate = cfg[C_W_DRATE]\n"),
-    ("w_osc + w_acc + w_eff + w_exc, dead,", "w_osc + w_acc + w_eff + w_exc + w_drate, dead,"),
+    ("w_osc + w_acc + w_eff + w_exc * exc_cap, dead,", "w_osc + w_acc + w_eff + w_exc * exc_cap + w_drate, dead,"),
     ("                      1.0 / cfg[C_T])\n", "                      1.0 / cfg[C_T], w_drate)\n"),
     ("    t_eff = -pc.w_eff * eff\n",
      "    t_eff = -pc.w_eff * eff\n    t_drate = -pc.w_drate * abs(c - E[E_CPREV, b]) * pc.inv_cmax\n"),

@@ -92,11 +92,11 @@ class RewardWeights:
         osc    = clip((rho - deadband) / (cap - deadband), 0, 1)
         acc    = min(max|hub accel|_step [g] / accel_ref_g, 1)
         effort = C_Sh / c_max
-        exc    = clip(max|hub accel|_step [g] / accel_limit_g - 1, 0, 1)
+        exc    = clip(max|hub accel|_step [g] / accel_limit_g - 1, 0, accel_excess_cap)
         r      = -(w_osc * osc + w_acc * acc + w_eff * effort + w_exc * exc) - failure_term
 
     with (w_osc, w_acc, w_eff, w_exc) = (oscillation, acceleration, effort, accel_excess), so
-    ``-(w_osc + w_acc + w_eff + w_exc) <= r <= 0`` on every non-terminal step.
+    ``-(w_osc + w_acc + w_eff + w_exc * accel_excess_cap) <= r <= 0`` on every non-terminal step.
 
     Parameters
     ----------
@@ -116,15 +116,18 @@ class RewardWeights:
     accel_excess : float
         Weight w_exc of the hinge on the hub acceleration above ``accel_limit_g`` [-], in
         [0, 1e6] (default 0: off).  The linear acceleration term prices every g alike; the
-        hinge prices only the peaks above a ride-quality limit (0 below it, saturating at
-        twice the limit), so a policy can keep low damping where the response is small and
-        pay for damping where the peaks are.
+        hinge prices only the peaks above a ride-quality limit (0 below it, growing by
+        ``w_exc`` per ``accel_limit_g`` above it up to ``accel_excess_cap``), so a policy can
+        keep low damping where the response is small and pay for damping where the peaks are.
     accel_limit_g : float
         Hub acceleration where the hinge starts [g], > 0 (default 0.3).
+    accel_excess_cap : float
+        Saturation of the hinge [-], > 0 (default 1: at twice the limit).  A larger cap keeps
+        a gradient on large in-gap oscillations (1-2 g), where a saturated term is flat.
     failure_penalty : float or None
         Penalty subtracted on the step of a physical failure [-], >= 0.  ``None``
-        (default) uses ``(oscillation + acceleration + effort + accel_excess) *
-        max(failure_horizon - k, 1)``
+        (default) uses ``(oscillation + acceleration + effort + accel_excess *
+        accel_excess_cap) * max(failure_horizon - k, 1)``
         with k the steps taken: failing is never cheaper than the worst possible
         remainder of the episode.
     failure_horizon : int
@@ -139,6 +142,7 @@ class RewardWeights:
     accel_ref_g: float = 1.0
     accel_excess: float = 0.0
     accel_limit_g: float = 0.3
+    accel_excess_cap: float = 1.0
     failure_penalty: float | None = None
     failure_horizon: int = 1000
 
@@ -150,6 +154,7 @@ class RewardWeights:
             raise ValueError(f"RewardWeights.cap = {self.cap!r} must exceed deadband = {self.deadband!r}")
         check_real("RewardWeights.accel_ref_g", self.accel_ref_g, 0.0, 1e6, "g", lo_strict=True)
         check_real("RewardWeights.accel_limit_g", self.accel_limit_g, 0.0, 1e6, "g", lo_strict=True)
+        check_real("RewardWeights.accel_excess_cap", self.accel_excess_cap, 0.0, 1e6, "-", lo_strict=True)
         if self.failure_penalty is not None:
             check_real("RewardWeights.failure_penalty", self.failure_penalty, 0.0, 1e12, "-")
         if isinstance(self.failure_horizon, (int, np.integer)) and self.failure_horizon > 10**9:
@@ -161,7 +166,7 @@ class RewardWeights:
     @property
     def total(self) -> float:
         """Sum of the term weights: the per-step reward lies in [-total, 0]."""
-        return float(self.oscillation + self.acceleration + self.effort + self.accel_excess)
+        return float(self.oscillation + self.acceleration + self.effort + self.accel_excess * self.accel_excess_cap)
 
     @classmethod
     def from_any(cls, value: RewardWeights | Mapping[str, Any] | None) -> RewardWeights:
@@ -530,6 +535,7 @@ class EnvConfig:
         cfg[lo.C_AREF] = rw.accel_ref_g
         cfg[lo.C_W_EXC] = rw.accel_excess
         cfg[lo.C_ALIM] = rw.accel_limit_g
+        cfg[lo.C_ECAP] = rw.accel_excess_cap
         cfg[lo.C_PEN] = -1.0 if rw.failure_penalty is None else rw.failure_penalty
         cfg[lo.C_HOR] = rw.failure_horizon
         for name, (row, _) in lo.NOISE_SOURCES.items():

@@ -46,6 +46,7 @@ from .layout import (
     C_CMAX,
     C_CMIN,
     C_DEAD,
+    C_ECAP,
     C_HOR,
     C_MAXDC,
     C_MODE,
@@ -402,7 +403,8 @@ def track_step(cfg, E, coef, x):  # type: ignore[no-untyped-def]
 # ---------------------------------------------------------------------------- post-step
 #: Constants of the post-step, read once per call from the config vector.
 PostConsts = namedtuple("PostConsts", ("w_osc", "w_acc", "w_eff", "w_exc", "w_sum", "dead", "inv_span", "inv_g",
-                                       "inv_glim", "inv_cmax", "pen_fixed", "horizon", "t_lim", "T", "inv_T"))
+                                       "inv_glim", "exc_cap", "inv_cmax", "pen_fixed", "horizon", "t_lim", "T",
+                                       "inv_T"))
 
 
 @nb.njit(inline="always", **_JIT)
@@ -412,9 +414,10 @@ def _post_consts(cfg):  # type: ignore[no-untyped-def]
     w_eff = cfg[C_W_EFF]
     w_exc = cfg[C_W_EXC]
     dead = cfg[C_DEAD]
-    return PostConsts(w_osc, w_acc, w_eff, w_exc, w_osc + w_acc + w_eff + w_exc, dead,
+    exc_cap = cfg[C_ECAP]
+    return PostConsts(w_osc, w_acc, w_eff, w_exc, w_osc + w_acc + w_eff + w_exc * exc_cap, dead,
                       1.0 / (cfg[C_CAP] - dead), 1.0 / (G0 * cfg[C_AREF]), 1.0 / (G0 * cfg[C_ALIM]),
-                      1.0 / cfg[C_CMAX], cfg[C_PEN], cfg[C_HOR], cfg[C_TLIM], cfg[C_T],
+                      exc_cap, 1.0 / cfg[C_CMAX], cfg[C_PEN], cfg[C_HOR], cfg[C_TLIM], cfg[C_T],
                       1.0 / cfg[C_T])
 
 
@@ -435,7 +438,7 @@ def _env_values(pc, E, b, out, th_max, a_max, s_int, failed, vt):  # type: ignor
     acc_t = acc_t if acc_t <= 1.0 else 1.0  # (also maps NaN / inf to 1)
     eff = c * pc.inv_cmax
     exc = a_max * pc.inv_glim - 1.0
-    exc = exc if exc <= 1.0 else 1.0  # (also maps NaN / inf to 1)
+    exc = exc if exc <= pc.exc_cap else pc.exc_cap  # (also maps NaN / inf to the cap)
     exc = exc if exc >= 0.0 else 0.0
     truncated = (pc.t_lim > 0.0) & (k >= pc.t_lim)
     pen_auto = pc.w_sum * max(pc.horizon - k, 1.0)

@@ -114,6 +114,7 @@ CFG_NAMES = (
     "accel_ref_g",  # acceleration term saturation [g]
     "w_accel_excess",  # weight of the hinge on hub acceleration above accel_limit_g [-]
     "accel_limit_g",  # hub acceleration where the excess term starts [g]
+    "accel_excess_cap",  # saturation of the excess term [-]
     "failure_penalty",  # fixed failure penalty [-] (< 0: automatic)
     "failure_horizon",  # horizon of the automatic penalty [steps]
     "noise_hub_accel",  # sensor noise std [m/s^2]
@@ -132,7 +133,7 @@ C_CMIN, C_CMAX, C_ALPHA, C_MAXDC, C_T = (CFG[n] for n in ("c_min", "c_max", "alp
 C_PDIST, C_SIG_YD, C_SIG_TD = (CFG[n] for n in ("p_dist", "sigma_y_dot", "sigma_theta_dot"))
 C_W_OSC, C_W_ACC, C_W_EFF = (CFG[n] for n in ("w_oscillation", "w_acceleration", "w_effort"))
 C_DEAD, C_CAP, C_AREF = (CFG[n] for n in ("deadband", "cap", "accel_ref_g"))
-C_W_EXC, C_ALIM = CFG["w_accel_excess"], CFG["accel_limit_g"]
+C_W_EXC, C_ALIM, C_ECAP = CFG["w_accel_excess"], CFG["accel_limit_g"], CFG["accel_excess_cap"]
 C_PEN, C_HOR = CFG["failure_penalty"], CFG["failure_horizon"]
 C_N_HUB, C_N_TH, C_N_TD = (CFG[n] for n in ("noise_hub_accel", "noise_theta", "noise_theta_dot"))
 C_VREF, C_VOBS, C_MODE, C_TLIM = (CFG[n] for n in ("V_ref", "v_obs_max", "mode", "time_limit"))
@@ -291,7 +292,7 @@ REWARD_TERMS = (
     ("acceleration", "-w_acc * min(max|hub accel| / accel_ref, 1)"),
     ("effort", "-w_eff * C_Sh / c_max"),
     ("failure", "-penalty on the step of a physical failure"),
-    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, 1)"),
+    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, accel_excess_cap)"),
 )
 REWARD_TERM_KEYS = tuple(k for k, _ in REWARD_TERMS)
 #: Rows of a step's output array: reward, terminated (1.0 / 0.0), the info values, the terms.

@@ -111,15 +111,17 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         osc    = clip((rho - deadband) / (cap - deadband), 0, 1)   (deadband 0.25, cap 3)
         acc    = min(max|hub accel| / (accel_ref_g * g), 1)          (accel_ref_g 1)
         effort = C_Sh / c_max
-        exc    = clip(max|hub accel| / (accel_limit_g * g) - 1, 0, 1)  (accel_limit_g 0.3)
+        exc    = clip(max|hub accel| / (accel_limit_g * g) - 1, 0, accel_excess_cap)
+                                                      (accel_limit_g 0.3, accel_excess_cap 1)
         r = -(w_osc * osc + w_acc * acc + w_effort * effort + w_exc * exc)
                                                       (defaults 1, 0.1, 0.2, 0: exc off)
 
-    so ``-(w_osc + w_acc + w_effort + w_exc) <= r <= 0``.  The oscillation term is invariant in
-    theta_fp (the response is homogeneous in it) and exactly 0 while the wheel stays
+    so ``-(w_osc + w_acc + w_effort + w_exc * accel_excess_cap) <= r <= 0``.  The
+    oscillation term is invariant in theta_fp (the response is homogeneous in it) and
+    exactly 0 while the wheel stays
     inside a quarter of the free-play gap (the "suppressed" criterion); the acceleration
     term is the ride-quality measure of the paper.  On a physical failure the step also
-    pays ``failure_penalty`` (default ``(w_osc + w_acc + w_effort + w_exc) * max(1000 - k, 1)``,
+    pays ``failure_penalty`` (default that bound times ``max(1000 - k, 1)``,
     k = steps taken: failing never pays off).  The hinge ``exc`` (``accel_excess``) prices
     only the hub-acceleration peaks above a ride-quality limit.  Every signed term is in
     ``info["reward_terms"]`` (keys oscillation, acceleration, effort, failure, accel_excess;

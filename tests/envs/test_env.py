@@ -286,8 +286,9 @@ def test_accel_excess_hinge_prices_only_the_peaks_above_the_limit() -> None:
     """-w_exc * clip(a / a_lim - 1, 0, 1) from the step's max |hub accel| in info (an oracle
     on the info value, not the kernel's arithmetic); off by default, and the other terms and
     the bounds are unchanged by it."""
-    w = RewardWeights(oscillation=1.0, acceleration=0.5, effort=0.3, accel_excess=2.0, accel_limit_g=0.02)
-    assert w.total == pytest.approx(3.8)
+    w = RewardWeights(oscillation=1.0, acceleration=0.5, effort=0.3, accel_excess=2.0, accel_limit_g=0.02,
+                      accel_excess_cap=1.5)
+    assert w.total == pytest.approx(4.8)
     env = make(reward=w)
     _, R, infos = rollout(env, 11, 300)
     base = make(reward=RewardWeights(oscillation=1.0, acceleration=0.5, effort=0.3))
@@ -295,16 +296,16 @@ def test_accel_excess_hinge_prices_only_the_peaks_above_the_limit() -> None:
     seen = set()
     for r, info, r0, info0 in zip(R, infos, R0, infos0):
         a = info["hub_accel_absmax_g"]
-        expected = -2.0 * min(max(a / 0.02 - 1.0, 0.0), 1.0)
+        expected = -2.0 * min(max(a / 0.02 - 1.0, 0.0), 1.5)
         assert info["reward_terms"]["accel_excess"] == pytest.approx(expected, abs=1e-12)
         assert sum(info["reward_terms"].values()) == pytest.approx(r, abs=1e-12)
         assert -w.total - 1e-12 <= r <= 0.0
         assert info0["reward_terms"]["accel_excess"] == 0.0  # default weight 0
         assert r == pytest.approx(r0 + expected, abs=1e-12)  # same trajectory, one more term
-        seen.add((a < 0.02, a > 0.04))
+        seen.add((a < 0.02, a > 0.05))
     assert {(True, False), (False, True)} <= seen  # the rollout crosses below, above and past saturation
-    for bad in ({"accel_excess": -1.0}, {"accel_limit_g": 0.0}):
-        with pytest.raises(ValueError, match="accel_excess|accel_limit_g"):
+    for bad in ({"accel_excess": -1.0}, {"accel_limit_g": 0.0}, {"accel_excess_cap": 0.0}):
+        with pytest.raises(ValueError, match="accel_excess|accel_limit_g|accel_excess_cap"):
             RewardWeights(**bad)
 
 def test_damper_power_is_dissipated_energy() -> None:
