@@ -121,6 +121,13 @@ class PretrainSettings:
     critic_env_steps : int
         The first env-steps of PPO with the actor frozen (value-function warm-up), >= 0,
         < ``n_timesteps``.
+    target_scale : float
+        Factor on the demonstrated actions before the fit [-], in [1, 3] (default 1: the
+        actions themselves).  A smooth network fitted to a bang-bang law's +-1 blurs the
+        switch (means between the levels where the law's input is near its threshold, e.g.
+        a noisy gyro rate); fitted to +-s, its clipped output switches as sharply as the law.
+        Too large a factor puts the means far outside the box, where PPO's exploration no
+        longer changes the applied action.
     """
 
     controller: str | None = None
@@ -129,6 +136,7 @@ class PretrainSettings:
     batch_size: int = 4096
     learning_rate: float = 1e-3
     critic_env_steps: int = 300_000
+    target_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -472,6 +480,8 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
                               f"below n_timesteps = {hp['n_timesteps']} (the actor would never train)")
         if pre.learning_rate <= 0:
             raise ConfigError(f"{source}: shimmy_env.pretrain.learning_rate must be > 0")
+        if not 1.0 <= pre.target_scale <= 3.0:
+            raise ConfigError(f"{source}: shimmy_env.pretrain.target_scale = {pre.target_scale!r} must be in [1, 3]")
     if settings.algo in ON_POLICY and "batch_size" in hp and "n_steps" in hp:
         total = int(hp["n_steps"]) * hp["n_envs"]
         if total % int(hp["batch_size"]) != 0:

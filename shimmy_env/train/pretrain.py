@@ -141,14 +141,15 @@ def _actor_mean(model: Any, obs: Any) -> Any:
 
 
 def behaviour_clone(model: Any, demos: Demonstrations, *, epochs: int, batch_size: int, learning_rate: float,
-                    seed: int) -> dict[str, float]:
+                    seed: int, target_scale: float = 1.0) -> dict[str, float]:
     """Fit the actor mean of a PPO ``model`` to the demonstrated actions (in place).
 
     The loss is the mean squared error between the Gaussian mean and the action, on the mean
     itself and not on ``clip(mean, -1, 1)`` (what the env applies): with the clipped mean a
     bang-bang law's +-1 would be fitted by means anywhere beyond the box, where PPO's
     exploration noise no longer changes the applied action and the policy gradient vanishes.
-    The log-std and the critic are left alone.
+    The log-std and the critic are left alone.  With ``target_scale`` s > 1 the mean is fitted
+    to s times the action, so that, clipped, it switches as sharply as a bang-bang law.
 
     Parameters
     ----------
@@ -160,6 +161,8 @@ def behaviour_clone(model: Any, demos: Demonstrations, *, epochs: int, batch_siz
         Adam step size.
     seed : int
         Seed of the minibatch order.
+    target_scale : float
+        Factor on the actions before the fit (>= 1; 1: the actions themselves).
 
     Returns
     -------
@@ -173,6 +176,7 @@ def behaviour_clone(model: Any, demos: Demonstrations, *, epochs: int, batch_siz
     t0 = time.perf_counter()
     X = torch.as_tensor(demos.obs)
     Y = torch.as_tensor(demos.actions)
+    Y_fit = Y * float(target_scale) if target_scale != 1.0 else Y
     opt = torch.optim.Adam(actor_parameters(model, log_std=False), lr=learning_rate)
     g = torch.Generator().manual_seed(int(seed))
     n = X.shape[0]
@@ -181,7 +185,7 @@ def behaviour_clone(model: Any, demos: Demonstrations, *, epochs: int, batch_siz
         perm = torch.randperm(n, generator=g)
         for i in range(0, n, int(batch_size)):
             idx = perm[i:i + int(batch_size)]
-            loss = ((_actor_mean(model, X[idx]) - Y[idx]) ** 2).mean()
+            loss = ((_actor_mean(model, X[idx]) - Y_fit[idx]) ** 2).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -241,7 +245,8 @@ def pretrain(model: Any, venv: Any, settings: Any, env_kwargs: dict[str, Any], s
     law = demonstrator(settings.controller, env_kwargs) if controller is None else controller
     demos = collect_demonstrations(venv, law, settings.env_steps)
     stats = behaviour_clone(model, demos, epochs=settings.epochs, batch_size=settings.batch_size,
-                            learning_rate=settings.learning_rate, seed=seed)
+                            learning_rate=settings.learning_rate, seed=seed,
+                            target_scale=settings.target_scale)
     return {"controller": settings.controller, "demo_env_steps": int(demos.actions.shape[0]),
             "demo_wall_time_s": demos.wall_time_s, "critic_env_steps": int(settings.critic_env_steps),
             **{f"bc_{k}": v for k, v in stats.items()}}

@@ -51,6 +51,8 @@ def test_pretrain_config_is_checked() -> None:
                        ({"critic_env_steps": 512}, "must be below n_timesteps"),
                        ({"epochs": 0}, "epochs = 0 must be >= 1"),
                        ({"learning_rate": 0.0}, "learning_rate must be > 0"),
+                       ({"target_scale": 0.5}, "target_scale = 0.5 must be in \\[1, 3\\]"),
+                       ({"target_scale": 4.0}, "target_scale = 4.0 must be in \\[1, 3\\]"),
                        ({"env_steps": "1e5"}, "write 1.0e\\+5"),
                        ({"demos": 3}, "unknown key shimmy_env.pretrain.demos")]:
         with pytest.raises(ConfigError, match=match):
@@ -170,3 +172,26 @@ def test_freeze_actor_keeps_the_actor_during_the_warm_up(tmp_path: Path) -> None
     model.learn(total_timesteps=512, callback=cb, reset_num_timesteps=False)
     assert cb.frozen is False
     assert not all(torch.equal(p, q) for p, q in zip(actor_parameters(model), before))
+
+
+def test_a_target_scale_makes_the_clipped_clone_switch_like_the_law() -> None:
+    """Fitted to 1.5 x the law's +-1, the same network from the same start puts more of its
+    clipped outputs exactly on the law's levels (the smooth fit's blur at the switch shrinks),
+    and its unclipped means sit beyond +-1 only by a bounded margin."""
+    import torch
+
+    from shimmy_env.train.pretrain import _actor_mean
+
+    _, venv, model, law = _setup()
+    demos = collect_demonstrations(venv, law, 8000)
+    start = copy.deepcopy(model.policy.state_dict())
+    out = {}
+    for scale in (1.0, 1.5):
+        model.policy.load_state_dict(start)
+        behaviour_clone(model, demos, epochs=60, batch_size=512, learning_rate=3e-3, seed=0, target_scale=scale)
+        with torch.no_grad():
+            mean = _actor_mean(model, torch.as_tensor(demos.obs)).numpy()
+        out[scale] = mean
+    on_level = {k: float(np.mean(np.abs(np.clip(m, -1, 1) - demos.actions) < 1e-6)) for k, m in out.items()}
+    assert on_level[1.5] > on_level[1.0] + 0.2
+    assert np.abs(out[1.5]).max() < 3.0
