@@ -23,14 +23,28 @@
 # * the imitation warm start (shimmy_env.pretrain; README "A third round"): scored by this
 #   reward on these training episodes, the tuned laws beat every seed of PPO started from passive
 #   C_max (python -m agents.training_reward), so PPO stopped short of the reward's better solutions.
-#   Now the policy first clones onoff:threshold=0.02 (4e5 demonstration env-steps), the critic
-#   learns for 1e6 env-steps with the actor frozen, then PPO fine-tunes with learning_rate 5e-5
+#   In the third round the policy first cloned onoff:threshold=0.02 (4e5 demonstration env-steps),
+#   the critic learnt for 1e6 env-steps with the actor frozen, then PPO fine-tuned with learning_rate 5e-5
 #   (3e-4 and 1e-4 gave up LCO-freedom for effort: 82.6-84.0 % and 90.3 % on the tuning grid),
 #   gamma 0.998 and 5-s training episodes (max_episode_steps 2500: a 1-s discount horizon instead
 #   of 0.2 s, against limit cycles that grow over seconds).  Chosen on the tuning grid, 3 seeds:
 #   every seed >= 99.5 % LCO-free, then the lowest mean effort: 99.9 / 100 / 100 % at 0.416 /
 #   0.397 / 0.417 (PPO from C_max, configs/realistic_ablation/ppo_realistic_from_cmax.yaml:
-#   100 / 100 / 100 % at 0.532 / 0.643 / 0.564).
+#   100 / 100 / 100 % at 0.532 / 0.643 / 0.564).  That config is now
+#   configs/realistic_ablation/bc_onoff_gamma0.998_5s_lr5e-5.yaml.
+# * fourth round (README "A fourth round"): the warm-started policy kept the on-off law's steady
+#   peaks (1.27 / 0.54 / 0.49 g on the tuning grid against passive C_max's 0.52 g), all at
+#   280-300 km/h with large free plays, where the in-gap dynamics need C_Sh near C_max all the
+#   time.  Now the demonstrator is onoff:threshold=0.02,speed_exponent=2,ref_speed_kmh=150,
+#   max_threshold=0.02 (the threshold lowered as (150 km/h / V)^2 above 150 km/h only; tuning grid
+#   100 % at 0.478 with a 0.35 g peak), the clone is fitted to 1.5 x the law's actions
+#   (pretrain.target_scale: a smooth fit of the +-1 law on the noisy gyro rate gave means near 0.8
+#   at 300 km/h, i.e. C_Sh ~ 180, where an in-gap oscillation of 1-1.6 g survives) and PPO
+#   fine-tunes with learning_rate 2.5e-5.  Rule, written before these runs: every seed >= 99.5 %
+#   LCO-free and with a steady peak <= passive C_max's (0.521 g) on the tuning grid, then the
+#   lowest mean effort: 100 / 100 / 100 % at 0.472 / 0.479 / 0.470 with 0.39 / 0.38 / 0.34 g.
+#   The other variants (hub-acceleration weights, the accel_excess hinge, training speeds to
+#   320 km/h, lr 5e-5, no target scale) each have a seed above 0.521 g or below 99.5 %.
 NLGShimmy-v0:
   n_timesteps: 2.5e+6
   policy: MlpPolicy
@@ -42,7 +56,7 @@ NLGShimmy-v0:
   n_epochs: 10
   gamma: 0.998
   gae_lambda: 0.95
-  learning_rate: 5.0e-5
+  learning_rate: 2.5e-5
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
@@ -79,5 +93,6 @@ shimmy_env:
     free_plays_rad: [5.0e-4, 1.0e-2]
     ic_scales: [1.0, -5.0]
   pretrain:
-    controller: "onoff:threshold=0.02"
+    controller: "onoff:threshold=0.02,speed_exponent=2,ref_speed_kmh=150,max_threshold=0.02"
     critic_env_steps: 1.0e+6
+    target_scale: 1.5
