@@ -69,30 +69,38 @@ def ablation_table(rows: Sequence[dict[str, str]]) -> str:
 
 
 def plot_ablation(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path:
-    """Mean effort vs LCO-free rate, a point per (config, seed); baselines as stars."""
+    """Two panels, a point per (config, seed): mean effort against the LCO-free rate (left) and
+    against the worst steady peak hub acceleration (right, log scale, passive C_max's peak
+    dashed); baselines in black, one marker each; the legend below both."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(9.0, 5.4))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12.0, 9.0), gridspec_kw={"bottom": 0.43, "wspace": 0.22})
     y_floor = 91.5  # rates below are drawn on the floor, with their value
     base_markers = "*PXdh8sp"  # baselines: black, one marker each, named in the legend (they sit close)
     for j, r in enumerate(rr for rr in rows if rr["kind"] == "baseline"):
         x, y = float(r["mean_effort"]), 100 * float(r["lco_free_rate"])
-        ax.plot(x, y, base_markers[j % len(base_markers)], color="k", mfc="none" if j % 2 else "k", ms=11,
-                linestyle="none", zorder=5, label=f"baseline {r['config']}")
+        style = dict(color="k", mfc="none" if j % 2 else "k", ms=11, linestyle="none", zorder=5)
+        ax.plot(x, y, base_markers[j % len(base_markers)], label=f"baseline {r['config']}", **style)
+        ax2.plot(x, float(r["peak_hub_accel_g"]), base_markers[j % len(base_markers)], **style)
+        if r["config"] == "passive:200":
+            ax2.axhline(float(r["peak_hub_accel_g"]), color="k", ls="--", lw=0.8, zorder=1)
     floor: list[tuple[float, float]] = []  # (effort, rate) of the points drawn on the floor
     cmap = plt.get_cmap("tab20")
     markers = "os^vD<>ph"
     for i, (cfg, rs) in enumerate(_by_config(rows).items()):
         xs = [float(r["mean_effort"]) for r in rs]
         ys = [100 * float(r["lco_free_rate"]) for r in rs]
+        peaks = [min(float(r["peak_hub_accel_g"]), 1e3) for r in rs]
         shipped = cfg == "ppo_realistic"
-        style: dict[str, Any] = (dict(ms=11, mfc="gold", mec="k", color="k") if shipped
-                                 else dict(ms=7, color=cmap(i % 20)))
-        ax.plot(xs, [max(y, y_floor) for y in ys], "o" if shipped else markers[i % len(markers)], linestyle="none",
-                label=f"{cfg} (shipped)" if shipped else cfg, zorder=4 if shipped else 2, **style)
+        style_p: dict[str, Any] = (dict(ms=11, mfc="gold", mec="k", color="k") if shipped
+                                   else dict(ms=7, color=cmap(i % 20)))
+        marker = "o" if shipped else markers[i % len(markers)]
+        ax.plot(xs, [max(y, y_floor) for y in ys], marker, linestyle="none",
+                label=f"{cfg} (shipped)" if shipped else cfg, zorder=4 if shipped else 2, **style_p)
+        ax2.plot(xs, peaks, marker, linestyle="none", zorder=4 if shipped else 2, **style_p)
         for x, y in zip(xs, ys):
             if y < y_floor:
                 floor.append((x, y))
@@ -101,12 +109,15 @@ def plot_ablation(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path:
     ax.set_xlabel("mean effort C_Sh / C_max [-] (lower is better)")
     ax.set_ylabel("LCO-free episodes [%]")
     ax.set_ylim(y_floor - 0.3, 100.6)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2, loc="lower right")
-    ax.set_title("Realistic track, tuning grid (900 episodes): a point per training seed", fontsize=10)
-    fig.tight_layout()
+    ax2.set_xlabel("mean effort C_Sh / C_max [-] (lower is better)")
+    ax2.set_ylabel("worst steady peak hub accel [g] (dashed: passive C_max)")
+    ax2.set_yscale("log")
+    for a in (ax, ax2):
+        a.grid(alpha=0.3)
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=7, ncol=3, loc="lower center", frameon=False)
+    fig.suptitle("Realistic track, tuning grid (900 episodes): a point per training seed", fontsize=11, y=0.97)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
 
