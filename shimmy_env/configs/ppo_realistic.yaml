@@ -44,7 +44,7 @@
 #   LCO-free and with a steady peak <= passive C_max's (0.521 g) on the tuning grid, then the
 #   lowest mean effort: 100 / 100 / 100 % at 0.472 / 0.479 / 0.470 with 0.39 / 0.38 / 0.34 g.
 #   The other variants (hub-acceleration weights, the accel_excess hinge, training speeds to
-#   320 km/h, lr 5e-5, no target scale) each have a seed above 0.521 g or below 99.5 %.
+#   320 km/h, lr 5e-5, target scale 1 or 1.25) each have a seed above 0.521 g or below 99.5 %.
 NLGShimmy-v0:
   n_timesteps: 2.5e+6
   policy: MlpPolicy
