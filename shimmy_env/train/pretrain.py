@@ -249,4 +249,5 @@ def pretrain(model: Any, venv: Any, settings: Any, env_kwargs: dict[str, Any], s
                             target_scale=settings.target_scale)
     return {"controller": settings.controller, "demo_env_steps": int(demos.actions.shape[0]),
             "demo_wall_time_s": demos.wall_time_s, "critic_env_steps": int(settings.critic_env_steps),
+            "target_scale": float(settings.target_scale),
             **{f"bc_{k}": v for k, v in stats.items()}}

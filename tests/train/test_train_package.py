@@ -229,3 +229,26 @@ def test_agents_evaluate_passes_packaged_policy_names_through() -> None:
     if "ppo_default" not in POLICY_NAMES:
         pytest.skip("no shipped policy")
     assert build_argv(["ppo_default"], baselines=False) == ["evaluate", "--controllers", "ppo_default"]
+
+
+def test_shipped_realistic_policy_was_trained_by_the_packaged_config() -> None:
+    """Provenance of shimmy_env/policies/ppo_realistic: its model card and meta.json record the
+    packaged ppo_realistic config's env, frame stack, length, seed and warm start, so the config
+    and the shipped policy cannot drift apart unnoticed (retrain and reship when the config
+    changes)."""
+    from shimmy_env.resources import config_dir, policy_dir
+    from shimmy_env.train import config as cfgmod
+
+    cfg = cfgmod.load("ppo_realistic")
+    pol = policy_dir() / "ppo_realistic"
+    card = json.loads((pol / "model_card.json").read_text())
+    meta = json.loads((pol / "meta.json").read_text())
+    raw = yaml.safe_load((config_dir() / "ppo_realistic.yaml").read_text())
+    hp = raw["NLGShimmy-v0"]
+    assert card["config_name"] == meta["config_name"] == "ppo_realistic"
+    assert card["env_kwargs"] == hp["env_kwargs"] and card["frame_stack"] == hp["frame_stack"]
+    assert card["n_timesteps"] == int(float(hp["n_timesteps"])) and meta["status"] == "completed"
+    pre, rec = cfg.settings.pretrain, meta["pretrain"]
+    assert rec["controller"] == pre.controller and rec["critic_env_steps"] == pre.critic_env_steps
+    assert rec["demo_env_steps"] == pre.env_steps and rec["target_scale"] == pre.target_scale
+    assert meta["num_timesteps"] >= card["n_timesteps"]
