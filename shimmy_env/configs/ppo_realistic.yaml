@@ -38,10 +38,11 @@
 #   time.  Now the demonstrator is onoff:threshold=0.02,speed_exponent=2,ref_speed_kmh=150,
 #   max_threshold=0.02 (the threshold lowered as (150 km/h / V)^2 above 150 km/h only; tuning grid
 #   100 % at 0.478 with a 0.35 g peak), the clone is fitted to 1.5 x the law's actions
-#   (pretrain.target_scale: a smooth fit of the +-1 law on the noisy gyro rate gave means near 0.8
-#   at 300 km/h, i.e. C_Sh ~ 180, where an in-gap oscillation of 1-1.6 g survives) and PPO
-#   fine-tunes with learning_rate 2.5e-5.  Rule, written before these runs: every seed >= 99.5 %
-#   LCO-free and with a steady peak <= passive C_max's (0.521 g) on the tuning grid, then the
+#   (pretrain.target_scale: fitted to the +-1 law on the noisy gyro rate, the fine-tuned policies
+#   held C_Sh ~ 180 at 300 km/h, where an in-gap oscillation of 1-1.6 g survives) and PPO
+#   fine-tunes with learning_rate 2.5e-5.  Rule, written after 8 of the round's 31 runs and before
+#   any run of this config: every seed >= 99.5 % LCO-free and with a steady peak <= passive
+#   C_max's (0.521 g) on the tuning grid, then the
 #   lowest mean effort: 100 / 100 / 100 % at 0.472 / 0.479 / 0.470 with 0.39 / 0.38 / 0.34 g.
 #   The other variants (hub-acceleration weights, the accel_excess hinge, training speeds to
 #   320 km/h, lr 5e-5, target scale 1 or 1.25) each have a seed above 0.521 g or below 99.5 %.
