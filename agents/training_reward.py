@@ -56,9 +56,10 @@ def score(config: str, specs: Sequence[str], *, n_envs: int = 64, steps: int = 3
     from shimmy_env.control import ControllerConfig, make_controller
     from shimmy_env.envs.core import NLGShimmyCore
     from shimmy_env.train import config as cfgmod
+    from shimmy_env.train.envs import env_kwargs
 
     cfg = cfgmod.load(config)
-    kw = dict(cfg.hyperparams.get("env_kwargs") or {})
+    kw = env_kwargs(cfg)
     conf = ControllerConfig.from_env(NLGShimmyCore(1, **kw))
     out: dict[str, dict[str, float]] = {}
     for spec in specs:

@@ -26,7 +26,7 @@ from . import artifacts
 from . import config as cfgmod
 from . import resume as resmod
 from .config import ConfigError, TrainConfig
-from .envs import build_eval_env, build_train_env
+from .envs import build_eval_env, build_train_env, env_kwargs
 
 __all__ = ["TrainResult", "train"]
 
@@ -283,8 +283,7 @@ def train(
 
             print(f"[train] imitation warm start: {settings.pretrain.controller}, "
                   f"{settings.pretrain.env_steps:,} demonstration env-steps", file=sys.stderr, flush=True)
-            env_kw = dict(cfg.hyperparams.get("env_kwargs") or {})
-            pretrain_record["pretrain"] = pretrain(model, venv, settings.pretrain, env_kw, settings.seed)
+            pretrain_record["pretrain"] = pretrain(model, venv, settings.pretrain, env_kwargs(cfg), settings.seed)
 
     total = int(cfg.hyperparams["n_timesteps"])
     remaining = max(0, total - start_steps)

@@ -16,8 +16,8 @@ Three steps, configured by :class:`~shimmy_env.train.config.PretrainSettings`:
    env-steps (VecNormalize's statistics update as in training); the raw frames and its actions
    are recorded and the policy inputs rebuilt afterwards with the final statistics and SB3's
    own frame stacking, so they are exactly what the policy will see.
-2. :func:`behaviour_clone`: the Gaussian mean (clipped to the action box, as the env clips)
-   is regressed on the controller's actions (mean squared error, Adam).
+2. :func:`behaviour_clone`: the Gaussian mean (unclipped; see the function for why) is
+   regressed on the controller's actions, times ``target_scale`` (mean squared error, Adam).
 3. :func:`freeze_actor`: during the first ``critic_env_steps`` of PPO the actor's parameters
    (and log-std) get no gradient; only the value function learns.
 

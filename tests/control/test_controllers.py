@@ -19,6 +19,7 @@ from shimmy_env.control import (
     parse_spec,
     steering_free_critical_speed_table,
 )
+from shimmy_env.envs.layout import X_THETA_DOT
 from shimmy_env.envs.observation import ObservationCodec
 from shimmy_env.physics import KMH, NLGParams, critical_speed, state_matrix
 
@@ -172,7 +173,7 @@ def test_scheduled_reads_only_the_speed() -> None:
 def test_onoff_switches_on_the_swivel_rate() -> None:
     ctl = OnOffController(threshold=2e-3, low=20.0, high=180.0)
     x = np.zeros((4, 5))
-    x[:, 3] = [0.0, 1e-3, -3e-3, 5e-2]
+    x[:, X_THETA_DOT] = [0.0, 1e-3, -3e-3, 5e-2]
     np.testing.assert_allclose(ctl.c_sh(_obs(x, np.full(4, 100.0))), [20.0, 20.0, 180.0, 180.0])
     # works in sensor mode (it only needs theta'); the clipped law does not
     sensor = ControllerConfig(observation_mode="sensor")
@@ -188,7 +189,7 @@ def test_onoff_speed_schedule_of_the_threshold() -> None:
     np.testing.assert_allclose(ctl.thresholds(np.array([75.0, 300.0, 18.75]) * KMH), [2e-2, 1e-2, 4e-2])
     assert ctl.measures == ("theta_dot", "V") and OnOffController().measures == ("theta_dot",)
     x = np.zeros((4, 5))
-    x[:, 3] = 1.5e-2  # above the threshold at 300 km/h (1e-2), below it at 75 km/h (2e-2)
+    x[:, X_THETA_DOT] = 1.5e-2  # above the threshold at 300 km/h (1e-2), below it at 75 km/h (2e-2)
     c = ctl.c_sh(_obs(x, np.array([300.0, 75.0, 300.0, 18.75])))
     np.testing.assert_allclose(c, [200.0, 0.0, 200.0, 0.0])
     plain = OnOffController(threshold=2e-2)
@@ -212,7 +213,7 @@ def test_onoff_max_threshold_bounds_the_schedule_from_above() -> None:
     unbounded = OnOffController(threshold=2e-2, speed_exponent=2.0, ref_speed_kmh=150.0)
     np.testing.assert_allclose(unbounded.thresholds(np.array([75.0]) * KMH), [8e-2])
     x = np.zeros((3, 5))
-    x[:, 3] = 3e-2  # above the bounded threshold at 75 km/h (2e-2), below the unbounded one (8e-2)
+    x[:, X_THETA_DOT] = 3e-2  # above the bounded threshold at 75 km/h (2e-2), below the unbounded one (8e-2)
     V = np.array([75.0, 75.0, 300.0])
     np.testing.assert_allclose(ctl.c_sh(_obs(x, V)), [200.0, 200.0, 200.0])
     np.testing.assert_allclose(unbounded.c_sh(_obs(x, V)), [0.0, 0.0, 200.0])
