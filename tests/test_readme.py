@@ -47,3 +47,16 @@ def test_realistic_ablation_table_comes_from_its_csv() -> None:
     cfgs = {r["config"] for r in rows if r["kind"] == "policy"} - {"ppo_realistic"}
     folder = README.parent / "configs" / "realistic_ablation"
     assert cfgs == {p.stem for p in folder.glob("*.yaml")}
+
+
+def test_excitation_replicate_table_comes_from_its_csv() -> None:
+    from agents.excitation_replicates import DEFAULT, FIGURE, read_rows, replicate_table
+
+    m = re.search(r"<!-- excitation-replicates -->\n(.*?)\n<!-- /excitation-replicates -->", README.read_text(), re.S)
+    assert m, "README lacks the excitation-replicates block"
+    rows = read_rows(DEFAULT)
+    assert m.group(1).strip() == replicate_table(rows).strip()
+    assert FIGURE.is_file()
+    # the held-out grid itself is one of the replicates, and the tuning grid's seed is not
+    seeds = {int(r["seed"]) for r in rows}
+    assert 200001 in seeds and 100000 not in seeds and len(seeds) >= 3

@@ -150,7 +150,7 @@ class OnOffController(Controller):
     low, high : float, optional
         Damper levels [N m s/rad]; default c_min and c_max.
     speed_exponent : float
-        Speed schedule of the threshold [-], in [0, 2]: the threshold is ``threshold *
+        Speed schedule of the threshold [-], in [0, 4]: the threshold is ``threshold *
         (ref_speed_kmh / V) ** speed_exponent`` (V floored at 1 m/s), so with an exponent > 0
         the damper switches on at smaller rates at high speed, where free-play limit cycles
         grow fastest, and at larger rates at low speed.  Default 0: a constant threshold.
@@ -186,8 +186,8 @@ class OnOffController(Controller):
         self.max_threshold = float(max_threshold)
         if not (math.isfinite(self.threshold) and self.threshold >= 0.0):
             raise ValueError(f"onoff threshold = {threshold!r} rad/s must be a finite number >= 0")
-        if not (math.isfinite(self.speed_exponent) and 0.0 <= self.speed_exponent <= 2.0):
-            raise ValueError(f"onoff speed_exponent = {speed_exponent!r} must be in [0, 2]")
+        if not (math.isfinite(self.speed_exponent) and 0.0 <= self.speed_exponent <= 4.0):
+            raise ValueError(f"onoff speed_exponent = {speed_exponent!r} must be in [0, 4]")
         if not (math.isfinite(self.ref_speed_kmh) and self.ref_speed_kmh > 0.0):
             raise ValueError(f"onoff ref_speed_kmh = {ref_speed_kmh!r} km/h must be > 0")
         if not (self.max_threshold > 0.0):  # inf allowed (no bound); nan and <= 0 refused

@@ -34,8 +34,8 @@ from ..physics import DEFAULT_DTAU, G0, KMH, NLGParams, preset
 from . import layout as lo
 from .observation import ObservationCodec
 
-__all__ = ["EnvConfig", "RewardWeights", "SensorNoise", "SpeedProfile", "SPEED_PROFILES", "THETA_REF_FLOOR",
-           "resolve_params", "speed_profile_table"]
+__all__ = ["EnvConfig", "ResetFocus", "RewardWeights", "SensorNoise", "SpeedProfile", "SPEED_PROFILES",
+           "THETA_REF_FLOOR", "resolve_params", "speed_profile_table"]
 
 #: Smallest free play used to normalise the swivel angle in the reward [rad]
 #: (theta_ref = max(theta_fp, THETA_REF_FLOOR), so theta_fp = 0, the linear model, works).
@@ -172,6 +172,50 @@ class RewardWeights:
     def from_any(cls, value: RewardWeights | Mapping[str, Any] | None) -> RewardWeights:
         """A RewardWeights from itself, a mapping of its fields (e.g. from YAML) or None."""
         return _dataclass_from_any(cls, value, "reward")
+
+
+@dataclass(frozen=True)
+class ResetFocus:
+    """Oversampling of a corner of the reset distribution (a training aid; off by default).
+
+    With probability ``fraction`` an episode's speed, free play and IC scale are drawn from
+    this box instead of the env's ``speed_range_kmh``, ``free_play_range_rad`` and
+    ``ic_scale_range`` (same laws: uniform speed, log-uniform free play and scale; the IC
+    sign stays random).  Rare corners of the operating range, such as the coexistence of a
+    small and a large limit cycle at high speed and small free play (Fig. 9 of the paper),
+    are then met often enough for a policy to learn them.
+
+    Parameters
+    ----------
+    fraction : float
+        Probability that an episode is drawn from the box [-], in [0, 1] (0: off).
+    speed_range_kmh : (float, float)
+        Speed range of the box [km/h], within [0, max_speed_kmh].
+    free_play_range_rad : (float, float)
+        Free-play range of the box [rad], in (0, theta_limit_rad / 2].
+    ic_scale_range : (float, float)
+        IC-scale range of the box [-], in (0, 1e3].
+    """
+
+    fraction: float = 0.0
+    speed_range_kmh: tuple[float, float] = (250.0, 310.0)
+    free_play_range_rad: tuple[float, float] = (5e-4, 1.5e-3)
+    ic_scale_range: tuple[float, float] = (2.0, 10.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "fraction", check_real("focus.fraction", self.fraction, 0.0, 1.0, ""))
+        object.__setattr__(self, "speed_range_kmh",
+                           _check_range("focus.speed_range_kmh", self.speed_range_kmh, 0.0, 2000.0, "km/h"))
+        object.__setattr__(self, "free_play_range_rad",
+                           _check_range("focus.free_play_range_rad", self.free_play_range_rad, 0.0, 0.5, "rad",
+                                        positive=True))
+        object.__setattr__(self, "ic_scale_range",
+                           _check_range("focus.ic_scale_range", self.ic_scale_range, 0.0, 1e3, "", positive=True))
+
+    @classmethod
+    def from_any(cls, value: ResetFocus | Mapping[str, Any] | None) -> ResetFocus:
+        """A ResetFocus from itself, a mapping of its fields (e.g. from YAML) or None (off)."""
+        return _dataclass_from_any(cls, value, "focus")
 
 
 @dataclass(frozen=True)
@@ -337,6 +381,8 @@ class EnvConfig:
         Log-uniform reset distribution of the initial-condition scale [-], in (0, 1e3].
     random_ic_sign : bool
         Draw the sign of the initial condition at random.
+    focus : ResetFocus, mapping or None
+        Oversampling of a box of speed, free play and IC scale at reset (default off).
     speed_profile : str, callable, (times_s, speeds_kmh) or None
         Default speed profile of every episode (:data:`SPEED_PROFILES`, t [s] -> V [km/h],
         a table, or None: constant).
@@ -380,6 +426,7 @@ class EnvConfig:
     free_play_range_rad: tuple[float, float] = (5e-4, 1e-2)
     ic_scale_range: tuple[float, float] = (0.05, 5.0)
     random_ic_sign: bool = True
+    focus: Any = None
     speed_profile: SpeedProfile = None
     profile_accel_mps2: float | None = None
     max_speed_kmh: float = 400.0
@@ -429,6 +476,12 @@ class EnvConfig:
         if not isinstance(self.random_ic_sign, (bool, np.bool_)):
             raise ValueError(f"random_ic_sign = {self.random_ic_sign!r} must be a bool")
         put("random_ic_sign", bool(self.random_ic_sign))
+        put("focus", ResetFocus.from_any(self.focus))
+        if (self.focus.speed_range_kmh[1] > self.max_speed_kmh
+                or self.focus.free_play_range_rad[1] > 0.5 * self.theta_limit_rad):
+            raise ValueError(f"focus = {self.focus!r} is out of range: speeds must be <= max_speed_kmh = "
+                             f"{self.max_speed_kmh:g} km/h, free plays <= theta_limit_rad / 2 = "
+                             f"{0.5 * self.theta_limit_rad:g} rad")
         if self.y_limit_m is not None:
             put("y_limit_m", check_real("y_limit_m", self.y_limit_m, 0.0, 10.0, "m", lo_strict=True))
         put("disturbance_rate_hz", check_real("disturbance_rate_hz", self.disturbance_rate_hz, 0.0, 1e4, "Hz"))

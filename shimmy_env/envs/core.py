@@ -245,7 +245,8 @@ class NLGShimmyCore:
         """Start new episodes in envs ``rows``; returns their observations (n, n_obs).
 
         Draws ``rng.random(5)`` from each env's generator (speed, free play, IC scale, IC
-        sign, noise key), then applies ``options`` (see the env docstring).
+        sign, noise key; a sixth number, which picks the box, with a reset ``focus``), then
+        applies ``options`` (see the env docstring).
         """
         rows = np.asarray(rows, dtype=np.intp)
         ep = draw_episodes(self.config, self._base_coef, self._base_ic, self.rngs, rows, options)

@@ -7,7 +7,8 @@ Nothing is changed before everything is validated.
 
 Random numbers: each episode draws ``rng.random(5)`` from its env's
 ``numpy.random.Generator`` (speed, free play, IC scale, IC sign, noise key), so env i of a
-batch seeded ``s`` reproduces a single env seeded ``s + i``.
+batch seeded ``s`` reproduces a single env seeded ``s + i``.  With a reset focus
+(``EnvConfig.focus.fraction > 0``) it draws a sixth number, which picks the focus box.
 """
 
 from __future__ import annotations
@@ -127,20 +128,30 @@ def check_options(options: Mapping[str, Any] | None) -> Mapping[str, Any]:
 def draw_episodes(cfg: EnvConfig, base_coef: NDArray[np.float64], base_ic: NDArray[np.float64],
                   rngs: Sequence[np.random.Generator], rows: NDArray[np.intp],
                   options: Mapping[str, Any] | None) -> Episodes:
-    """New episodes for envs ``rows``: ``rngs[i].random(5)`` per env, then ``options``
+    """New episodes for envs ``rows``: ``rngs[i].random(5)`` per env (6 with a focus), then ``options``
     (see the env docstring's Starting State).  ``base_coef`` (N_COEF,) and ``base_ic`` (5,)
     are the packed base parameters and their paper initial condition."""
     options = check_options(options)
     n = rows.size
-    U = np.empty((n, 5))
+    focus = cfg.focus
+    n_draw = 6 if focus.fraction > 0.0 else 5  # the 6th number only with a focus: v0's draws stay
+    U = np.empty((n, n_draw))
     for j, i in enumerate(rows.tolist()):
-        U[j] = rngs[i].random(5)
-    lo, hi = cfg.speed_range_kmh
-    speed_kmh = lo + U[:, 0] * (hi - lo)
-    f0, f1 = cfg.free_play_range_rad
-    fp = np.exp(math.log(f0) + U[:, 1] * (math.log(f1) - math.log(f0)))
-    s0, s1 = cfg.ic_scale_range
-    scale = np.exp(math.log(s0) + U[:, 2] * (math.log(s1) - math.log(s0)))
+        U[j] = rngs[i].random(n_draw)
+    # per-row ranges; logs taken with math.log as before, so the draws without a focus stay bit-equal
+    def ranges(pair: tuple[float, float], box: tuple[float, float], log: bool) -> NDArray[np.float64]:
+        f = math.log if log else float
+        out = np.array([[f(pair[0]), f(pair[1])]] * n).reshape(n, 2)
+        if n_draw == 6:
+            out[U[:, 5] < focus.fraction] = (f(box[0]), f(box[1]))
+        return out
+
+    sp = ranges(cfg.speed_range_kmh, focus.speed_range_kmh, False)
+    speed_kmh = sp[:, 0] + U[:, 0] * (sp[:, 1] - sp[:, 0])
+    lf = ranges(cfg.free_play_range_rad, focus.free_play_range_rad, True)
+    fp = np.exp(lf[:, 0] + U[:, 1] * (lf[:, 1] - lf[:, 0]))
+    ls = ranges(cfg.ic_scale_range, focus.ic_scale_range, True)
+    scale = np.exp(ls[:, 0] + U[:, 2] * (ls[:, 1] - ls[:, 0]))
     if cfg.random_ic_sign:
         scale = np.where(U[:, 3] < 0.5, -scale, scale)
     key = np.floor(U[:, 4] * 9007199254740992.0)  # 53-bit integer

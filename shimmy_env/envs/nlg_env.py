@@ -137,7 +137,11 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       0) times a random sign and a log-uniform scale in ``ic_scale_range`` (default
       0.05...5), so both coexisting limit cycles are met,
 
-    and starts the damper at C_Sh = c_min.  ``options`` may fix any of them:
+    and starts the damper at C_Sh = c_min.  With ``focus`` (a
+    :class:`~shimmy_env.envs.config.ResetFocus`, default off) a fraction of the episodes
+    draws speed, free play and IC scale from the focus box instead (a sixth random number
+    picks the box), to train on a rare corner such as high speed with a small free play.
+    ``options`` may fix any of them:
 
     * ``speed_kmh`` (float), ``free_play_rad`` (float, 0 = linear model),
       ``ic_scale`` (signed float, replaces scale and sign), ``initial_state``
@@ -181,7 +185,9 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       ``theta_rad``, ``theta_dot_radps``), default noise-free.
     * ``reward``: :class:`~shimmy_env.envs.config.RewardWeights` or mapping of its fields.
     * ``speed_range_kmh``, ``free_play_range_rad``, ``ic_scale_range``,
-      ``random_ic_sign``: the reset distributions (a pair with equal ends fixes a value).
+      ``random_ic_sign``: the reset distributions (a pair with equal ends fixes a value);
+      ``focus``: :class:`~shimmy_env.envs.config.ResetFocus` or mapping (``fraction``,
+      ``speed_range_kmh``, ``free_play_range_rad``, ``ic_scale_range``), default off.
     * ``speed_profile``, ``profile_accel_mps2``: default profile of every episode (see
       options); ``profile_steps``: steps tabulated for a profile (later steps hold the
       last value), default 1000.
@@ -215,6 +221,8 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       The optional ``accel_excess`` reward term (weight 0 by default) added the key
       ``accel_excess`` (0.0 by default) to ``info["reward_terms"]``; the default
       observations, rewards and dynamics are bit-identical, so the suffix stays.
+      The optional reset ``focus`` (off by default) changes no default episode: without it
+      the reset draws the same five numbers as before.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

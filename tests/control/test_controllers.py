@@ -198,9 +198,11 @@ def test_onoff_speed_schedule_of_the_threshold() -> None:
     again = make_controller(ctl.spec)
     assert isinstance(again, OnOffController) and again.spec == ctl.spec and "speed_exponent=0.5" in ctl.spec
     assert "speed_exponent" not in plain.spec  # the plain law's spec is unchanged
-    for bad in ({"speed_exponent": -0.1}, {"speed_exponent": 3.0}, {"ref_speed_kmh": 0.0}):
+    for bad in ({"speed_exponent": -0.1}, {"speed_exponent": 4.5}, {"ref_speed_kmh": 0.0}):
         with pytest.raises(ValueError, match="speed_exponent|ref_speed_kmh"):
             OnOffController(threshold=2e-2, **bad)
+    steep = OnOffController(threshold=2e-2, speed_exponent=4.0)  # the steepest schedule allowed
+    np.testing.assert_allclose(steep.thresholds(np.array([300.0]) * KMH), [2e-2 / 16])
 
 
 

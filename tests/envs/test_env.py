@@ -356,6 +356,52 @@ def test_reset_sampling_ranges() -> None:
     np.testing.assert_allclose(env.state, [0, 0, 0.02 * 0.075 * NLGParams().omega_s, -0.02 * NLGParams().omega_s, 0])
 
 
+def test_reset_draws_follow_the_documented_generator_calls() -> None:
+    # oracle: the Starting State's recipe, with numpy's generator (not the env's code)
+    env = make()
+    for s in (0, 7, 123):
+        _, info = env.reset(seed=s)
+        u = np.random.default_rng(s).random(5)
+        scale = math.exp(math.log(0.05) + u[2] * math.log(5.0 / 0.05)) * (-1 if u[3] < 0.5 else 1)
+        assert info["speed_kmh"] == pytest.approx(10 + 290 * u[0], rel=1e-12)
+        assert info["free_play_rad"] == pytest.approx(math.exp(math.log(5e-4) + u[1] * math.log(20.0)), rel=1e-12)
+        assert info["ic_scale"] == pytest.approx(scale, rel=1e-12)
+
+
+def test_reset_focus_oversamples_its_box() -> None:
+    box = {"fraction": 0.3, "speed_range_kmh": (250.0, 310.0), "free_play_range_rad": (5e-4, 1.5e-3),
+           "ic_scale_range": (2.0, 10.0)}
+    env = make(focus=box, speed_range_kmh=(10.0, 310.0))
+    n, inside, sp, fps, scs = 2000, 0, [], [], []
+    for s in range(n):
+        _, info = env.reset(seed=s)
+        u = np.random.default_rng(s).random(6)  # the focus draws a sixth number, which picks the box
+        v, fp, sc = info["speed_kmh"], info["free_play_rad"], abs(info["ic_scale"])
+        if u[5] < 0.3:
+            inside += 1
+            assert 250 <= v <= 310 and 5e-4 <= fp <= 1.5e-3 and 2 <= sc <= 10
+            assert v == pytest.approx(250 + 60 * u[0], rel=1e-12)
+        else:
+            assert v == pytest.approx(10 + 300 * u[0], rel=1e-12)
+            sp.append(v), fps.append(fp), scs.append(sc)
+    assert inside / n == pytest.approx(0.3, abs=0.035)  # 3.4 binomial sigmas
+    assert min(sp) < 50 and max(fps) > 5e-3 and min(scs) < 0.1  # the rest: the whole range
+    # a fraction of 1: every episode in the box; options still override it
+    env = make(focus={**box, "fraction": 1.0})
+    for s in range(50):
+        _, info = env.reset(seed=s)
+        assert 250 <= info["speed_kmh"] <= 310 and info["free_play_rad"] <= 1.5e-3
+    _, info = env.reset(seed=1, options={"speed_kmh": 40.0})
+    assert info["speed_kmh"] == 40.0
+    # validation names the field and its range; unknown keys are errors
+    for bad, msg in (({"fraction": 1.5}, r"focus.fraction = 1.5 is out of range"),
+                     ({"fraction": 0.5, "speed_range_kmh": (250.0, 500.0)}, "max_speed_kmh"),
+                     ({"fraction": 0.5, "ic_scale_range": (0.0, 1.0)}, "focus.ic_scale_range"),
+                     ({"fractio": 0.5}, r"unknown focus field\(s\) \['fractio'\]")):
+        with pytest.raises(ValueError, match=msg):
+            make(focus=bad)
+
+
 def test_reset_options_and_validation() -> None:
     env = make()
     _, info = env.reset(seed=0, options={"speed_kmh": 77.0, "free_play_rad": 0.0, "c_sh_init": 30.0,

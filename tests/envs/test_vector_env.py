@@ -57,7 +57,8 @@ def test_make_vec_entry_point_and_metadata() -> None:
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"observation_mode": "sensor", "sensor_noise": {"theta_dot_radps": 0.1},
-                                         "disturbance_rate_hz": 20.0, "actuator_tau_s": 0.005}])
+                                         "disturbance_rate_hz": 20.0, "actuator_tau_s": 0.005},
+                                    {"focus": {"fraction": 0.5}}])
 def test_vector_matches_single_envs_across_autoreset(kwargs: dict) -> None:
     max_steps, n_steps, seed0 = 30, 75, 100
     acts = actions_for(n_steps, N)
