@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .config import SPEED_PROFILES, THETA_REF_FLOOR, EnvConfig, RewardWeights, SensorNoise, resolve_params
+from .config import SPEED_PROFILES, THETA_REF_FLOOR, EnvConfig, ResetFocus, RewardWeights, SensorNoise, resolve_params
 from .core import NLGShimmyCore
 from .episodes import OPTION_KEYS
 from .kernels import action_of_command, command_of_action
@@ -35,6 +35,7 @@ __all__ = [
     "EnvConfig",
     "RewardWeights",
     "SensorNoise",
+    "ResetFocus",
     "ObservationCodec",
     "STATE_OBS_NAMES",
     "SENSOR_OBS_NAMES",

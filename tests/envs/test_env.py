@@ -393,6 +393,15 @@ def test_reset_focus_oversamples_its_box() -> None:
         assert 250 <= info["speed_kmh"] <= 310 and info["free_play_rad"] <= 1.5e-3
     _, info = env.reset(seed=1, options={"speed_kmh": 40.0})
     assert info["speed_kmh"] == 40.0
+    # a frozen dataclass, varied with dataclasses.replace; an instance is accepted too
+    from dataclasses import FrozenInstanceError, replace
+
+    from shimmy_env.envs import ResetFocus
+
+    f = replace(ResetFocus(), fraction=1.0)
+    with pytest.raises(FrozenInstanceError):
+        f.fraction = 0.5  # type: ignore[misc]
+    assert make(focus=f).config.focus == f and make().config.focus == ResetFocus()
     # validation names the field and its range; unknown keys are errors
     for bad, msg in (({"fraction": 1.5}, r"focus.fraction = 1.5 is out of range"),
                      ({"fraction": 0.5, "speed_range_kmh": (250.0, 500.0)}, "max_speed_kmh"),
