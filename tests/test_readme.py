@@ -60,3 +60,16 @@ def test_excitation_replicate_table_comes_from_its_csv() -> None:
     # the held-out grid itself is one of the replicates, and the tuning grid's seed is not
     seeds = {int(r["seed"]) for r in rows}
     assert 200001 in seeds and 100000 not in seeds and len(seeds) >= 3
+
+
+def test_realistic_heldout_table_comes_from_its_csv() -> None:
+    from agents.realistic_results import DEFAULT, read_rows, results_table
+
+    m = re.search(r"<!-- realistic-heldout -->\n(.*?)\n<!-- /realistic-heldout -->", README.read_text(), re.S)
+    assert m, "README lacks the realistic-heldout block"
+    rows = read_rows(DEFAULT)
+    assert m.group(1).strip() == results_table(rows).strip()
+    # exactly one shipped seed, of the packaged config; every config has the seeds 0, 1, 2
+    assert [(r["group"], r["seed"]) for r in rows if r["shipped"] == "1"] == [("ppo_realistic", "0")]
+    for g in {r["group"] for r in rows if r["group"]}:
+        assert sorted(int(r["seed"]) for r in rows if r["group"] == g) == [0, 1, 2]
