@@ -181,9 +181,10 @@ class ResetFocus:
     With probability ``fraction`` an episode's speed, free play and IC scale are drawn from
     this box instead of the env's ``speed_range_kmh``, ``free_play_range_rad`` and
     ``ic_scale_range`` (same laws: uniform speed, log-uniform free play and scale; the IC
-    sign stays random).  Rare corners of the operating range, such as the coexistence of a
-    small and a large limit cycle at high speed and small free play (Fig. 9 of the paper),
-    are then met often enough for a policy to learn them.
+    sign stays random).  Rare corners of the operating range are then met often enough for a
+    policy to learn them: for example the large limit cycle that coexists with the small one
+    at high speed and small free play and is reached from large initial conditions
+    (``shimmy-env coexistence-map``; at C_Sh = 150 N m s/rad between 273.6 and 318.3 km/h).
 
     Parameters
     ----------

@@ -125,6 +125,17 @@ def check_options(options: Mapping[str, Any] | None) -> Mapping[str, Any]:
     return options
 
 
+def _row_ranges(pair: tuple[float, float], box: tuple[float, float], in_box: NDArray[np.bool_], *,
+                log: bool) -> NDArray[np.float64]:
+    """(n, 2) per-episode ranges: ``pair``, or ``box`` where ``in_box``; the logs of the ends if
+    ``log`` (taken with math.log as before the focus existed, so the draws without one stay
+    bit-equal)."""
+    f = math.log if log else float
+    out = np.tile([f(pair[0]), f(pair[1])], (in_box.size, 1))
+    out[in_box] = (f(box[0]), f(box[1]))
+    return out
+
+
 def draw_episodes(cfg: EnvConfig, base_coef: NDArray[np.float64], base_ic: NDArray[np.float64],
                   rngs: Sequence[np.random.Generator], rows: NDArray[np.intp],
                   options: Mapping[str, Any] | None) -> Episodes:
@@ -138,19 +149,12 @@ def draw_episodes(cfg: EnvConfig, base_coef: NDArray[np.float64], base_ic: NDArr
     U = np.empty((n, n_draw))
     for j, i in enumerate(rows.tolist()):
         U[j] = rngs[i].random(n_draw)
-    # per-row ranges; logs taken with math.log as before, so the draws without a focus stay bit-equal
-    def ranges(pair: tuple[float, float], box: tuple[float, float], log: bool) -> NDArray[np.float64]:
-        f = math.log if log else float
-        out = np.array([[f(pair[0]), f(pair[1])]] * n).reshape(n, 2)
-        if n_draw == 6:
-            out[U[:, 5] < focus.fraction] = (f(box[0]), f(box[1]))
-        return out
-
-    sp = ranges(cfg.speed_range_kmh, focus.speed_range_kmh, False)
+    in_box = U[:, 5] < focus.fraction if n_draw == 6 else np.zeros(n, dtype=bool)
+    sp = _row_ranges(cfg.speed_range_kmh, focus.speed_range_kmh, in_box, log=False)
     speed_kmh = sp[:, 0] + U[:, 0] * (sp[:, 1] - sp[:, 0])
-    lf = ranges(cfg.free_play_range_rad, focus.free_play_range_rad, True)
+    lf = _row_ranges(cfg.free_play_range_rad, focus.free_play_range_rad, in_box, log=True)
     fp = np.exp(lf[:, 0] + U[:, 1] * (lf[:, 1] - lf[:, 0]))
-    ls = ranges(cfg.ic_scale_range, focus.ic_scale_range, True)
+    ls = _row_ranges(cfg.ic_scale_range, focus.ic_scale_range, in_box, log=True)
     scale = np.exp(ls[:, 0] + U[:, 2] * (ls[:, 1] - ls[:, 0]))
     if cfg.random_ic_sign:
         scale = np.where(U[:, 3] < 0.5, -scale, scale)
