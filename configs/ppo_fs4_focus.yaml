@@ -5,7 +5,9 @@
 # effort" among focus fractions 0.1 and 0.25 and 0.25 with gamma 0.998: the only config that passes.
 # Default grid: 100 / 99.7 / 99.9 % for seeds 0 / 1 / 2 (effort 0.565 / 0.345 / 0.299);
 # held-out: 100 / 99.6 / 100 % (0 / 3 / 0 missed, effort 0.559 / 0.353 / 0.301).
-# Seeds 3 / 4, trained after the choice: 100 / 100 % on both grids (held-out effort 0.348 / 0.344).
+# Seeds 3-7, trained after the choice: 100 % on both grids, but seeds 5 and 6 never leave C_max
+# (effort 1.000; held-out effort of seeds 3 / 4 / 7: 0.348 / 0.344 / 0.386).  Train several seeds
+# and drop any that stays at C_max.
 # Not the packaged `ppo` config: the shipped ppo_default was trained by that one, and it stays.
 # Train: shimmy-env train --config configs/ppo_fs4_focus.yaml --seed S
 NLGShimmy-v0:
