@@ -6,14 +6,29 @@
 * ``python -m agents.readme_results``: the README's results table from ``pretrained/eval``.
 * ``python -m agents.realistic_ablation``: the realistic-track ablation table and figure;
 * ``python -m agents.training_reward``: controllers scored by a config's own training reward;
-* ``python -m agents.free_play_diagnostic``: PPO with and without the free play observed.
+* ``python -m agents.free_play_diagnostic``: PPO with and without the free play observed;
+* ``python -m agents.realistic_results``: the README's realistic held-out table;
+* ``python -m agents.excitation_replicates``: the held-out peak comparison over excitation seeds.
 
 Run them from the checkout (``python -m`` puts the current directory on the path).
 """
 
+import csv
+from collections.abc import Collection
 from pathlib import Path
 
 #: The repository checkout that holds these scripts (``pretrained/``, ``configs/``, ``README.md``).
 REPO = Path(__file__).resolve().parent.parent
 
-__all__ = ["REPO"]
+__all__ = ["REPO", "read_csv_rows"]
+
+
+def read_csv_rows(path: Path, columns: Collection[str], *, exact: bool = True) -> list[dict[str, str]]:
+    """The rows of a results CSV, as written (strings); ValueError unless it has rows and its
+    columns are ``columns`` (``exact``) or include them."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    have = set(rows[0]) if rows else set()
+    if not rows or (have != set(columns) if exact else not set(columns) <= have):
+        raise ValueError(f"{path}: expected columns {sorted(columns)}")
+    return rows

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from agents import REPO
+from agents import REPO, read_csv_rows
 
 DEFAULT = REPO / "pretrained" / "excitation_replicates" / "summary.csv"
 FIGURE = REPO / "pretrained" / "excitation_replicates" / "peaks.png"
@@ -83,10 +83,10 @@ def run(controllers: Sequence[str], seeds: Sequence[int], out_dir: Path | None =
     if REALISTIC_GRID_SEEDS["tuning"] in seeds:
         raise ValueError(f"seed {REALISTIC_GRID_SEEDS['tuning']} is the tuning grid's: not a held-out replicate")
     pairs = _named(controllers)
+    specs: dict[str, Any] = dict(pairs)
     rows: list[dict[str, object]] = []
     for k, seed in enumerate(seeds):
         grid = named_grid("heldout", env=ENV, **{**grid_overrides, "seed": int(seed), "passive_sweep": (200.0,)})
-        specs: dict[str, Any] = dict(pairs)
         res = evaluate(specs, grid, out_dir=None if out_dir is None else out_dir / f"seed_{seed}",
                        traces=False, progress=progress)
         ref = res.episodes.select(REFERENCE)["hub_accel_peak_g"]
@@ -118,11 +118,7 @@ def write_rows(rows: Sequence[dict[str, object]], path: Path = DEFAULT) -> Path:
 
 def read_rows(path: Path = DEFAULT) -> list[dict[str, str]]:
     """The CSV rows, as written (strings)."""
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows or set(rows[0]) != set(COLUMNS):
-        raise ValueError(f"{path}: expected columns {list(COLUMNS)}")
-    return rows
+    return read_csv_rows(path, COLUMNS)
 
 
 def _by_controller(rows: Sequence[dict[str, str]]) -> dict[str, list[dict[str, str]]]:

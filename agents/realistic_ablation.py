@@ -14,13 +14,12 @@ with ``--plot``, draws effort against LCO-free rate per seed.
 
 from __future__ import annotations
 
-import csv
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from agents import REPO
+from agents import REPO, read_csv_rows
 
 DEFAULT = REPO / "pretrained" / "realistic_ablation" / "summary.csv"
 FIGURE = REPO / "pretrained" / "realistic_ablation" / "ablation.png"
@@ -28,12 +27,8 @@ FIGURE = REPO / "pretrained" / "realistic_ablation" / "ablation.png"
 
 def read_rows(path: Path = DEFAULT) -> list[dict[str, str]]:
     """The CSV rows, as written (strings)."""
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    need = {"config", "kind", "seed", "lco_free_rate", "mean_effort", "peak_hub_accel_g"}
-    if not rows or not need <= set(rows[0]):
-        raise ValueError(f"{path}: expected columns {sorted(need)}")
-    return rows
+    return read_csv_rows(path, ("config", "kind", "seed", "lco_free_rate", "mean_effort", "peak_hub_accel_g"),
+                         exact=False)
 
 
 def _by_config(rows: Sequence[dict[str, str]]) -> dict[str, list[dict[str, str]]]:

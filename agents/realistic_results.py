@@ -17,13 +17,12 @@ then per config the mean (min–max) over its seeds and a line per seed.
 
 from __future__ import annotations
 
-import csv
 import statistics
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from agents import REPO
+from agents import REPO, read_csv_rows
 
 DEFAULT = REPO / "pretrained" / "realistic_heldout" / "summary.csv"
 COLUMNS = ("label", "group", "title", "seed", "shipped", "measures", "lco_free_rate", "mean_effort",
@@ -36,11 +35,7 @@ METRICS = (("lco_free_rate", "{:.1f}", 100.0, " %"), ("mean_effort", "{:.3f}", 1
 
 def read_rows(path: Path = DEFAULT) -> list[dict[str, str]]:
     """The CSV rows, as written (strings)."""
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows or set(rows[0]) != set(COLUMNS):
-        raise ValueError(f"{path}: expected columns {list(COLUMNS)}")
-    return rows
+    return read_csv_rows(path, COLUMNS)
 
 
 def _cell(r: dict[str, str], col: str, fmt: str, scale: float, unit: str) -> str:

@@ -6,13 +6,14 @@ import math
 import subprocess
 import sys
 import warnings
+from dataclasses import FrozenInstanceError, replace
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import shimmy_env
-from shimmy_env.envs import INFO_KEYS, REWARD_TERM_KEYS, NLGShimmyEnv, RewardWeights
+from shimmy_env.envs import INFO_KEYS, REWARD_TERM_KEYS, NLGShimmyEnv, ResetFocus, RewardWeights
 from shimmy_env.physics import KMH, NLGParams, simulate
 
 # Warnings tolerated by the env checkers (everything else is an error): none are
@@ -394,10 +395,6 @@ def test_reset_focus_oversamples_its_box() -> None:
     _, info = env.reset(seed=1, options={"speed_kmh": 40.0})
     assert info["speed_kmh"] == 40.0
     # a frozen dataclass, varied with dataclasses.replace; an instance is accepted too
-    from dataclasses import FrozenInstanceError, replace
-
-    from shimmy_env.envs import ResetFocus
-
     f = replace(ResetFocus(), fraction=1.0)
     with pytest.raises(FrozenInstanceError):
         f.fraction = 0.5  # type: ignore[misc]
