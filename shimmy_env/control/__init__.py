@@ -5,7 +5,7 @@ and saved Stable-Baselines3 policies, all behind an SB3-style ``predict``.
 module              contents
 ==================  ===========================================================================
 ``base``            :class:`PolicyLike` protocol, :class:`ControllerConfig`, :class:`Controller`
-``laws``            passive, scheduled, on-off and clipped-optimal laws
+``laws``            passive, scheduled, on-off, rate-ramp and clipped-optimal laws
 ``design``          design tables on the physics' linear model (critical speeds, schedule, LQR)
 ``model_card``      ``model_card.json`` and ``vecnormalize.npz`` of a saved policy (no pickle)
 ``sb3``             :class:`SB3Controller`, the pickle-free SB3 policy loader
@@ -13,7 +13,8 @@ module              contents
 ==================  ===========================================================================
 
 Build one from a spec string with :func:`make_controller` (``"passive:50"``,
-``"scheduled:margin=0.1"``, ``"onoff:threshold=2e-3,low=0,high=200"``, ``"clipped:q=0.1"``, a
+``"scheduled:margin=0.1"``, ``"onoff:threshold=2e-3,low=0,high=200"``,
+``"ramp:deadband=0.01,saturation=0.04"``, ``"clipped:q=0.1"``, a
 path to a saved SB3 ``model.zip``, or a packaged policy name such as ``"ppo_default"``).
 
 Units: C_Sh [N m s/rad], V [m/s] (specs and tables also in km/h where named), swivel rate
@@ -24,7 +25,13 @@ from __future__ import annotations
 
 from .base import Controller, ControllerConfig, PolicyLike
 from .design import growth_rate_table, lqr_gain_table, speed_schedule_table, steering_free_critical_speed_table
-from .laws import ClippedOptimalController, OnOffController, PassiveController, ScheduledPassiveController
+from .laws import (
+    ClippedOptimalController,
+    OnOffController,
+    PassiveController,
+    RampController,
+    ScheduledPassiveController,
+)
 from .model_card import (
     MODEL_CARD_FILE,
     MODEL_CARD_FORMAT,
@@ -46,6 +53,7 @@ __all__ = [
     "PassiveController",
     "ScheduledPassiveController",
     "OnOffController",
+    "RampController",
     "ClippedOptimalController",
     "ClippedKalmanController",
     "SB3Controller",

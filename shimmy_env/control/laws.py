@@ -1,5 +1,5 @@
-"""The classical shimmy-damper laws for ``NLGShimmy-v0``: passive, speed-scheduled, on-off and
-clipped-optimal.
+"""The classical shimmy-damper laws for ``NLGShimmy-v0``: passive, speed-scheduled, on-off,
+rate ramp and clipped-optimal.
 
 Each law is a :class:`~shimmy_env.control.base.Controller`: it decodes the physical values it
 measures from the observation, computes the damper coefficient C_Sh and encodes the action.
@@ -13,6 +13,9 @@ kind            law                                        measures
 ``onoff``       C_Sh = high if abs(theta') > threshold     swivel rate theta' (the damper's
                 else low                                   relative velocity), in state or
                                                            sensor mode
+``ramp``        C_Sh rises linearly from low to high as    swivel rate theta', in state or
+                abs(theta') goes from deadband to          sensor mode
+                saturation
 ``clipped``     LQR moment at the current V, C_Sh =        full state [y, theta, y', theta',
                 clip(c_min + u / theta', c_min, c_max)     Delta] and V (state mode only)
 ==============  =========================================  =====================================
@@ -37,7 +40,8 @@ from ..physics import KMH, STATE_NAMES
 from .base import Controller, ControllerConfig
 from .design import lqr_gain_table, speed_schedule_table
 
-__all__ = ["PassiveController", "ScheduledPassiveController", "OnOffController", "ClippedOptimalController"]
+__all__ = ["PassiveController", "ScheduledPassiveController", "OnOffController", "RampController",
+           "ClippedOptimalController"]
 
 
 def _fmt(x: float) -> str:
@@ -222,6 +226,67 @@ class OnOffController(Controller):
         rate = np.abs(np.asarray(phys["theta_dot"]))
         thr = self.threshold if self.speed_exponent == 0.0 else self.thresholds(phys["V"])  # plain law: no array
         return np.where(rate > thr, self.high, self.low)
+
+
+class RampController(Controller):
+    """Rate-ramp semi-active damper: C_Sh rises linearly with abs(theta') between two rates.
+
+    ``C_Sh = low + (high - low) * clip((abs(theta') - deadband) / (saturation - deadband), 0, 1)``
+
+    The continuous counterpart of :class:`OnOffController` (which is the limit
+    ``saturation -> deadband``).  The on-off law applies ``high`` as soon as the rate crosses
+    its threshold, so a small forced swivel response (the runway track of
+    ``NLGShimmyRealistic-v0``) triggers the full damping; the ramp damps that response in
+    proportion to its rate, and a growing free-play oscillation, whose rate passes
+    ``saturation``, still meets ``high``.
+
+    Parameters
+    ----------
+    deadband : float
+        Rate [rad/s], >= 0, below which the damper stays at ``low`` (default 0.01).
+    saturation : float
+        Rate [rad/s], > ``deadband``, from which the damper is at ``high`` (default 0.04).
+    low, high : float, optional
+        Damper levels [N m s/rad]; default c_min and c_max.
+    config : ControllerConfig, optional
+
+    Notes
+    -----
+    Measures the swivel rate theta' only (available in both observation modes).
+    """
+
+    kind = "ramp"
+    measures = ("theta_dot",)
+
+    def __init__(self, deadband: float = 0.01, saturation: float = 0.04, low: float | None = None,
+                 high: float | None = None, config: ControllerConfig | None = None) -> None:
+        super().__init__(config)
+        cfg = self.config
+        self.deadband = float(deadband)
+        self.saturation = float(saturation)
+        self.low = cfg.c_min if low is None else float(low)
+        self.high = cfg.c_max if high is None else float(high)
+        if not (math.isfinite(self.deadband) and self.deadband >= 0.0):
+            raise ValueError(f"ramp deadband = {deadband!r} rad/s must be a finite number >= 0")
+        if not (math.isfinite(self.saturation) and self.saturation > self.deadband):
+            raise ValueError(f"ramp saturation = {saturation!r} rad/s must be a finite number > deadband "
+                             f"= {self.deadband:g}")
+        for name, val in (("low", self.low), ("high", self.high)):
+            if not (math.isfinite(val) and cfg.c_min <= val <= cfg.c_max):
+                raise ValueError(f"ramp {name} = {val!r} N m s/rad is outside the damper range "
+                                 f"[{cfg.c_min:g}, {cfg.c_max:g}]")
+        if self.low > self.high:
+            raise ValueError(f"ramp low = {self.low:g} must not exceed high = {self.high:g}")
+
+    @property
+    def spec(self) -> str:
+        return (f"ramp:deadband={_fmt(self.deadband)},saturation={_fmt(self.saturation)},"
+                f"low={_fmt(self.low)},high={_fmt(self.high)}")
+
+    def damping(self, phys: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
+        rate = np.abs(np.asarray(phys["theta_dot"]))
+        x = np.clip((rate - self.deadband) / (self.saturation - self.deadband), 0.0, 1.0)
+        return self.low + (self.high - self.low) * x
 
 
 # ---------------------------------------------------------------------------- clipped optimal

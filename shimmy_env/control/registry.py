@@ -1,6 +1,6 @@
 """Controller specs: ``passive:50``, ``scheduled:margin=0.1``, ``onoff:threshold=2e-3,low=0,high=200``,
-``clipped:q=0.1``, ``clipped_kf:q=0.1``, a path to a saved SB3 ``model.zip`` or a packaged policy
-name (``ppo_default``).
+``ramp:deadband=0.01,saturation=0.04``, ``clipped:q=0.1``, ``clipped_kf:q=0.1``, a path to a saved
+SB3 ``model.zip`` or a packaged policy name (``ppo_default``).
 
 :func:`parse_spec` splits a spec, :func:`make_controller` builds the controller,
 :data:`CONTROLLER_KINDS` lists the laws and :func:`valid_specs` the accepted forms.
@@ -12,7 +12,13 @@ from typing import Any
 
 from ..resources import POLICY_NAMES, is_name
 from .base import Controller, ControllerConfig
-from .laws import ClippedOptimalController, OnOffController, PassiveController, ScheduledPassiveController
+from .laws import (
+    ClippedOptimalController,
+    OnOffController,
+    PassiveController,
+    RampController,
+    ScheduledPassiveController,
+)
 from .observer import ClippedKalmanController
 from .sb3 import SB3Controller
 
@@ -27,6 +33,9 @@ CONTROLLER_KINDS: dict[str, tuple[type[Controller], tuple[str, ...], str]] = {
     "onoff": (OnOffController, ("threshold", "low", "high", "speed_exponent", "ref_speed_kmh", "max_threshold"),
               "onoff[:threshold=2e-3,low=C_MIN,high=C_MAX,speed_exponent=0,ref_speed_kmh=150,max_threshold=inf]  "
               "(high when |theta'| > min(threshold * (ref_speed / V)^speed_exponent, max_threshold) [rad/s])"),
+    "ramp": (RampController, ("deadband", "saturation", "low", "high"),
+             "ramp[:deadband=0.01,saturation=0.04,low=C_MIN,high=C_MAX]  (C_Sh from low to high, linear in "
+             "|theta'| between deadband and saturation [rad/s])"),
     "clipped": (ClippedOptimalController, ("q",),
                 "clipped[:q=0.1]  (clip(LQR moment / theta') on the in-gap model at the current speed)"),
     "clipped_kf": (ClippedKalmanController, ("q", "proc", "r_scale", "lead_s", "tau_s"),

@@ -14,6 +14,7 @@ from shimmy_env.control import (
     NormalizationStats,
     OnOffController,
     PassiveController,
+    RampController,
     ScheduledPassiveController,
     make_controller,
     parse_spec,
@@ -42,6 +43,8 @@ def _obs(x: np.ndarray, v_kmh: np.ndarray, c_sh: float = 0.0) -> np.ndarray:
     ("scheduled:margin=0.2", ScheduledPassiveController),
     ("onoff", OnOffController),
     ("onoff:threshold=1e-3,low=10,high=190", OnOffController),
+    ("ramp", RampController),
+    ("ramp:deadband=0.0175,saturation=0.0325,low=20", RampController),
     ("clipped", ClippedOptimalController),
     ("clipped:q=1", ClippedOptimalController),
 ])
@@ -228,6 +231,34 @@ def test_onoff_max_threshold_bounds_the_schedule_from_above() -> None:
             OnOffController(threshold=2e-2, speed_exponent=1.0, **bad)
     with pytest.raises(ValueError, match="needs speed_exponent"):
         OnOffController(threshold=2e-2, max_threshold=1e-2)
+
+def test_ramp_is_linear_in_the_rate_between_deadband_and_saturation() -> None:
+    """low below the deadband, high above the saturation, the straight line between (values by
+    hand: 20 + 160 (r - 0.01) / 0.03), either sign of the rate; the on-off law is its limit."""
+    ctl = RampController(deadband=0.01, saturation=0.04, low=20.0, high=180.0)
+    assert ctl.measures == ("theta_dot",)
+    x = np.zeros((7, 5))
+    x[:, X_THETA_DOT] = [0.0, 0.005, 0.01, -0.025, 0.0325, -0.04, 0.5]
+    np.testing.assert_allclose(ctl.c_sh(_obs(x, np.full(7, 200.0))),
+                               [20.0, 20.0, 20.0, 100.0, 140.0, 180.0, 180.0], rtol=1e-5)
+    # the speed does not enter
+    np.testing.assert_allclose(ctl.c_sh(_obs(x, np.full(7, 20.0))), ctl.c_sh(_obs(x, np.full(7, 290.0))))
+    # a narrow ramp switches like onoff at its threshold (rates away from the ramp itself)
+    narrow = RampController(deadband=0.02, saturation=0.020001)
+    x[:, X_THETA_DOT] = [0.0, 0.01, -0.019, 0.021, -0.03, 0.1, 0.0]
+    np.testing.assert_allclose(narrow.c_sh(_obs(x, np.full(7, 150.0))),
+                               OnOffController(threshold=0.02).c_sh(_obs(x, np.full(7, 150.0))), atol=1e-3)
+    # sensor mode works (theta' only) and the spec round-trips
+    RampController(config=ControllerConfig(observation_mode="sensor", c_min=20.0))
+    again = make_controller(ctl.spec)
+    assert isinstance(again, RampController) and again.spec == ctl.spec
+    for bad, match in (({"deadband": -1e-3}, "deadband"), ({"deadband": float("nan")}, "deadband"),
+                       ({"deadband": 0.02, "saturation": 0.02}, "saturation"),
+                       ({"saturation": float("inf")}, "saturation"), ({"low": 250.0}, "low"),
+                       ({"low": 150.0, "high": 100.0}, "must not exceed")):
+        with pytest.raises(ValueError, match=match):
+            RampController(**bad)
+
 
 def test_clipped_lqr_stabilises_the_in_gap_model_and_clips() -> None:
     p = NLGParams()
