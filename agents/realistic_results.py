@@ -10,13 +10,17 @@ measures.  Columns: ``lco_free_rate``, ``mean_effort``, ``effort_vs_least_passiv
 ``least_passive_c_sh`` [N m s/rad], ``rms_hub_accel_g`` and ``peak_hub_accel_g`` (worst
 steady, [g]).
 
-``python -m agents.realistic_results [CSV]`` prints the markdown block that README.md shows
-between ``<!-- realistic-heldout -->`` markers (a test keeps them equal): a line per baseline,
-then per config the mean (min–max) over its seeds and a line per seed.
+``python -m agents.realistic_results [CSV] [--targets] [--plot PNG]`` prints the markdown block
+that README.md shows between ``<!-- realistic-heldout -->`` markers (a test keeps them equal): a
+line per baseline, then per config the mean (min–max) over its seeds and a line per seed.
+``--targets`` prints instead the block between ``<!-- realistic-targets -->`` markers: each
+seed against the issue's four held-out targets (:func:`targets_table`).  ``--plot`` draws every
+row's mean effort against its steady peak with the targets' corner (:func:`plot_front`).
 """
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import sys
 from collections.abc import Sequence
@@ -25,6 +29,13 @@ from pathlib import Path
 from agents import REPO, read_csv_rows
 
 DEFAULT = REPO / "pretrained" / "realistic_heldout" / "summary.csv"
+FIGURE = REPO / "pretrained" / "realistic_heldout" / "front.png"
+#: The passive C_max row, the reference of the LCO-free and the peak targets.
+REFERENCE = "passive:200"
+#: The issue's held-out targets: effort <= 0.6 x the least passive damper's with the same
+#: suppression, and >= 10 % below every baseline of equal suppression.
+LEAST_PASSIVE_FACTOR = 0.6
+BASELINE_FACTOR = 0.9
 COLUMNS = ("label", "group", "title", "seed", "shipped", "measures", "lco_free_rate", "mean_effort",
            "least_passive_c_sh", "effort_vs_least_passive", "rms_hub_accel_g", "peak_hub_accel_g")
 #: (column, format, scale, unit) of the table's metric columns, in order
@@ -69,16 +80,123 @@ def results_table(rows: Sequence[dict[str, str]]) -> str:
     return "\n".join(lines)
 
 
+def _reference(rows: Sequence[dict[str, str]]) -> dict[str, str]:
+    ref = [r for r in rows if r["label"] == REFERENCE]
+    if len(ref) != 1:
+        raise ValueError(f"the CSV needs exactly one {REFERENCE!r} row (passive C_max, the targets' reference)")
+    return ref[0]
+
+
+def best_baseline(rows: Sequence[dict[str, str]], lco_free_rate: float) -> dict[str, str]:
+    """The baseline law (``group`` empty) of least mean effort among those whose LCO-free rate
+    equals ``lco_free_rate`` ("each baseline of equal suppression": the binding one)."""
+    same = [r for r in rows if not r["group"] and float(r["lco_free_rate"]) == lco_free_rate]
+    if not same:
+        raise ValueError(f"no baseline has the LCO-free rate {lco_free_rate:g}")
+    return min(same, key=lambda r: float(r["mean_effort"]))
+
+
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "**missed**"
+
+
+def targets_table(rows: Sequence[dict[str, str]]) -> str:
+    """Markdown: each learned seed against the issue's four held-out targets.
+
+    * LCO-free wherever passive C_max is: the seed's LCO-free rate >= C_max's (with both at
+      100 % this is the per-episode statement);
+    * effort / least passive with the same suppression <= :data:`LEAST_PASSIVE_FACTOR`;
+    * effort / the least-effort baseline of equal suppression <= :data:`BASELINE_FACTOR`;
+    * worst steady peak hub acceleration / passive C_max's <= 1.
+    """
+    ref = _reference(rows)
+    ref_rate, ref_peak = float(ref["lco_free_rate"]), float(ref["peak_hub_accel_g"])
+    lines = ["| config, seed | LCO-free vs passive C_max's "
+             f"{100 * ref_rate:.1f} % | effort / least passive (target <= {LEAST_PASSIVE_FACTOR:g}) | "
+             f"effort / least-effort baseline of equal suppression (target <= {BASELINE_FACTOR:g}) | "
+             f"steady peak / passive C_max's {ref_peak:.3f} g (target <= 1) |",
+             "|---|---|---|---|---|"]
+    order = list(dict.fromkeys(r["group"] for r in rows if r["group"]))  # configs in CSV order
+    for r in sorted((r for r in rows if r["group"]), key=lambda r: (order.index(r["group"]), int(r["seed"]))):
+        rate, eff = float(r["lco_free_rate"]), float(r["mean_effort"])
+        lp = float(r["effort_vs_least_passive"])
+        base = best_baseline(rows, rate)
+        vs_base = eff / float(base["mean_effort"])
+        peak = float(r["peak_hub_accel_g"]) / ref_peak
+        tag = " (shipped)" if r["shipped"] == "1" else ""
+        lines.append(f"| `{r['group']}` seed {r['seed']}{tag} | {100 * rate:.1f} %: {_verdict(rate >= ref_rate)} | "
+                     f"{lp:.3f}: {_verdict(lp <= LEAST_PASSIVE_FACTOR)} | "
+                     f"{vs_base:.3f} of `{base['label']}`'s {float(base['mean_effort']):.3f}: "
+                     f"{_verdict(vs_base <= BASELINE_FACTOR)} | {peak:.3f}: {_verdict(peak <= 1.0)} |")
+    return "\n".join(lines)
+
+
+def plot_front(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path:
+    """Mean effort (x) against worst steady peak hub acceleration (y), a marker per baseline
+    law (labelled) and per learned seed (a colour per config); the shaded corner is where a
+    seed meets both the baseline-effort and the peak target (for 100 % LCO-free rows)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from shimmy_env.plotstyle import save, series_colors
+
+    ref = _reference(rows)
+    ref_peak = float(ref["peak_hub_accel_g"])
+    base = best_baseline(rows, float(ref["lco_free_rate"]))
+    x_max = BASELINE_FACTOR * float(base["mean_effort"])
+    laws = [r for r in rows if not r["group"]]
+    groups = list(dict.fromkeys(r["group"] for r in rows if r["group"]))
+    colours = series_colors(len(laws) + len(groups))
+    fig, ax = plt.subplots(figsize=(13.0, 6.5))
+    ax.axhline(ref_peak, color="k", lw=1.0, ls=":")
+    ax.axvline(x_max, color="k", lw=1.0, ls=":")
+    ax.fill_between([0.0, x_max], 0.0, ref_peak, color="#4daf4a", alpha=0.15,
+                    label=f"targets: effort <= {BASELINE_FACTOR:g} x the least-effort law's, peak <= C_max's")
+    for r, colour in zip(laws, colours, strict=False):
+        ax.plot(float(r["mean_effort"]), float(r["peak_hub_accel_g"]), "s", color=colour, ms=8,
+                mec="k", mew=0.5, label=f"law: {r['label']}")
+    for g, colour in zip(groups, colours[len(laws):], strict=False):
+        rs = [r for r in rows if r["group"] == g]
+        ax.plot([float(r["mean_effort"]) for r in rs], [float(r["peak_hub_accel_g"]) for r in rs], "o",
+                color=colour, ms=9, mec="k", mew=0.5, label=f"learned: {g} (a seed each)")
+        for r in rs:
+            if r["shipped"] == "1":
+                ax.plot(float(r["mean_effort"]), float(r["peak_hub_accel_g"]), "*", color="k", ms=14,
+                        label=f"learned: {g} seed {r['seed']}, shipped")
+    peaks = [float(r["peak_hub_accel_g"]) for r in rows]
+    ax.set_xlim(0.3, 1.03)
+    ax.set_ylim(min(0.3, 0.9 * min(peaks)), 1.08 * max(peaks))
+    ax.set_xlabel("mean effort (mean C_Sh / C_max) [-]")
+    ax.set_ylabel("worst steady peak hub acceleration [g]")
+    ax.set_title("Realistic held-out grid (696 episodes): mean effort against worst steady peak")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    save(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if args and args[0] in ("-h", "--help"):
-        print(__doc__)
-        return 0
-    path = Path(args[0]) if args else DEFAULT
-    if not path.is_file():
-        print(f"realistic_results: {str(path)!r} does not exist", file=sys.stderr)
+    ap = argparse.ArgumentParser(prog="python -m agents.realistic_results",
+                                 description="Print the README's realistic held-out block (and draw the front).")
+    ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
+    ap.add_argument("--targets", action="store_true", help="print the targets block instead of the results block")
+    ap.add_argument("--plot", type=Path, default=None, help="also draw effort against steady peak to PNG")
+    ns = ap.parse_args(sys.argv[1:] if argv is None else argv)
+    if not ns.csv.is_file():
+        print(f"realistic_results: {str(ns.csv)!r} does not exist", file=sys.stderr)
         return 2
-    print(results_table(read_rows(path)))
+    rows = read_rows(ns.csv)
+    try:
+        print(targets_table(rows) if ns.targets else results_table(rows))
+        if ns.plot is not None:
+            print(f"wrote {plot_front(rows, ns.plot)}", file=sys.stderr)
+    except ValueError as e:
+        print(f"realistic_results: {e}", file=sys.stderr)
+        return 2
     return 0
 
 

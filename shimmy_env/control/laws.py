@@ -248,24 +248,44 @@ class RampController(Controller):
         Rate [rad/s], > ``deadband``, from which the damper is at ``high`` (default 0.04).
     low, high : float, optional
         Damper levels [N m s/rad]; default c_min and c_max.
+    speed_exponent : float
+        Speed schedule [-], in [0, 4]: above ``ref_speed_kmh`` both rates are multiplied by
+        ``(ref_speed_kmh / V) ** speed_exponent``, so the damper stiffens at smaller rates at
+        high speed, where free-play limit cycles grow fastest and the forced response peaks;
+        below ``ref_speed_kmh`` the rates stay as given (raising them there lets small free
+        plays settle into limit cycles, as with :class:`OnOffController`).  Default 0: no
+        schedule.
+    ref_speed_kmh : float
+        Speed above which the schedule lowers the rates [km/h], > 0 (default 150).
     config : ControllerConfig, optional
 
     Notes
     -----
-    Measures the swivel rate theta' only (available in both observation modes).
+    Measures the swivel rate theta' (available in both observation modes), and the speed V
+    when ``speed_exponent`` > 0.
     """
 
     kind = "ramp"
-    measures = ("theta_dot",)
+    # per instance: V joins when the rates are speed-scheduled (base: a ClassVar)
+    measures: tuple[str, ...] = ("theta_dot",)  # type: ignore[misc]
 
     def __init__(self, deadband: float = 0.01, saturation: float = 0.04, low: float | None = None,
-                 high: float | None = None, config: ControllerConfig | None = None) -> None:
+                 high: float | None = None, speed_exponent: float = 0.0, ref_speed_kmh: float = 150.0,
+                 config: ControllerConfig | None = None) -> None:
         super().__init__(config)
         cfg = self.config
         self.deadband = float(deadband)
         self.saturation = float(saturation)
         self.low = cfg.c_min if low is None else float(low)
         self.high = cfg.c_max if high is None else float(high)
+        self.speed_exponent = float(speed_exponent)
+        self.ref_speed_kmh = float(ref_speed_kmh)
+        if not (math.isfinite(self.speed_exponent) and 0.0 <= self.speed_exponent <= 4.0):
+            raise ValueError(f"ramp speed_exponent = {speed_exponent!r} must be in [0, 4]")
+        if not (math.isfinite(self.ref_speed_kmh) and self.ref_speed_kmh > 0.0):
+            raise ValueError(f"ramp ref_speed_kmh = {ref_speed_kmh!r} km/h must be > 0")
+        if self.speed_exponent > 0.0:
+            self.measures = ("theta_dot", "V")
         if not (math.isfinite(self.deadband) and self.deadband >= 0.0):
             raise ValueError(f"ramp deadband = {deadband!r} rad/s must be a finite number >= 0")
         if not (math.isfinite(self.saturation) and self.saturation > self.deadband):
@@ -280,11 +300,21 @@ class RampController(Controller):
 
     @property
     def spec(self) -> str:
-        return (f"ramp:deadband={_fmt(self.deadband)},saturation={_fmt(self.saturation)},"
-                f"low={_fmt(self.low)},high={_fmt(self.high)}")
+        out = (f"ramp:deadband={_fmt(self.deadband)},saturation={_fmt(self.saturation)},"
+               f"low={_fmt(self.low)},high={_fmt(self.high)}")
+        if self.speed_exponent > 0.0:
+            out += f",speed_exponent={_fmt(self.speed_exponent)},ref_speed_kmh={_fmt(self.ref_speed_kmh)}"
+        return out
+
+    def rate_scale(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
+        """Factor [-] on both rates at speeds ``speed_mps`` [m/s]: min((ref / V)^p, 1)."""
+        V = np.maximum(np.asarray(speed_mps, dtype=np.float64), 1.0)
+        return np.minimum((self.ref_speed_kmh * KMH / V) ** self.speed_exponent, 1.0)
 
     def damping(self, phys: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
         rate = np.abs(np.asarray(phys["theta_dot"]))
+        if self.speed_exponent > 0.0:
+            rate = rate / self.rate_scale(phys["V"])  # same as scaling both rates by the factor
         x = np.clip((rate - self.deadband) / (self.saturation - self.deadband), 0.0, 1.0)
         return self.low + (self.high - self.low) * x
 

@@ -33,9 +33,10 @@ CONTROLLER_KINDS: dict[str, tuple[type[Controller], tuple[str, ...], str]] = {
     "onoff": (OnOffController, ("threshold", "low", "high", "speed_exponent", "ref_speed_kmh", "max_threshold"),
               "onoff[:threshold=2e-3,low=C_MIN,high=C_MAX,speed_exponent=0,ref_speed_kmh=150,max_threshold=inf]  "
               "(high when |theta'| > min(threshold * (ref_speed / V)^speed_exponent, max_threshold) [rad/s])"),
-    "ramp": (RampController, ("deadband", "saturation", "low", "high"),
-             "ramp[:deadband=0.01,saturation=0.04,low=C_MIN,high=C_MAX]  (C_Sh from low to high, linear in "
-             "|theta'| between deadband and saturation [rad/s])"),
+    "ramp": (RampController, ("deadband", "saturation", "low", "high", "speed_exponent", "ref_speed_kmh"),
+             "ramp[:deadband=0.01,saturation=0.04,low=C_MIN,high=C_MAX,speed_exponent=0,ref_speed_kmh=150]  "
+             "(C_Sh from low to high, linear in |theta'| between deadband and saturation [rad/s], both "
+             "times min((ref_speed / V)^speed_exponent, 1))"),
     "clipped": (ClippedOptimalController, ("q",),
                 "clipped[:q=0.1]  (clip(LQR moment / theta') on the in-gap model at the current speed)"),
     "clipped_kf": (ClippedKalmanController, ("q", "proc", "r_scale", "lead_s", "tau_s"),

@@ -260,6 +260,26 @@ def test_ramp_is_linear_in_the_rate_between_deadband_and_saturation() -> None:
             RampController(**bad)
 
 
+def test_ramp_speed_schedule_lowers_both_rates_above_the_reference_speed_only() -> None:
+    """min((ref / V)^p, 1) on both rates: unchanged at and below ref, a quarter at 2 ref for p = 2,
+    so a rate that is mid-ramp at 300 km/h is below the deadband at 150 km/h and below."""
+    ctl = RampController(deadband=0.02, saturation=0.04, speed_exponent=2.0, ref_speed_kmh=150.0)
+    assert ctl.measures == ("theta_dot", "V") and RampController().measures == ("theta_dot",)
+    np.testing.assert_allclose(ctl.rate_scale(np.array([15.0, 150.0, 300.0]) * KMH), [1.0, 1.0, 0.25])
+    x = np.zeros((4, 5))
+    x[:, X_THETA_DOT] = [0.0075, 0.0075, -0.0075, 0.03]
+    V = np.array([300.0, 150.0, 50.0, 150.0])
+    # at 300 km/h the ramp runs from 0.005 to 0.01: 0.0075 is half way -> 100; at 150: 0.03 -> 100
+    np.testing.assert_allclose(ctl.c_sh(_obs(x, V)), [100.0, 0.0, 0.0, 100.0], rtol=1e-5)
+    again = make_controller(ctl.spec)
+    assert isinstance(again, RampController) and again.spec == ctl.spec and "speed_exponent=2" in ctl.spec
+    assert "speed_exponent" not in RampController().spec  # the plain law's spec is unchanged
+    for bad in ({"speed_exponent": -0.5}, {"speed_exponent": 4.5}, {"ref_speed_kmh": 0.0},
+                {"ref_speed_kmh": float("nan")}):
+        with pytest.raises(ValueError, match="speed_exponent|ref_speed_kmh"):
+            RampController(**bad)
+
+
 def test_clipped_lqr_stabilises_the_in_gap_model_and_clips() -> None:
     p = NLGParams()
     ctl = ClippedOptimalController(q=0.1)

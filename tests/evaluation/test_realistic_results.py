@@ -1,0 +1,89 @@
+"""The realistic held-out targets table and front (agents.realistic_results) on hand-made rows."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from agents.realistic_results import BASELINE_FACTOR, best_baseline, main, plot_front, targets_table
+
+
+def _row(label: str, rate: float, effort: float, peak: float, group: str = "", seed: str = "",
+         shipped: str = "0", least_passive: float = 180.0) -> dict[str, str]:
+    return {"label": label, "group": group, "title": group, "seed": seed, "shipped": shipped, "measures": "x",
+            "lco_free_rate": repr(rate), "mean_effort": repr(effort), "least_passive_c_sh": repr(least_passive),
+            "effort_vs_least_passive": repr(effort / (least_passive / 200.0)), "rms_hub_accel_g": "0.05",
+            "peak_hub_accel_g": repr(peak)}
+
+
+ROWS = [
+    _row("passive:200", 1.0, 0.997, 0.40),
+    _row("onoff", 1.0, 0.50, 0.45),
+    _row("cheap_but_lossy", 0.9, 0.20, 0.60),  # less suppression: not a baseline of equal suppression
+    _row("a seed 0", 1.0, 0.449, 0.39, group="a", seed="0", shipped="1"),
+    _row("a seed 1", 1.0, 0.451, 0.41, group="a", seed="1"),
+]
+
+
+def test_best_baseline_is_the_least_effort_law_of_equal_suppression() -> None:
+    assert best_baseline(ROWS, 1.0)["label"] == "onoff"
+    assert best_baseline(ROWS, 0.9)["label"] == "cheap_but_lossy"
+    with pytest.raises(ValueError, match="no baseline"):
+        best_baseline(ROWS, 0.5)
+
+
+def test_targets_table_marks_each_target() -> None:
+    table = targets_table(ROWS).splitlines()
+    assert len(table) == 4  # header, rule, two seeds
+    s0, s1 = table[2], table[3]
+    # 0.449 / 0.5 = 0.898 <= 0.9 (met), 0.451 / 0.5 = 0.902 (missed); peaks 0.39 / 0.40 and 0.41 / 0.40
+    assert "`a` seed 0 (shipped)" in s0 and "0.898 of `onoff`'s 0.500: met" in s0 and "0.975: met" in s0
+    assert "0.902 of `onoff`'s 0.500: **missed**" in s1 and "1.025: **missed**" in s1
+    # effort / least passive = 0.449 / 0.9 = 0.499 <= 0.6
+    assert "0.499: met" in s0
+    assert BASELINE_FACTOR == 0.9
+
+
+def test_targets_need_the_reference_row(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="passive:200"):
+        targets_table(ROWS[1:])
+    assert main([str(tmp_path / "missing.csv")]) == 2
+
+
+def test_plot_front_writes_a_figure(tmp_path: Path) -> None:
+    out = plot_front(ROWS, tmp_path / "front.png")
+    assert out.is_file() and out.stat().st_size > 10_000
+
+
+def test_ramp_picks_follow_their_rules_and_are_the_tables_baselines() -> None:
+    from agents import ramp_tuning
+    from agents.realistic_results import DEFAULT, read_rows
+
+    rows = ramp_tuning.read_rows()
+    assert [r["spec"] for r in rows] == ["passive:200", *ramp_tuning.sweep_specs()]
+    assert len(rows) == 91
+    picks = ramp_tuning.pick(rows)
+    # the rules, re-checked here: LCO-free everywhere, nothing cheaper among those (and with the peak bound)
+    ref_peak = float(rows[0]["peak_hub_accel_g"])
+    for key, bound in (("least_effort", float("inf")), ("least_effort_peak", ref_peak)):
+        best = next(r for r in rows if r["spec"] == picks[key])
+        assert float(best["lco_free_rate"]) == 1.0 and float(best["peak_hub_accel_g"]) <= bound
+        assert not any(float(r["lco_free_rate"]) == 1.0 and float(r["peak_hub_accel_g"]) <= bound
+                       and float(r["mean_effort"]) < float(best["mean_effort"]) for r in rows[1:])
+    # both picks (and no other ramp) are baselines of the held-out table
+    held = {r["label"] for r in read_rows(DEFAULT) if not r["group"] and r["label"].startswith("ramp")}
+    assert held == set(picks.values())
+
+
+def test_ramp_pick_on_hand_made_rows() -> None:
+    from agents.ramp_tuning import pick
+
+    def r(spec: str, rate: float, eff: float, pk: float) -> dict[str, str]:
+        return {"spec": spec, "deadband": "", "saturation": "", "lco_free_rate": repr(rate),
+                "mean_effort": repr(eff), "peak_hub_accel_g": repr(pk)}
+
+    rows = [r("passive:200", 1.0, 1.0, 0.5), r("a", 0.99, 0.1, 0.1), r("b", 1.0, 0.3, 0.6), r("c", 1.0, 0.4, 0.45)]
+    assert pick(rows) == {"least_effort": "b", "least_effort_peak": "c"}
+    with pytest.raises(ValueError, match="no swept law"):
+        pick(rows[:2])
