@@ -7,7 +7,9 @@
 * ``python -m agents.realistic_ablation``: the realistic-track ablation table and figure;
 * ``python -m agents.training_reward``: controllers scored by a config's own training reward;
 * ``python -m agents.free_play_diagnostic``: PPO with and without the free play observed;
-* ``python -m agents.realistic_results``: the README's realistic held-out table;
+* ``python -m agents.realistic_results``: the README's realistic held-out table, targets and
+  effort-peak figure;
+* ``python -m agents.ramp_tuning``: the ``ramp`` law's rates, chosen on the realistic tuning grid;
 * ``python -m agents.excitation_replicates``: the held-out peak comparison over excitation seeds.
 
 Run them from the checkout (``python -m`` puts the current directory on the path).

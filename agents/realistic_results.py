@@ -111,23 +111,28 @@ def targets_table(rows: Sequence[dict[str, str]]) -> str:
     """
     ref = _reference(rows)
     ref_rate, ref_peak = float(ref["lco_free_rate"]), float(ref["peak_hub_accel_g"])
-    lines = ["| config, seed | LCO-free vs passive C_max's "
-             f"{100 * ref_rate:.1f} % | effort / least passive (target <= {LEAST_PASSIVE_FACTOR:g}) | "
-             f"effort / least-effort baseline of equal suppression (target <= {BASELINE_FACTOR:g}) | "
-             f"steady peak / passive C_max's {ref_peak:.3f} g (target <= 1) |",
-             "|---|---|---|---|---|"]
     order = list(dict.fromkeys(r["group"] for r in rows if r["group"]))  # configs in CSV order
-    for r in sorted((r for r in rows if r["group"]), key=lambda r: (order.index(r["group"]), int(r["seed"]))):
+    seeds = sorted((r for r in rows if r["group"]), key=lambda r: (order.index(r["group"]), int(r["seed"])))
+    bases = {r["label"]: best_baseline(rows, float(r["lco_free_rate"])) for r in seeds}
+    same = {b["label"] for b in bases.values()}
+    one = next(iter(bases.values())) if len(same) == 1 else None  # one binding baseline: named once
+    of = f" (`{one['label']}`, {float(one['mean_effort']):.3f})" if one else ""
+    lines = [f"| config, seed | LCO-free vs passive C_max's {100 * ref_rate:.1f} % | effort / least passive "
+             f"(target <= {LEAST_PASSIVE_FACTOR:g}) | effort / least-effort baseline of equal suppression{of} "
+             f"(target <= {BASELINE_FACTOR:g}) | steady peak / passive C_max's {ref_peak:.3f} g (target <= 1) |",
+             "|---|---|---|---|---|"]
+    for r in seeds:
         rate, eff = float(r["lco_free_rate"]), float(r["mean_effort"])
         lp = float(r["effort_vs_least_passive"])
-        base = best_baseline(rows, rate)
+        base = bases[r["label"]]
         vs_base = eff / float(base["mean_effort"])
+        which = "" if one else f" of `{base['label']}`'s {float(base['mean_effort']):.3f}"
         peak = float(r["peak_hub_accel_g"]) / ref_peak
         tag = " (shipped)" if r["shipped"] == "1" else ""
         lines.append(f"| `{r['group']}` seed {r['seed']}{tag} | {100 * rate:.1f} %: {_verdict(rate >= ref_rate)} | "
                      f"{lp:.3f}: {_verdict(lp <= LEAST_PASSIVE_FACTOR)} | "
-                     f"{vs_base:.3f} of `{base['label']}`'s {float(base['mean_effort']):.3f}: "
-                     f"{_verdict(vs_base <= BASELINE_FACTOR)} | {peak:.3f}: {_verdict(peak <= 1.0)} |")
+                     f"{vs_base:.3f}{which}: {_verdict(vs_base <= BASELINE_FACTOR)} | "
+                     f"{peak:.3f}: {_verdict(peak <= 1.0)} |")
     return "\n".join(lines)
 
 

@@ -73,3 +73,12 @@ def test_realistic_heldout_table_comes_from_its_csv() -> None:
     assert [(r["group"], r["seed"]) for r in rows if r["shipped"] == "1"] == [("ppo_realistic", "0")]
     for g in {r["group"] for r in rows if r["group"]}:
         assert sorted(int(r["seed"]) for r in rows if r["group"] == g) == [0, 1, 2]
+
+
+def test_realistic_targets_block_comes_from_the_heldout_csv() -> None:
+    from agents.realistic_results import DEFAULT, FIGURE, read_rows, targets_table
+
+    m = re.search(r"<!-- realistic-targets -->\n(.*?)\n<!-- /realistic-targets -->", README.read_text(), re.S)
+    assert m, "README lacks the realistic-targets block"
+    assert m.group(1).strip() == targets_table(read_rows(DEFAULT)).strip()
+    assert FIGURE.is_file() and FIGURE.name in README.read_text()

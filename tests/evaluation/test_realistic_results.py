@@ -38,8 +38,13 @@ def test_targets_table_marks_each_target() -> None:
     assert len(table) == 4  # header, rule, two seeds
     s0, s1 = table[2], table[3]
     # 0.449 / 0.5 = 0.898 <= 0.9 (met), 0.451 / 0.5 = 0.902 (missed); peaks 0.39 / 0.40 and 0.41 / 0.40
-    assert "`a` seed 0 (shipped)" in s0 and "0.898 of `onoff`'s 0.500: met" in s0 and "0.975: met" in s0
-    assert "0.902 of `onoff`'s 0.500: **missed**" in s1 and "1.025: **missed**" in s1
+    assert "`a` seed 0 (shipped)" in s0 and "0.898: met" in s0 and "0.975: met" in s0
+    assert "0.902: **missed**" in s1 and "1.025: **missed**" in s1
+    assert "(`onoff`, 0.500)" in table[0]  # one binding baseline: named once, in the header
+    # seeds of another suppression meet another baseline, named in their cell
+    mixed = targets_table([*ROWS, _row("b seed 0", 0.9, 0.19, 0.39, group="b", seed="0")]).splitlines()
+    assert "(`onoff`" not in mixed[0] and "of `onoff`'s 0.500" in mixed[2]
+    assert "0.950 of `cheap_but_lossy`'s 0.200: **missed**" in mixed[4] and "90.0 %: **missed**" in mixed[4]
     # effort / least passive = 0.449 / 0.9 = 0.499 <= 0.6
     assert "0.499: met" in s0
     assert BASELINE_FACTOR == 0.9
@@ -61,17 +66,20 @@ def test_ramp_picks_follow_their_rules_and_are_the_tables_baselines() -> None:
     from agents.realistic_results import DEFAULT, read_rows
 
     rows = ramp_tuning.read_rows()
-    assert [r["spec"] for r in rows] == ["passive:200", *ramp_tuning.sweep_specs()]
-    assert len(rows) == 91
     picks = ramp_tuning.pick(rows)
+    assert [r["spec"] for r in rows] == ["passive:200", *ramp_tuning.sweep_specs(),
+                                         *ramp_tuning.schedule_specs(picks["least_effort_peak"])]
+    assert len(rows) == 1 + 90 + 12
     # the rules, re-checked here: LCO-free everywhere, nothing cheaper among those (and with the peak bound)
     ref_peak = float(rows[0]["peak_hub_accel_g"])
-    for key, bound in (("least_effort", float("inf")), ("least_effort_peak", ref_peak)):
-        best = next(r for r in rows if r["spec"] == picks[key])
+    plain, sched = rows[1:91], rows[91:]
+    for key, pool, bound in (("least_effort", plain, float("inf")), ("least_effort_peak", plain, ref_peak),
+                             ("scheduled", sched, ramp_tuning.TEACHER_PEAK_G)):
+        best = next(r for r in pool if r["spec"] == picks[key])
         assert float(best["lco_free_rate"]) == 1.0 and float(best["peak_hub_accel_g"]) <= bound
         assert not any(float(r["lco_free_rate"]) == 1.0 and float(r["peak_hub_accel_g"]) <= bound
-                       and float(r["mean_effort"]) < float(best["mean_effort"]) for r in rows[1:])
-    # both picks (and no other ramp) are baselines of the held-out table
+                       and float(r["mean_effort"]) < float(best["mean_effort"]) for r in pool)
+    # the picks (and no other ramp) are baselines of the held-out table
     held = {r["label"] for r in read_rows(DEFAULT) if not r["group"] and r["label"].startswith("ramp")}
     assert held == set(picks.values())
 
@@ -80,10 +88,11 @@ def test_ramp_pick_on_hand_made_rows() -> None:
     from agents.ramp_tuning import pick
 
     def r(spec: str, rate: float, eff: float, pk: float) -> dict[str, str]:
-        return {"spec": spec, "deadband": "", "saturation": "", "lco_free_rate": repr(rate),
+        return {"spec": spec, "deadband": "", "saturation": "", "speed_exponent": "0", "ref_speed_kmh": "150",
+                "lco_free_rate": repr(rate),
                 "mean_effort": repr(eff), "peak_hub_accel_g": repr(pk)}
 
     rows = [r("passive:200", 1.0, 1.0, 0.5), r("a", 0.99, 0.1, 0.1), r("b", 1.0, 0.3, 0.6), r("c", 1.0, 0.4, 0.45)]
-    assert pick(rows) == {"least_effort": "b", "least_effort_peak": "c"}
+    assert pick(rows) == {"least_effort": "b", "least_effort_peak": "c"}  # no schedule rows: two picks
     with pytest.raises(ValueError, match="no swept law"):
         pick(rows[:2])
