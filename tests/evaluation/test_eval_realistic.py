@@ -99,3 +99,31 @@ def test_cli_env_flag(tmp_path, capsys):
     assert "--env NLGShimmyRealistic-v0" in d["command"]
     assert "env_mismatch" not in d  # the shipped realistic policy runs in its own training env
     assert d["controllers"]["ppo_realistic"]["suppression_rate"] == 1.0
+
+
+def test_issue_interface_with_the_repository_path(tmp_path, capsys):
+    """The issue's interface names the shipped policy by its repository path,
+    ``pretrained/ppo_realistic/model.zip``: a link to the package's copy, so both spellings run
+    the same files and give the same numbers."""
+    import json
+    from pathlib import Path
+
+    from shimmy_env.cli.evaluate import main
+    from shimmy_env.resources import policy_dir
+
+    pytest.importorskip("stable_baselines3")
+    repo = Path(__file__).resolve().parents[2]
+    link = repo / "pretrained" / "ppo_realistic"
+    if not link.exists():
+        pytest.skip("not a repository checkout")
+    assert link.resolve() == (policy_dir() / "ppo_realistic").resolve()
+    path = str(link / "model.zip")
+    common = ["--env", "NLGShimmyRealistic-v0", "--speeds", "150,285", "--free-play", "1e-3",
+              "--initial-conditions", "1", "--t-end", "1", "--passive-sweep", "20,200", "--json", "--no-plots",
+              "--no-progress"]
+    assert main([*common, "--controllers", f"passive:200,{path}", "--out", str(tmp_path / "a")]) == 0
+    by_path = json.loads(capsys.readouterr().out)["controllers"][path]
+    assert main([*common, "--controllers", "passive:200,ppo_realistic", "--out", str(tmp_path / "b")]) == 0
+    by_name = json.loads(capsys.readouterr().out)["controllers"]["ppo_realistic"]
+    for key in ("suppression_rate", "mean_effort", "rms_hub_accel_g", "peak_hub_accel_g"):
+        assert by_path[key] == by_name[key]
