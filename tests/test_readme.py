@@ -82,3 +82,14 @@ def test_realistic_targets_block_comes_from_the_heldout_csv() -> None:
     assert m, "README lacks the realistic-targets block"
     assert m.group(1).strip() == targets_table(read_rows(DEFAULT)).strip()
     assert FIGURE.is_file() and FIGURE.name in README.read_text()
+
+
+def test_realistic_delay_block_comes_from_its_csv() -> None:
+    from agents import read_csv_rows
+    from agents.realistic_results import DELAY, DELAY_COLUMNS, delay_table
+
+    m = re.search(r"<!-- realistic-delay -->\n(.*?)\n<!-- /realistic-delay -->", README.read_text(), re.S)
+    assert m, "README lacks the realistic-delay block"
+    rows = read_csv_rows(DELAY, DELAY_COLUMNS)
+    assert m.group(1).strip() == delay_table(rows).strip()
+    assert {r["delay_steps"] for r in rows} == {"0", "1", "5"}

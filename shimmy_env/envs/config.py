@@ -411,6 +411,12 @@ class EnvConfig:
         ``kernels.track_step``): a continuous random lateral excitation, seeded per episode.
     track_length_m : float
         Correlation length of the track irregularity [m], in (0, 1e4].
+    measurement_delay_steps : int
+        Measurement delay [control steps], in [0, 10]: the observation's measured channels
+        (``layout.DELAYED_COLS``: all but C_Sh) are those of that many steps earlier, in
+        either observation mode; the first steps of an episode repeat its reset reading.
+        0 (default): none.  One step is the sample-and-hold delay of a digital controller
+        that acts on the previous sample.
     """
 
     params: Any = None
@@ -440,6 +446,7 @@ class EnvConfig:
     encoder_bits: int = 0
     track_rms_m: float = 0.0
     track_length_m: float = 1.0
+    measurement_delay_steps: int = 0
 
     def __post_init__(self) -> None:
         put = self._put
@@ -494,6 +501,7 @@ class EnvConfig:
         put("encoder_bits", _check_int("encoder_bits", self.encoder_bits, 0, 32, "32"))
         put("track_rms_m", check_real("track_rms_m", self.track_rms_m, 0.0, 1.0, "m"))
         put("track_length_m", check_real("track_length_m", self.track_length_m, 0.0, 1e4, "m", lo_strict=True))
+        put("measurement_delay_steps", _check_int("measurement_delay_steps", self.measurement_delay_steps, 0, 10, "10"))
         if self.profile_accel_mps2 is not None:
             put("profile_accel_mps2", check_real("profile_accel_mps2", self.profile_accel_mps2, 0.0, 1e4, "m/s^2"))
         if self.speed_profile is not None:  # validate now (raises ValueError on a bad spec)

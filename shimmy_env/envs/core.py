@@ -220,6 +220,12 @@ class NLGShimmyCore:
         self._set_pre_args()
         # the runway track input (a separate kernel: the no-input path is the v0 code)
         self._track_args = (self._cfg, self._E_full, self._coef, self._x) if cfg.track_rms_m > 0.0 else None
+        # measurement delay: a ring of the last d readings of the delayed columns (slot
+        # _held_i is the oldest); None without a delay, so the default path is unchanged
+        d = cfg.measurement_delay_steps
+        self._delay_cols = np.array(lo.DELAYED_COLS[cfg.observation_mode], dtype=np.intp)
+        self._held = np.zeros((d, B, self._delay_cols.size), dtype=np.float32) if d > 0 else None
+        self._held_i = 0
 
     def __getattr__(self, name: str) -> Any:
         """The other configuration values (``core.speed_range_kmh``, ...) read from :attr:`config`."""
@@ -281,6 +287,8 @@ class NLGShimmyCore:
                                             self._csh[rows, lo.W0])
         kn.encode_obs(self._cfg, self._E_full, self._x, self._acc, self._obs, rows, 0, 0,
                       np.empty(kn.obs_work_len(rows.size)))
+        if self._held is not None:  # a delayed reading repeats the reset reading at first
+            self._held[:, rows] = self._obs[np.ix_(rows, self._delay_cols)]
         self.started = True
         return self._obs[rows]
 
@@ -349,7 +357,18 @@ class NLGShimmyCore:
             flags = np.empty(self._flags_shape, np.bool_)
         obs = np.empty(self._obs_size, _F32)
         n_done = self._post(*self._post_args, obs, full, flags)
+        if self._held is not None:
+            self._delay(obs.reshape(self.num_envs, self.n_obs))
         return obs, out, flags, n_done
+
+    def _delay(self, obs: NDArray[np.float32]) -> None:
+        """Swap this step's readings of the delayed columns for the oldest held ones."""
+        assert self._held is not None
+        cols, slot = self._delay_cols, self._held[self._held_i]
+        fresh = obs[:, cols]  # fancy indexing: a copy
+        obs[:, cols] = slot
+        slot[...] = fresh
+        self._held_i = (self._held_i + 1) % self._held.shape[0]
 
     @staticmethod
     def _non_finite(action: NDArray[np.floating], bad: int) -> NoReturn:

@@ -62,7 +62,8 @@ from ..physics import COEF_NAMES, STAT_NAMES, STATE_NAMES
 
 __all__ = [
     "CFG_NAMES", "E_NAMES", "LOG_SCALES", "ObsChannel", "OBS_CHANNELS", "OBS_NAMES", "STATE_OBS_NAMES",
-    "SENSOR_OBS_NAMES", "OBSERVATION_MODES", "INFO_FIELDS", "INFO_KEYS", "REWARD_TERMS", "REWARD_TERM_KEYS",
+    "SENSOR_OBS_NAMES", "DELAYED_COLS", "OBSERVATION_MODES", "INFO_FIELDS", "INFO_KEYS", "REWARD_TERMS",
+    "REWARD_TERM_KEYS",
     "OUT_ROWS", "OUT_INDEX", "N_OUT", "N_CFG", "N_E", "N_OBS", "observation_bounds", "mode_tables",
     "LAYOUT_FINGERPRINT",
 ]
@@ -229,6 +230,10 @@ OBS_NAMES = {m: tuple(c.name for c in chs) for m, chs in OBS_CHANNELS.items()}
 STATE_OBS_NAMES = OBS_NAMES["state"]
 SENSOR_OBS_NAMES = OBS_NAMES["sensor"]
 N_OBS = {m: len(chs) for m, chs in OBS_CHANNELS.items()}
+#: Columns of each mode that a measurement delay (``EnvConfig.measurement_delay_steps``) holds
+#: back: every measured channel (log and speed); not the damper channel, which is the
+#: controller's own model of the damper (its command history through the known lag).
+DELAYED_COLS = {m: tuple(j for j, c in enumerate(chs) if c.kind != DAMPER) for m, chs in OBS_CHANNELS.items()}
 
 
 def mode_tables(channels: tuple[ObsChannel, ...]) -> tuple[tuple[int, ...], ...]:

@@ -197,6 +197,12 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       ``disturbance_theta_dot_radps`` (0.5): random lateral runway disturbances, as
       velocity impulses added to y' and theta' between control steps (Poisson events,
       Gaussian magnitudes with these standard deviations).
+    * ``encoder_bits`` (default 0 = not quantised), ``track_rms_m`` (default 0 = no runway
+      track), ``track_length_m``: the realistic track's encoder and runway excitation
+      (``NLGShimmyRealistic-v0``).
+    * ``measurement_delay_steps`` (default 0): the measured observation channels (all but
+      C_Sh) are those of that many control steps earlier (at most 10); an episode's first
+      steps repeat its reset reading.  Rewards and dynamics do not change.
     * ``render_mode``: ``"rgb_array"`` or ``"human"``.
     * ``config``: an :class:`~shimmy_env.envs.config.EnvConfig` whose values the other
       keywords override (how a variant registration sets its own defaults).
@@ -222,7 +228,8 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       ``accel_excess`` (0.0 by default) to ``info["reward_terms"]``; the default
       observations, rewards and dynamics are bit-identical, so the suffix stays.
       The optional reset ``focus`` (off by default) changes no default episode: without it
-      the reset draws the same five numbers as before.
+      the reset draws the same five numbers as before.  The optional
+      ``measurement_delay_steps`` (0 by default) leaves the default observations unchanged.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

@@ -38,8 +38,10 @@ field                       value                            source / basis
 ``disturbance_rate_hz``     0                                the v0 impulses remain available
 ==========================  ===============================  ==============================================
 
-Sensors are sampled at the control rate (2 ms).  A one-step measurement delay and a
-current-dependent damper model are not modelled.  Everything else (gear parameters,
+Sensors are sampled at the control rate (2 ms), without delay by default: the option
+``measurement_delay_steps=1`` (any env) delivers every measured channel one step late, as a
+digital controller acting on the previous sample would see it.  A current-dependent damper
+model is not modelled.  Everything else (gear parameters,
 reward, reset distributions, control period) is ``NLGShimmy-v0``'s.
 """
 

@@ -110,3 +110,65 @@ def test_ppo_realistic_config_trains_in_the_preset():
     kw = cfg.hyperparams["env_kwargs"]
     assert EnvConfig(**{k: kw[k] for k in REALISTIC_KWARGS}) == REALISTIC
     assert cfg.hyperparams.get("frame_stack") == 4
+
+
+def _open_loop(env_id, n, seed=3, **kw):
+    """Observations (n + 1, n_obs), rewards and infos of one episode under a fixed random action
+    sequence (the same for every call)."""
+    env = gym.make(env_id, **kw)
+    obs, _ = env.reset(seed=seed)
+    acts = np.random.default_rng(0).uniform(-1.0, 1.0, size=(n, 1)).astype(np.float32)
+    out, rewards, infos = [obs], [], []
+    for a in acts:
+        obs, r, term, trunc, info = env.step(a)
+        assert not (term or trunc)
+        out.append(obs)
+        rewards.append(r)
+        infos.append(info["C_Sh"])
+    env.close()
+    return np.array(out), np.array(rewards), np.array(infos)
+
+
+@pytest.mark.parametrize("env_id", ["NLGShimmyRealistic-v0", "NLGShimmy-v0"])
+@pytest.mark.parametrize("d", [1, 3])
+def test_measurement_delay_holds_back_the_measured_channels(env_id, d):
+    """With a delay of d steps the measured channels at step k are the undelayed env's at
+    k - d (the reset reading for k < d; sensor noise included, as it is keyed per step); the
+    damper channel, the rewards and the dynamics are unchanged."""
+    plain, r0, c0 = _open_loop(env_id, 40)
+    late, r1, c1 = _open_loop(env_id, 40, measurement_delay_steps=d)
+    cols = list(lo.DELAYED_COLS[gym.make(env_id).unwrapped.observation_mode])
+    damper = [j for j in range(plain.shape[1]) if j not in cols]
+    assert len(damper) == 1 and len(cols) == plain.shape[1] - 1
+    np.testing.assert_array_equal(late[d:, cols], plain[:-d, cols])
+    np.testing.assert_array_equal(late[:d + 1, cols], np.repeat(plain[:1, cols], d + 1, axis=0))
+    np.testing.assert_array_equal(late[:, damper], plain[:, damper])
+    np.testing.assert_array_equal(r1, r0)
+    np.testing.assert_array_equal(c1, c0)
+    assert not np.array_equal(late, plain)  # the delay is seen
+
+
+def test_measurement_delay_restarts_at_an_autoreset():
+    """In the batched env an env that ends restarts its delay line: for d steps after its
+    autoreset its measured channels repeat the new episode's reset reading."""
+    d, T = 2, 5
+    venv = NLGShimmyVectorEnv(num_envs=3, max_episode_steps=T, measurement_delay_steps=d,
+                              **REALISTIC_KWARGS)
+    cols = list(lo.DELAYED_COLS["sensor"])
+    venv.reset(seed=7)
+    a = np.zeros((3, 1), dtype=np.float32)
+    for _ in range(T):
+        obs, _, term, trunc, _ = venv.step(a)
+    assert trunc.all()
+    first, *_ = venv.step(a)  # NEXT_STEP autoreset: the new episodes' reset observations
+    seen = [venv.step(a)[0][:, cols] for _ in range(d + 1)]
+    for k in range(d):
+        np.testing.assert_array_equal(seen[k], first[:, cols])
+    assert not np.array_equal(seen[d], first[:, cols])  # then the delayed readings move on
+    venv.close()
+
+
+@pytest.mark.parametrize("bad", [-1, 11, 1.5, True])
+def test_measurement_delay_validated(bad):
+    with pytest.raises(ValueError, match="measurement_delay_steps"):
+        EnvConfig(measurement_delay_steps=bad)
