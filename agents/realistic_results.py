@@ -14,10 +14,10 @@ steady, [g]).
 that README.md shows between ``<!-- realistic-heldout -->`` markers (a test keeps them equal): a
 line per baseline, then per config the mean (min–max) over its seeds and a line per seed.
 ``--targets`` prints instead the block between ``<!-- realistic-targets -->`` markers: each
-seed against the issue's four held-out targets (:func:`targets_table`); ``--delay`` the block
-between ``<!-- realistic-delay -->`` markers from ``measurement_delay.csv`` (:func:`delay_table`:
-the held-out grid with ``measurement_delay_steps`` 0, 1, 5, models run with
-``--allow-env-mismatch``).  ``--plot`` draws every
+seed against the issue's four held-out targets (:func:`targets_table`); ``--variants`` the block
+between ``<!-- realistic-variants -->`` markers from ``variants.csv`` (:func:`variant_table`: the
+held-out grid with env arguments no controller was trained or tuned with, such as a measurement
+delay or an MR coefficient-current curve; models run with ``--allow-env-mismatch``).  ``--plot`` draws every
 row's mean effort against its steady peak with the targets' corner (:func:`plot_front`).
 """
 
@@ -33,8 +33,9 @@ from agents import REPO, read_csv_rows
 
 DEFAULT = REPO / "pretrained" / "realistic_heldout" / "summary.csv"
 FIGURE = REPO / "pretrained" / "realistic_heldout" / "front.png"
-DELAY = REPO / "pretrained" / "realistic_heldout" / "measurement_delay.csv"
-DELAY_COLUMNS = ("controller", "delay_steps", "lco_free_rate", "mean_effort", "rms_hub_accel_g", "peak_hub_accel_g")
+VARIANTS = REPO / "pretrained" / "realistic_heldout" / "variants.csv"
+VARIANT_COLUMNS = ("controller", "variant", "env_kwargs", "lco_free_rate", "mean_effort", "rms_hub_accel_g",
+                   "peak_hub_accel_g")
 #: The passive C_max row, the reference of the LCO-free and the peak targets.
 REFERENCE = "passive:200"
 #: The issue's held-out targets: effort <= 0.6 x the least passive damper's with the same
@@ -141,19 +142,21 @@ def targets_table(rows: Sequence[dict[str, str]]) -> str:
     return "\n".join(lines)
 
 
-def delay_table(rows: Sequence[dict[str, str]]) -> str:
-    """Markdown: a line per controller, per delay its LCO-free rate, mean effort and steady peak."""
-    delays = sorted({int(r["delay_steps"]) for r in rows})
-    by: dict[str, dict[int, dict[str, str]]] = {}
+def variant_table(rows: Sequence[dict[str, str]]) -> str:
+    """Markdown: a line per controller, per env variant (CSV order) its LCO-free rate, mean
+    effort and steady peak; the header names each variant's env arguments."""
+    variants = list(dict.fromkeys(r["variant"] for r in rows))
+    kwargs = {r["variant"]: r["env_kwargs"] for r in rows}
+    by: dict[str, dict[str, dict[str, str]]] = {}
     for r in rows:
-        by.setdefault(r["controller"], {})[int(r["delay_steps"])] = r
-    head = " | ".join(f"delay {d} ({2 * d} ms): LCO-free / effort / peak [g]" for d in delays)
-    lines = [f"| controller | {head} |", "|---|" + "---|" * len(delays)]
+        by.setdefault(r["controller"], {})[r["variant"]] = r
+    head = " | ".join(f"{v} (`{kwargs[v]}`): LCO-free / effort / peak [g]" for v in variants)
+    lines = [f"| controller | {head} |", "|---|" + "---|" * len(variants)]
     for name, per in by.items():
-        if set(per) != set(delays):
-            raise ValueError(f"{name!r} lacks a row for some of the delays {delays}")
-        cells = " | ".join(f"{100 * float(per[d]['lco_free_rate']):.1f} % / {float(per[d]['mean_effort']):.3f} / "
-                           f"{float(per[d]['peak_hub_accel_g']):.3f}" for d in delays)
+        if set(per) != set(variants):
+            raise ValueError(f"{name!r} lacks a row for some of the variants {variants}")
+        cells = " | ".join(f"{100 * float(per[v]['lco_free_rate']):.1f} % / {float(per[v]['mean_effort']):.3f} / "
+                           f"{float(per[v]['peak_hub_accel_g']):.3f}" for v in variants)
         lines.append(f"| `{name}` | {cells} |")
     return "\n".join(lines)
 
@@ -211,8 +214,8 @@ def main(argv: list[str] | None = None) -> int:
                                  description="Print the README's realistic held-out block (and draw the front).")
     ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
     ap.add_argument("--targets", action="store_true", help="print the targets block instead of the results block")
-    ap.add_argument("--delay", action="store_true",
-                    help="print the measurement-delay block (from measurement_delay.csv)")
+    ap.add_argument("--variants", action="store_true",
+                    help="print the env-variants block (from variants.csv)")
     ap.add_argument("--plot", type=Path, default=None, help="also draw effort against steady peak to PNG")
     ns = ap.parse_args(sys.argv[1:] if argv is None else argv)
     if not ns.csv.is_file():
@@ -220,8 +223,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     rows = read_rows(ns.csv)
     try:
-        if ns.delay:
-            print(delay_table(read_csv_rows(DELAY, DELAY_COLUMNS)))
+        if ns.variants:
+            print(variant_table(read_csv_rows(VARIANTS, VARIANT_COLUMNS)))
         else:
             print(targets_table(rows) if ns.targets else results_table(rows))
         if ns.plot is not None:

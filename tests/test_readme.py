@@ -84,12 +84,15 @@ def test_realistic_targets_block_comes_from_the_heldout_csv() -> None:
     assert FIGURE.is_file() and FIGURE.name in README.read_text()
 
 
-def test_realistic_delay_block_comes_from_its_csv() -> None:
-    from agents import read_csv_rows
-    from agents.realistic_results import DELAY, DELAY_COLUMNS, delay_table
+def test_realistic_variants_block_comes_from_its_csv() -> None:
+    import json
 
-    m = re.search(r"<!-- realistic-delay -->\n(.*?)\n<!-- /realistic-delay -->", README.read_text(), re.S)
-    assert m, "README lacks the realistic-delay block"
-    rows = read_csv_rows(DELAY, DELAY_COLUMNS)
-    assert m.group(1).strip() == delay_table(rows).strip()
-    assert {r["delay_steps"] for r in rows} == {"0", "1", "5"}
+    from agents import read_csv_rows
+    from agents.realistic_results import VARIANT_COLUMNS, VARIANTS, variant_table
+
+    m = re.search(r"<!-- realistic-variants -->\n(.*?)\n<!-- /realistic-variants -->", README.read_text(), re.S)
+    assert m, "README lacks the realistic-variants block"
+    rows = read_csv_rows(VARIANTS, VARIANT_COLUMNS)
+    assert m.group(1).strip() == variant_table(rows).strip()
+    kws = {r["variant"]: json.loads(r["env_kwargs"]) for r in rows}
+    assert {"measurement_delay_steps": 1} in kws.values() and {"mr_saturation": 2.5} in kws.values()

@@ -28,7 +28,7 @@ from dataclasses import dataclass, fields
 from typing import Any, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..physics import DEFAULT_DTAU, G0, KMH, NLGParams, preset
 from . import layout as lo
@@ -417,6 +417,13 @@ class EnvConfig:
         either observation mode; the first steps of an episode repeat its reset reading.
         0 (default): none.  One step is the sample-and-hold delay of a digital controller
         that acts on the previous sample.
+    mr_saturation : float
+        Saturation index kappa of a magnetorheological damper's coefficient-current curve
+        [-], in [0, 20].  With kappa > 0 the action commands the normalised coil current
+        u = (a + 1) / 2; the lag (``actuator_tau_s``) and the rate limit act on the current,
+        and the applied coefficient is ``c_min + (c_max - c_min) (1 - exp(-kappa u)) /
+        (1 - exp(-kappa))``, concave as the fluid's magnetisation saturates.  0 (default):
+        the coefficient is linear in the command (the ideal model).
     """
 
     params: Any = None
@@ -447,6 +454,7 @@ class EnvConfig:
     track_rms_m: float = 0.0
     track_length_m: float = 1.0
     measurement_delay_steps: int = 0
+    mr_saturation: float = 0.0
 
     def __post_init__(self) -> None:
         put = self._put
@@ -502,6 +510,7 @@ class EnvConfig:
         put("track_rms_m", check_real("track_rms_m", self.track_rms_m, 0.0, 1.0, "m"))
         put("track_length_m", check_real("track_length_m", self.track_length_m, 0.0, 1e4, "m", lo_strict=True))
         put("measurement_delay_steps", _check_int("measurement_delay_steps", self.measurement_delay_steps, 0, 10, "10"))
+        put("mr_saturation", check_real("mr_saturation", self.mr_saturation, 0.0, 20.0, ""))
         if self.profile_accel_mps2 is not None:
             put("profile_accel_mps2", check_real("profile_accel_mps2", self.profile_accel_mps2, 0.0, 1e4, "m/s^2"))
         if self.speed_profile is not None:  # validate now (raises ValueError on a bad spec)
@@ -575,6 +584,17 @@ class EnvConfig:
         return speed_profile_table(spec, v0, accel, steps=self.profile_steps, T=self.control_period_s,
                                    max_speed_kmh=self.max_speed_kmh, v_top_kmh=self.speed_range_kmh[1])
 
+    def current_of_coefficient(self, c_sh: ArrayLike) -> NDArray[np.float64]:
+        """The lagged current (in coefficient units, c_min ... c_max) that gives the applied
+        coefficient ``c_sh`` [N m s/rad] on the ``mr_saturation`` curve (itself when 0)."""
+        c = np.asarray(c_sh, dtype=np.float64)
+        k = self.mr_saturation
+        if k == 0.0:
+            return c.copy()
+        span = self.c_max - self.c_min
+        x = np.clip((c - self.c_min) / span, 0.0, 1.0)
+        return self.c_min + span * np.clip(-np.log1p(x * np.expm1(-k)) / k, 0.0, 1.0)
+
     def config_vector(self, time_limit: int = 0) -> NDArray[np.float64]:
         """The kernels' config vector (rows ``layout.CFG_NAMES``, then the codec scales)."""
         cfg = np.zeros(lo.N_CFG)
@@ -609,6 +629,7 @@ class EnvConfig:
         cfg[lo.C_QTH] = self.theta_quantum
         cfg[lo.C_TRK_SIG] = self.track_rms_m
         cfg[lo.C_TRK_INVL] = 1.0 / self.track_length_m
+        cfg[lo.C_MRSAT] = self.mr_saturation
         sc = codec.scales()
         for k, ch in enumerate(lo.LOG_SCALES):
             x0, xm = sc[ch]

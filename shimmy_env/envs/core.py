@@ -188,6 +188,7 @@ class NLGShimmyCore:
         self._E[lo.E_THREF] = 1.0
         self._E[lo.E_L] = p.L
         self._E[lo.E_CAPP] = self.c_min
+        self._E[lo.E_CUR] = self.c_min
         self._stats = np.zeros((B, 1, 5))
         self._acc = np.zeros((B, 2))
         self._fail = np.full(B, -1, dtype=np.int64)
@@ -264,6 +265,7 @@ class NLGShimmyCore:
         self._E[lo.E_L, rows] = ep.coef[0, lo.COEF_L]
         self._E[lo.E_CCMD, rows] = ep.c0
         self._E[lo.E_CAPP, rows] = ep.c0
+        self._E[lo.E_CUR, rows] = self.config.current_of_coefficient(ep.c0)
         self._csh[rows, lo.W0] = ep.c0
         self._E[lo.E_PROF, rows] = 0.0
         if ep.profiles is not None:

@@ -50,6 +50,7 @@ from .layout import (
     C_HOR,
     C_MAXDC,
     C_MODE,
+    C_MRSAT,
     C_PDIST,
     C_PEN,
     C_SIG_TD,
@@ -72,6 +73,7 @@ from .layout import (
     COEF_M,
     E_CAPP,
     E_CCMD,
+    E_CUR,
     E_KEY,
     E_L,
     E_PROF,
@@ -329,17 +331,36 @@ def pre_step(action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
     p_dist = cfg[C_PDIST]
     n_prof = prof.shape[1]
     ideal = alpha >= 1.0
-    for j in range(B):
-        b = np.uint64(j)  # (unsigned: no negative-index wraparound, the loop vectorises)
-        a = min(max(float(action[b]), -1.0), 1.0)  # out-of-range actions are clipped
-        c_cmd = _command_of_action(a, c_min, c_max)
-        c_old = E[E_CAPP, b]
-        c_new = c_cmd if ideal else c_old + alpha * (c_cmd - c_old)  # first-order lag
-        c_new = min(max(c_new, c_old - max_dc), c_old + max_dc)  # rate limit
-        c_new = min(max(c_new, c_min), c_max)
-        E[E_CCMD, b] = c_cmd
-        E[E_CAPP, b] = c_new
-        csh[b, W0] = c_new
+    kappa = cfg[C_MRSAT]
+    if kappa > 0.0:  # MR coefficient-current curve: lag and rate limit on the current, then the curve
+        span = c_max - c_min
+        inv_norm = 1.0 / -np.expm1(-kappa)
+        for j in range(B):
+            b = np.uint64(j)
+            a = min(max(float(action[b]), -1.0), 1.0)
+            i_cmd = _command_of_action(a, c_min, c_max)  # the current, in coefficient units
+            i_old = E[E_CUR, b]
+            i_new = i_cmd if ideal else i_old + alpha * (i_cmd - i_old)
+            i_new = min(max(i_new, i_old - max_dc), i_old + max_dc)
+            i_new = min(max(i_new, c_min), c_max)
+            c_new = c_min + span * (-np.expm1(-kappa * (i_new - c_min) / span)) * inv_norm
+            c_new = min(max(c_new, c_min), c_max)
+            E[E_CCMD, b] = i_cmd
+            E[E_CUR, b] = i_new
+            E[E_CAPP, b] = c_new
+            csh[b, W0] = c_new
+    else:
+        for j in range(B):
+            b = np.uint64(j)  # (unsigned: no negative-index wraparound, the loop vectorises)
+            a = min(max(float(action[b]), -1.0), 1.0)  # out-of-range actions are clipped
+            c_cmd = _command_of_action(a, c_min, c_max)
+            c_old = E[E_CAPP, b]
+            c_new = c_cmd if ideal else c_old + alpha * (c_cmd - c_old)  # first-order lag
+            c_new = min(max(c_new, c_old - max_dc), c_old + max_dc)  # rate limit
+            c_new = min(max(c_new, c_min), c_max)
+            E[E_CCMD, b] = c_cmd
+            E[E_CAPP, b] = c_new
+            csh[b, W0] = c_new
     for j in range(B):
         b = np.uint64(j)
         k = np.int64(E[E_STEP, b])

@@ -128,6 +128,7 @@ CFG_NAMES = (
     "theta_quantum",  # swivel encoder quantum 2 pi / 2^bits [rad] (0: none)
     "track_sigma",  # rms lateral track irregularity [m] (0: no runway track input)
     "track_inv_length",  # 1 / correlation length of the track irregularity [1/m]
+    "mr_saturation",  # saturation index kappa of the damper's coefficient-current curve [-] (0: linear)
 )
 CFG = _index(CFG_NAMES)
 C_CMIN, C_CMAX, C_ALPHA, C_MAXDC, C_T = (CFG[n] for n in ("c_min", "c_max", "alpha", "max_dc", "T"))
@@ -139,6 +140,7 @@ C_PEN, C_HOR = CFG["failure_penalty"], CFG["failure_horizon"]
 C_N_HUB, C_N_TH, C_N_TD = (CFG[n] for n in ("noise_hub_accel", "noise_theta", "noise_theta_dot"))
 C_VREF, C_VOBS, C_MODE, C_TLIM = (CFG[n] for n in ("V_ref", "v_obs_max", "mode", "time_limit"))
 C_QTH, C_TRK_SIG, C_TRK_INVL = (CFG[n] for n in ("theta_quantum", "track_sigma", "track_inv_length"))
+C_MRSAT = CFG["mr_saturation"]
 #: Log-scaled channels of the observation codec (``ObservationCodec.scales()`` keys): the
 #: config vector holds x0 of scale k at ``C_X0 + k`` and asinh(x_max / x0) at ``C_ASINH + k``.
 LOG_SCALES = ("y", "theta", "y_dot", "theta_dot", "Delta", "hub_accel")
@@ -158,9 +160,10 @@ E_NAMES = (
     "noise_key",  # counter-based noise key (an integer < 2^53, exact in float64)
     "step",  # steps taken in the episode
     "track_r",  # lateral position of the runway track irregularity [m] (track input only)
+    "current",  # lagged coil current in coefficient units c_min + u (c_max - c_min) [N m s/rad] (mr_saturation > 0)
 )
 _E = _index(E_NAMES)
-E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK = (_E[n] for n in E_NAMES)
+E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK, E_CUR = (_E[n] for n in E_NAMES)
 N_E = len(E_NAMES)
 
 # ---------------------------------------------------------------------------- observation

@@ -203,6 +203,10 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     * ``measurement_delay_steps`` (default 0): the measured observation channels (all but
       C_Sh) are those of that many control steps earlier (at most 10); an episode's first
       steps repeat its reset reading.  Rewards and dynamics do not change.
+    * ``mr_saturation`` (default 0 = linear damper): with kappa > 0 the action commands the
+      normalised coil current u = (a + 1) / 2, the lag and rate limit act on the current
+      (``info["C_Sh_command"]`` is it, in coefficient units) and the applied C_Sh is
+      ``c_min + (c_max - c_min) (1 - exp(-kappa u)) / (1 - exp(-kappa))``.
     * ``render_mode``: ``"rgb_array"`` or ``"human"``.
     * ``config``: an :class:`~shimmy_env.envs.config.EnvConfig` whose values the other
       keywords override (how a variant registration sets its own defaults).
@@ -229,7 +233,8 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       observations, rewards and dynamics are bit-identical, so the suffix stays.
       The optional reset ``focus`` (off by default) changes no default episode: without it
       the reset draws the same five numbers as before.  The optional
-      ``measurement_delay_steps`` (0 by default) leaves the default observations unchanged.
+      ``measurement_delay_steps`` (0 by default) leaves the default observations unchanged,
+      and the optional ``mr_saturation`` (0 by default) the default damper.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

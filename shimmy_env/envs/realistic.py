@@ -40,8 +40,9 @@ field                       value                            source / basis
 
 Sensors are sampled at the control rate (2 ms), without delay by default: the option
 ``measurement_delay_steps=1`` (any env) delivers every measured channel one step late, as a
-digital controller acting on the previous sample would see it.  A current-dependent damper
-model is not modelled.  Everything else (gear parameters,
+digital controller acting on the previous sample would see it.  The damper's coefficient is
+linear in the command by default; ``mr_saturation=kappa`` makes the action a coil current
+with a saturating coefficient-current curve (see ``EnvConfig``).  Everything else (gear parameters,
 reward, reset distributions, control period) is ``NLGShimmy-v0``'s.
 """
 

@@ -101,7 +101,8 @@ def _check_policy(name: str, policy: Any, obs_shape: tuple[int, ...], config: Co
 #: evaluated with the values it was trained with.
 POLICY_ENV_KEYS: tuple[str, ...] = ("observation_mode", "control_period_s", "c_min", "c_max", "dtau",
                                     "actuator_tau_s", "rate_limit", "params", "theta_limit_rad", "encoder_bits",
-                                    "sensor_noise", "track_rms_m", "track_length_m", "measurement_delay_steps")
+                                    "sensor_noise", "track_rms_m", "track_length_m", "measurement_delay_steps",
+                                    "mr_saturation")
 
 
 def _env_mismatch(train: Mapping[str, Any], evalkw: Mapping[str, Any]) -> list[str]:

@@ -172,3 +172,72 @@ def test_measurement_delay_restarts_at_an_autoreset():
 def test_measurement_delay_validated(bad):
     with pytest.raises(ValueError, match="measurement_delay_steps"):
         EnvConfig(measurement_delay_steps=bad)
+
+
+def _g(u, kappa):
+    """The MR curve by hand: (1 - exp(-kappa u)) / (1 - exp(-kappa))."""
+    return (1.0 - np.exp(-kappa * u)) / (1.0 - np.exp(-kappa))
+
+
+def _damper_run(actions, **kw):
+    env = gym.make("NLGShimmy-v0", c_min=20.0, **kw)
+    env.reset(seed=2, options={"speed_kmh": 150.0, "free_play_rad": 1e-3, "c_sh_init": 20.0})
+    out = []
+    for a in actions:
+        _, _, _, _, info = env.step(np.array([a], dtype=np.float32))
+        out.append((info["C_Sh"], info["C_Sh_command"]))
+    env.close()
+    return np.array(out)
+
+
+def test_mr_curve_maps_the_commanded_current_to_the_coefficient():
+    """Ideal actuator: C_Sh = c_min + span g(u), u = (a + 1) / 2, the command (a current in
+    coefficient units) linear; kappa = 0 is the linear damper."""
+    acts = np.array([-1.0, -0.5, 0.0, 0.3, 1.0, 0.9, -0.99])
+    u = (acts.astype(np.float32).astype(float) + 1.0) / 2.0
+    for kappa in (0.5, 2.5, 8.0):
+        cs = _damper_run(acts, mr_saturation=kappa)
+        np.testing.assert_allclose(cs[:, 0], 20.0 + 180.0 * _g(u, kappa), rtol=1e-12)
+        np.testing.assert_allclose(cs[:, 1], 20.0 + 180.0 * u, rtol=1e-12)
+        inner = np.abs(acts) < 1.0
+        assert np.all(cs[inner, 0] > cs[inner, 1])  # concave: more damping than linear between the ends
+    lin = _damper_run(acts)
+    np.testing.assert_allclose(lin[:, 0], 20.0 + 180.0 * u, rtol=1e-12)
+
+
+def test_mr_curve_lags_the_current_not_the_coefficient():
+    """With tau = 15 ms the current follows i_k+1 = i_k + alpha (i_cmd - i_k) (by hand) and the
+    coefficient is the curve of the lagged current."""
+    kappa, tau, T = 2.5, 0.015, 2e-3
+    alpha = 1.0 - np.exp(-T / tau)
+    acts = np.array([1.0] * 10 + [-0.2] * 10)
+    cs = _damper_run(acts, mr_saturation=kappa, actuator_tau_s=tau)
+    i, want = 20.0, []
+    for a in acts.astype(np.float32).astype(float):  # the env's float32 actions
+        i = i + alpha * ((20.0 + 180.0 * (a + 1.0) / 2.0) - i)
+        want.append(20.0 + 180.0 * _g((i - 20.0) / 180.0, kappa))
+    np.testing.assert_allclose(cs[:, 0], want, rtol=1e-12)
+
+
+def test_mr_curve_reset_coefficient_and_on_off_commands():
+    """A reset C_Sh stays applied (the current starts at its inverse); commands of -1 / +1 give
+    c_min / c_max as the linear damper does, so an on-off law is unaffected."""
+    cfg = EnvConfig(c_min=20.0, mr_saturation=3.0)
+    i0 = float(cfg.current_of_coefficient(110.0))
+    np.testing.assert_allclose(20.0 + 180.0 * _g((i0 - 20.0) / 180.0, 3.0), 110.0, rtol=1e-12)
+    env = gym.make("NLGShimmy-v0", config=cfg, actuator_tau_s=0.015)
+    env.reset(seed=0, options={"c_sh_init": 110.0})
+    a = np.array([2.0 * (i0 - 20.0) / 180.0 - 1.0], dtype=np.float32)
+    for _ in range(20):  # commanding the reset current holds the reset coefficient
+        *_, info = env.step(a)
+    assert info["C_Sh"] == pytest.approx(110.0, rel=1e-5)
+    env.close()
+    acts = np.array([1.0, -1.0, 1.0, 1.0, -1.0])
+    np.testing.assert_allclose(_damper_run(acts, mr_saturation=3.0)[:, 0], _damper_run(acts)[:, 0], rtol=1e-12)
+    assert EnvConfig().config_vector()[lo.C_MRSAT] == 0.0
+
+
+@pytest.mark.parametrize("bad", [-0.1, 20.5, float("nan"), float("inf")])
+def test_mr_saturation_validated(bad):
+    with pytest.raises(ValueError, match="mr_saturation"):
+        EnvConfig(mr_saturation=bad)

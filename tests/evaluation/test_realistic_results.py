@@ -98,14 +98,16 @@ def test_ramp_pick_on_hand_made_rows() -> None:
         pick(rows[:2])
 
 
-def test_delay_table_needs_every_delay_per_controller() -> None:
-    from agents.realistic_results import delay_table
+def test_variant_table_needs_every_variant_per_controller() -> None:
+    from agents.realistic_results import variant_table
 
-    def r(name: str, d: int, rate: float) -> dict[str, str]:
-        return {"controller": name, "delay_steps": str(d), "lco_free_rate": repr(rate), "mean_effort": "0.5",
-                "rms_hub_accel_g": "0.05", "peak_hub_accel_g": "0.4"}
+    def r(name: str, v: str, rate: float) -> dict[str, str]:
+        return {"controller": name, "variant": v, "env_kwargs": '{"x": 1}', "lco_free_rate": repr(rate),
+                "mean_effort": "0.5", "rms_hub_accel_g": "0.05", "peak_hub_accel_g": "0.4"}
 
-    table = delay_table([r("a", 0, 1.0), r("a", 5, 0.9), r("b", 0, 1.0), r("b", 5, 1.0)]).splitlines()
-    assert "delay 5 (10 ms)" in table[0] and table[2] == "| `a` | 100.0 % / 0.500 / 0.400 | 90.0 % / 0.500 / 0.400 |"
+    table = variant_table([r("a", "plain", 1.0), r("a", "late", 0.9), r("b", "plain", 1.0), r("b", "late", 1.0)])
+    lines = table.splitlines()
+    assert "late (`{\"x\": 1}`)" in lines[0]
+    assert lines[2] == "| `a` | 100.0 % / 0.500 / 0.400 | 90.0 % / 0.500 / 0.400 |"
     with pytest.raises(ValueError, match="lacks a row"):
-        delay_table([r("a", 0, 1.0), r("a", 5, 0.9), r("b", 0, 1.0)])
+        variant_table([r("a", "plain", 1.0), r("a", "late", 0.9), r("b", "plain", 1.0)])
