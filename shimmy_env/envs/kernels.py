@@ -314,6 +314,15 @@ NO_ROWS = np.zeros(0, dtype=np.intp)
 
 
 # ---------------------------------------------------------------------------- pre-step
+@nb.njit(inline="always", **_JIT)
+def _lagged(old, cmd, alpha, ideal, max_dc, lo, hi):  # type: ignore[no-untyped-def]
+    """One step of the actuator: first-order lag (factor alpha; ideal: none), rate limit
+    max_dc, bounds [lo, hi]; of the coefficient, or with an MR curve of the current."""
+    new = cmd if ideal else old + alpha * (cmd - old)
+    new = min(max(new, old - max_dc), old + max_dc)
+    return min(max(new, lo), hi)
+
+
 @nb.njit(**_JIT)
 def pre_step(action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
     """Action -> applied damper, speed profile, runway disturbance, for every env.
@@ -339,10 +348,7 @@ def pre_step(action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
             b = np.uint64(j)
             a = min(max(float(action[b]), -1.0), 1.0)
             i_cmd = _command_of_action(a, c_min, c_max)  # the current, in coefficient units
-            i_old = E[E_CUR, b]
-            i_new = i_cmd if ideal else i_old + alpha * (i_cmd - i_old)
-            i_new = min(max(i_new, i_old - max_dc), i_old + max_dc)
-            i_new = min(max(i_new, c_min), c_max)
+            i_new = _lagged(E[E_CUR, b], i_cmd, alpha, ideal, max_dc, c_min, c_max)
             c_new = c_min + span * (-np.expm1(-kappa * (i_new - c_min) / span)) * inv_norm
             c_new = min(max(c_new, c_min), c_max)
             E[E_CCMD, b] = i_cmd
@@ -354,10 +360,7 @@ def pre_step(action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
             b = np.uint64(j)  # (unsigned: no negative-index wraparound, the loop vectorises)
             a = min(max(float(action[b]), -1.0), 1.0)  # out-of-range actions are clipped
             c_cmd = _command_of_action(a, c_min, c_max)
-            c_old = E[E_CAPP, b]
-            c_new = c_cmd if ideal else c_old + alpha * (c_cmd - c_old)  # first-order lag
-            c_new = min(max(c_new, c_old - max_dc), c_old + max_dc)  # rate limit
-            c_new = min(max(c_new, c_min), c_max)
+            c_new = _lagged(E[E_CAPP, b], c_cmd, alpha, ideal, max_dc, c_min, c_max)
             E[E_CCMD, b] = c_cmd
             E[E_CAPP, b] = c_new
             csh[b, W0] = c_new
