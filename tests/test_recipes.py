@@ -89,11 +89,11 @@ _REWARD_LAYOUT = (
     ('C_W_OSC, C_W_ACC, C_W_EFF = (CFG[n] for n in ("w_oscillation", "w_acceleration", "w_effort"))\n',
      'C_W_OSC, C_W_ACC, C_W_EFF = (CFG[n] for n in ("w_oscillation", "w_acceleration", "w_effort"))\n'
      'C_W_DRATE = CFG["w_damper_rate"]\n'),
-    ('    "track_r",  # lateral position of the runway track irregularity [m] (track input only)\n)',
-     '    "track_r",  # lateral position of the runway track irregularity [m] (track input only)\n'
+    ('(mr_saturation > 0)\n)',
+     '(mr_saturation > 0)\n'
      '    "C_Sh_prev",  # applied damper coefficient before the current step [N m s/rad]\n)'),
-    ("E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK = (",
-     "E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK, E_CPREV = ("),
+    ("E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK, E_CUR = (",
+     "E_CCMD, E_CAPP, E_THREF, E_V, E_PROF, E_L, E_KEY, E_STEP, E_TRK, E_CUR, E_CPREV = ("),
     ('    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, accel_excess_cap)"),\n',
      '    ("accel_excess", "-w_exc * clip(max|hub accel| / accel_limit - 1, 0, accel_excess_cap)"),\n'
      '    ("damper_rate", "-w_rate * |C_Sh - C_Sh_prev| / c_max"),\n'),
@@ -116,7 +116,10 @@ _REWARD_KERNELS = (
     ("    C_W_ACC,\n", "    C_W_ACC,\n    C_W_DRATE,\n"),
     ("    E_CCMD,\n", "    E_CCMD,\n    E_CPREV,\n"),
     ("    O_T_ACC,\n", "    O_T_ACC,\n    O_T_DRATE,\n"),
-    ("        c_old = E[E_CAPP, b]\n", "        c_old = E[E_CAPP, b]\n        E[E_CPREV, b] = c_old\n"),
+    ("            c_old = E[E_CAPP, b]\n", "            c_old = E[E_CAPP, b]\n            E[E_CPREV, b] = c_old\n"),
+    ("            i_cmd = _command_of_action(a, c_min, c_max)  # the current, in coefficient units\n",
+     "            i_cmd = _command_of_action(a, c_min, c_max)  # the current, in coefficient units\n"
+     "            E[E_CPREV, b] = E[E_CAPP, b]\n"),
     ('"t_lim", "T",\n                                       "inv_T"))',
      '"t_lim", "T",\n                                       "inv_T", "w_drate"))'),
     ("    w_eff = cfg[C_W_EFF]\n", "    w_eff = cfg[C_W_EFF]\n    w_drate = cfg[C_W_DRATE]\n"),

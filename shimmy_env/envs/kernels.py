@@ -360,7 +360,8 @@ def pre_step(action, cfg, E, prof, x, V, csh):  # type: ignore[no-untyped-def]
             b = np.uint64(j)  # (unsigned: no negative-index wraparound, the loop vectorises)
             a = min(max(float(action[b]), -1.0), 1.0)  # out-of-range actions are clipped
             c_cmd = _command_of_action(a, c_min, c_max)
-            c_new = _lagged(E[E_CAPP, b], c_cmd, alpha, ideal, max_dc, c_min, c_max)
+            c_old = E[E_CAPP, b]
+            c_new = _lagged(c_old, c_cmd, alpha, ideal, max_dc, c_min, c_max)
             E[E_CCMD, b] = c_cmd
             E[E_CAPP, b] = c_new
             csh[b, W0] = c_new
