@@ -48,6 +48,38 @@ def _fmt(x: float) -> str:
     return f"{x:g}"
 
 
+def _damper_levels(kind: str, low: float | None, high: float | None,
+                   cfg: ControllerConfig) -> tuple[float, float]:
+    """A switching law's (low, high) damper levels [N m s/rad]: default c_min and c_max,
+    within the damper range and ordered (ValueError naming the law and the level)."""
+    lo_ = cfg.c_min if low is None else float(low)
+    hi = cfg.c_max if high is None else float(high)
+    for name, val in (("low", lo_), ("high", hi)):
+        if not (math.isfinite(val) and cfg.c_min <= val <= cfg.c_max):
+            raise ValueError(f"{kind} {name} = {val!r} N m s/rad is outside the damper range "
+                             f"[{cfg.c_min:g}, {cfg.c_max:g}]")
+    if lo_ > hi:
+        raise ValueError(f"{kind} low = {lo_:g} must not exceed high = {hi:g}")
+    return lo_, hi
+
+
+def _speed_schedule(kind: str, speed_exponent: float, ref_speed_kmh: float) -> tuple[float, float]:
+    """A law's validated speed schedule (exponent [-] in [0, 4], reference speed [km/h] > 0)."""
+    p, ref = float(speed_exponent), float(ref_speed_kmh)
+    if not (math.isfinite(p) and 0.0 <= p <= 4.0):
+        raise ValueError(f"{kind} speed_exponent = {speed_exponent!r} must be in [0, 4]")
+    if not (math.isfinite(ref) and ref > 0.0):
+        raise ValueError(f"{kind} ref_speed_kmh = {ref_speed_kmh!r} km/h must be > 0")
+    return p, ref
+
+
+def _schedule_spec(speed_exponent: float, ref_speed_kmh: float) -> str:
+    """The spec suffix of a speed schedule ("" without one)."""
+    if speed_exponent == 0.0:
+        return ""
+    return f",speed_exponent={_fmt(speed_exponent)},ref_speed_kmh={_fmt(ref_speed_kmh)}"
+
+
 # ---------------------------------------------------------------------------- passive
 class PassiveController(Controller):
     """Constant damper C_Sh (the paper's reference set is 50, 100, 150, 200 N m s/rad).
@@ -181,37 +213,23 @@ class OnOffController(Controller):
                  speed_exponent: float = 0.0, ref_speed_kmh: float = 150.0,
                  max_threshold: float = math.inf, config: ControllerConfig | None = None) -> None:
         super().__init__(config)
-        cfg = self.config
         self.threshold = float(threshold)
-        self.low = cfg.c_min if low is None else float(low)
-        self.high = cfg.c_max if high is None else float(high)
-        self.speed_exponent = float(speed_exponent)
-        self.ref_speed_kmh = float(ref_speed_kmh)
+        self.speed_exponent, self.ref_speed_kmh = _speed_schedule(self.kind, speed_exponent, ref_speed_kmh)
         self.max_threshold = float(max_threshold)
         if not (math.isfinite(self.threshold) and self.threshold >= 0.0):
             raise ValueError(f"onoff threshold = {threshold!r} rad/s must be a finite number >= 0")
-        if not (math.isfinite(self.speed_exponent) and 0.0 <= self.speed_exponent <= 4.0):
-            raise ValueError(f"onoff speed_exponent = {speed_exponent!r} must be in [0, 4]")
-        if not (math.isfinite(self.ref_speed_kmh) and self.ref_speed_kmh > 0.0):
-            raise ValueError(f"onoff ref_speed_kmh = {ref_speed_kmh!r} km/h must be > 0")
         if not (self.max_threshold > 0.0):  # inf allowed (no bound); nan and <= 0 refused
             raise ValueError(f"onoff max_threshold = {max_threshold!r} rad/s must be > 0")
         if self.max_threshold < math.inf and self.speed_exponent == 0.0:
             raise ValueError("onoff max_threshold bounds the speed schedule: it needs speed_exponent > 0")
         if self.speed_exponent > 0.0:
             self.measures = ("theta_dot", "V")
-        for name, val in (("low", self.low), ("high", self.high)):
-            if not (math.isfinite(val) and cfg.c_min <= val <= cfg.c_max):
-                raise ValueError(f"onoff {name} = {val!r} N m s/rad is outside the damper range "
-                                 f"[{cfg.c_min:g}, {cfg.c_max:g}]")
-        if self.low > self.high:
-            raise ValueError(f"onoff low = {self.low:g} must not exceed high = {self.high:g}")
+        self.low, self.high = _damper_levels(self.kind, low, high, self.config)
 
     @property
     def spec(self) -> str:
         out = f"onoff:threshold={_fmt(self.threshold)},low={_fmt(self.low)},high={_fmt(self.high)}"
-        if self.speed_exponent > 0.0:
-            out += f",speed_exponent={_fmt(self.speed_exponent)},ref_speed_kmh={_fmt(self.ref_speed_kmh)}"
+        out += _schedule_spec(self.speed_exponent, self.ref_speed_kmh)
         if self.max_threshold < math.inf:
             out += f",max_threshold={_fmt(self.max_threshold)}"
         return out
@@ -273,17 +291,9 @@ class RampController(Controller):
                  high: float | None = None, speed_exponent: float = 0.0, ref_speed_kmh: float = 150.0,
                  config: ControllerConfig | None = None) -> None:
         super().__init__(config)
-        cfg = self.config
         self.deadband = float(deadband)
         self.saturation = float(saturation)
-        self.low = cfg.c_min if low is None else float(low)
-        self.high = cfg.c_max if high is None else float(high)
-        self.speed_exponent = float(speed_exponent)
-        self.ref_speed_kmh = float(ref_speed_kmh)
-        if not (math.isfinite(self.speed_exponent) and 0.0 <= self.speed_exponent <= 4.0):
-            raise ValueError(f"ramp speed_exponent = {speed_exponent!r} must be in [0, 4]")
-        if not (math.isfinite(self.ref_speed_kmh) and self.ref_speed_kmh > 0.0):
-            raise ValueError(f"ramp ref_speed_kmh = {ref_speed_kmh!r} km/h must be > 0")
+        self.speed_exponent, self.ref_speed_kmh = _speed_schedule(self.kind, speed_exponent, ref_speed_kmh)
         if self.speed_exponent > 0.0:
             self.measures = ("theta_dot", "V")
         if not (math.isfinite(self.deadband) and self.deadband >= 0.0):
@@ -291,20 +301,13 @@ class RampController(Controller):
         if not (math.isfinite(self.saturation) and self.saturation > self.deadband):
             raise ValueError(f"ramp saturation = {saturation!r} rad/s must be a finite number > deadband "
                              f"= {self.deadband:g}")
-        for name, val in (("low", self.low), ("high", self.high)):
-            if not (math.isfinite(val) and cfg.c_min <= val <= cfg.c_max):
-                raise ValueError(f"ramp {name} = {val!r} N m s/rad is outside the damper range "
-                                 f"[{cfg.c_min:g}, {cfg.c_max:g}]")
-        if self.low > self.high:
-            raise ValueError(f"ramp low = {self.low:g} must not exceed high = {self.high:g}")
+        self.low, self.high = _damper_levels(self.kind, low, high, self.config)
 
     @property
     def spec(self) -> str:
-        out = (f"ramp:deadband={_fmt(self.deadband)},saturation={_fmt(self.saturation)},"
-               f"low={_fmt(self.low)},high={_fmt(self.high)}")
-        if self.speed_exponent > 0.0:
-            out += f",speed_exponent={_fmt(self.speed_exponent)},ref_speed_kmh={_fmt(self.ref_speed_kmh)}"
-        return out
+        return (f"ramp:deadband={_fmt(self.deadband)},saturation={_fmt(self.saturation)},"
+                f"low={_fmt(self.low)},high={_fmt(self.high)}"
+                + _schedule_spec(self.speed_exponent, self.ref_speed_kmh))
 
     def rate_scale(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
         """Factor [-] on both rates at speeds ``speed_mps`` [m/s]: min((ref / V)^p, 1)."""

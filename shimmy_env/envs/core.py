@@ -226,6 +226,7 @@ class NLGShimmyCore:
         d = cfg.measurement_delay_steps
         self._delay_cols = np.array(lo.DELAYED_COLS[cfg.observation_mode], dtype=np.intp)
         self._held = np.zeros((d, B, self._delay_cols.size), dtype=np.float32) if d > 0 else None
+        self._held_fresh = np.zeros((B, self._delay_cols.size), dtype=np.float32)  # scratch of _delay
         self._held_i = 0
 
     def __getattr__(self, name: str) -> Any:
@@ -366,8 +367,8 @@ class NLGShimmyCore:
     def _delay(self, obs: NDArray[np.float32]) -> None:
         """Swap this step's readings of the delayed columns for the oldest held ones."""
         assert self._held is not None
-        cols, slot = self._delay_cols, self._held[self._held_i]
-        fresh = obs[:, cols]  # fancy indexing: a copy
+        cols, slot, fresh = self._delay_cols, self._held[self._held_i], self._held_fresh
+        np.take(obs, cols, axis=1, out=fresh)  # no per-step allocation
         obs[:, cols] = slot
         slot[...] = fresh
         self._held_i = (self._held_i + 1) % self._held.shape[0]
