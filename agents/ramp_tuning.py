@@ -1,7 +1,7 @@
 """The ``ramp`` law's two rates, chosen on the realistic **tuning** grid.
 
 ``ramp:deadband=d,saturation=r`` (:class:`shimmy_env.control.RampController`) is swept over
-``d`` in :data:`DEADBANDS` and ``r - d`` in :data:`WIDTHS` [rad/s] (90 laws) on
+``d`` in :data:`DEADBANDS` and ``r - d`` in :data:`WIDTHS` [rad/s] (170 laws) on
 ``named_grid("tuning", env="NLGShimmyRealistic-v0")`` (900 episodes, seed 100000), with passive
 C_max as the reference.  Three laws are picked (:func:`pick`), by rules fixed before the sweeps:
 
@@ -16,9 +16,16 @@ C_max as the reference.  Three laws are picked (:func:`pick`), by rules fixed be
 All three are baselines of the realistic held-out table (``agents.realistic_results``); the
 held-out grid plays no part in the choice.
 
-``python -m agents.ramp_tuning run`` evaluates both sweeps (about 2 min on one core) and writes
-``pretrained/realistic_heldout/ramp_tuning.csv`` (one row per law, plus the reference);
-``python -m agents.ramp_tuning [CSV]`` prints the two picks from the CSV.
+The same sweep bounds what any choice of the two rates can reach (:func:`oracle_effort`): an
+*oracle ramp* gets, for every group of episodes, the least-effort law LCO-free on all of them.
+Grouped by speed it is the best speed schedule of the ramp; by speed x free play it also knows
+theta_fp, which no sensor gives; by episode it knows everything, the runway realisation too.
+Its mean efforts, and their ratio to ``least_effort``'s, go to ``ramp_oracle.csv``.
+
+``python -m agents.ramp_tuning run`` evaluates both sweeps (about 4 min on one core) and writes
+``pretrained/realistic_heldout/ramp_tuning.csv`` (one row per law, plus the reference) and
+``ramp_oracle.csv`` beside it; ``python -m agents.ramp_tuning [CSV]`` prints the picks from the
+CSV and the oracle bounds.
 """
 
 from __future__ import annotations
@@ -28,6 +35,10 @@ import csv
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from agents import REPO, read_csv_rows
 
@@ -35,7 +46,9 @@ DEFAULT = REPO / "pretrained" / "realistic_heldout" / "ramp_tuning.csv"
 ENV = "NLGShimmyRealistic-v0"
 REFERENCE = "passive:200"
 #: Swept deadbands [rad/s] and widths saturation - deadband [rad/s].
-DEADBANDS = tuple(round(0.0025 * i, 6) for i in range(9))           # 0 ... 0.02
+# deadbands to 0.04, twice the least-effort pick's 0.02, so that the pick is not the sweep's edge:
+# above 0.0225 every law lets a limit cycle survive somewhere on the grid
+DEADBANDS = tuple(round(0.0025 * i, 6) for i in range(17))          # 0 ... 0.04
 WIDTHS = tuple(round(0.005 * i, 6) for i in range(1, 11))           # 0.005 ... 0.05
 #: The schedule sweep: speed exponents [-] and reference speeds [km/h].
 EXPONENTS = (1.0, 2.0, 3.0, 4.0)
@@ -44,10 +57,15 @@ REF_SPEEDS_KMH = (100.0, 150.0, 200.0)
 TEACHER_PEAK_G = 0.40
 COLUMNS = ("spec", "deadband", "saturation", "speed_exponent", "ref_speed_kmh", "lco_free_rate", "mean_effort",
            "peak_hub_accel_g")
+ORACLE = DEFAULT.with_name("ramp_oracle.csv")
+#: What an oracle ramp may know when it picks its rates: the episode columns that group the
+#: episodes sharing one law.
+ORACLE_SCOPES = {"speed": ("speed_kmh",), "speed_free_play": ("speed_kmh", "free_play_rad"), "episode": ("episode",)}
+ORACLE_COLUMNS = ("scope", "groups", "mean_effort", "vs_least_effort")
 
 
 def sweep_specs() -> list[str]:
-    """The 90 swept ramp specs, deadband-major."""
+    """The 170 swept ramp specs, deadband-major."""
     return [f"ramp:deadband={d:g},saturation={round(d + w, 6):g}" for d in DEADBANDS for w in WIDTHS]
 
 
@@ -56,12 +74,65 @@ def schedule_specs(base: str) -> list[str]:
     return [f"{base},speed_exponent={p:g},ref_speed_kmh={v:g}" for p in EXPONENTS for v in REF_SPEEDS_KMH]
 
 
-def _evaluate(specs: Sequence[str], progress: bool) -> dict[str, dict[str, str]]:
+def oracle_effort(lco_free: NDArray[Any], effort: NDArray[Any], groups: NDArray[Any]) -> float:
+    """Mean effort [-] when every group of episodes gets its own least-effort LCO-free law.
+
+    Parameters
+    ----------
+    lco_free, effort : ndarray, shape (n_laws, n_episodes)
+        Per law and episode: LCO-free (bool) and mean effort C_Sh / C_max [-].
+    groups : ndarray, shape (n_episodes,) or (n_episodes, k)
+        The group label(s) of every episode.
+
+    Returns
+    -------
+    float
+        The mean over all episodes of the effort of their group's law, where a group's law is
+        the one of least summed effort among those LCO-free on every episode of the group.
+
+    Raises
+    ------
+    ValueError
+        If the shapes disagree, or no law is LCO-free on every episode of some group.
+    """
+    ok, eff = np.asarray(lco_free, dtype=bool), np.asarray(effort, dtype=np.float64)
+    g = np.asarray(groups)
+    if ok.ndim != 2 or ok.shape != eff.shape or len(g) != ok.shape[1] or ok.shape[0] == 0:
+        raise ValueError(f"lco_free {ok.shape} and effort {eff.shape} must be (n_laws, n_episodes) with "
+                         f"n_laws >= 1, and groups {g.shape} one label per episode")
+    _, inverse = np.unique(g.reshape(len(g), -1), axis=0, return_inverse=True)
+    total = 0.0
+    for k in range(int(inverse.max()) + 1):
+        m = inverse.ravel() == k
+        free = ok[:, m].all(axis=1)
+        if not free.any():
+            raise ValueError(f"no law is LCO-free on every episode of group {g[m][0]!r}")
+        total += float(eff[free][:, m].sum(axis=1).min())
+    return total / ok.shape[1]
+
+
+def _oracle_rows(episodes: Any, specs: Sequence[str], least_effort: float) -> list[dict[str, str]]:
+    tabs = [episodes.select(s) for s in specs]
+    if any(not np.array_equal(t["episode"], tabs[0]["episode"]) for t in tabs):
+        raise ValueError("the laws were not run on the same episodes")
+    ok = np.stack([t["lco_free"] for t in tabs])
+    eff = np.stack([t["effort"] for t in tabs])
+    out = []
+    for scope, cols in ORACLE_SCOPES.items():
+        labels = np.stack([np.asarray(tabs[0][c], dtype=np.float64) for c in cols], axis=1)
+        e = oracle_effort(ok, eff, labels)
+        out.append({"scope": scope, "groups": str(len(np.unique(labels, axis=0))), "mean_effort": f"{e:.6g}",
+                    "vs_least_effort": f"{e / least_effort:.6g}"})
+    return out
+
+
+def _evaluate(specs: Sequence[str], progress: bool) -> tuple[dict[str, dict[str, str]], Any]:
     from shimmy_env.control import make_controller
     from shimmy_env.evaluation import evaluate, named_grid
 
     grid = named_grid("tuning", env=ENV, passive_sweep=(200.0,))
-    summ = evaluate(list(specs), grid, progress=progress, traces=False).summary_dict()["controllers"]
+    res = evaluate(list(specs), grid, progress=progress, traces=False)
+    summ = res.summary_dict()["controllers"]
     out = {}
     for spec in specs:
         v, law = summ[spec], make_controller(spec)
@@ -69,26 +140,37 @@ def _evaluate(specs: Sequence[str], progress: bool) -> dict[str, dict[str, str]]
                for k in ("deadband", "saturation", "speed_exponent", "ref_speed_kmh")}
         out[spec] = {"spec": spec, **par, "lco_free_rate": f"{v['suppression_rate']:.6g}",
                      "mean_effort": f"{v['mean_effort']:.6g}", "peak_hub_accel_g": f"{v['peak_hub_accel_g']:.6g}"}
-    return out
+    return out, res.episodes
+
+
+def _write(path: Path, columns: Sequence[str], rows: Sequence[dict[str, str]]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=columns)
+        w.writeheader()
+        w.writerows(rows)
 
 
 def run(path: Path = DEFAULT, progress: bool = True) -> Path:
-    """Evaluate the two sweeps and passive C_max on the realistic tuning grid; write the CSV."""
-    first = _evaluate([REFERENCE, *sweep_specs()], progress)
-    base = pick(list(first.values()))["least_effort_peak"]
-    second = _evaluate(schedule_specs(base), progress)
-    out = [*first.values(), *second.values()]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        w.writerows(out)
+    """Evaluate the two sweeps and passive C_max on the realistic tuning grid; write the CSV and,
+    beside it, the oracle bounds (``ramp_oracle.csv``)."""
+    first, episodes = _evaluate([REFERENCE, *sweep_specs()], progress)
+    picks = pick(list(first.values()))
+    second, _ = _evaluate(schedule_specs(picks["least_effort_peak"]), progress)
+    _write(path, COLUMNS, [*first.values(), *second.values()])
+    least = float(first[picks["least_effort"]]["mean_effort"])
+    _write(path.with_name(ORACLE.name), ORACLE_COLUMNS, _oracle_rows(episodes, sweep_specs(), least))
     return path
 
 
 def read_rows(path: Path = DEFAULT) -> list[dict[str, str]]:
     """The CSV rows, as written (strings)."""
     return read_csv_rows(path, COLUMNS)
+
+
+def read_oracle(path: Path = ORACLE) -> list[dict[str, str]]:
+    """The oracle-bound rows, as written (strings)."""
+    return read_csv_rows(path, ORACLE_COLUMNS)
 
 
 def _least_effort(rows: Sequence[dict[str, str]], peak_bound: float, what: str) -> str:
@@ -124,7 +206,8 @@ def main(argv: list[str] | None = None) -> int:
         ns = ap.parse_args(args[1:])
         print(f"wrote {run(ns.csv, progress=not ns.no_progress)}")
         return 0
-    ap = argparse.ArgumentParser(prog="python -m agents.ramp_tuning", description="Print the two picks from the CSV.")
+    ap = argparse.ArgumentParser(prog="python -m agents.ramp_tuning",
+                                 description="Print the picks from the CSV and the oracle bounds beside it.")
     ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
     ns = ap.parse_args(args)
     if not ns.csv.is_file():
@@ -133,6 +216,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for k, v in pick(read_rows(ns.csv)).items():
             print(f"{k}: {v}")
+        oracle = ns.csv.with_name(ORACLE.name)
+        if oracle.is_file():
+            for r in read_oracle(oracle):
+                print(f"oracle ramp per {r['scope']} ({r['groups']} groups): mean effort {float(r['mean_effort']):.3f}"
+                      f" = {float(r['vs_least_effort']):.3f} x least_effort's")
     except ValueError as e:
         print(f"ramp_tuning: {e}", file=sys.stderr)
         return 2

@@ -12,6 +12,17 @@
 
 and evaluates once more at the end of training unless the last evaluation was at the final
 step, so that a run shorter than the evaluation interval still has a learning-curve point.
+
+:class:`ActionBoundsCallback` (``shimmy_env.bound_actions``, PPO) keeps the policy's Gaussian
+mean inside the action box [-1, 1]. SB3's PPO clips a sampled action to the box before the env
+sees it, so once the mean is well outside it every sample is clipped to the same damper level:
+the return no longer depends on the sample, the policy gradient is noise, and the policy stays
+there (the v0 seeds that never leave C_max: mean actions of about 1.5-1.7 with a standard
+deviation of 0.07). After each PPO update the callback takes Adam steps on the bounds loss
+``mean(relu(abs(mu) - 1)^2)`` over the last rollout's observations, in PPO's minibatches and
+epochs at PPO's learning rate, on the mean's parameters only, skipping the minibatches where
+it is zero (a policy inside the box is left as it is). It is the bounds loss of rl_games'
+continuous PPO, as separate steps instead of a term of the PPO loss.
 """
 
 from __future__ import annotations
@@ -20,11 +31,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.callbacks import EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 from shimmy_env.evaluation import EvalGrid
 
-__all__ = ["DOMAIN_FILE", "DomainEvalCallback"]
+__all__ = ["DOMAIN_FILE", "ActionBoundsCallback", "DomainEvalCallback", "bounds_loss"]
 
 #: Beside ``evaluations.npz``: timesteps, suppression_rate, effort, mean_c_sh of each evaluation.
 DOMAIN_FILE = "domain.npz"
@@ -109,3 +120,87 @@ class DomainEvalCallback(EvalCallback):
             self._on_step()
         finally:
             self.eval_freq = freq
+
+
+def bounds_loss(mu: Any) -> Any:
+    """``mean(relu(abs(mu) - 1)^2)`` [-]: how far the action means ``mu`` lie outside [-1, 1]."""
+    import torch
+
+    return (torch.relu(mu.abs() - 1.0) ** 2).mean()
+
+
+class ActionBoundsCallback(BaseCallback):
+    """Pull a PPO policy's action mean back into [-1, 1] after every update (see the module).
+
+    The rollout's observations are copied when the rollout ends and used when the next one
+    starts, i.e. after PPO's update on them, so PPO's ratios are those of the policy that
+    collected the rollout. Nothing moves while the actor is frozen (the imitation warm start's
+    critic warm-up: its parameters then have no gradient).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the minibatch order.
+
+    Attributes
+    ----------
+    last_loss : float
+        Bounds loss over the last rollout before the pull [-]; logged as ``train/bounds_loss``.
+    steps : int
+        Adam steps taken so far.
+    """
+
+    def __init__(self, seed: int = 0) -> None:
+        super().__init__()
+        self._rng = np.random.default_rng(seed)
+        self._obs: np.ndarray | None = None
+        self._opt: Any = None
+        self.last_loss = 0.0
+        self.steps = 0
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        obs = self.model.rollout_buffer.observations  # type: ignore[attr-defined]
+        self._obs = np.array(obs.reshape(-1, *obs.shape[2:]), dtype=np.float32)
+
+    def _on_rollout_start(self) -> None:
+        if self._obs is not None:
+            self.pull(self._obs)
+            self._obs = None
+
+    def pull(self, obs: np.ndarray) -> float:
+        """Adam steps on the bounds loss over ``obs`` (policy inputs, shape (n, n_obs)); returns
+        the loss before the steps [-]."""
+        import torch
+
+        from .pretrain import _actor_mean, actor_parameters
+
+        m = self.model
+        params = actor_parameters(m, log_std=False)
+        if not all(p.requires_grad for p in params):
+            return 0.0
+        if self._opt is None:
+            self._opt = torch.optim.Adam(params, lr=1e-4)
+        for g in self._opt.param_groups:
+            g["lr"] = float(m.lr_schedule(m._current_progress_remaining))
+        x = torch.as_tensor(obs, device=m.device)
+        with torch.no_grad():
+            self.last_loss = float(bounds_loss(_actor_mean(m, x)))
+        if self.last_loss > 0.0:
+            m.policy.set_training_mode(True)
+            bs = int(getattr(m, "batch_size", len(obs)))
+            for _ in range(int(getattr(m, "n_epochs", 1))):
+                order = self._rng.permutation(len(obs))
+                for start in range(0, len(obs), bs):
+                    loss = bounds_loss(_actor_mean(m, x[order[start:start + bs]]))
+                    if float(loss.detach()) == 0.0:
+                        continue
+                    self._opt.zero_grad()
+                    loss.backward()
+                    self._opt.step()
+                    self.steps += 1
+            m.policy.set_training_mode(False)
+        self.logger.record("train/bounds_loss", self.last_loss)
+        return self.last_loss

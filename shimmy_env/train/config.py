@@ -160,6 +160,11 @@ class TrainSettings:
         last layer are scaled down so the initial policy is nearly constant): 1.0 starts
         from the passive C_max damper, which suppresses everywhere, and lets the effort
         term pull the damping down.  None: the algorithm's own initialisation (mean 0).
+    bound_actions : bool
+        PPO only: after every update, pull the policy's Gaussian mean back into the action box
+        (:class:`~shimmy_env.train.callbacks.ActionBoundsCallback`; default false). Without it,
+        a policy whose mean leaves the box far enough gets the same clipped action for every
+        sample and stops learning.
     checkpoint_freq : int, "auto" or None
         Save a resumable checkpoint every this many env-steps (>= 1); ``"auto"`` (default): a
         tenth of ``n_timesteps``, at most 1e6; ``null``: no checkpoints.
@@ -179,6 +184,7 @@ class TrainSettings:
     vec_env: str = "batched"
     max_episode_steps: int = 1000
     init_action: float | None = None
+    bound_actions: bool = False
     checkpoint_freq: int | str | None = "auto"
     max_wall_time_s: float = 0.0
     runs_dir: str = "runs"
@@ -395,6 +401,10 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
     settings = _strict_dataclass(TrainSettings, raw.get("shimmy_env"), source, "shimmy_env")
     if settings.algo not in ALGOS:
         raise ConfigError(f"{source}: shimmy_env.algo = {settings.algo!r}; allowed: {list(ALGOS)}")
+    if settings.bound_actions and settings.algo != "ppo":
+        why = "keeps a recurrent state" if settings.algo == "ppo_lstm" else "squashes its actions with tanh"
+        raise ConfigError(f"{source}: shimmy_env.bound_actions is for algo ppo (a Gaussian mean clipped to the "
+                          f"box); {settings.algo} {why}")
     if settings.vec_env not in ("batched", "dummy"):
         raise ConfigError(f"{source}: shimmy_env.vec_env = {settings.vec_env!r}; allowed: 'batched', 'dummy'")
     hp = copy.deepcopy(raw[ENV_ID])

@@ -135,11 +135,15 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
                 self.next += self.every
             return True
 
-    extra = [] if show_bar or not settings.progress_bar else [ProgressLines(remaining)]
+    extra: list[BaseCallback] = [] if show_bar or not settings.progress_bar else [ProgressLines(remaining)]
     if settings.pretrain.controller is not None:  # the critic warm-up (also after a resume inside it)
         from .pretrain import freeze_actor
 
         extra.append(freeze_actor(settings.pretrain.critic_env_steps))
+    if settings.bound_actions:
+        from .callbacks import ActionBoundsCallback
+
+        extra.append(ActionBoundsCallback(settings.seed))
     ckpt_every = resmod.checkpoint_interval(settings.checkpoint_freq, int(cfg.hyperparams["n_timesteps"]))
     ckpt_cb = [] if ckpt_every is None else [
         CheckpointCallback(save_freq=max(1, ckpt_every // n_envs),

@@ -69,10 +69,11 @@ def test_ramp_picks_follow_their_rules_and_are_the_tables_baselines() -> None:
     picks = ramp_tuning.pick(rows)
     assert [r["spec"] for r in rows] == ["passive:200", *ramp_tuning.sweep_specs(),
                                          *ramp_tuning.schedule_specs(picks["least_effort_peak"])]
-    assert len(rows) == 1 + 90 + 12
+    assert len(rows) == 1 + 170 + 12
     # the rules, re-checked here: LCO-free everywhere, nothing cheaper among those (and with the peak bound)
     ref_peak = float(rows[0]["peak_hub_accel_g"])
-    plain, sched = rows[1:91], rows[91:]
+    n_plain = len(ramp_tuning.sweep_specs())
+    plain, sched = rows[1:1 + n_plain], rows[1 + n_plain:]
     for key, pool, bound in (("least_effort", plain, float("inf")), ("least_effort_peak", plain, ref_peak),
                              ("scheduled", sched, ramp_tuning.TEACHER_PEAK_G)):
         best = next(r for r in pool if r["spec"] == picks[key])
@@ -96,6 +97,45 @@ def test_ramp_pick_on_hand_made_rows() -> None:
     assert pick(rows) == {"least_effort": "b", "least_effort_peak": "c"}  # no schedule rows: two picks
     with pytest.raises(ValueError, match="no swept law"):
         pick(rows[:2])
+
+
+def test_oracle_effort_picks_the_cheapest_lco_free_law_per_group() -> None:
+    import numpy as np
+
+    from agents.ramp_tuning import oracle_effort
+
+    # 3 laws x 4 episodes; episodes 0, 1 in group A, 2, 3 in group B
+    ok = np.array([[1, 1, 1, 1], [1, 0, 1, 1], [1, 1, 0, 1]], dtype=bool)
+    eff = np.array([[0.5, 0.5, 0.5, 0.5], [0.1, 0.1, 0.2, 0.2], [0.3, 0.3, 0.1, 0.1]])
+    groups = np.array(["A", "A", "B", "B"])
+    # A: law 1 fails episode 1, law 2 (0.6) beats law 0 (1.0); B: law 2 fails, law 1 (0.4)
+    assert oracle_effort(ok, eff, groups) == pytest.approx((0.6 + 0.4) / 4)
+    # one group: the single law LCO-free everywhere; one group per episode: the cheapest per episode
+    assert oracle_effort(ok, eff, np.zeros(4)) == pytest.approx(0.5)
+    assert oracle_effort(ok, eff, np.arange(4)) == pytest.approx((0.1 + 0.3 + 0.2 + 0.1) / 4)
+    # two-column labels group like their tuples
+    two = np.array([[1, 0], [1, 0], [2, 0], [2, 0]])
+    assert oracle_effort(ok, eff, two) == pytest.approx(oracle_effort(ok, eff, groups))
+    with pytest.raises(ValueError, match="no law is LCO-free"):
+        oracle_effort(ok[1:], eff[1:], np.zeros(4))
+    with pytest.raises(ValueError, match="n_laws, n_episodes"):
+        oracle_effort(ok, eff[:, :3], groups)
+
+
+def test_oracle_csv_is_ordered_and_relative_to_the_least_effort_pick() -> None:
+    from agents import ramp_tuning
+
+    rows = ramp_tuning.read_rows()
+    least = next(float(r["mean_effort"]) for r in rows if r["spec"] == ramp_tuning.pick(rows)["least_effort"])
+    oracle = {r["scope"]: r for r in ramp_tuning.read_oracle()}
+    assert list(oracle) == list(ramp_tuning.ORACLE_SCOPES)
+    eff = [float(oracle[s]["mean_effort"]) for s in ramp_tuning.ORACLE_SCOPES]
+    # finer groups can only lower the bound, and the coarsest is at most the single best law
+    assert eff[2] <= eff[1] <= eff[0] <= least
+    for s, e in zip(ramp_tuning.ORACLE_SCOPES, eff):
+        assert float(oracle[s]["vs_least_effort"]) == pytest.approx(e / least, rel=1e-5)
+    groups = [int(oracle[s]["groups"]) for s in ramp_tuning.ORACLE_SCOPES]
+    assert groups[0] < groups[1] < groups[2]
 
 
 def test_variant_table_needs_every_variant_per_controller() -> None:
