@@ -62,6 +62,10 @@ ORACLE = DEFAULT.with_name("ramp_oracle.csv")
 #: episodes sharing one law.
 ORACLE_SCOPES = {"speed": ("speed_kmh",), "speed_free_play": ("speed_kmh", "free_play_rad"), "episode": ("episode",)}
 ORACLE_COLUMNS = ("scope", "groups", "mean_effort", "vs_least_effort")
+#: The README's words for what each oracle knows.
+ORACLE_LABELS = {"speed": "V (the best speed schedule of the two rates)",
+                 "speed_free_play": "V and θ_fp (no sensor gives θ_fp)",
+                 "episode": "the episode, its runway track included"}
 
 
 def sweep_specs() -> list[str]:
@@ -197,6 +201,17 @@ def pick(rows: Sequence[dict[str, str]]) -> dict[str, str]:
     return out
 
 
+def oracle_table(rows: Sequence[dict[str, str]]) -> str:
+    """The README block between ``<!-- ramp-oracle -->`` markers: one row per oracle scope."""
+    lines = ["| the oracle knows | groups | mean effort | × the ramp's |", "|---|---|---|---|"]
+    for r in rows:
+        if r["scope"] not in ORACLE_LABELS:
+            raise ValueError(f"unknown oracle scope {r['scope']!r}; known: {list(ORACLE_LABELS)}")
+        lines.append(f"| {ORACLE_LABELS[r['scope']]} | {int(r['groups'])} | {float(r['mean_effort']):.3f} | "
+                     f"{float(r['vs_least_effort']):.3f} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if args and args[0] == "run":
@@ -209,11 +224,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m agents.ramp_tuning",
                                  description="Print the picks from the CSV and the oracle bounds beside it.")
     ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
+    ap.add_argument("--oracle", action="store_true", help="print the README's oracle block instead")
     ns = ap.parse_args(args)
     if not ns.csv.is_file():
         print(f"ramp_tuning: {str(ns.csv)!r} does not exist (write it with 'run')", file=sys.stderr)
         return 2
     try:
+        if ns.oracle:
+            print(oracle_table(read_oracle(ns.csv.with_name(ORACLE.name))))
+            return 0
         for k, v in pick(read_rows(ns.csv)).items():
             print(f"{k}: {v}")
         oracle = ns.csv.with_name(ORACLE.name)

@@ -96,3 +96,11 @@ def test_realistic_variants_block_comes_from_its_csv() -> None:
     assert m.group(1).strip() == variant_table(rows).strip()
     kws = {r["variant"]: json.loads(r["env_kwargs"]) for r in rows}
     assert {"measurement_delay_steps": 1} in kws.values() and {"mr_saturation": 2.5} in kws.values()
+
+
+def test_ramp_oracle_block_comes_from_its_csv() -> None:
+    from agents.ramp_tuning import ORACLE, oracle_table, read_oracle
+
+    m = re.search(r"<!-- ramp-oracle -->\n(.*?)\n<!-- /ramp-oracle -->", README.read_text(), re.S)
+    assert m, "README lacks the ramp-oracle block"
+    assert m.group(1).strip() == oracle_table(read_oracle(ORACLE)).strip()
