@@ -175,7 +175,7 @@ class ActionBoundsCallback(BaseCallback):
         the loss before the steps [-]."""
         import torch
 
-        from .pretrain import _actor_mean, actor_parameters
+        from .pretrain import actor_mean, actor_parameters
 
         m = self.model
         params = actor_parameters(m, log_std=False)
@@ -187,14 +187,14 @@ class ActionBoundsCallback(BaseCallback):
             g["lr"] = float(m.lr_schedule(m._current_progress_remaining))
         x = torch.as_tensor(obs, device=m.device)
         with torch.no_grad():
-            self.last_loss = float(bounds_loss(_actor_mean(m, x)))
+            self.last_loss = float(bounds_loss(actor_mean(m, x)))
         if self.last_loss > 0.0:
             m.policy.set_training_mode(True)
             bs = int(getattr(m, "batch_size", len(obs)))
             for _ in range(int(getattr(m, "n_epochs", 1))):
                 order = self._rng.permutation(len(obs))
                 for start in range(0, len(obs), bs):
-                    loss = bounds_loss(_actor_mean(m, x[order[start:start + bs]]))
+                    loss = bounds_loss(actor_mean(m, x[order[start:start + bs]]))
                     if float(loss.detach()) == 0.0:
                         continue
                     self._opt.zero_grad()

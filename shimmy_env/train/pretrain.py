@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Demonstrations", "actor_parameters", "behaviour_clone", "collect_demonstrations", "demonstrator",
-           "freeze_actor", "pretrain"]
+__all__ = ["Demonstrations", "actor_mean", "actor_parameters", "behaviour_clone", "collect_demonstrations",
+           "demonstrator", "freeze_actor", "pretrain"]
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,9 @@ def actor_parameters(model: Any, log_std: bool = True) -> list[Any]:
     return params + ([std] if std is not None else [])
 
 
-def _actor_mean(model: Any, obs: Any) -> Any:
+def actor_mean(model: Any, obs: Any) -> Any:
+    """A PPO policy's Gaussian mean action (before the clip to the box) for the policy inputs
+    ``obs`` (a tensor, shape (n, n_obs)), with gradient."""
     pol = model.policy
     feat = pol.extract_features(obs, pol.pi_features_extractor)
     return pol.action_net(pol.mlp_extractor.forward_actor(feat))
@@ -185,13 +187,13 @@ def behaviour_clone(model: Any, demos: Demonstrations, *, epochs: int, batch_siz
         perm = torch.randperm(n, generator=g)
         for i in range(0, n, int(batch_size)):
             idx = perm[i:i + int(batch_size)]
-            loss = ((_actor_mean(model, X[idx]) - Y_fit[idx]) ** 2).mean()
+            loss = ((actor_mean(model, X[idx]) - Y_fit[idx]) ** 2).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
     model.policy.set_training_mode(False)
     with torch.no_grad():
-        err = torch.clamp(_actor_mean(model, X), -1.0, 1.0) - Y
+        err = torch.clamp(actor_mean(model, X), -1.0, 1.0) - Y
     return {"mse": float((err ** 2).mean()), "agreement": float((err.abs() < 0.1).float().mean()),
             "mean_action": float(Y.mean()), "wall_time_s": time.perf_counter() - t0}
 

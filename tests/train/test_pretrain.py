@@ -114,10 +114,10 @@ def test_behaviour_cloning_fits_the_law() -> None:
     after = behaviour_clone(model, demos, epochs=150, batch_size=512, learning_rate=3e-3, seed=0)
     assert after["mse"] < 0.2 * before["mse"] and after["agreement"] > before["agreement"] + 0.5
     # the law is bang-bang: the cloned mean is on the law's side of the box's middle
-    from shimmy_env.train.pretrain import _actor_mean
+    from shimmy_env.train.pretrain import actor_mean
 
     with torch.no_grad():
-        mean = _actor_mean(model, torch.as_tensor(demos.obs)).numpy()
+        mean = actor_mean(model, torch.as_tensor(demos.obs)).numpy()
     assert np.mean(np.sign(mean) == np.sign(demos.actions)) > 0.95
     assert torch.equal(model.policy.log_std, log_std)  # only the mean is fitted
     assert all(torch.equal(p, q) for p, q in zip(model.policy.value_net.parameters(), value))
@@ -180,7 +180,7 @@ def test_a_target_scale_makes_the_clipped_clone_switch_like_the_law() -> None:
     and its unclipped means sit beyond +-1 only by a bounded margin."""
     import torch
 
-    from shimmy_env.train.pretrain import _actor_mean
+    from shimmy_env.train.pretrain import actor_mean
 
     _, venv, model, law = _setup()
     demos = collect_demonstrations(venv, law, 8000)
@@ -190,7 +190,7 @@ def test_a_target_scale_makes_the_clipped_clone_switch_like_the_law() -> None:
         model.policy.load_state_dict(start)
         behaviour_clone(model, demos, epochs=60, batch_size=512, learning_rate=3e-3, seed=0, target_scale=scale)
         with torch.no_grad():
-            mean = _actor_mean(model, torch.as_tensor(demos.obs)).numpy()
+            mean = actor_mean(model, torch.as_tensor(demos.obs)).numpy()
         out[scale] = mean
     on_level = {k: float(np.mean(np.abs(np.clip(m, -1, 1) - demos.actions) < 1e-6)) for k, m in out.items()}
     assert on_level[1.5] > on_level[1.0] + 0.2
