@@ -28,7 +28,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..envs.kernels import action_of_command
+from ..envs.kernels import action_of_command, current_of_coefficient
 from ..envs.observation import SENSOR_OBS_NAMES, STATE_OBS_NAMES, ObservationCodec
 from ..physics import STATE_NAMES, NLGParams
 
@@ -70,6 +70,11 @@ class ControllerConfig:
         Highest speed the design tables cover [km/h] (the env's ``max_speed_kmh``).
     control_period_s : float
         Control period [s] (informational).
+    mr_saturation : float
+        The env's ``mr_saturation`` kappa [-], in [0, 20]: with kappa > 0 the action commands a
+        coil current, and a law commands its C_Sh through the inverse of the damper's
+        coefficient-current curve (its inverse model, as a semi-active MR controller does).
+        0 (default): the action is linear in C_Sh.
     """
 
     params: NLGParams = field(default_factory=NLGParams)
@@ -79,6 +84,7 @@ class ControllerConfig:
     observation_mode: str = "state"
     max_speed_kmh: float = 400.0
     control_period_s: float = 2e-3
+    mr_saturation: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.c_min) and math.isfinite(self.c_max) and 0.0 <= self.c_min < self.c_max):
@@ -88,6 +94,8 @@ class ControllerConfig:
             raise ValueError(f"observation_mode = {self.observation_mode!r} must be 'state' or 'sensor'")
         if not (math.isfinite(self.max_speed_kmh) and self.max_speed_kmh > 0):
             raise ValueError(f"max_speed_kmh = {self.max_speed_kmh!r} must be > 0")
+        if not (math.isfinite(self.mr_saturation) and 0.0 <= self.mr_saturation <= 20.0):
+            raise ValueError(f"mr_saturation = {self.mr_saturation!r} must be in [0, 20]")
         if self.codec is None:
             object.__setattr__(self, "codec", ObservationCodec(L=self.params.L, c_max=self.c_max))
 
@@ -129,6 +137,7 @@ class ControllerConfig:
             observation_mode=str(getattr(u, "observation_mode", "state")),
             max_speed_kmh=float(getattr(core, "max_speed_kmh", 400.0)),
             control_period_s=float(getattr(u, "control_period_s", 2e-3)),
+            mr_saturation=float(getattr(getattr(u, "config", None), "mr_saturation", 0.0)),
         )
 
 
@@ -213,9 +222,10 @@ class Controller:
         return np.clip(c, self.config.c_min, self.config.c_max)
 
     def action_from_c_sh(self, c_sh: ArrayLike) -> NDArray[np.float32]:
-        """Action in [-1, 1] commanding ``c_sh`` [N m s/rad] (inverse of the env's affine map)."""
+        """Action in [-1, 1] commanding ``c_sh`` [N m s/rad] (inverse of the env's affine map,
+        and of the damper's coefficient-current curve when ``config.mr_saturation`` > 0)."""
         lo, hi = self.config.c_min, self.config.c_max
-        c = np.clip(np.asarray(c_sh, dtype=np.float64), lo, hi)
+        c = current_of_coefficient(c_sh, lo, hi, self.config.mr_saturation)
         return np.clip(action_of_command(c, lo, hi), -1.0, 1.0).astype(np.float32)
 
     def predict(

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..physics import DEFAULT_DTAU, G0, KMH, NLGParams, preset
+from . import kernels as kn
 from . import layout as lo
 from .observation import ObservationCodec
 
@@ -588,12 +589,9 @@ class EnvConfig:
         """The lagged current (in coefficient units, c_min ... c_max) that gives the applied
         coefficient ``c_sh`` [N m s/rad] on the ``mr_saturation`` curve (itself when 0)."""
         c = np.asarray(c_sh, dtype=np.float64)
-        k = self.mr_saturation
-        if k == 0.0:
+        if self.mr_saturation == 0.0:
             return c.copy()
-        span = self.c_max - self.c_min
-        x = np.clip((c - self.c_min) / span, 0.0, 1.0)
-        return self.c_min + span * np.clip(-np.log1p(x * np.expm1(-k)) / k, 0.0, 1.0)
+        return np.asarray(kn.current_of_coefficient(c, self.c_min, self.c_max, self.mr_saturation))
 
     def config_vector(self, time_limit: int = 0) -> NDArray[np.float64]:
         """The kernels' config vector (rows ``layout.CFG_NAMES``, then the codec scales)."""

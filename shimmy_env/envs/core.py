@@ -112,10 +112,11 @@ class CoreViews:
 
     def action_for(self, c_sh: float) -> NDArray[np.float32]:
         """The action that commands damper coefficient ``c_sh`` [N m s/rad] (clipped to the
-        range); the same for every env of a batch (SB3: ``venv.env_method("action_for", 50.0)``)."""
+        range; with ``mr_saturation`` > 0 the current that gives it on the damper's curve); the
+        same for every env of a batch (SB3: ``venv.env_method("action_for", 50.0)``)."""
         if not math.isfinite(float(c_sh)):
             raise ValueError(f"c_sh = {c_sh!r} must be finite")
-        c = min(max(float(c_sh), self.c_min), self.c_max)
+        c = float(kn.current_of_coefficient(float(c_sh), self.c_min, self.c_max, self.config.mr_saturation))
         return np.array([kn.action_of_command(c, self.c_min, self.c_max)], dtype=np.float32)
 
 

@@ -151,6 +151,23 @@ def action_of_command(c: Any, c_min: Any, c_max: Any) -> Any:
     return 2.0 * (c - c_min) / (c_max - c_min) - 1.0
 
 
+def current_of_coefficient(c: Any, c_min: float, c_max: float, kappa: float) -> Any:
+    """The coil current, in coefficient units c_min ... c_max, that gives the damper coefficient
+    ``c`` [N m s/rad] on the ``mr_saturation`` curve of index ``kappa`` (the curve's inverse;
+    ``c`` itself, clipped to the range, when kappa = 0; numbers or arrays).
+
+    The curve (``EnvConfig.mr_saturation``): ``C = c_min + span (1 - exp(-kappa u)) / (1 - exp(-kappa))``
+    with u = (i - c_min) / span, so ``u = -log(1 + x (exp(-kappa) - 1)) / kappa`` for
+    x = (C - c_min) / span.
+    """
+    cc = np.clip(np.asarray(c, dtype=np.float64), c_min, c_max)
+    if kappa == 0.0:
+        return cc
+    span = c_max - c_min
+    x = (cc - c_min) / span
+    return c_min + span * np.clip(-np.log1p(x * np.expm1(-kappa)) / kappa, 0.0, 1.0)
+
+
 _command_of_action = nb.njit(inline="always", **_JIT)(command_of_action)
 
 

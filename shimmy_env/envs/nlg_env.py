@@ -206,7 +206,9 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     * ``mr_saturation`` (default 0 = linear damper): with kappa > 0 the action commands the
       normalised coil current u = (a + 1) / 2, the lag and rate limit act on the current
       (``info["C_Sh_command"]`` is it, in coefficient units) and the applied C_Sh is
-      ``c_min + (c_max - c_min) (1 - exp(-kappa u)) / (1 - exp(-kappa))``.
+      ``c_min + (c_max - c_min) (1 - exp(-kappa u)) / (1 - exp(-kappa))``;
+      ``action_for(c_sh)`` and the classical laws command a coefficient through the curve's
+      inverse.
     * ``render_mode``: ``"rgb_array"`` or ``"human"``.
     * ``config``: an :class:`~shimmy_env.envs.config.EnvConfig` whose values the other
       keywords override (how a variant registration sets its own defaults).

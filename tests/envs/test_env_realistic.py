@@ -237,6 +237,37 @@ def test_mr_curve_reset_coefficient_and_on_off_commands():
     assert EnvConfig().config_vector()[lo.C_MRSAT] == 0.0
 
 
+def test_laws_and_action_for_command_their_coefficient_through_the_inverse_curve():
+    """With kappa > 0 a law (and ``env.action_for``) commands the current whose coefficient on
+    the curve is the law's C_Sh: with an ideal actuator the applied C_Sh is the law's, as on
+    the linear damper; ControllerConfig reads kappa from the env."""
+    from shimmy_env.control import make_controller
+
+    for kappa in (0.0, 2.5, 8.0):
+        env = gym.make("NLGShimmy-v0", c_min=20.0, mr_saturation=kappa)
+        obs, _ = env.reset(seed=3, options={"speed_kmh": 150.0, "free_play_rad": 1e-3})
+        for c_want in (20.0, 47.0, 100.0, 163.0, 200.0):
+            law = make_controller(f"passive:{c_want:g}", env)
+            assert law.config.mr_saturation == kappa
+            a, _ = law.predict(obs)
+            np.testing.assert_array_equal(a, env.unwrapped.action_for(c_want))
+            obs, _, _, _, info = env.step(a)
+            # the curve by hand at the commanded current u = (a + 1) / 2 (float32 action)
+            u = (float(a[0]) + 1.0) / 2.0
+            by_hand = 20.0 + 180.0 * (_g(u, kappa) if kappa > 0 else u)
+            assert info["C_Sh"] == pytest.approx(by_hand, rel=1e-12)
+            assert info["C_Sh"] == pytest.approx(c_want, rel=1e-6)
+        env.close()
+
+
+@pytest.mark.parametrize("bad", [-0.1, 20.5, float("nan"), float("inf")])
+def test_controller_config_mr_saturation_validated(bad):
+    from shimmy_env.control import ControllerConfig
+
+    with pytest.raises(ValueError, match="mr_saturation"):
+        ControllerConfig(mr_saturation=bad)
+
+
 @pytest.mark.parametrize("bad", [-0.1, 20.5, float("nan"), float("inf")])
 def test_mr_saturation_validated(bad):
     with pytest.raises(ValueError, match="mr_saturation"):
