@@ -16,13 +16,13 @@ Run them from the checkout (``python -m`` puts the current directory on the path
 """
 
 import csv
-from collections.abc import Collection
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 
 #: The repository checkout that holds these scripts (``pretrained/``, ``configs/``, ``README.md``).
 REPO = Path(__file__).resolve().parent.parent
 
-__all__ = ["REPO", "read_csv_rows"]
+__all__ = ["REPO", "read_csv_rows", "write_csv_rows"]
 
 
 def read_csv_rows(path: Path, columns: Collection[str], *, exact: bool = True) -> list[dict[str, str]]:
@@ -34,3 +34,15 @@ def read_csv_rows(path: Path, columns: Collection[str], *, exact: bool = True) -
     if not rows or (have != set(columns) if exact else not set(columns) <= have):
         raise ValueError(f"{path}: expected columns {sorted(columns)}")
     return rows
+
+
+def write_csv_rows(path: Path, columns: Sequence[str], rows: Sequence[Mapping[str, object]]) -> Path:
+    """Write ``rows`` (header ``columns``) to a results CSV, parent directories created; floats
+    as ``%.6g``, everything else as given. Returns ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(columns))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return path

@@ -26,7 +26,6 @@ keeps them equal) and, with ``--plot``, draws the worst peak per replicate.
 from __future__ import annotations
 
 import argparse
-import csv
 import statistics
 import sys
 from collections.abc import Sequence
@@ -35,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from agents import REPO, read_csv_rows
+from agents import REPO, read_csv_rows, write_csv_rows
 
 DEFAULT = REPO / "pretrained" / "excitation_replicates" / "summary.csv"
 FIGURE = REPO / "pretrained" / "excitation_replicates" / "peaks.png"
@@ -107,13 +106,8 @@ def run(controllers: Sequence[str], seeds: Sequence[int], out_dir: Path | None =
 
 
 def write_rows(rows: Sequence[dict[str, object]], path: Path = DEFAULT) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(COLUMNS))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    return path
+    """Write the replicate rows to ``path`` (floats as %.6g)."""
+    return write_csv_rows(path, COLUMNS, rows)
 
 
 def read_rows(path: Path = DEFAULT) -> list[dict[str, str]]:
@@ -162,6 +156,8 @@ def plot_replicates(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from shimmy_env.plotstyle import save
+
     by = _by_controller(rows)
     first = next(iter(by.values()))
     x = np.arange(len(first))
@@ -179,8 +175,7 @@ def plot_replicates(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    save(fig, path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 

@@ -31,7 +31,6 @@ CSV and the oracle bounds.
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,7 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents import REPO, read_csv_rows
+from agents import REPO, read_csv_rows, write_csv_rows
 
 DEFAULT = REPO / "pretrained" / "realistic_heldout" / "ramp_tuning.csv"
 ENV = "NLGShimmyRealistic-v0"
@@ -147,23 +146,15 @@ def _evaluate(specs: Sequence[str], progress: bool) -> tuple[dict[str, dict[str,
     return out, res.episodes
 
 
-def _write(path: Path, columns: Sequence[str], rows: Sequence[dict[str, str]]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=columns)
-        w.writeheader()
-        w.writerows(rows)
-
-
 def run(path: Path = DEFAULT, progress: bool = True) -> Path:
     """Evaluate the two sweeps and passive C_max on the realistic tuning grid; write the CSV and,
     beside it, the oracle bounds (``ramp_oracle.csv``)."""
     first, episodes = _evaluate([REFERENCE, *sweep_specs()], progress)
     picks = pick(list(first.values()))
     second, _ = _evaluate(schedule_specs(picks["least_effort_peak"]), progress)
-    _write(path, COLUMNS, [*first.values(), *second.values()])
+    write_csv_rows(path, COLUMNS, [*first.values(), *second.values()])
     least = float(first[picks["least_effort"]]["mean_effort"])
-    _write(path.with_name(ORACLE.name), ORACLE_COLUMNS, _oracle_rows(episodes, sweep_specs(), least))
+    write_csv_rows(path.with_name(ORACLE.name), ORACLE_COLUMNS, _oracle_rows(episodes, sweep_specs(), least))
     return path
 
 

@@ -29,7 +29,7 @@ PALETTE: dict[str, str] = {
 }
 
 
-def save(fig: Any, path: str | Path | None, *, dpi: int = 130) -> Any:
+def save(fig: Any, path: str | Path | None, *, dpi: int = 130, **savefig_kw: Any) -> Any:
     """Write ``fig`` to ``path`` (parent directories created) and return it.
 
     Parameters
@@ -39,11 +39,13 @@ def save(fig: Any, path: str | Path | None, *, dpi: int = 130) -> Any:
         Output file; ``None`` writes nothing.
     dpi : int
         Resolution [dots per inch].
+    **savefig_kw
+        Further keywords of ``Figure.savefig`` (e.g. ``bbox_inches="tight"``).
     """
     if path is not None:
         p = Path(path)
         p.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(p, dpi=dpi)
+        fig.savefig(p, dpi=dpi, **savefig_kw)
     return fig
 
 

@@ -28,7 +28,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..envs.kernels import action_of_command, current_of_coefficient
+from ..envs.kernels import action_of_coefficient
 from ..envs.observation import SENSOR_OBS_NAMES, STATE_OBS_NAMES, ObservationCodec
 from ..physics import STATE_NAMES, NLGParams
 
@@ -224,9 +224,8 @@ class Controller:
     def action_from_c_sh(self, c_sh: ArrayLike) -> NDArray[np.float32]:
         """Action in [-1, 1] commanding ``c_sh`` [N m s/rad] (inverse of the env's affine map,
         and of the damper's coefficient-current curve when ``config.mr_saturation`` > 0)."""
-        lo, hi = self.config.c_min, self.config.c_max
-        c = current_of_coefficient(c_sh, lo, hi, self.config.mr_saturation)
-        return np.clip(action_of_command(c, lo, hi), -1.0, 1.0).astype(np.float32)
+        a = action_of_coefficient(c_sh, self.config.c_min, self.config.c_max, self.config.mr_saturation)
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
 
     def predict(
         self,

@@ -116,8 +116,8 @@ class CoreViews:
         same for every env of a batch (SB3: ``venv.env_method("action_for", 50.0)``)."""
         if not math.isfinite(float(c_sh)):
             raise ValueError(f"c_sh = {c_sh!r} must be finite")
-        c = float(kn.current_of_coefficient(float(c_sh), self.c_min, self.c_max, self.config.mr_saturation))
-        return np.array([kn.action_of_command(c, self.c_min, self.c_max)], dtype=np.float32)
+        a = kn.action_of_coefficient(float(c_sh), self.c_min, self.c_max, self.config.mr_saturation)
+        return np.array([float(a)], dtype=np.float32)
 
 
 class NLGShimmyCore:

@@ -168,6 +168,13 @@ def current_of_coefficient(c: Any, c_min: float, c_max: float, kappa: float) -> 
     return c_min + span * np.clip(-np.log1p(x * np.expm1(-kappa)) / kappa, 0.0, 1.0)
 
 
+def action_of_coefficient(c: Any, c_min: float, c_max: float, kappa: float) -> Any:
+    """Action in [-1, 1] that commands damper coefficient ``c`` [N m s/rad] (clipped to the
+    range) through the whole actuator map: the ``mr_saturation`` curve's inverse (none when
+    kappa = 0), then :func:`action_of_command` (numbers or arrays)."""
+    return action_of_command(current_of_coefficient(c, c_min, c_max, kappa), c_min, c_max)
+
+
 _command_of_action = nb.njit(inline="always", **_JIT)(command_of_action)
 
 
