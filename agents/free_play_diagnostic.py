@@ -90,6 +90,7 @@ def run(config: str, seed: int, free_play: bool, n_timesteps: int | None = None)
     """Train once; the mean training episode return per tenth of training, as (env-steps, return)."""
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecMonitor
 
     from shimmy_env.envs.sb3_vec import NLGShimmySB3VecEnv
@@ -109,6 +110,7 @@ def run(config: str, seed: int, free_play: bool, n_timesteps: int | None = None)
     algo: Any = cfgmod._algo_class(st.algo)
     model = algo(str(hp.get("policy", "MlpPolicy")), venv, seed=seed, device="cpu", verbose=0,
                  **cfgmod.algo_kwargs(cfg))
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no SB3-<date> folder in the temp dir
     if st.init_action is not None:
         _init_action(model, st.init_action)
     callbacks: list[Any] = []
