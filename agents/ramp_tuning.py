@@ -17,10 +17,16 @@ All three are baselines of the realistic held-out table (``agents.realistic_resu
 held-out grid plays no part in the choice.
 
 The same sweep bounds what any choice of the two rates can reach (:func:`oracle_effort`): an
-*oracle ramp* gets, for every group of episodes, the least-effort law LCO-free on all of them.
-Grouped by speed it is the best speed schedule of the ramp; by speed x free play it also knows
-theta_fp, which no sensor gives; by episode it knows everything, the runway realisation too.
-Its mean efforts, and their ratio to ``least_effort``'s, go to ``ramp_oracle.csv``.
+*oracle ramp* gets, for every group of episodes, the least-effort law that meets a constraint on
+all of them.  Grouped by speed it is the best speed schedule of the ramp; by speed x free play it
+also knows theta_fp, which no sensor gives; by episode it knows everything, the runway realisation
+too.  Two constraints (:data:`ORACLE_CONSTRAINTS`): LCO-free (the effort target's bound), and
+LCO-free with a steady peak hub acceleration no worse than passive C_max's worst on the grid (the
+effort and the peak targets together; a law's worst peak is within the bound exactly when every
+episode's is, so the per-episode test is the grid's).  The candidates are the 170 swept laws and
+passive C_max itself, which meets both constraints by definition.  The mean efforts, and their
+ratio to ``least_effort``'s (the baseline the effort target measures against), go to
+``ramp_oracle.csv``.
 
 ``python -m agents.ramp_tuning run`` evaluates both sweeps (about 4 min on one core) and writes
 ``pretrained/realistic_heldout/ramp_tuning.csv`` (one row per law, plus the reference) and
@@ -60,7 +66,9 @@ ORACLE = DEFAULT.with_name("ramp_oracle.csv")
 #: What an oracle ramp may know when it picks its rates: the episode columns that group the
 #: episodes sharing one law.
 ORACLE_SCOPES = {"speed": ("speed_kmh",), "speed_free_play": ("speed_kmh", "free_play_rad"), "episode": ("episode",)}
-ORACLE_COLUMNS = ("scope", "groups", "mean_effort", "vs_least_effort")
+#: What an oracle ramp's law must meet on every episode of its group.
+ORACLE_CONSTRAINTS = ("lco_free", "lco_free_peak")
+ORACLE_COLUMNS = ("scope", "constraint", "groups", "mean_effort", "vs_least_effort")
 #: The README's words for what each oracle knows.
 ORACLE_LABELS = {"speed": "V (the best speed schedule of the two rates)",
                  "speed_free_play": "V and θ_fp (no sensor gives θ_fp)",
@@ -77,13 +85,14 @@ def schedule_specs(base: str) -> list[str]:
     return [f"{base},speed_exponent={p:g},ref_speed_kmh={v:g}" for p in EXPONENTS for v in REF_SPEEDS_KMH]
 
 
-def oracle_effort(lco_free: NDArray[Any], effort: NDArray[Any], groups: NDArray[Any]) -> float:
-    """Mean effort [-] when every group of episodes gets its own least-effort LCO-free law.
+def oracle_effort(feasible: NDArray[Any], effort: NDArray[Any], groups: NDArray[Any]) -> float:
+    """Mean effort [-] when every group of episodes gets its own least-effort feasible law.
 
     Parameters
     ----------
-    lco_free, effort : ndarray, shape (n_laws, n_episodes)
-        Per law and episode: LCO-free (bool) and mean effort C_Sh / C_max [-].
+    feasible, effort : ndarray, shape (n_laws, n_episodes)
+        Per law and episode: whether the law meets the constraint there (bool; e.g. LCO-free)
+        and its mean effort C_Sh / C_max [-].
     groups : ndarray, shape (n_episodes,) or (n_episodes, k)
         The group label(s) of every episode.
 
@@ -91,17 +100,17 @@ def oracle_effort(lco_free: NDArray[Any], effort: NDArray[Any], groups: NDArray[
     -------
     float
         The mean over all episodes of the effort of their group's law, where a group's law is
-        the one of least summed effort among those LCO-free on every episode of the group.
+        the one of least summed effort among those feasible on every episode of the group.
 
     Raises
     ------
     ValueError
-        If the shapes disagree, or no law is LCO-free on every episode of some group.
+        If the shapes disagree, or no law is feasible on every episode of some group.
     """
-    ok, eff = np.asarray(lco_free, dtype=bool), np.asarray(effort, dtype=np.float64)
+    ok, eff = np.asarray(feasible, dtype=bool), np.asarray(effort, dtype=np.float64)
     g = np.asarray(groups)
     if ok.ndim != 2 or ok.shape != eff.shape or len(g) != ok.shape[1] or ok.shape[0] == 0:
-        raise ValueError(f"lco_free {ok.shape} and effort {eff.shape} must be (n_laws, n_episodes) with "
+        raise ValueError(f"feasible {ok.shape} and effort {eff.shape} must be (n_laws, n_episodes) with "
                          f"n_laws >= 1, and groups {g.shape} one label per episode")
     _, inverse = np.unique(g.reshape(len(g), -1), axis=0, return_inverse=True)
     total = 0.0
@@ -109,23 +118,28 @@ def oracle_effort(lco_free: NDArray[Any], effort: NDArray[Any], groups: NDArray[
         m = inverse.ravel() == k
         free = ok[:, m].all(axis=1)
         if not free.any():
-            raise ValueError(f"no law is LCO-free on every episode of group {g[m][0]!r}")
+            raise ValueError(f"no law is feasible on every episode of group {g[m][0]!r}")
         total += float(eff[free][:, m].sum(axis=1).min())
     return total / ok.shape[1]
 
 
 def _oracle_rows(episodes: Any, specs: Sequence[str], least_effort: float) -> list[dict[str, str]]:
-    tabs = [episodes.select(s) for s in specs]
+    """The oracle bounds over the laws ``specs`` and passive C_max, for every scope and constraint."""
+    tabs = [episodes.select(s) for s in [REFERENCE, *specs]]
     if any(not np.array_equal(t["episode"], tabs[0]["episode"]) for t in tabs):
         raise ValueError("the laws were not run on the same episodes")
-    ok = np.stack([t["lco_free"] for t in tabs])
+    lco = np.stack([t["lco_free"] for t in tabs]).astype(bool)
+    peak = np.stack([t["hub_accel_peak_g"] for t in tabs]).astype(np.float64)
     eff = np.stack([t["effort"] for t in tabs])
+    ref_peak = float(np.max(peak[0][np.isfinite(peak[0])]))  # passive C_max's worst steady peak
+    feasible = {"lco_free": lco, "lco_free_peak": lco & (peak <= ref_peak)}
     out = []
-    for scope, cols in ORACLE_SCOPES.items():
-        labels = np.stack([np.asarray(tabs[0][c], dtype=np.float64) for c in cols], axis=1)
-        e = oracle_effort(ok, eff, labels)
-        out.append({"scope": scope, "groups": str(len(np.unique(labels, axis=0))), "mean_effort": f"{e:.6g}",
-                    "vs_least_effort": f"{e / least_effort:.6g}"})
+    for constraint in ORACLE_CONSTRAINTS:
+        for scope, cols in ORACLE_SCOPES.items():
+            labels = np.stack([np.asarray(tabs[0][c], dtype=np.float64) for c in cols], axis=1)
+            e = oracle_effort(feasible[constraint], eff, labels)
+            out.append({"scope": scope, "constraint": constraint, "groups": str(len(np.unique(labels, axis=0))),
+                        "mean_effort": f"{e:.6g}", "vs_least_effort": f"{e / least_effort:.6g}"})
     return out
 
 
@@ -193,13 +207,23 @@ def pick(rows: Sequence[dict[str, str]]) -> dict[str, str]:
 
 
 def oracle_table(rows: Sequence[dict[str, str]]) -> str:
-    """The README block between ``<!-- ramp-oracle -->`` markers: one row per oracle scope."""
-    lines = ["| the oracle knows | groups | mean effort | × the ramp's |", "|---|---|---|---|"]
+    """The README block between ``<!-- ramp-oracle -->`` markers: one row per oracle scope, a
+    pair of columns (mean effort, x the ramp's) per constraint."""
+    cells: dict[str, dict[str, dict[str, str]]] = {}
     for r in rows:
         if r["scope"] not in ORACLE_LABELS:
             raise ValueError(f"unknown oracle scope {r['scope']!r}; known: {list(ORACLE_LABELS)}")
-        lines.append(f"| {ORACLE_LABELS[r['scope']]} | {int(r['groups'])} | {float(r['mean_effort']):.3f} | "
-                     f"{float(r['vs_least_effort']):.3f} |")
+        if r["constraint"] not in ORACLE_CONSTRAINTS:
+            raise ValueError(f"unknown oracle constraint {r['constraint']!r}; known: {list(ORACLE_CONSTRAINTS)}")
+        cells.setdefault(r["scope"], {})[r["constraint"]] = r
+    lines = ["| the oracle knows | groups | LCO-free: mean effort | × the ramp's "
+             "| LCO-free, peak ≤ C_max's: mean effort | × the ramp's |", "|---|---|---|---|---|---|"]
+    for scope, by in cells.items():
+        if set(by) != set(ORACLE_CONSTRAINTS):
+            raise ValueError(f"oracle scope {scope!r} lacks a constraint: has {sorted(by)}")
+        pairs = " | ".join(f"{float(by[c]['mean_effort']):.3f} | {float(by[c]['vs_least_effort']):.3f}"
+                           for c in ORACLE_CONSTRAINTS)
+        lines.append(f"| {ORACLE_LABELS[scope]} | {int(by[ORACLE_CONSTRAINTS[0]]['groups'])} | {pairs} |")
     return "\n".join(lines)
 
 
@@ -229,8 +253,8 @@ def main(argv: list[str] | None = None) -> int:
         oracle = ns.csv.with_name(ORACLE.name)
         if oracle.is_file():
             for r in read_oracle(oracle):
-                print(f"oracle ramp per {r['scope']} ({r['groups']} groups): mean effort {float(r['mean_effort']):.3f}"
-                      f" = {float(r['vs_least_effort']):.3f} x least_effort's")
+                print(f"oracle ramp per {r['scope']} ({r['groups']} groups), {r['constraint']}: mean effort "
+                      f"{float(r['mean_effort']):.3f} = {float(r['vs_least_effort']):.3f} x least_effort's")
     except ValueError as e:
         print(f"ramp_tuning: {e}", file=sys.stderr)
         return 2

@@ -116,7 +116,7 @@ def test_oracle_effort_picks_the_cheapest_lco_free_law_per_group() -> None:
     # two-column labels group like their tuples
     two = np.array([[1, 0], [1, 0], [2, 0], [2, 0]])
     assert oracle_effort(ok, eff, two) == pytest.approx(oracle_effort(ok, eff, groups))
-    with pytest.raises(ValueError, match="no law is LCO-free"):
+    with pytest.raises(ValueError, match="no law is feasible"):
         oracle_effort(ok[1:], eff[1:], np.zeros(4))
     with pytest.raises(ValueError, match="n_laws, n_episodes"):
         oracle_effort(ok, eff[:, :3], groups)
@@ -127,15 +127,37 @@ def test_oracle_csv_is_ordered_and_relative_to_the_least_effort_pick() -> None:
 
     rows = ramp_tuning.read_rows()
     least = next(float(r["mean_effort"]) for r in rows if r["spec"] == ramp_tuning.pick(rows)["least_effort"])
-    oracle = {r["scope"]: r for r in ramp_tuning.read_oracle()}
-    assert list(oracle) == list(ramp_tuning.ORACLE_SCOPES)
-    eff = [float(oracle[s]["mean_effort"]) for s in ramp_tuning.ORACLE_SCOPES]
-    # finer groups can only lower the bound, and the coarsest is at most the single best law
-    assert eff[2] <= eff[1] <= eff[0] <= least
-    for s, e in zip(ramp_tuning.ORACLE_SCOPES, eff):
-        assert float(oracle[s]["vs_least_effort"]) == pytest.approx(e / least, rel=1e-5)
-    groups = [int(oracle[s]["groups"]) for s in ramp_tuning.ORACLE_SCOPES]
-    assert groups[0] < groups[1] < groups[2]
+    peak_pick = next(float(r["mean_effort"]) for r in rows
+                     if r["spec"] == ramp_tuning.pick(rows)["least_effort_peak"])
+    oracle = {(r["scope"], r["constraint"]): r for r in ramp_tuning.read_oracle()}
+    assert list(oracle) == [(s, c) for c in ramp_tuning.ORACLE_CONSTRAINTS for s in ramp_tuning.ORACLE_SCOPES]
+    for c, single in zip(ramp_tuning.ORACLE_CONSTRAINTS, (least, peak_pick)):
+        eff = [float(oracle[s, c]["mean_effort"]) for s in ramp_tuning.ORACLE_SCOPES]
+        # finer groups can only lower the bound, and the coarsest is at most the single best law
+        # under the same constraint (the least_effort pick, or least_effort_peak with the peak)
+        assert eff[2] <= eff[1] <= eff[0] <= single
+        for s, e in zip(ramp_tuning.ORACLE_SCOPES, eff):
+            assert float(oracle[s, c]["vs_least_effort"]) == pytest.approx(e / least, rel=1e-5)
+        groups = [int(oracle[s, c]["groups"]) for s in ramp_tuning.ORACLE_SCOPES]
+        assert groups[0] < groups[1] < groups[2]
+    # a further constraint can only raise the bound
+    for s in ramp_tuning.ORACLE_SCOPES:
+        assert float(oracle[s, "lco_free_peak"]["mean_effort"]) >= float(oracle[s, "lco_free"]["mean_effort"])
+
+
+def test_oracle_table_pivots_the_constraints_and_refuses_gaps() -> None:
+    from agents.ramp_tuning import ORACLE_CONSTRAINTS, ORACLE_SCOPES, oracle_table
+
+    rows = [{"scope": s, "constraint": c, "groups": str(10 ** i), "mean_effort": f"{0.3 + 0.01 * i + 0.1 * j}",
+             "vs_least_effort": f"{0.9 + 0.01 * i + 0.1 * j}"}
+            for j, c in enumerate(ORACLE_CONSTRAINTS) for i, s in enumerate(ORACLE_SCOPES)]
+    lines = oracle_table(rows).splitlines()
+    assert len(lines) == 2 + len(ORACLE_SCOPES)
+    assert lines[3].endswith("| 10 | 0.310 | 0.910 | 0.410 | 1.010 |")
+    with pytest.raises(ValueError, match="lacks a constraint"):
+        oracle_table(rows[:-1])
+    with pytest.raises(ValueError, match="unknown oracle constraint"):
+        oracle_table([{**rows[0], "constraint": "peak_only"}])
 
 
 def test_variant_table_needs_every_variant_per_controller() -> None:
