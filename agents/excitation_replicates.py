@@ -19,7 +19,7 @@ No choice of a controller, a config or a parameter is made on these replicates.
 ``python -m agents.excitation_replicates run --seeds 200001,400001 --controllers NAME=SPEC ...``
 writes the CSV (default ``pretrained/excitation_replicates/summary.csv``; one row per
 controller and seed).  ``python -m agents.excitation_replicates [CSV] [--plot PNG]`` prints the
-markdown block that README.md shows between ``<!-- excitation-replicates -->`` markers (a test
+markdown block that ``pretrained/realistic_study.md`` shows between ``<!-- excitation-replicates -->`` markers (a test
 keeps them equal) and, with ``--plot``, draws the worst peak per replicate.
 """
 
@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {write_rows(rows, ns.csv)}")
         return 0
     ap = argparse.ArgumentParser(prog="python -m agents.excitation_replicates",
-                                 description="Print the README block (and draw the figure) from the CSV.")
+                                 description="Print the study's block (and draw the figure) from the CSV.")
     ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
     ap.add_argument("--plot", type=Path, default=None)
     ns = ap.parse_args(args)

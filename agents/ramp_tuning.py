@@ -69,7 +69,7 @@ ORACLE_SCOPES = {"speed": ("speed_kmh",), "speed_free_play": ("speed_kmh", "free
 #: What an oracle ramp's law must meet on every episode of its group.
 ORACLE_CONSTRAINTS = ("lco_free", "lco_free_peak")
 ORACLE_COLUMNS = ("scope", "constraint", "groups", "mean_effort", "vs_least_effort")
-#: The README's words for what each oracle knows.
+#: The study's words for what each oracle knows (``pretrained/realistic_study.md``).
 ORACLE_LABELS = {"speed": "V (the best speed schedule of the two rates)",
                  "speed_free_play": "V and θ_fp (no sensor gives θ_fp)",
                  "episode": "the episode, its runway track included"}
@@ -207,8 +207,8 @@ def pick(rows: Sequence[dict[str, str]]) -> dict[str, str]:
 
 
 def oracle_table(rows: Sequence[dict[str, str]]) -> str:
-    """The README block between ``<!-- ramp-oracle -->`` markers: one row per oracle scope, a
-    pair of columns (mean effort, x the ramp's) per constraint."""
+    """The block of ``pretrained/realistic_study.md`` between ``<!-- ramp-oracle -->`` markers:
+    one row per oracle scope, a pair of columns (mean effort, x the ramp's) per constraint."""
     cells: dict[str, dict[str, dict[str, str]]] = {}
     for r in rows:
         if r["scope"] not in ORACLE_LABELS:
@@ -239,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m agents.ramp_tuning",
                                  description="Print the picks from the CSV and the oracle bounds beside it.")
     ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
-    ap.add_argument("--oracle", action="store_true", help="print the README's oracle block instead")
+    ap.add_argument("--oracle", action="store_true", help="print the study's oracle block instead")
     ns = ap.parse_args(args)
     if not ns.csv.is_file():
         print(f"ramp_tuning: {str(ns.csv)!r} does not exist (write it with 'run')", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""The realistic-track ablation: README table and figure from ``pretrained/realistic_ablation/summary.csv``.
+"""The realistic-track ablation: the study's table and figure from ``pretrained/realistic_ablation/summary.csv``.
 
 Each row of the CSV is one controller scored on the realistic *tuning* grid
 (``shimmy-env evaluate --env NLGShimmyRealistic-v0 --grid tuning``, 900 episodes, seed
@@ -8,7 +8,7 @@ Each row of the CSV is one controller scored on the realistic *tuning* grid
 ``rms_hub_accel_g`` [g], ``env_steps``, ``wall_time_s`` of the training run [s]).
 
 ``python -m agents.realistic_ablation [CSV] [--plot PNG]`` prints the markdown block that
-README.md shows between ``<!-- realistic-ablation -->`` markers (a test keeps them equal) and,
+``pretrained/realistic_study.md`` shows between ``<!-- realistic-ablation -->`` markers (a test keeps them equal) and,
 with ``--plot``, draws effort against LCO-free rate per seed.
 """
 

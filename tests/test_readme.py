@@ -8,6 +8,8 @@ from pathlib import Path
 from shimmy_env.physics import NLGParams
 
 README = Path(__file__).resolve().parents[1] / "README.md"
+#: The realistic-track study, which the README links to: its generated blocks are kept here too.
+STUDY = README.parent / "pretrained" / "realistic_study.md"
 
 
 def test_parameter_table_matches_the_dataclass() -> None:
@@ -38,8 +40,8 @@ def test_results_table_comes_from_the_shipped_report() -> None:
 def test_realistic_ablation_table_comes_from_its_csv() -> None:
     from agents.realistic_ablation import DEFAULT, FIGURE, ablation_table, read_rows
 
-    m = re.search(r"<!-- realistic-ablation -->\n(.*?)\n<!-- /realistic-ablation -->", README.read_text(), re.S)
-    assert m, "README lacks the realistic-ablation block"
+    m = re.search(r"<!-- realistic-ablation -->\n(.*?)\n<!-- /realistic-ablation -->", STUDY.read_text(), re.S)
+    assert m, "the study lacks the realistic-ablation block"
     rows = read_rows(DEFAULT)
     assert m.group(1).strip() == ablation_table(rows).strip()
     assert FIGURE.is_file()
@@ -52,8 +54,8 @@ def test_realistic_ablation_table_comes_from_its_csv() -> None:
 def test_excitation_replicate_table_comes_from_its_csv() -> None:
     from agents.excitation_replicates import DEFAULT, FIGURE, read_rows, replicate_table
 
-    m = re.search(r"<!-- excitation-replicates -->\n(.*?)\n<!-- /excitation-replicates -->", README.read_text(), re.S)
-    assert m, "README lacks the excitation-replicates block"
+    m = re.search(r"<!-- excitation-replicates -->\n(.*?)\n<!-- /excitation-replicates -->", STUDY.read_text(), re.S)
+    assert m, "the study lacks the excitation-replicates block"
     rows = read_rows(DEFAULT)
     assert m.group(1).strip() == replicate_table(rows).strip()
     assert FIGURE.is_file()
@@ -101,6 +103,19 @@ def test_realistic_variants_block_comes_from_its_csv() -> None:
 def test_ramp_oracle_block_comes_from_its_csv() -> None:
     from agents.ramp_tuning import ORACLE, oracle_table, read_oracle
 
-    m = re.search(r"<!-- ramp-oracle -->\n(.*?)\n<!-- /ramp-oracle -->", README.read_text(), re.S)
-    assert m, "README lacks the ramp-oracle block"
+    m = re.search(r"<!-- ramp-oracle -->\n(.*?)\n<!-- /ramp-oracle -->", STUDY.read_text(), re.S)
+    assert m, "the study lacks the ramp-oracle block"
     assert m.group(1).strip() == oracle_table(read_oracle(ORACLE)).strip()
+
+
+def test_readme_and_study_link_each_other_and_their_images_exist() -> None:
+    text, study = README.read_text(), STUDY.read_text()
+    assert "(pretrained/realistic_study.md)" in text
+    assert "The realistic track" in study and "## The realistic track" in text
+    for doc, body in ((README, text), (STUDY, study)):
+        for target in re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", body):
+            assert (doc.parent / target).is_file(), f"{doc.name} shows a missing image {target}"
+    # every section the README sends the reader to in the study is one of its headings
+    heads = set(re.findall(r"^## (.+)$", study, re.M))
+    for ref in re.findall(r'the study\'s "([^"]+)"', text.replace("\n  ", " ").replace("\n", " ")):
+        assert any(h.startswith(ref) or ref in h for h in heads), f"the study has no section {ref!r}"

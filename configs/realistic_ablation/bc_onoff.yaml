@@ -1,4 +1,4 @@
-# Realistic-track ablation 'bc_onoff' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'bc_onoff' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: pretrain from onoff:threshold=0.02 (4e5 demonstration env-steps, 60 cloning epochs, 3e5 critic warm-up steps).
 # Train: shimmy-env train --config configs/realistic_ablation/bc_onoff.yaml --seed S
 NLGShimmy-v0:

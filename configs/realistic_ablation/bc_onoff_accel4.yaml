@@ -1,4 +1,4 @@
-# Realistic-track ablation 'bc_onoff_accel4' (README "Realistic track", fourth round, tuning grid):
+# Realistic-track ablation 'bc_onoff_accel4' (pretrained/realistic_study.md, fourth round, tuning grid):
 # bc_onoff_gamma0.998_5s_lr5e-5 (the packaged ppo_realistic config of the third round: warm start from
 # onoff:threshold=0.02, lr 5e-5) with acceleration 4.0 (2.0).
 # Train: shimmy-env train --config configs/realistic_ablation/bc_onoff_accel4.yaml --seed S

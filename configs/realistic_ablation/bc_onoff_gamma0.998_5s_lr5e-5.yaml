@@ -1,4 +1,4 @@
-# Realistic-track ablation 'bc_onoff_gamma0.998_5s_lr5e-5' (README "Realistic track"): the packaged
+# Realistic-track ablation 'bc_onoff_gamma0.998_5s_lr5e-5' (pretrained/realistic_study.md): the packaged
 # ppo_realistic config of the third round (its shipped seed 0 was the policy before the fourth round):
 # ppo_realistic_from_cmax warm-started from onoff:threshold=0.02 (4e5 demonstration env-steps, a 1e6-step
 # critic warm-up), learning_rate 5e-5, gamma 0.998, 5-s training episodes.  The fourth round's

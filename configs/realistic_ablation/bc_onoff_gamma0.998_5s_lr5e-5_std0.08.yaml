@@ -1,4 +1,4 @@
-# Realistic-track ablation 'bc_onoff_gamma0.998_5s_lr5e-5_std0.08' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'bc_onoff_gamma0.998_5s_lr5e-5_std0.08' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: pretrain from onoff:threshold=0.02 with a 1e6-step critic warm-up; learning_rate: 5.0e-5; gamma: 0.998; 5-s training episodes (max_episode_steps: 2500);
 # log_std_init -2.5 (exploration std 0.08 instead of 0.37).
 # Train: shimmy-env train --config configs/realistic_ablation/bc_onoff_gamma0.998_5s_lr5e-5_std0.08.yaml --seed S

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'bc_onoff_lr1e-4' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'bc_onoff_lr1e-4' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: pretrain from onoff:threshold=0.02 with a 1e6-step critic warm-up; learning_rate: 1.0e-4.
 # Train: shimmy-env train --config configs/realistic_ablation/bc_onoff_lr1e-4.yaml --seed S
 NLGShimmy-v0:

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'bc_onoff_only' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'bc_onoff_only' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: pretrain from onoff:threshold=0.02 and no policy update (8192 env-steps, one
 # PPO update with the actor frozen): the cloned law itself, the starting point of the bc_onoff runs.
 # Train: shimmy-env train --config configs/realistic_ablation/bc_onoff_only.yaml --seed S

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'bc_onoff_speed0.5' (README "Realistic track", tuning grid): the packaged
+# Realistic-track ablation 'bc_onoff_speed0.5' (pretrained/realistic_study.md, tuning grid): the packaged
 # ppo_realistic config warm-started from onoff:threshold=0.02,speed_exponent=0.5 (the on-off threshold
 # scheduled as (150 km/h / V)^0.5) instead of onoff:threshold=0.02.
 # Train: shimmy-env train --config configs/realistic_ablation/bc_onoff_speed0.5.yaml --seed S

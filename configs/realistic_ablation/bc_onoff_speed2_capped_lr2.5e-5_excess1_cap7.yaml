@@ -1,4 +1,4 @@
-# Realistic-track ablation 'bc_onoff_speed2_capped_lr2.5e-5_excess1_cap7' (README "Realistic track",
+# Realistic-track ablation 'bc_onoff_speed2_capped_lr2.5e-5_excess1_cap7' (pretrained/realistic_study.md,
 # fourth round, tuning grid): bc_onoff_gamma0.998_5s_lr5e-5 (the packaged ppo_realistic config of the
 # third round: warm start from onoff:threshold=0.02, lr 5e-5) warm-started from
 # onoff:threshold=0.02,speed_exponent=2,ref_speed_kmh=150,max_threshold=0.02 (the on-off threshold

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'fs16_effort0.85' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'fs16_effort0.85' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: frame_stack: 16; effort: 0.85.
 # Train: shimmy-env train --config configs/realistic_ablation/fs16_effort0.85.yaml --seed S
 NLGShimmy-v0:

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'fs16_effort1.0_fp3e-4' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'fs16_effort1.0_fp3e-4' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: frame_stack: 16; free_play_range_rad: [3.0e-4, 1.0e-2]; effort: 1.0.
 # Train: shimmy-env train --config configs/realistic_ablation/fs16_effort1.0_fp3e-4.yaml --seed S
 NLGShimmy-v0:

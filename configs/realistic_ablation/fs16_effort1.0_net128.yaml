@@ -1,4 +1,4 @@
-# Realistic-track ablation 'fs16_effort1.0_net128' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'fs16_effort1.0_net128' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: frame_stack: 16; policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-1.0)"; effort: 1.0.
 # Train: shimmy-env train --config configs/realistic_ablation/fs16_effort1.0_net128.yaml --seed S
 NLGShimmy-v0:

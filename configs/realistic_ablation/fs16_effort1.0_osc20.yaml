@@ -1,4 +1,4 @@
-# Realistic-track ablation 'fs16_effort1.0_osc20' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'fs16_effort1.0_osc20' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: frame_stack: 16; oscillation: 20.0; effort: 1.0.
 # Train: shimmy-env train --config configs/realistic_ablation/fs16_effort1.0_osc20.yaml --seed S
 NLGShimmy-v0:

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'lr_linear_5M' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'lr_linear_5M' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: n_timesteps: 5.0e+6; learning_rate: lin_3.0e-4.
 # Train: shimmy-env train --config configs/realistic_ablation/lr_linear_5M.yaml --seed S
 NLGShimmy-v0:

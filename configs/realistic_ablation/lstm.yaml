@@ -1,4 +1,4 @@
-# Realistic-track ablation 'lstm' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'lstm' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) as sb3-contrib's RecurrentPPO: policy MlpLstmPolicy (LSTM 64) instead of 4 stacked
 # frames, n_epochs 5 (10 in ppo_realistic_from_cmax).
 # Train: shimmy-env train --config configs/realistic_ablation/lstm.yaml --seed S

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'osc20' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'osc20' (pretrained/realistic_study.md, tuning grid): the
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: oscillation: 20.0.
 # Train: shimmy-env train --config configs/realistic_ablation/osc20.yaml --seed S
 NLGShimmy-v0:

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'ppo_realistic_focus_high_speed' (README "A fifth look"): the packaged
+# Realistic-track ablation 'ppo_realistic_focus_high_speed' (pretrained/realistic_study.md "A fifth look"): the packaged
 # ppo_realistic config (the fourth round's) with a reset focus, a quarter of the training episodes
 # drawn from 250-310 km/h x 3e-3-1e-2 rad (where the worst steady peaks are), ICs as usual.
 # A diagnostic declared before its runs, not a candidate for shipping: does training emphasis there

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'ppo_realistic_from_cmax' (README "Realistic track", tuning grid): the
+# Realistic-track ablation 'ppo_realistic_from_cmax' (pretrained/realistic_study.md, tuning grid): the
 # packaged ppo_realistic config before the imitation warm start: PPO started from passive C_max
 # (init_action 1.0), gamma 0.99, 2-s training episodes, learning rate 3e-4.  The other ablation files
 # are variants of this one.

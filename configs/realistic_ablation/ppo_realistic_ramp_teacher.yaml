@@ -1,4 +1,4 @@
-# Realistic-track ablation 'ppo_realistic_ramp_teacher' (README "A sixth round", tuning grid): the
+# Realistic-track ablation 'ppo_realistic_ramp_teacher' (pretrained/realistic_study.md "A sixth round", tuning grid): the
 # packaged ppo_realistic config with the demonstrator ramp:deadband=0.0175,saturation=0.0325 (the
 # ramp law of least effort with every episode LCO-free and a peak <= passive C_max's on the tuning
 # grid, agents.ramp_tuning) cloned onto 1.0 x its actions (pretrain.target_scale 1.0).

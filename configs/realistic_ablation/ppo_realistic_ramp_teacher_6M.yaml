@@ -1,4 +1,4 @@
-# Realistic-track ablation 'ppo_realistic_ramp_teacher_6M' (README "How far 10 % below the ramp is",
+# Realistic-track ablation 'ppo_realistic_ramp_teacher_6M' (pretrained/realistic_study.md "How far 10 % below the ramp is",
 # tuning grid): ppo_realistic_ramp_teacher with 6e6 PPO env-steps instead of 2.5e6.
 # Seventh round, one seed (rule: more seeds only if seed 0 is >= 99.5 % LCO-free at effort <= 0.370):
 # 99.4 % at 0.361, worst steady peak 14.4 g (a limit cycle).  Not run on the held-out grid.

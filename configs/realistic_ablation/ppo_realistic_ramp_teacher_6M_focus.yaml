@@ -1,5 +1,5 @@
-# Realistic-track ablation 'ppo_realistic_ramp_teacher_6M_focus' (README "How far 10 % below the ramp
-# is", tuning grid): ppo_realistic_ramp_teacher_6M plus the v0 reset focus (a quarter of the training
+# Realistic-track ablation 'ppo_realistic_ramp_teacher_6M_focus' (pretrained/realistic_study.md, "How far 10 % below
+# the ramp is", tuning grid): ppo_realistic_ramp_teacher_6M plus the v0 reset focus (a quarter of the training
 # episodes from 250-310 km/h x 5e-4-1.5e-3 rad x ICs 2-10x), where the 6M run's limit cycles were.
 # Seventh round, seeds 0 and 1 (rule: seed 2 only if both are >= 99.5 % LCO-free at effort <= 0.370):
 # 99.9 / 100 % at 0.393 / 0.381, worst steady peak 0.525 / 0.485 g.  Not run on the held-out grid.

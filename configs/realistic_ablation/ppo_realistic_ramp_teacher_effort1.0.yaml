@@ -1,5 +1,5 @@
-# Realistic-track ablation 'ppo_realistic_ramp_teacher_effort1.0' (README "How far 10 % below the ramp
-# is", tuning grid): ppo_realistic_ramp_teacher with the reward's effort weight 1.0 instead of 0.75.
+# Realistic-track ablation 'ppo_realistic_ramp_teacher_effort1.0' (pretrained/realistic_study.md, "How far 10 % below
+# the ramp is", tuning grid): ppo_realistic_ramp_teacher with the reward's effort weight 1.0 instead of 0.75.
 # Seventh round, one seed (rule: more seeds only if seed 0 is >= 99.5 % LCO-free at effort <= 0.370):
 # 99.9 % at 0.375, worst steady peak 0.549 g.  Not run on the held-out grid.
 # Train: shimmy-env train --config configs/realistic_ablation/ppo_realistic_ramp_teacher_effort1.0.yaml --seed S

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'ppo_realistic_ramp_teacher_scale1.5' (README "A sixth round", tuning grid):
+# Realistic-track ablation 'ppo_realistic_ramp_teacher_scale1.5' (pretrained/realistic_study.md "A sixth round", tuning grid):
 # ppo_realistic_ramp_teacher with the clone fitted to 1.5 x the ramp's actions (as the packaged config
 # does for its on-off demonstrator).  Tuning grid: 100 / 100 / 100 % at effort 0.387 / 0.384 / 0.387,
 # worst steady peak 0.584 / 0.644 / 0.557 g (every seed above passive C_max's 0.521 g: not adopted).

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'ppo_realistic_scheduled_ramp_teacher' (README "A sixth round", tuning grid):
+# Realistic-track ablation 'ppo_realistic_scheduled_ramp_teacher' (pretrained/realistic_study.md "A sixth round", tuning grid):
 # ppo_realistic_ramp_teacher with a speed-scheduled demonstrator,
 # ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200 (both rates lowered as
 # (200 km/h / V)^4 above 200 km/h; the schedule of least effort with every episode LCO-free and a peak

@@ -1,4 +1,4 @@
-# Realistic-track ablation 'ppo_realistic_scheduled_ramp_teacher_scale1.5' (README "A sixth round", tuning
+# Realistic-track ablation 'ppo_realistic_scheduled_ramp_teacher_scale1.5' (pretrained/realistic_study.md "A sixth round", tuning
 # grid): ppo_realistic_scheduled_ramp_teacher with the clone fitted to 1.5 x the scheduled ramp's actions.
 # Tuning grid: 100 / 100 / 99.9 % at effort 0.430 / 0.429 / 0.426, worst steady peak 0.401 / 0.368 /
 # 0.587 g (seed 2 above passive C_max's 0.521 g: not adopted).  Held-out (reported after the choice):
