@@ -21,6 +21,7 @@ runway excitation) is a second registration over the same core with other defaul
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import inspect
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -524,7 +525,15 @@ class EnvConfig:
     @classmethod
     def from_kwargs(cls, config: EnvConfig | None = None, **kwargs: Any) -> EnvConfig:
         """An EnvConfig from keyword arguments (the env constructors'), over ``config``'s
-        values when given (else the class defaults).  Unknown keywords raise TypeError."""
+        values when given (else the class defaults).  Unknown keywords raise TypeError, naming
+        the nearest field names."""
+        unknown = sorted(set(kwargs) - set(cls.field_names()))
+        if unknown:
+            hints = {k: difflib.get_close_matches(k, cls.field_names(), n=3) for k in unknown}
+            said = "; ".join(f"{k!r}" + (f" (did you mean {', '.join(map(repr, h))}?)" if h else "")
+                             for k, h in hints.items())
+            raise TypeError(f"unknown env keyword argument(s) {said}; the keywords are EnvConfig's fields: "
+                            f"{', '.join(cls.field_names())}")
         if config is None:
             return cls(**kwargs)
         if not isinstance(config, EnvConfig):

@@ -79,7 +79,7 @@ def check_env_values(env_kwargs: dict[str, Any], source: str, sec: str) -> Any:
     if mode not in (None, "rgb_array", "ansi", "human"):
         _fail(source, f"{sec}.env_kwargs.render_mode = {mode!r} must be null, 'rgb_array', 'ansi' or 'human'")
     try:
-        return EnvConfig(**kw)
+        return EnvConfig.from_kwargs(None, **kw)
     except (TypeError, ValueError, OverflowError) as e:
         return _fail(source, f"{sec}.env_kwargs: {e}")
 

@@ -200,3 +200,17 @@ def test_recipe_add_an_observation_channel_in_the_layout_only(tmp_path: Path) ->
     after = probe()  # same numba cache directory: kernels.py is unchanged, the layout is not
     assert after["n_obs"] == 8 and after["space"] == [8] and after["names"][-1] == "hub_accel"
     assert after["last"] == pytest.approx(after["ref"], abs=1.2e-7)
+
+
+def test_unknown_env_keyword_names_the_nearest_fields() -> None:
+    import gymnasium as gym
+
+    import shimmy_env  # noqa: F401  (registers the ids)
+
+    with pytest.raises(TypeError, match=r"'actuator_tau' \(did you mean 'actuator_tau_s'\?\)"):
+        EnvConfig.from_kwargs(None, actuator_tau=0.015)
+    with pytest.raises(TypeError, match=r"'zzz'; the keywords are EnvConfig's fields: .*c_min"):
+        EnvConfig.from_kwargs(EnvConfig(), zzz=1)
+    # the env ids say the same through gym.make
+    with pytest.raises(TypeError, match="did you mean 'c_min'"):
+        gym.make("NLGShimmyRealistic-v0", cmin=10.0)
