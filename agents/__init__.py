@@ -10,6 +10,7 @@
 * ``python -m agents.realistic_results``: the README's realistic held-out table, targets and
   effort-peak figure;
 * ``python -m agents.ramp_tuning``: the ``ramp`` law's rates, chosen on the realistic tuning grid;
+* ``python -m agents.law_families``: damper laws of other forms than the ramp, on the tuning grid;
 * ``python -m agents.excitation_replicates``: the held-out peak comparison over excitation seeds.
 
 Run them from the checkout (``python -m`` puts the current directory on the path).
