@@ -11,6 +11,7 @@
   effort-peak figure;
 * ``python -m agents.ramp_tuning``: the ``ramp`` law's rates, chosen on the realistic tuning grid;
 * ``python -m agents.law_families``: damper laws of other forms than the ramp, on the tuning grid;
+* ``python -m agents.cem_law``: a sensor law found by the cross-entropy method on the true objective;
 * ``python -m agents.excitation_replicates``: the held-out peak comparison over excitation seeds.
 
 Run them from the checkout (``python -m`` puts the current directory on the path).
