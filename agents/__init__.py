@@ -17,14 +17,16 @@
 Run them from the checkout (``python -m`` puts the current directory on the path).
 """
 
+import argparse
 import csv
-from collections.abc import Collection, Mapping, Sequence
+import sys
+from collections.abc import Callable, Collection, Mapping, Sequence
 from pathlib import Path
 
 #: The repository checkout that holds these scripts (``pretrained/``, ``configs/``, ``README.md``).
 REPO = Path(__file__).resolve().parent.parent
 
-__all__ = ["REPO", "read_csv_rows", "write_csv_rows"]
+__all__ = ["REPO", "read_csv_rows", "study_main", "write_csv_rows"]
 
 
 def read_csv_rows(path: Path, columns: Collection[str], *, exact: bool = True) -> list[dict[str, str]]:
@@ -48,3 +50,39 @@ def write_csv_rows(path: Path, columns: Sequence[str], rows: Sequence[Mapping[st
         for r in rows:
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
     return path
+
+
+def study_main(argv: Sequence[str] | None, *, name: str, default: Path, description: str,
+               run: Callable[[argparse.Namespace], Path], show: Callable[[argparse.Namespace], str],
+               run_options: Callable[[argparse.ArgumentParser], object] | None = None,
+               show_options: Callable[[argparse.ArgumentParser], object] | None = None) -> int:
+    """The command line of a study script that writes a results CSV and prints from it.
+
+    ``python -m agents.NAME run [--csv PATH] [--no-progress] [run options]`` calls ``run``
+    (which returns the path written); ``python -m agents.NAME [CSV] [show options]`` prints
+    ``show``'s text from an existing CSV.  A missing CSV or a ValueError exits with 2 and one
+    line on stderr.
+    """
+    args = list(sys.argv[1:] if argv is None else argv)
+    if args and args[0] == "run":
+        ap = argparse.ArgumentParser(prog=f"python -m agents.{name} run")
+        ap.add_argument("--csv", type=Path, default=default)
+        ap.add_argument("--no-progress", action="store_true")
+        if run_options is not None:
+            run_options(ap)
+        print(f"wrote {run(ap.parse_args(args[1:]))}")
+        return 0
+    ap = argparse.ArgumentParser(prog=f"python -m agents.{name}", description=description)
+    ap.add_argument("csv", nargs="?", type=Path, default=default)
+    if show_options is not None:
+        show_options(ap)
+    ns = ap.parse_args(args)
+    if not ns.csv.is_file():
+        print(f"{name}: {str(ns.csv)!r} does not exist (write it with 'run')", file=sys.stderr)
+        return 2
+    try:
+        print(show(ns))
+    except ValueError as e:
+        print(f"{name}: {e}", file=sys.stderr)
+        return 2
+    return 0

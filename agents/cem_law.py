@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents import REPO, read_csv_rows, write_csv_rows
+from agents import REPO, read_csv_rows, study_main, write_csv_rows
 from shimmy_env.control import Controller
 
 DEFAULT = REPO / "pretrained" / "realistic_heldout" / "cem_law.csv"
@@ -234,34 +234,23 @@ def ramp_efforts() -> dict[str, float]:
     return {"tuning": tuning, "heldout": held}
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = list(sys.argv[1:] if argv is None else argv)
-    if args and args[0] == "run":
-        ap = argparse.ArgumentParser(prog="python -m agents.cem_law run")
-        ap.add_argument("--seeds", default="0,1,2", help="comma-separated CEM seeds")
-        ap.add_argument("--csv", type=Path, default=DEFAULT)
-        ap.add_argument("--no-progress", action="store_true")
-        ns = ap.parse_args(args[1:])
-        try:
-            seeds = [int(s) for s in ns.seeds.split(",") if s.strip()]
-        except ValueError:
-            ap.error(f"--seeds {ns.seeds!r}: comma-separated integers expected")
-        print(f"wrote {run(seeds, ns.csv, progress=not ns.no_progress)}")
-        return 0
-    ap = argparse.ArgumentParser(prog="python -m agents.cem_law", description="Print the study's block from the CSV.")
-    ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
-    ns = ap.parse_args(args)
-    if not ns.csv.is_file():
-        print(f"cem_law: {str(ns.csv)!r} does not exist (write it with 'run')", file=sys.stderr)
-        return 2
+def _seeds(text: str) -> list[int]:
     try:
-        rows, ramp = read_rows(ns.csv), ramp_efforts()
-        print(cem_table(rows, ramp))
-        print(f"\npassing the rule: {', '.join(passing(rows, ramp['tuning'])) or 'none'}")
-    except ValueError as e:
-        print(f"cem_law: {e}", file=sys.stderr)
-        return 2
-    return 0
+        return [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: comma-separated integers expected") from None
+
+
+def _show(ns: argparse.Namespace) -> str:
+    rows, ramp = read_rows(ns.csv), ramp_efforts()
+    return f"{cem_table(rows, ramp)}\n\npassing the rule: {', '.join(passing(rows, ramp['tuning'])) or 'none'}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    return study_main(argv, name="cem_law", default=DEFAULT, description="Print the study's block from the CSV.",
+                      run=lambda ns: run(ns.seeds, ns.csv, progress=not ns.no_progress), show=_show,
+                      run_options=lambda ap: ap.add_argument("--seeds", type=_seeds, default=[0, 1, 2],
+                                                             help="comma-separated CEM seeds (default 0,1,2)"))
 
 
 if __name__ == "__main__":

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -35,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents import REPO, read_csv_rows, write_csv_rows
+from agents import REPO, read_csv_rows, study_main, write_csv_rows
 from shimmy_env.control.laws import RampController
 
 DEFAULT = REPO / "pretrained" / "realistic_heldout" / "law_families.csv"
@@ -211,31 +210,16 @@ def families_table(rows: Sequence[Mapping[str, str]]) -> str:
     return "\n".join(lines).replace("%", " %")
 
 
+def _show(ns: argparse.Namespace) -> str:
+    rows = read_rows(ns.csv)
+    return (f"{families_table(rows)}\n\npassing the rule (LCO-free, effort <= {PASS_FACTOR:g} x the ramp's): "
+            f"{', '.join(passing(rows)) or 'none'}")
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = list(sys.argv[1:] if argv is None else argv)
-    if args and args[0] == "run":
-        ap = argparse.ArgumentParser(prog="python -m agents.law_families run")
-        ap.add_argument("--csv", type=Path, default=DEFAULT)
-        ap.add_argument("--no-progress", action="store_true")
-        ns = ap.parse_args(args[1:])
-        print(f"wrote {run(ns.csv, progress=not ns.no_progress)}")
-        return 0
-    ap = argparse.ArgumentParser(prog="python -m agents.law_families",
-                                 description="Print the study's law-families block from the CSV.")
-    ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
-    ns = ap.parse_args(args)
-    if not ns.csv.is_file():
-        print(f"law_families: {str(ns.csv)!r} does not exist (write it with 'run')", file=sys.stderr)
-        return 2
-    try:
-        rows = read_rows(ns.csv)
-        print(families_table(rows))
-        print(f"\npassing the rule (LCO-free, effort <= {PASS_FACTOR:g} x the ramp's): "
-              f"{', '.join(passing(rows)) or 'none'}")
-    except ValueError as e:
-        print(f"law_families: {e}", file=sys.stderr)
-        return 2
-    return 0
+    return study_main(argv, name="law_families", default=DEFAULT,
+                      description="Print the study's law-families block from the CSV.",
+                      run=lambda ns: run(ns.csv, progress=not ns.no_progress), show=_show)
 
 
 if __name__ == "__main__":

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents import REPO, read_csv_rows, write_csv_rows
+from agents import REPO, read_csv_rows, study_main, write_csv_rows
 
 DEFAULT = REPO / "pretrained" / "realistic_heldout" / "ramp_tuning.csv"
 ENV = "NLGShimmyRealistic-v0"
@@ -227,38 +227,24 @@ def oracle_table(rows: Sequence[dict[str, str]]) -> str:
     return "\n".join(lines)
 
 
+def _show(ns: argparse.Namespace) -> str:
+    if ns.oracle:
+        return oracle_table(read_oracle(ns.csv.with_name(ORACLE.name)))
+    lines = [f"{k}: {v}" for k, v in pick(read_rows(ns.csv)).items()]
+    oracle = ns.csv.with_name(ORACLE.name)
+    if oracle.is_file():
+        lines += [f"oracle ramp per {r['scope']} ({r['groups']} groups), {r['constraint']}: mean effort "
+                  f"{float(r['mean_effort']):.3f} = {float(r['vs_least_effort']):.3f} x least_effort's"
+                  for r in read_oracle(oracle)]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = list(sys.argv[1:] if argv is None else argv)
-    if args and args[0] == "run":
-        ap = argparse.ArgumentParser(prog="python -m agents.ramp_tuning run")
-        ap.add_argument("--csv", type=Path, default=DEFAULT)
-        ap.add_argument("--no-progress", action="store_true")
-        ns = ap.parse_args(args[1:])
-        print(f"wrote {run(ns.csv, progress=not ns.no_progress)}")
-        return 0
-    ap = argparse.ArgumentParser(prog="python -m agents.ramp_tuning",
-                                 description="Print the picks from the CSV and the oracle bounds beside it.")
-    ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
-    ap.add_argument("--oracle", action="store_true", help="print the study's oracle block instead")
-    ns = ap.parse_args(args)
-    if not ns.csv.is_file():
-        print(f"ramp_tuning: {str(ns.csv)!r} does not exist (write it with 'run')", file=sys.stderr)
-        return 2
-    try:
-        if ns.oracle:
-            print(oracle_table(read_oracle(ns.csv.with_name(ORACLE.name))))
-            return 0
-        for k, v in pick(read_rows(ns.csv)).items():
-            print(f"{k}: {v}")
-        oracle = ns.csv.with_name(ORACLE.name)
-        if oracle.is_file():
-            for r in read_oracle(oracle):
-                print(f"oracle ramp per {r['scope']} ({r['groups']} groups), {r['constraint']}: mean effort "
-                      f"{float(r['mean_effort']):.3f} = {float(r['vs_least_effort']):.3f} x least_effort's")
-    except ValueError as e:
-        print(f"ramp_tuning: {e}", file=sys.stderr)
-        return 2
-    return 0
+    return study_main(argv, name="ramp_tuning", default=DEFAULT,
+                      description="Print the picks from the CSV and the oracle bounds beside it.",
+                      run=lambda ns: run(ns.csv, progress=not ns.no_progress), show=_show,
+                      show_options=lambda ap: ap.add_argument("--oracle", action="store_true",
+                                                              help="print the study's oracle block instead"))
 
 
 if __name__ == "__main__":

@@ -96,3 +96,16 @@ def test_the_csv_matches_the_study_and_no_law_passes() -> None:
     m = re.search(r"<!-- law-families -->\n(.*?)\n<!-- /law-families -->", STUDY.read_text(), re.S)
     assert m, "the study lacks the law-families block"
     assert m.group(1).strip() == lf.families_table(rows).strip()
+
+
+def test_the_command_line_prints_the_block_and_refuses_a_missing_csv(tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    assert lf.main([]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(lf.families_table(lf.read_rows()).splitlines()[0]) and "passing the rule" in out
+    assert lf.main([str(tmp_path / "none.csv")]) == 2
+    assert "does not exist (write it with 'run')" in capsys.readouterr().err
+    bad = tmp_path / "bad.csv"
+    bad.write_text("family,law\nramp,x\n")
+    assert lf.main([str(bad)]) == 2
+    assert "expected columns" in capsys.readouterr().err
