@@ -16,7 +16,9 @@ grid (:func:`search_grid`, 450 episodes).
 
 The rule, fixed before the runs: a seed passes if, on the whole tuning grid, it is LCO-free on
 every episode at a mean effort <= 0.9 x the ramp's (the effort target's margin).  The held-out
-rows are reports, whatever the outcome.
+rows are reports, whatever the outcome.  No seed passes, so :class:`FeatureRamp` is not a law
+of :mod:`shimmy_env.control` (``make_controller`` does not know its spec); the CSV keeps every
+seed's parameters, and ``FeatureRamp(params, config)`` rebuilds one.
 
 ``python -m agents.cem_law run --seeds 0,1,2`` searches (about 6 min per seed on one core),
 scores each seed on the tuning and the held-out grid and writes

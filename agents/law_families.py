@@ -16,7 +16,9 @@ only what the realistic sensors give (the encoder's theta and the gyro's theta')
 The rule, fixed before the sweep: a law that is LCO-free on every episode with a mean effort
 <= :data:`PASS_FACTOR` x the least-effort ramp's (the effort target's margin) would be built
 into :mod:`shimmy_env.control` and reported on the held-out grid.  None passes
-(``pretrained/realistic_study.md``, "How far 10 % below the ramp is"), so the laws stay here.
+(``pretrained/realistic_study.md``, "How far 10 % below the ramp is"), so the laws stay here;
+their ``spec`` strings name them in results, and :func:`shimmy_env.control.make_controller`
+does not know them.
 
 ``python -m agents.law_families run`` evaluates the sweep (:func:`sweep`, about 1 min on one
 core) and writes ``pretrained/realistic_heldout/law_families.csv``;
