@@ -119,3 +119,25 @@ def test_readme_and_study_link_each_other_and_their_images_exist() -> None:
     heads = set(re.findall(r"^## (.+)$", study, re.M))
     for ref in re.findall(r'the study\'s "([^"]+)"', text.replace("\n  ", " ").replace("\n", " ")):
         assert any(h.startswith(ref) or ref in h for h in heads), f"the study has no section {ref!r}"
+
+
+def test_realistic_preset_table_is_generated_from_the_preset() -> None:
+    import dataclasses
+
+    from shimmy_env.envs import realistic
+
+    m = re.search(r"<!-- --8<-- \[start:realistic-preset\] -->\n(.*?)\n<!-- --8<-- \[end:realistic-preset\] -->",
+                  README.read_text(), re.S)
+    assert m, "README lacks the realistic-preset block"
+    assert m.group(1).strip() == realistic.preset_table().strip()
+    # the values are read from the config, not written in
+    other = realistic.preset_table(dataclasses.replace(realistic.REALISTIC, c_min=10.0, encoder_bits=12))
+    assert "| 10 N m s/rad (5 % of c_max) |" in other and "12 bit: 2π/2^12 = 1.5e-3 rad quantum" in other
+    # the env docstring's table gives the same values
+    c, doc = realistic.REALISTIC, realistic.__doc__ or ""
+    for text in (f"{c.actuator_tau_s:g} s", f"{c.c_min:g} N m s/rad", f"{c.encoder_bits} (quantum",
+                 f"{realistic._e(c.sensor_noise.theta_rad)} rad",
+                 f"{realistic._e(c.sensor_noise.theta_dot_radps)} rad/s",
+                 f"{c.sensor_noise.hub_accel_g * 1e3:g} mg", f"{realistic._e(c.track_rms_m)} m",
+                 f"{c.track_length_m:g} m"):
+        assert text in doc, text

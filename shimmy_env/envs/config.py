@@ -42,6 +42,9 @@ __all__ = ["EnvConfig", "ResetFocus", "RewardWeights", "SensorNoise", "SpeedProf
 #: Smallest free play used to normalise the swivel angle in the reward [rad]
 #: (theta_ref = max(theta_fp, THETA_REF_FLOOR), so theta_fp = 0, the linear model, works).
 THETA_REF_FLOOR = 1e-5
+#: Largest ``measurement_delay_steps`` [control steps] and ``mr_saturation`` kappa [-].
+MAX_DELAY_STEPS = 10
+MAX_MR_SATURATION = 20.0
 #: Named speed profiles.
 SPEED_PROFILES = ("constant", "takeoff", "landing")
 #: A speed profile: a name of :data:`SPEED_PROFILES`, a callable t [s] -> V [km/h], a table
@@ -511,8 +514,9 @@ class EnvConfig:
         put("encoder_bits", _check_int("encoder_bits", self.encoder_bits, 0, 32, "32"))
         put("track_rms_m", check_real("track_rms_m", self.track_rms_m, 0.0, 1.0, "m"))
         put("track_length_m", check_real("track_length_m", self.track_length_m, 0.0, 1e4, "m", lo_strict=True))
-        put("measurement_delay_steps", _check_int("measurement_delay_steps", self.measurement_delay_steps, 0, 10, "10"))
-        put("mr_saturation", check_real("mr_saturation", self.mr_saturation, 0.0, 20.0, ""))
+        put("measurement_delay_steps", _check_int("measurement_delay_steps", self.measurement_delay_steps, 0,
+                                                  MAX_DELAY_STEPS, str(MAX_DELAY_STEPS)))
+        put("mr_saturation", check_real("mr_saturation", self.mr_saturation, 0.0, MAX_MR_SATURATION, ""))
         if self.profile_accel_mps2 is not None:
             put("profile_accel_mps2", check_real("profile_accel_mps2", self.profile_accel_mps2, 0.0, 1e4, "m/s^2"))
         if self.speed_profile is not None:  # validate now (raises ValueError on a bad spec)

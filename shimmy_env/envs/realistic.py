@@ -48,15 +48,16 @@ reward, reset distributions, control period) is ``NLGShimmy-v0``'s.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from .. import ENV_ID, REALISTIC_ENV_ID
-from .config import EnvConfig
+from .config import MAX_DELAY_STEPS, MAX_MR_SATURATION, EnvConfig
 from .nlg_env import NLGShimmyEnv
 from .vector import NLGShimmyVectorEnv
 
 __all__ = ["REALISTIC_ENV_ID", "REALISTIC_KWARGS", "REALISTIC", "NLGShimmyRealisticEnv",
-           "NLGShimmyRealisticVectorEnv", "preset_kwargs"]
+           "NLGShimmyRealisticVectorEnv", "preset_kwargs", "preset_table"]
 
 #: The preset as env keyword arguments (plain JSON values): see the module docstring.
 REALISTIC_KWARGS: dict[str, Any] = {
@@ -71,6 +72,47 @@ REALISTIC_KWARGS: dict[str, Any] = {
 
 #: The preset as an EnvConfig (the registration's ``config``).
 REALISTIC = EnvConfig(**REALISTIC_KWARGS)
+
+
+def _e(x: float, digits: int = 0) -> str:
+    """``x`` in short scientific notation: 3e-3, 9.6e-5."""
+    mant, exp = f"{x:.{digits}e}".split("e")
+    return f"{mant}e{int(exp)}"
+
+
+def preset_table(config: EnvConfig = REALISTIC) -> str:
+    """The README's table of the preset (markdown): every value read from ``config``, with its
+    source or basis."""
+    c, n = config, config.sensor_noise
+    rows = [
+        ("damper lag `actuator_tau_s`", f"{c.actuator_tau_s * 1e3:g} ms, first order",
+         "MR dampers: automotive units measure 13.9-15.4 ms; Dyke et al.'s clipped-optimal MR model filters "
+         "at 50 1/s (20 ms)"),
+        ("off-state `c_min`", f"{c.c_min:g} N m s/rad ({c.c_min / c.c_max:.0%} of c_max)".replace("%", " %"),
+         "MR fluid's zero-field viscous damping; a dynamic range of about 10 (assumed)"),
+        ("observation", f"`{c.observation_mode}`: hub lateral accel, θ, θ̇, V, C_Sh",
+         "no y, ẏ, Δ, no θ_fp; C_Sh is the damper model's state (command history through the known lag)"),
+        ("swivel encoder `encoder_bits`", f"{c.encoder_bits} bit: 2π/2^{c.encoder_bits} = "
+         f"{_e(2.0 * math.pi / 2 ** c.encoder_bits, 1)} rad quantum, + {_e(n.theta_rad)} rad noise",
+         "absolute encoder; noise assumed"),
+        ("gyro noise", f"{_e(n.theta_dot_radps)} rad/s rms",
+         "~0.011 °/s/√Hz over the 250 Hz band at the 500 Hz control rate"),
+        ("accelerometer noise", f"{n.hub_accel_g * 1e3:g} mg rms", "290 µg/√Hz class: 290e-6 g · √250 Hz = 4.6 mg"),
+        ("runway track `track_rms_m`, `track_length_m`",
+         f"{_e(c.track_rms_m)} m rms, {c.track_length_m:g} m correlation length",
+         "lateral track irregularity, an Ornstein-Uhlenbeck process in distance (1/k² spatial PSD above the "
+         "corner, ISO 8608's slope), seeded per episode; intensity assumed, comparable to L θ_fp (3.75e-5 m at "
+         "5e-4 rad)"),
+        ("measurement delay `measurement_delay_steps`",
+         f"{c.measurement_delay_steps} (option: d control steps, ≤ {MAX_DELAY_STEPS})",
+         "sensors sampled at the control rate; a digital controller acting on the previous sample sees d = 1"),
+        ("coefficient-current curve `mr_saturation`",
+         f"{c.mr_saturation:g}: C_Sh linear in the command (option: κ ≤ {MAX_MR_SATURATION:g})",
+         "an MR damper's coefficient saturates with the coil current; κ > 0 lags the current and applies "
+         "C_Sh = c_min + (c_max − c_min)(1 − e^(−κu))/(1 − e^(−κ))"),
+    ]
+    return "\n".join(["| setting | value | source / basis |", "|---|---|---|",
+                      *(f"| {a} | {b} | {s} |" for a, b, s in rows)])
 
 
 def preset_kwargs(env_id: str) -> dict[str, Any]:
