@@ -60,8 +60,8 @@ def study_main(argv: Sequence[str] | None, *, name: str, default: Path, descript
 
     ``python -m agents.NAME run [--csv PATH] [--no-progress] [run options]`` calls ``run``
     (which returns the path written); ``python -m agents.NAME [CSV] [show options]`` prints
-    ``show``'s text from an existing CSV.  A missing CSV or a ValueError exits with 2 and one
-    line on stderr.
+    ``show``'s text from an existing CSV.  A missing CSV, or a ValueError from ``run`` or
+    ``show``, exits with 2 and one line on stderr.
     """
     args = list(sys.argv[1:] if argv is None else argv)
     if args and args[0] == "run":
@@ -70,7 +70,12 @@ def study_main(argv: Sequence[str] | None, *, name: str, default: Path, descript
         ap.add_argument("--no-progress", action="store_true")
         if run_options is not None:
             run_options(ap)
-        print(f"wrote {run(ap.parse_args(args[1:]))}")
+        ns = ap.parse_args(args[1:])
+        try:
+            print(f"wrote {run(ns)}")
+        except ValueError as e:
+            print(f"{name}: {e}", file=sys.stderr)
+            return 2
         return 0
     ap = argparse.ArgumentParser(prog=f"python -m agents.{name}", description=description)
     ap.add_argument("csv", nargs="?", type=Path, default=default)

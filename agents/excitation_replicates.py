@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from agents import REPO, read_csv_rows, write_csv_rows
+from agents import REPO, read_csv_rows, study_main, write_csv_rows
 
 DEFAULT = REPO / "pretrained" / "excitation_replicates" / "summary.csv"
 FIGURE = REPO / "pretrained" / "excitation_replicates" / "peaks.png"
@@ -180,36 +180,32 @@ def plot_replicates(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path
     return path
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = list(sys.argv[1:] if argv is None else argv)
-    if args and args[0] == "run":
-        ap = argparse.ArgumentParser(prog="python -m agents.excitation_replicates run")
-        ap.add_argument("--seeds", required=True, help="comma-separated excitation seeds, e.g. 200001,400001")
-        ap.add_argument("--controllers", nargs="+", required=True, help="NAME=SPEC or SPEC (a law or model.zip)")
-        ap.add_argument("--csv", type=Path, default=DEFAULT)
-        ap.add_argument("--out", type=Path, default=None, help="keep each seed's evaluation under DIR/seed_S")
-        ns = ap.parse_args(args[1:])
-        try:
-            seeds = [int(s) for s in ns.seeds.split(",") if s.strip()]
-            rows = run(ns.controllers, seeds, ns.out)
-        except ValueError as e:
-            print(f"excitation_replicates: {e}", file=sys.stderr)
-            return 2
-        print(f"wrote {write_rows(rows, ns.csv)}")
-        return 0
-    ap = argparse.ArgumentParser(prog="python -m agents.excitation_replicates",
-                                 description="Print the study's block (and draw the figure) from the CSV.")
-    ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
-    ap.add_argument("--plot", type=Path, default=None)
-    ns = ap.parse_args(args)
-    if not ns.csv.is_file():
-        print(f"excitation_replicates: {str(ns.csv)!r} does not exist (write it with 'run')", file=sys.stderr)
-        return 2
-    table_rows = read_rows(ns.csv)
-    print(replicate_table(table_rows))
+def _run_options(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--seeds", required=True, help="comma-separated excitation seeds, e.g. 200001,400001")
+    ap.add_argument("--controllers", nargs="+", required=True, help="NAME=SPEC or SPEC (a law or model.zip)")
+    ap.add_argument("--out", type=Path, default=None, help="keep each seed's evaluation under DIR/seed_S")
+
+
+def _run(ns: argparse.Namespace) -> Path:
+    try:
+        seeds = [int(s) for s in ns.seeds.split(",") if s.strip()]
+    except ValueError:
+        raise ValueError(f"--seeds {ns.seeds!r}: comma-separated integers expected") from None
+    return write_rows(run(ns.controllers, seeds, ns.out, progress=not ns.no_progress), ns.csv)
+
+
+def _show(ns: argparse.Namespace) -> str:
+    rows = read_rows(ns.csv)
     if ns.plot is not None:
-        print(f"wrote {plot_replicates(table_rows, ns.plot)}", file=sys.stderr)
-    return 0
+        print(f"wrote {plot_replicates(rows, ns.plot)}", file=sys.stderr)
+    return replicate_table(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return study_main(argv, name="excitation_replicates", default=DEFAULT,
+                      description="Print the study's block (and draw the figure) from the CSV.",
+                      run=_run, show=_show, run_options=_run_options,
+                      show_options=lambda ap: ap.add_argument("--plot", type=Path, default=None))
 
 
 if __name__ == "__main__":
