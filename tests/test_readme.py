@@ -141,3 +141,12 @@ def test_realistic_preset_table_is_generated_from_the_preset() -> None:
                  f"{c.sensor_noise.hub_accel_g * 1e3:g} mg", f"{realistic._e(c.track_rms_m)} m",
                  f"{c.track_length_m:g} m"):
         assert text in doc, text
+
+
+def test_readme_names_the_makefiles_extras_and_torch_pin() -> None:
+    make = (README.parent / "Makefile").read_text()
+    extras = re.search(r"^EXTRAS \?= (\S+)$", make, re.M)
+    torch = re.search(r"^TORCH_SPEC \?= (\S+)$", make, re.M)
+    assert extras and torch
+    text = " ".join(README.read_text().split())  # line breaks do not matter
+    assert f"`{extras.group(1)}` extras" in text and f"`{torch.group(1)}`" in text
