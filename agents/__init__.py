@@ -22,11 +22,15 @@ import csv
 import sys
 from collections.abc import Callable, Collection, Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from shimmy_env.evaluation import EvalGrid, EvaluationResult
 
 #: The repository checkout that holds these scripts (``pretrained/``, ``configs/``, ``README.md``).
 REPO = Path(__file__).resolve().parent.parent
 
-__all__ = ["REPO", "read_csv_rows", "study_main", "write_csv_rows"]
+__all__ = ["REPO", "law_metrics", "read_csv_rows", "study_main", "write_csv_rows"]
 
 
 def read_csv_rows(path: Path, columns: Collection[str], *, exact: bool = True) -> list[dict[str, str]]:
@@ -91,3 +95,16 @@ def study_main(argv: Sequence[str] | None, *, name: str, default: Path, descript
         print(f"{name}: {e}", file=sys.stderr)
         return 2
     return 0
+
+
+def law_metrics(laws: Mapping[str, Any] | Sequence[str], grid: "EvalGrid",
+                progress: bool = False) -> "tuple[dict[str, dict[str, float]], EvaluationResult]":
+    """Evaluate ``laws`` (specs, or name -> policy) on ``grid`` (no traces) and return, per name,
+    the three numbers the studies rank by: ``lco_free_rate`` (the suppression rate [-]),
+    ``mean_effort`` [-] and ``peak_hub_accel_g`` (worst steady peak [g]); and the result."""
+    from shimmy_env.evaluation import evaluate
+
+    res = evaluate(laws, grid, progress=progress, traces=False)
+    summ = res.summary_dict()["controllers"]
+    return ({k: {"lco_free_rate": float(v["suppression_rate"]), "mean_effort": float(v["mean_effort"]),
+                 "peak_hub_accel_g": float(v["peak_hub_accel_g"])} for k, v in summ.items()}, res)

@@ -18,7 +18,8 @@ The rule, fixed before the runs: a seed passes if, on the whole tuning grid, it 
 every episode at a mean effort <= 0.9 x the ramp's (the effort target's margin).  The held-out
 rows are reports, whatever the outcome.  No seed passes, so :class:`FeatureRamp` is not a law
 of :mod:`shimmy_env.control` (``make_controller`` does not know its spec); the CSV keeps every
-seed's parameters, and ``FeatureRamp(params, config)`` rebuilds one.
+seed's parameters to 6 significant digits, and ``FeatureRamp(params, config)`` rebuilds one
+(seed 0 rebuilt: tuning effort 0.374753 against the search's 0.374742, the same LCO-free rate).
 
 ``python -m agents.cem_law run --seeds 0,1,2`` searches (about 6 min per seed on one core),
 scores each seed on the tuning and the held-out grid and writes
@@ -37,7 +38,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents import REPO, read_csv_rows, study_main, write_csv_rows
+from agents import REPO, law_metrics, read_csv_rows, study_main, write_csv_rows
+from agents.law_families import carried_state
 from shimmy_env.control import Controller
 
 DEFAULT = REPO / "pretrained" / "realistic_heldout" / "cem_law.csv"
@@ -111,9 +113,7 @@ class FeatureRamp(Controller):
         o = np.asarray(observation, dtype=np.float64)
         batch = o.reshape(1, -1) if o.ndim == 1 else o
         phys = self.decode(batch)
-        lags = np.zeros((len(batch), N_LAGS - 1)) if state is None else np.array(state, dtype=np.float64)
-        if episode_start is not None:
-            lags[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
+        lags = carried_state(state, episode_start, (len(batch), N_LAGS - 1))
         u = self.b + self.features(phys, lags) @ self.w
         c = self.config.c_min + (self.config.c_max - self.config.c_min) * np.clip(u, 0.0, 1.0)
         a = self.action_from_c_sh(c)[:, None]
@@ -165,14 +165,12 @@ def search_grid() -> Any:
 
 def score(params: Sequence[Sequence[float] | NDArray[np.float64]], grid: Any) -> list[dict[str, float]]:
     """LCO-free rate, mean effort and worst steady peak of each parameter vector on ``grid``."""
-    from shimmy_env.evaluation import evaluate
     from shimmy_env.evaluation.rollout import probe
 
     config, _, _ = probe(grid.env_kwargs)
     laws = {f"p{i}": FeatureRamp(p, config) for i, p in enumerate(params)}
-    summ = evaluate(laws, grid, progress=False, traces=False).summary_dict()["controllers"]
-    return [{"lco_free_rate": summ[k]["suppression_rate"], "mean_effort": summ[k]["mean_effort"],
-             "peak_hub_accel_g": summ[k]["peak_hub_accel_g"]} for k in laws]
+    metrics, _ = law_metrics(laws, grid)
+    return [metrics[k] for k in laws]
 
 
 def fitness_of(rows: Sequence[Mapping[str, float]]) -> NDArray[np.float64]:

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents import REPO, read_csv_rows, study_main, write_csv_rows
+from agents import REPO, law_metrics, read_csv_rows, study_main, write_csv_rows
 from shimmy_env.control.laws import RampController
 
 DEFAULT = REPO / "pretrained" / "realistic_heldout" / "law_families.csv"
@@ -48,6 +48,15 @@ PASS_FACTOR = 0.9
 COLUMNS = ("family", "law", "deadband", "saturation", "parameter", "lco_free_rate", "mean_effort",
            "peak_hub_accel_g")
 FAMILIES = ("ramp", "gated", "envelope", "shape")
+
+
+def carried_state(state: Any, episode_start: NDArray[np.bool_] | None, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """A stateful law's state for this step: zeros of ``shape`` at the first call (``state``
+    None), else a copy of ``state`` with the rows of envs starting an episode cleared."""
+    out = np.zeros(shape) if state is None else np.array(state, dtype=np.float64)
+    if episode_start is not None:
+        out[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
+    return out
 
 
 class GatedRamp(RampController):
@@ -79,7 +88,7 @@ class GatedRamp(RampController):
 
     def damping(self, phys: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
         th, td = np.asarray(phys["theta"]), np.asarray(phys["theta_dot"])
-        x = np.clip((np.abs(td) - self.deadband) / (self.saturation - self.deadband), 0.0, 1.0)
+        x = self.fraction(np.abs(td))
         full = th * td > 0.0 if self.phase == "away" else th * td < 0.0
         return self.low + (self.high - self.low) * x * np.where(full, 1.0, self.level)
 
@@ -107,13 +116,8 @@ class EnvelopeRamp(RampController):
         o = np.asarray(observation, dtype=np.float64)
         batch = o.reshape(1, -1) if o.ndim == 1 else o
         rate = np.abs(self.decode(batch)["theta_dot"])
-        e = np.zeros(len(batch)) if state is None else np.array(state, dtype=np.float64)
-        if episode_start is not None:
-            e[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
-        e = np.maximum(rate, e * self.decay)
-        x = np.clip((e - self.deadband) / (self.saturation - self.deadband), 0.0, 1.0)
-        a = self.action_from_c_sh(np.clip(self.low + (self.high - self.low) * x, self.config.c_min,
-                                          self.config.c_max))[:, None]
+        e = np.maximum(rate, carried_state(state, episode_start, (len(batch),)) * self.decay)
+        a = self.action_from_c_sh(self.low + (self.high - self.low) * self.fraction(e))[:, None]
         return (a[0] if o.ndim == 1 else a), e
 
 
@@ -131,9 +135,7 @@ class ShapedRamp(RampController):
         return f"shape:power={self.power:g},deadband={self.deadband:g},saturation={self.saturation:g}"
 
     def damping(self, phys: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
-        x = np.clip((np.abs(np.asarray(phys["theta_dot"])) - self.deadband) / (self.saturation - self.deadband),
-                    0.0, 1.0)
-        return self.low + (self.high - self.low) * x ** self.power
+        return self.low + (self.high - self.low) * self.fraction(np.abs(np.asarray(phys["theta_dot"]))) ** self.power
 
 
 def sweep(config: Any, control_period_s: float) -> dict[str, tuple[str, float, float, str, RampController]]:
@@ -158,18 +160,15 @@ def sweep(config: Any, control_period_s: float) -> dict[str, tuple[str, float, f
 
 def run(path: Path = DEFAULT, progress: bool = True) -> Path:
     """Evaluate :func:`sweep` on the realistic tuning grid and write the CSV."""
-    from shimmy_env.evaluation import evaluate, named_grid
+    from shimmy_env.evaluation import named_grid
     from shimmy_env.evaluation.rollout import probe
 
     grid = named_grid("tuning", env=ENV, passive_sweep=(200.0,))
     config, T, _ = probe(grid.env_kwargs)
     laws = sweep(config, T)
-    res = evaluate({k: v[4] for k, v in laws.items()}, grid, progress=progress, traces=False)
-    summ = res.summary_dict()["controllers"]
+    metrics, _ = law_metrics({k: v[4] for k, v in laws.items()}, grid, progress=progress)
     rows = [{"family": fam, "law": name, "deadband": f"{d:g}", "saturation": f"{s:g}", "parameter": par,
-             "lco_free_rate": f"{summ[name]['suppression_rate']:.6g}",
-             "mean_effort": f"{summ[name]['mean_effort']:.6g}",
-             "peak_hub_accel_g": f"{summ[name]['peak_hub_accel_g']:.6g}"}
+             **{k: f"{v:.6g}" for k, v in metrics[name].items()}}
             for name, (fam, d, s, par, _) in laws.items()]
     return write_csv_rows(path, COLUMNS, rows)
 

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents import REPO, read_csv_rows, study_main, write_csv_rows
+from agents import REPO, law_metrics, read_csv_rows, study_main, write_csv_rows
 
 DEFAULT = REPO / "pretrained" / "realistic_heldout" / "ramp_tuning.csv"
 ENV = "NLGShimmyRealistic-v0"
@@ -133,30 +133,29 @@ def _oracle_rows(episodes: Any, specs: Sequence[str], least_effort: float) -> li
     eff = np.stack([t["effort"] for t in tabs])
     ref_peak = float(np.max(peak[0][np.isfinite(peak[0])]))  # passive C_max's worst steady peak
     feasible = {"lco_free": lco, "lco_free_peak": lco & (peak <= ref_peak)}
+    labels = {scope: np.stack([np.asarray(tabs[0][c], dtype=np.float64) for c in cols], axis=1)
+              for scope, cols in ORACLE_SCOPES.items()}
     out = []
     for constraint in ORACLE_CONSTRAINTS:
-        for scope, cols in ORACLE_SCOPES.items():
-            labels = np.stack([np.asarray(tabs[0][c], dtype=np.float64) for c in cols], axis=1)
-            e = oracle_effort(feasible[constraint], eff, labels)
-            out.append({"scope": scope, "constraint": constraint, "groups": str(len(np.unique(labels, axis=0))),
+        for scope, lab in labels.items():
+            e = oracle_effort(feasible[constraint], eff, lab)
+            out.append({"scope": scope, "constraint": constraint, "groups": str(len(np.unique(lab, axis=0))),
                         "mean_effort": f"{e:.6g}", "vs_least_effort": f"{e / least_effort:.6g}"})
     return out
 
 
 def _evaluate(specs: Sequence[str], progress: bool) -> tuple[dict[str, dict[str, str]], Any]:
     from shimmy_env.control import make_controller
-    from shimmy_env.evaluation import evaluate, named_grid
+    from shimmy_env.evaluation import named_grid
 
     grid = named_grid("tuning", env=ENV, passive_sweep=(200.0,))
-    res = evaluate(list(specs), grid, progress=progress, traces=False)
-    summ = res.summary_dict()["controllers"]
+    metrics, res = law_metrics(list(specs), grid, progress=progress)
     out = {}
     for spec in specs:
-        v, law = summ[spec], make_controller(spec)
+        law = make_controller(spec)
         par = {k: f"{getattr(law, k):g}" if spec != REFERENCE else ""
                for k in ("deadband", "saturation", "speed_exponent", "ref_speed_kmh")}
-        out[spec] = {"spec": spec, **par, "lco_free_rate": f"{v['suppression_rate']:.6g}",
-                     "mean_effort": f"{v['mean_effort']:.6g}", "peak_hub_accel_g": f"{v['peak_hub_accel_g']:.6g}"}
+        out[spec] = {"spec": spec, **par, **{k: f"{v:.6g}" for k, v in metrics[spec].items()}}
     return out, res.episodes
 
 

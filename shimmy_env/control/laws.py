@@ -314,12 +314,17 @@ class RampController(Controller):
         V = np.maximum(np.asarray(speed_mps, dtype=np.float64), 1.0)
         return np.minimum((self.ref_speed_kmh * KMH / V) ** self.speed_exponent, 1.0)
 
+    def fraction(self, rate: ArrayLike) -> NDArray[np.float64]:
+        """The ramp's fraction [-] in [0, 1] of the way from ``low`` to ``high`` at the absolute
+        rate ``rate`` [rad/s] (already divided by :meth:`rate_scale` when scheduled)."""
+        r = np.asarray(rate, dtype=np.float64)
+        return np.clip((r - self.deadband) / (self.saturation - self.deadband), 0.0, 1.0)
+
     def damping(self, phys: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
         rate = np.abs(np.asarray(phys["theta_dot"]))
         if self.speed_exponent > 0.0:
             rate = rate / self.rate_scale(phys["V"])  # same as scaling both rates by the factor
-        x = np.clip((rate - self.deadband) / (self.saturation - self.deadband), 0.0, 1.0)
-        return self.low + (self.high - self.low) * x
+        return self.low + (self.high - self.low) * self.fraction(rate)
 
 
 # ---------------------------------------------------------------------------- clipped optimal
