@@ -16,7 +16,10 @@ A trained policy is a folder with
   (:class:`NormalizationStats`): ``obs_mean``, ``obs_var``, ``obs_count``, ``ret_mean``,
   ``ret_var``, ``ret_count``, ``clip_obs``, ``epsilon``.
 
-Both are plain JSON / numpy data: reading them executes no code.  This module is their only
+Both are plain JSON / numpy data: reading them executes no code.  A card names no module:
+its ``env_id`` must be one of the package's registered ids (:data:`ENV_IDS`), since
+``gymnasium.make("mod:Env-v0")`` would import ``mod`` (:func:`check_env_id`); its
+``env_kwargs`` are validated by the env's constructor (``EnvConfig.from_kwargs``).  This module is their only
 writer and reader: the training (:func:`shimmy_env.train.write_model_card`) writes them with
 :meth:`ModelCard.write` and :meth:`NormalizationStats.from_vecnormalize` +
 :meth:`NormalizationStats.save`; :class:`shimmy_env.control.SB3Controller` reads them with
@@ -25,8 +28,8 @@ the card as the reader does, so a card that cannot be read back is never written
 :meth:`NormalizationStats.from_pickle` reads a legacy ``vecnormalize.pkl``, and it is unsafe
 (see there).
 
-Standard library and numpy only (no stable-baselines3 import: a VecNormalize is only read
-through its attributes).
+Standard library, numpy and the package's env ids only (no stable-baselines3 import: a
+VecNormalize is only read through its attributes).
 """
 
 from __future__ import annotations
@@ -41,7 +44,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import ENV_ID, REALISTIC_ENV_ID
+
 __all__ = [
+    "ENV_IDS",
     "MODEL_CARD_FORMAT",
     "MODEL_CARD_FILE",
     "NORMALIZATION_FILE",
@@ -49,6 +55,7 @@ __all__ = [
     "NormalizationSpec",
     "ModelCard",
     "NormalizationStats",
+    "check_env_id",
 ]
 
 #: Format tag of the model card (bumped on an incompatible change).
@@ -61,8 +68,31 @@ NORMALIZATION_FILE = "vecnormalize.npz"
 _STAT_ARRAYS = ("obs_mean", "obs_var", "obs_count", "ret_mean", "ret_var", "ret_count")
 
 
+#: The env ids a model card may name: the package's registered envs (``shimmy_env.ENV_ID``,
+#: ``shimmy_env.REALISTIC_ENV_ID``), never with a ``module:`` prefix.
+ENV_IDS: tuple[str, ...] = (ENV_ID, REALISTIC_ENV_ID)
+
+
 class ModelCardError(ValueError):
     """A model card or a statistics file is malformed (the message names the file and key)."""
+
+
+def check_env_id(env_id: object, source: str = "model card") -> str:
+    """``env_id`` if it is one of :data:`ENV_IDS`, exactly.
+
+    A Gymnasium id ``"module:Env-v0"`` makes ``gymnasium.make`` import ``module``: a model
+    card (a data file) must not name code to import, so nothing but the package's own
+    registered ids passes, and nothing is imported to check it.
+
+    Raises
+    ------
+    ModelCardError
+        Any other value; the message names ``source``.
+    """
+    if not isinstance(env_id, str) or env_id not in ENV_IDS:
+        raise ModelCardError(f"{source}: env_id = {env_id!r} must be one of {', '.join(map(repr, ENV_IDS))} "
+                             "(a registered shimmy_env id; a model card names no module to import)")
+    return env_id
 
 
 def _type_error(source: str, key: str, value: Any, expected: str) -> ModelCardError:
@@ -170,7 +200,8 @@ class ModelCard:
     policy : str
         SB3 policy alias (``MlpPolicy``).
     env_id : str
-        Gymnasium id of the training env (``NLGShimmy-v0``).
+        Gymnasium id of the training env: one of :data:`ENV_IDS` (``NLGShimmy-v0``,
+        ``NLGShimmyRealistic-v0``), no ``module:`` prefix.
     env_kwargs : dict
         Keyword arguments of the training env (``gymnasium.make(env_id, **env_kwargs)``).
     frame_stack : int
@@ -202,6 +233,9 @@ class ModelCard:
     config_name: str | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
     format: str = MODEL_CARD_FORMAT
+
+    def __post_init__(self) -> None:
+        check_env_id(self.env_id, "ModelCard")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form, keys in the documented order (then ``extra``); tuples and numpy
@@ -242,7 +276,7 @@ class ModelCard:
         return cls(
             algo=algo.lower(),
             policy=str(_get_str(d, "policy", source)),
-            env_id=str(_get_str(d, "env_id", source)),
+            env_id=check_env_id(d.get("env_id"), source),
             env_kwargs=dict(env_kwargs),
             frame_stack=frame_stack,
             normalization=None if norm is None else NormalizationSpec.from_dict(norm, source),

@@ -40,7 +40,14 @@ from numpy.typing import ArrayLike, NDArray
 from .. import ENV_ID
 from ..resources import policy_path
 from .activations import activation_class
-from .model_card import MODEL_CARD_FILE, NORMALIZATION_FILE, ModelCard, ModelCardError, NormalizationStats
+from .model_card import (
+    MODEL_CARD_FILE,
+    NORMALIZATION_FILE,
+    ModelCard,
+    ModelCardError,
+    NormalizationStats,
+    check_env_id,
+)
 
 __all__ = ["SB3_ALGOS", "ZOO_ARGS_FILE", "ZOO_CONFIG_FILE", "ZOO_STATS_FILE", "SB3Controller", "algo_class",
            "detect_algo", "zoo_params_dir"]
@@ -465,9 +472,11 @@ def card_path(model: Path) -> Path:
 
 
 def _env_spaces(env_id: str, env_kwargs: Mapping[str, Any]) -> tuple[Any, Any]:
-    """(observation_space, action_space) of ``gymnasium.make(env_id, **env_kwargs)``."""
+    """(observation_space, action_space) of ``gymnasium.make(env_id, **env_kwargs)``
+    (``env_id`` one of :data:`~shimmy_env.control.model_card.ENV_IDS`: nothing is imported)."""
     import gymnasium as gym
 
+    check_env_id(env_id)
     try:
         env = gym.make(env_id, **dict(env_kwargs))
     except Exception as e:  # noqa: BLE001 - any failure to build the env is a card problem
