@@ -6,7 +6,8 @@ ppo_default``), and by path for a user's own files.
 
 * configs: ``shimmy_env/configs/<name>.yaml`` (:data:`CONFIG_NAMES`);
 * policies: ``shimmy_env/policies/<name>/`` with ``model.zip`` and its ``model_card.json``
-  (:data:`POLICY_NAMES`).
+  (:data:`POLICY_NAMES`: the sub-folders that hold a ``model.zip``; ``shimmy_env.policies``
+  is also a package, whose ``load_sb3`` hands a policy to plain Stable-Baselines3).
 
 Standard library only.
 """

@@ -231,7 +231,9 @@ class SB3Controller:
     ``VecFrameStack`` does on reset); the stacking itself is SB3's ``StackedObservations``.
 
     The card's ``env_kwargs`` are kept in ``train_env_kwargs`` so that the evaluation can
-    refuse to run the model in an env that observes or actuates differently.
+    refuse to run the model in an env that observes or actuates differently; ``env_id`` is
+    the card's env id, ``frame_observation_space`` / ``action_space`` the training env's
+    (one frame: before any stacking).
 
     Without a ``model_card.json`` the model is taken to be trained in the default
     ``NLGShimmy-v0`` (checked against the spaces stored in the zip), with ``vecnormalize.npz``
@@ -288,7 +290,10 @@ class SB3Controller:
         env_id = card.env_id if card is not None else ENV_ID
         env_kw = dict(card.env_kwargs) if card is not None else {}
         self.train_env_kwargs: dict[str, Any] | None = dict(env_kw) if card is not None else None
+        self.env_id: str = env_id
         frame_space, action_space = _env_spaces(env_id, env_kw)
+        self.frame_observation_space: Any = frame_space
+        self.action_space: Any = action_space
         stored_obs = data.get("observation_space")
         self.frame_stack = card.frame_stack if card is not None else _infer_frame_stack(stored_obs, frame_space)
         from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
