@@ -74,6 +74,39 @@ for name in policies:
     ctrl = make_controller(name)
 print("check_dist: installed", dist.version, "from", site, "->", type(ctrl).__name__)
 PYEOF
+# --- rl-zoo3 enjoy on a converted run (the [zoo] extra; Makefile's EXTRAS install it) ---------------
+# A tiny rl_zoo3.train run of NLGShimmy-v0 from the packaged ppo config, converted by
+# shimmy_env.train.zoo (model card + vecnormalize.npz), then rl_zoo3.enjoy headless for 50 steps,
+# all with the installed wheel. Self-contained: its own folder under $tmp, no other step reads it.
+echo "== check_dist: rl_zoo3.enjoy on a run converted by shimmy_env.train.zoo"
+zoo="$tmp/zoo"
+mkdir "$zoo"
+"$PY" - "$zoo/tiny.yaml" <<'PYEOF'
+import sys
+
+import yaml
+
+from shimmy_env.resources import config_path
+
+raw = yaml.safe_load(config_path("ppo").read_text())
+raw["NLGShimmy-v0"].update(n_timesteps=64, n_envs=1, n_steps=64, batch_size=64, n_epochs=1,
+                           policy_kwargs="dict(net_arch=dict(pi=[8], vf=[8]), log_std_init=-1.0)")
+with open(sys.argv[1], "w") as f:
+    yaml.safe_dump(raw, f)
+PYEOF
+(cd "$zoo" && OMP_NUM_THREADS=1 MPLBACKEND=Agg "$PY" -m rl_zoo3.train --algo ppo --env NLGShimmy-v0 \
+   --gym-packages shimmy_env --conf-file tiny.yaml -f logs --eval-freq -1 --seed 1 >train.log 2>&1) \
+  || { tail -30 "$zoo/train.log"; echo "check_dist: rl_zoo3.train failed" >&2; exit 1; }
+"$PY" -m shimmy_env.train.zoo "$zoo/logs/ppo/NLGShimmy-v0_1" --trust-pickle >/dev/null \
+  || { echo "check_dist: shimmy_env.train.zoo could not convert the run" >&2; exit 1; }
+[ -f "$zoo/logs/ppo/NLGShimmy-v0_1/model_card.json" ] && [ -f "$zoo/logs/ppo/NLGShimmy-v0_1/vecnormalize.npz" ] \
+  || { echo "check_dist: the converted run has no model card / vecnormalize.npz" >&2; exit 1; }
+(cd "$zoo" && OMP_NUM_THREADS=1 MPLBACKEND=Agg "$PY" -m rl_zoo3.enjoy --algo ppo --env NLGShimmy-v0 \
+   --gym-packages shimmy_env -f logs --exp-id 1 -n 50 --no-render --deterministic >enjoy.log 2>&1) \
+  || { tail -30 "$zoo/enjoy.log"; echo "check_dist: rl_zoo3.enjoy failed" >&2; exit 1; }
+echo "check_dist: rl_zoo3.enjoy ran 50 steps of the converted run"
+# --- end of the rl-zoo3 enjoy check ------------------------------------------------------------
+
 out=$("$tmp/site/bin/shimmy-env" --version)
 [ "$out" = "shimmy-env $want" ] || { echo "check_dist: shimmy-env --version printed '$out'" >&2; exit 1; }
 echo "check_dist: OK ($out)"
