@@ -7,7 +7,14 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-__all__ = ["register", "run"]
+__all__ = ["STEPS_NOTE", "register", "run"]
+
+#: What ``--help`` says about the steps a run takes (the budget is rounded up; demonstrations apart).
+STEPS_NOTE = ("n_timesteps is rounded up: PPO runs whole rollouts of n_envs x n_steps env-steps (the ppo "
+              "config: 32 x 256, so n_timesteps 20000 runs 24576 steps), SAC / TD3 whole steps of all n_envs "
+              "envs; an imitation warm start (pretrain) runs its demonstration env-steps on top. The run's "
+              "model_card.json and meta.json record both counts as run (env_steps / num_timesteps, "
+              "demo_env_steps).")
 
 
 def register(subparsers: Any) -> None:
@@ -15,8 +22,9 @@ def register(subparsers: Any) -> None:
     from ..train.cli import DESCRIPTION, add_arguments
 
     p = subparsers.add_parser("train", help="train an SB3 agent from a config (needs the [train] extra)",
-                              description=DESCRIPTION + " Examples: `shimmy-env train --config ppo`, "
-                                                        "`shimmy-env train --config my.yaml --n-timesteps 100000`.")
+                              description=DESCRIPTION + " " + STEPS_NOTE + " Examples: `shimmy-env train --config "
+                                                        "ppo`, `shimmy-env train --config my.yaml --n-timesteps "
+                                                        "100000`.")
     add_arguments(p)
     p.set_defaults(func=run)
 

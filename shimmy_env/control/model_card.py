@@ -10,7 +10,9 @@ A trained policy is a folder with
        "normalization": null | {"file": "vecnormalize.npz", "norm_obs": true, "norm_reward": false,
                                 "clip_obs": 10.0, "epsilon": 1e-08},
        "n_timesteps": 6000000, "seed": 0, "package_version": "0.1.0", "git_sha": "..." | null,
-       "config_name": "ppo"}
+       "config_name": "ppo", "env_steps": 6004736, "demo_env_steps": 0}
+
+  (``env_steps`` / ``demo_env_steps``: written since 0.2.0's step record; older cards lack them.)
 
 * ``vecnormalize.npz`` (when normalising) - the frozen VecNormalize statistics
   (:class:`NormalizationStats`): ``obs_mean``, ``obs_var``, ``obs_count``, ``ret_mean``,
@@ -209,11 +211,18 @@ class ModelCard:
     normalization : NormalizationSpec or None
         Observation normalisation (None: the model sees raw observations).
     n_timesteps : int or None
-        Training budget [env steps].
+        Training budget asked for (the config's ``n_timesteps``) [env steps].
     seed : int or None
         Training seed.
     package_version, git_sha, config_name : str or None
         Provenance: shimmy_env version, git commit, training config name.
+    env_steps : int or None
+        RL env steps actually run (the model's ``num_timesteps``, over every session; PPO
+        rounds the budget up to whole rollouts of ``n_envs * n_steps``) [env steps]; None:
+        not recorded (older cards).
+    demo_env_steps : int or None
+        Env steps of the demonstrations the imitation warm start cloned, run before and
+        besides the RL steps (0: no warm start) [env steps]; None: not recorded.
     extra : dict
         Keys of the card this version does not know (kept on a round trip).
     format : str
@@ -231,11 +240,17 @@ class ModelCard:
     package_version: str | None = None
     git_sha: str | None = None
     config_name: str | None = None
+    env_steps: int | None = None
+    demo_env_steps: int | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
     format: str = MODEL_CARD_FORMAT
 
     def __post_init__(self) -> None:
         check_env_id(self.env_id, "ModelCard")
+        for name in ("env_steps", "demo_env_steps"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
+                raise _type_error("ModelCard", name, v, "an integer >= 0 or None")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form, keys in the documented order (then ``extra``); tuples and numpy
@@ -245,7 +260,10 @@ class ModelCard:
             "env_kwargs": _plain(dict(self.env_kwargs)), "frame_stack": self.frame_stack,
             "normalization": None if self.normalization is None else self.normalization.to_dict(),
             "n_timesteps": self.n_timesteps, "seed": self.seed, "package_version": self.package_version,
-            "git_sha": self.git_sha, "config_name": self.config_name, **_plain(dict(self.extra)),
+            "git_sha": self.git_sha, "config_name": self.config_name,
+            **{k: v for k, v in (("env_steps", self.env_steps), ("demo_env_steps", self.demo_env_steps))
+               if v is not None},  # absent from older cards: a round trip keeps them as they were
+            **_plain(dict(self.extra)),
         }
 
     @classmethod
@@ -269,7 +287,7 @@ class ModelCard:
             raise _type_error(source, "env_kwargs", env_kwargs, "an object")
         norm = d.get("normalization")
         known = {"format", "algo", "policy", "env_id", "env_kwargs", "frame_stack", "normalization", "n_timesteps",
-                 "seed", "package_version", "git_sha", "config_name"}
+                 "seed", "package_version", "git_sha", "config_name", "env_steps", "demo_env_steps"}
         frame_stack = _get_int(d, "frame_stack", source, low=1) if "frame_stack" in d else 1
         algo = _get_str(d, "algo", source)
         assert algo is not None and frame_stack is not None
@@ -285,6 +303,8 @@ class ModelCard:
             package_version=_get_str(d, "package_version", source, optional=True),
             git_sha=_get_str(d, "git_sha", source, optional=True),
             config_name=_get_str(d, "config_name", source, optional=True),
+            env_steps=_get_int(d, "env_steps", source, low=0, optional=True),
+            demo_env_steps=_get_int(d, "demo_env_steps", source, low=0, optional=True),
             extra={k: v for k, v in d.items() if k not in known},
         )
 

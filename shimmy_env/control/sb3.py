@@ -50,7 +50,7 @@ from .model_card import (
 )
 
 __all__ = ["SB3_ALGOS", "ZOO_ARGS_FILE", "ZOO_CONFIG_FILE", "ZOO_STATS_FILE", "SB3Controller", "algo_class",
-           "detect_algo", "zoo_params_dir"]
+           "detect_algo", "saved_num_timesteps", "zoo_params_dir"]
 
 #: Algorithms SB3Controller loads (class names of stable_baselines3; PPO_LSTM is sb3-contrib's
 #: RecurrentPPO, by rl-zoo3's name).
@@ -78,6 +78,13 @@ def _zip_data(path: Path) -> dict[str, Any]:
 def _serialized_keys(data: Mapping[str, Any]) -> list[str]:
     """Entries SB3 would cloudpickle.loads (objects with a ``":serialized:"`` key)."""
     return [k for k, v in data.items() if isinstance(v, Mapping) and ":serialized:" in v]
+
+
+def saved_num_timesteps(path: str | Path) -> int | None:
+    """The env steps a saved SB3 zip was trained for (its ``num_timesteps``, read from the
+    zip's JSON data: nothing deserialised), or None when the zip does not record it."""
+    v = _zip_data(Path(path)).get("num_timesteps")
+    return v if isinstance(v, int) and not isinstance(v, bool) and v >= 0 else None
 
 
 def detect_algo(path: str | Path, data: Mapping[str, Any] | None = None) -> str:

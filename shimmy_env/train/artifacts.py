@@ -33,11 +33,13 @@ import numpy as np
 import shimmy_env
 from shimmy_env import ENV_ID
 from shimmy_env.control.model_card import MODEL_CARD_FILE, NORMALIZATION_FILE, ModelCard, NormalizationStats
+from shimmy_env.control.sb3 import saved_num_timesteps
 
 from .config import TrainConfig, frame_stack, normalize_kwargs
 
-__all__ = ["LEGACY_VECNORMALIZE_PKL", "export_model_card", "git_sha", "latest_checkpoint", "learning_curve_band",
-           "learning_curve_title", "plot_learning_curve", "update_meta", "versions", "write_model_card"]
+__all__ = ["LEGACY_VECNORMALIZE_PKL", "demo_env_steps", "export_model_card", "git_sha", "latest_checkpoint",
+           "learning_curve_band", "learning_curve_title", "plot_learning_curve", "update_meta", "versions",
+           "write_model_card"]
 
 #: SB3's VecNormalize pickle that run directories held beside ``model.zip`` before the model
 #: card (only :func:`export_model_card` reads it; the checkpoints keep their own pickles).
@@ -125,7 +127,8 @@ def checkpoint_replay_buffer(ckpt: tuple[Path, int]) -> Path | None:
 
 
 # ----------------------------------------------------------------------------- model card
-def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any, *, sha: str | None) -> Path:
+def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any, *, sha: str | None,
+                     env_steps: int | None = None, demo_env_steps: int | None = None) -> Path:
     """Write ``model_card.json`` (and ``vecnormalize.npz`` when normalising) into a run directory.
 
     The files are written by :mod:`shimmy_env.control.model_card` (:meth:`ModelCard.write`,
@@ -143,6 +146,11 @@ def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any, *, sha:
         normalise.
     sha : str or None
         The git SHA to record (:func:`git_sha` at training time).
+    env_steps : int, optional
+        RL env steps actually run (the model's ``num_timesteps``) [env steps]; the card's
+        ``n_timesteps`` is the config's budget.
+    demo_env_steps : int, optional
+        Demonstration env steps of the imitation warm start (0: none) [env steps].
 
     Returns
     -------
@@ -162,8 +170,17 @@ def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any, *, sha:
         algo=cfg.settings.algo, policy=str(cfg.hyperparams.get("policy", "MlpPolicy")), env_id=ENV_ID,
         env_kwargs=dict(cfg.hyperparams.get("env_kwargs") or {}), frame_stack=frame_stack(cfg),
         normalization=normalization, n_timesteps=int(cfg.hyperparams["n_timesteps"]), seed=int(cfg.settings.seed),
-        package_version=shimmy_env.__version__, git_sha=sha, config_name=cfg.name)
+        package_version=shimmy_env.__version__, git_sha=sha, config_name=cfg.name,
+        env_steps=None if env_steps is None else int(env_steps),
+        demo_env_steps=None if demo_env_steps is None else int(demo_env_steps))
     return card.write(run_dir / MODEL_CARD_FILE)
+
+
+def demo_env_steps(meta: dict[str, Any]) -> int:
+    """Demonstration env steps recorded in a run's ``meta.json`` content (``pretrain.demo_env_steps``;
+    0 without an imitation warm start)."""
+    pre = meta.get("pretrain")
+    return int(pre.get("demo_env_steps", 0)) if isinstance(pre, dict) else 0
 
 
 def export_model_card(run_dir: str | Path, config_name: str | None = None) -> Path:
@@ -196,7 +213,8 @@ def export_model_card(run_dir: str | Path, config_name: str | None = None) -> Pa
     if normalize_kwargs(cfg) is not None:
         stats = NormalizationStats.from_pickle(run_dir / LEGACY_VECNORMALIZE_PKL)
     name = config_name if config_name is not None else meta.get("config_name")
-    return write_model_card(run_dir, dataclasses.replace(cfg, name=name), stats, sha=meta.get("git_sha"))
+    return write_model_card(run_dir, dataclasses.replace(cfg, name=name), stats, sha=meta.get("git_sha"),
+                            env_steps=saved_num_timesteps(run_dir / "model.zip"), demo_env_steps=demo_env_steps(meta))
 
 
 # ----------------------------------------------------------------------------- learning curve

@@ -28,7 +28,7 @@ from . import resume as resmod
 from .config import ConfigError, TrainConfig
 from .envs import build_eval_env, build_train_env, env_kwargs
 
-__all__ = ["TrainResult", "train"]
+__all__ = ["ON_POLICY", "TrainResult", "step_record", "train"]
 
 
 @dataclass(frozen=True)
@@ -161,6 +161,27 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
         WallTime(settings.max_wall_time_s),
         *extra,
     ])
+
+
+#: Algorithms that collect whole rollouts of ``n_envs * n_steps`` env steps before each update.
+ON_POLICY = ("ppo", "ppo_lstm", "a2c")
+
+
+def step_record(algo: str, cfg: TrainConfig, budget: int, rl_steps: int, demo_steps: int) -> str:
+    """The one line ``train`` prints (stderr) on the env steps a run took: RL steps actually
+    run against the budget (and why they exceed it), and the demonstration steps apart."""
+    n_envs = int(cfg.hyperparams["n_envs"])
+    why = ""
+    if rl_steps > budget:
+        if algo in ON_POLICY:
+            n_steps = int(cfg.hyperparams.get("n_steps", 2048))
+            why = (f": {algo} runs whole rollouts of n_envs x n_steps = {n_envs} x {n_steps:,} = "
+                   f"{n_envs * n_steps:,} env-steps")
+        else:
+            why = f": {algo} steps all {n_envs} envs at once"
+    rl = f"{rl_steps:,} RL env-steps (n_timesteps {budget:,}{why})"
+    demo = f" + {demo_steps:,} demonstration env-steps (imitation warm start)" if demo_steps else ""
+    return f"[train] ran {rl}{demo}; recorded in {MODEL_CARD_FILE} and meta.json"
 
 
 def _resolve(config: str | Path | TrainConfig | dict[str, Any] | None) -> TrainConfig:
@@ -312,10 +333,15 @@ def train(
     sha = artifacts.git_sha()
     # the normalisation statistics go into vecnormalize.npz (no pickle beside the model; a
     # resumed run continues from the checkpoint's own ckpt_vecnormalize_<N>_steps.pkl)
-    artifacts.write_model_card(run_path, cfg, unwrap_vec_normalize(venv), sha=sha)
+    rl_steps = int(model.num_timesteps)
+    demo_steps = artifacts.demo_env_steps({**prior_meta, **pretrain_record})
+    artifacts.write_model_card(run_path, cfg, unwrap_vec_normalize(venv), sha=sha, env_steps=rl_steps,
+                               demo_env_steps=demo_steps)
+    print(step_record(algo, cfg, total, rl_steps, demo_steps), file=sys.stderr, flush=True)
     artifacts.update_meta(run_path, {
         "env_id": ENV_ID, "algo": algo, "seed": settings.seed, "config_name": cfg.name, "git_sha": sha,
-        "versions": artifacts.versions(), "n_timesteps_target": total, "num_timesteps": int(model.num_timesteps),
+        "versions": artifacts.versions(), "n_timesteps_target": total, "num_timesteps": rl_steps,
+        "demo_env_steps": demo_steps,
         "status": status, "vec_env": settings.vec_env, "n_envs": int(cfg.hyperparams["n_envs"]),
         "omp_num_threads": os.environ.get("OMP_NUM_THREADS"), "torch_threads": torch.get_num_threads(),
         **pretrain_record,

@@ -28,7 +28,7 @@ import yaml
 
 from shimmy_env import ENV_ID
 from shimmy_env.control.model_card import NormalizationStats
-from shimmy_env.control.sb3 import ZOO_ARGS_FILE, ZOO_CONFIG_FILE, ZOO_STATS_FILE, detect_algo
+from shimmy_env.control.sb3 import ZOO_ARGS_FILE, ZOO_CONFIG_FILE, ZOO_STATS_FILE, detect_algo, saved_num_timesteps
 
 from .artifacts import write_model_card
 from .config import ALGOS, ConfigError, validate
@@ -134,7 +134,8 @@ def convert_zoo_run(run_dir: str | Path, *, trust_pickle: bool = False, model: s
                              "(trust_pickle=True) to convert it, only for a run you made or otherwise trust")
         stats = NormalizationStats.from_pickle(pkl)
     name = f"rl-zoo3:{zip_path.parent.name}"
-    return write_model_card(zip_path.parent, dataclasses.replace(cfg, name=name), stats, sha=None)
+    return write_model_card(zip_path.parent, dataclasses.replace(cfg, name=name), stats, sha=None,
+                            env_steps=saved_num_timesteps(zip_path), demo_env_steps=0)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -113,7 +113,8 @@ def test_model_card_and_npz_written_and_reproduce_the_env(tmp_path: Path, monkey
     assert res.model_path == run / "model.zip" and res.model_path.is_file()
     card = json.loads(res.model_card_path.read_text())
     assert list(card) == ["format", "algo", "policy", "env_id", "env_kwargs", "frame_stack", "normalization",
-                          "n_timesteps", "seed", "package_version", "git_sha", "config_name"]
+                          "n_timesteps", "seed", "package_version", "git_sha", "config_name", "env_steps",
+                          "demo_env_steps"]
     assert card["format"] == MODEL_CARD_FORMAT
     assert (card["algo"], card["policy"], card["env_id"], card["frame_stack"]) == ("ppo", "MlpPolicy", ENV_ID, 1)
     assert card["n_timesteps"] == 256 and card["seed"] == 0 and card["config_name"] is None
