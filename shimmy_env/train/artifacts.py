@@ -37,9 +37,9 @@ from shimmy_env.control.sb3 import saved_num_timesteps
 
 from .config import TrainConfig, frame_stack, normalize_kwargs
 
-__all__ = ["LEGACY_VECNORMALIZE_PKL", "demo_env_steps", "export_model_card", "git_sha", "latest_checkpoint",
-           "learning_curve_band", "learning_curve_title", "plot_learning_curve", "update_meta", "versions",
-           "write_model_card"]
+__all__ = ["LEGACY_VECNORMALIZE_PKL", "checkpoints", "demo_env_steps", "export_model_card", "git_sha",
+           "latest_checkpoint", "learning_curve_band", "learning_curve_title", "plot_learning_curve", "update_meta",
+           "versions", "write_model_card"]
 
 #: SB3's VecNormalize pickle that run directories held beside ``model.zip`` before the model
 #: card (only :func:`export_model_card` reads it; the checkpoints keep their own pickles).
@@ -104,14 +104,20 @@ def versions() -> dict[str, str]:
 
 
 # ----------------------------------------------------------------------------- checkpoints
-def latest_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
-    """The newest ``checkpoints/ckpt_<N>_steps.zip`` of a run and its step count N (or None)."""
-    best = None
+def checkpoints(run_dir: Path) -> list[tuple[Path, int]]:
+    """Every ``checkpoints/ckpt_<N>_steps.zip`` of a run with its step count N, newest first."""
+    found = []
     for p in (Path(run_dir) / "checkpoints").glob("ckpt_*_steps.zip"):
         m = re.fullmatch(r"ckpt_(\d+)_steps\.zip", p.name)
-        if m and (best is None or int(m.group(1)) > best[1]):
-            best = (p, int(m.group(1)))
-    return best
+        if m:
+            found.append((p, int(m.group(1))))
+    return sorted(found, key=lambda c: c[1], reverse=True)
+
+
+def latest_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
+    """The newest ``checkpoints/ckpt_<N>_steps.zip`` of a run and its step count N (or None)."""
+    found = checkpoints(run_dir)
+    return found[0] if found else None
 
 
 def checkpoint_vecnormalize(ckpt: tuple[Path, int]) -> Path | None:

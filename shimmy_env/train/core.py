@@ -8,10 +8,12 @@ default.  An interrupted run continues from its last checkpoint with ``resume=RU
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,7 +30,7 @@ from . import resume as resmod
 from .config import ConfigError, TrainConfig
 from .envs import build_eval_env, build_train_env, env_kwargs
 
-__all__ = ["ON_POLICY", "TrainResult", "step_record", "train"]
+__all__ = ["EXIT_SIGTERM", "ON_POLICY", "Terminated", "TrainResult", "step_record", "train"]
 
 
 @dataclass(frozen=True)
@@ -184,6 +186,61 @@ def step_record(algo: str, cfg: TrainConfig, budget: int, rl_steps: int, demo_st
     return f"[train] ran {rl}{demo}; recorded in {MODEL_CARD_FILE} and meta.json"
 
 
+#: Exit status after a SIGTERM (128 + 15, as the shell reports a process the signal ended).
+EXIT_SIGTERM = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during ``model.learn``: handled as Ctrl-C is (the model so far, its normalisation
+    and the session are saved), after which :func:`train` exits with status 143."""
+
+
+class _SigtermAsInterrupt:
+    """SIGTERM handling of one :func:`train` call (main thread, default handler only: a host
+    that installed its own, such as a Ray worker, keeps it).
+
+    Inside :meth:`raising` a SIGTERM raises :class:`Terminated`; after it, until :meth:`finish`,
+    a SIGTERM is only remembered (:attr:`received`), so that saving is not cut short;
+    :meth:`restore` puts the previous handler back, and :func:`train` then exits with
+    :data:`EXIT_SIGTERM` if one came.
+    """
+
+    def __init__(self) -> None:
+        import signal
+        import threading
+
+        self.received = False
+        self._raise = False
+        self._old: Any = None
+        self.active = (threading.current_thread() is threading.main_thread()
+                       and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)
+        if self.active:
+            self._old = signal.signal(signal.SIGTERM, self._handler)
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        self.received = True
+        if self._raise:
+            self._raise = False
+            raise Terminated()
+
+    @contextlib.contextmanager
+    def raising(self) -> Iterator[None]:
+        """SIGTERM raises :class:`Terminated` inside the block."""
+        self._raise = True
+        try:
+            yield
+        finally:
+            self._raise = False
+
+    def restore(self) -> None:
+        """Put the previous SIGTERM handler back (once)."""
+        import signal
+
+        if self.active:
+            signal.signal(signal.SIGTERM, self._old)
+            self.active = False
+
+
 def _resolve(config: str | Path | TrainConfig | dict[str, Any] | None) -> TrainConfig:
     if config is None:
         raise ConfigError("a config is required (or resume=RUN_DIR)")
@@ -251,9 +308,12 @@ def train(
     settings, algo = cfg.settings, cfg.settings.algo
     point: resmod.ResumePoint | None = None
     if resume is not None:
-        point = resmod.resume_point(run_path, prior_meta, artifacts.latest_checkpoint(run_path),
+        point = resmod.resume_point(run_path, prior_meta, artifacts.checkpoints(run_path),
                                     artifacts.checkpoint_vecnormalize, artifacts.checkpoint_replay_buffer,
-                                    int(cfg.hyperparams["n_timesteps"]))
+                                    int(cfg.hyperparams["n_timesteps"]),
+                                    normalizes=cfgmod.normalize_kwargs(cfg) is not None)
+        for torn, why in point.skipped:
+            print(f"resume: passing over the torn checkpoint {torn.name} ({why})", file=sys.stderr)
         ckpt = (point.path, point.steps)
     if resume is None:
         stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -317,38 +377,54 @@ def train(
     t0 = time.perf_counter()
     steps0 = model.num_timesteps
     status = "completed"
+    stopped_by: str | None = None
+    term = _SigtermAsInterrupt()
     try:
-        if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=callbacks, progress_bar=show_bar,
-                        reset_num_timesteps=ckpt is None, tb_log_name="run")
-    except KeyboardInterrupt:
+        with term.raising():
+            if remaining > 0:
+                model.learn(total_timesteps=remaining, callback=callbacks, progress_bar=show_bar,
+                            reset_num_timesteps=ckpt is None, tb_log_name="run")
+    except KeyboardInterrupt as e:
         status = "interrupted"
-        print("interrupted: saving the model so far (resume with --resume)", file=sys.stderr)
+        stopped_by = "SIGTERM" if isinstance(e, Terminated) else "SIGINT"
+        what = "terminated (SIGTERM)" if stopped_by == "SIGTERM" else "interrupted"
+        print(f"{what} at {int(model.num_timesteps):,} env-steps: saving the model so far to {run_path} (resume "
+              "with --resume)", file=sys.stderr, flush=True)
     except Exception:
+        term.restore()
         model.save(str(run_path / "model_at_failure.zip"))  # keep the work; not resumed from
         raise
-    wall = time.perf_counter() - t0
-    steps = model.num_timesteps - steps0
-    model.save(str(run_path / "model.zip"))
-    sha = artifacts.git_sha()
-    # the normalisation statistics go into vecnormalize.npz (no pickle beside the model; a
-    # resumed run continues from the checkpoint's own ckpt_vecnormalize_<N>_steps.pkl)
-    rl_steps = int(model.num_timesteps)
-    demo_steps = artifacts.demo_env_steps({**prior_meta, **pretrain_record})
-    artifacts.write_model_card(run_path, cfg, unwrap_vec_normalize(venv), sha=sha, env_steps=rl_steps,
-                               demo_env_steps=demo_steps)
-    print(step_record(algo, cfg, total, rl_steps, demo_steps), file=sys.stderr, flush=True)
-    artifacts.update_meta(run_path, {
-        "env_id": ENV_ID, "algo": algo, "seed": settings.seed, "config_name": cfg.name, "git_sha": sha,
-        "versions": artifacts.versions(), "n_timesteps_target": total, "num_timesteps": rl_steps,
-        "demo_env_steps": demo_steps,
-        "status": status, "vec_env": settings.vec_env, "n_envs": int(cfg.hyperparams["n_envs"]),
-        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"), "torch_threads": torch.get_num_threads(),
-        **pretrain_record,
-    }, {"started_from_steps": int(steps0), "env_steps": int(steps), "wall_time_s": wall,
-        "env_steps_per_s": steps / wall if wall > 0 else None, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
-    artifacts.plot_learning_curve(run_path)
-    venv.close()
-    eval_env.close()
+    try:  # a SIGTERM now waits until the run directory is complete
+        wall = time.perf_counter() - t0
+        steps = model.num_timesteps - steps0
+        model.save(str(run_path / "model.zip"))
+        sha = artifacts.git_sha()
+        # the normalisation statistics go into vecnormalize.npz (no pickle beside the model; a
+        # resumed run continues from the checkpoint's own ckpt_vecnormalize_<N>_steps.pkl)
+        rl_steps = int(model.num_timesteps)
+        demo_steps = artifacts.demo_env_steps({**prior_meta, **pretrain_record})
+        artifacts.write_model_card(run_path, cfg, unwrap_vec_normalize(venv), sha=sha, env_steps=rl_steps,
+                                   demo_env_steps=demo_steps)
+        if status == "completed":
+            print(step_record(algo, cfg, total, rl_steps, demo_steps), file=sys.stderr, flush=True)
+        artifacts.update_meta(run_path, {
+            "env_id": ENV_ID, "algo": algo, "seed": settings.seed, "config_name": cfg.name, "git_sha": sha,
+            "versions": artifacts.versions(), "n_timesteps_target": total, "num_timesteps": rl_steps,
+            "demo_env_steps": demo_steps,
+            "status": status, "vec_env": settings.vec_env, "n_envs": int(cfg.hyperparams["n_envs"]),
+            "omp_num_threads": os.environ.get("OMP_NUM_THREADS"), "torch_threads": torch.get_num_threads(),
+            **pretrain_record,
+        }, {"started_from_steps": int(steps0), "env_steps": int(steps), "wall_time_s": wall,
+            "env_steps_per_s": steps / wall if wall > 0 else None, "ended": time.strftime("%Y-%m-%dT%H:%M:%S"),
+            **({"stopped_by": stopped_by} if stopped_by is not None else {})})
+        artifacts.plot_learning_curve(run_path)
+        venv.close()
+        eval_env.close()
+    finally:
+        term.restore()
+    if term.received:
+        if stopped_by != "SIGTERM":  # it came while saving: the run's files are complete
+            print(f"terminated (SIGTERM) after saving {run_path} (resume with --resume)", file=sys.stderr)
+        raise SystemExit(EXIT_SIGTERM)
     return TrainResult(run_dir=run_path, status=status, num_timesteps=int(model.num_timesteps), env_steps=int(steps),
                        wall_time_s=wall, config=cfg)

@@ -7,7 +7,11 @@ pickles (``checkpoints/ckpt_vecnormalize_<N>_steps.pkl``, the replay buffer) amo
 
 * :func:`resume_point`: the newer of the last checkpoint and the ``model.zip`` saved when the
   run stopped (at its true step count; the checkpoint on a tie); refuses a completed run unless more steps are asked
-  for, and a directory with nothing to resume;
+  for, and a directory with nothing to resume.  A checkpoint torn by a kill while it was written
+  (:func:`torn_file`: a zip without its directory or whose CRCs fail, a pickle without its end)
+  is passed over for the one before it; a checkpoint (or ``model.zip``) of a normalising run
+  whose normalisation file is missing is refused (resuming would restart the statistics the
+  model was trained with);
 * :func:`checkpoint_interval`: ``checkpoint_freq`` with ``"auto"`` resolved (a tenth of the
   run, at most 1e6 env-steps) and ``None`` kept (no checkpoints);
 * :func:`restore_eval_history`: the EvalCallback of a resumed run starts from the earlier
@@ -20,6 +24,7 @@ from __future__ import annotations
 
 import json
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,7 +34,7 @@ import numpy as np
 from .config import ConfigError
 
 __all__ = ["ResumePoint", "checkpoint_interval", "load_npz_normalization", "mark_started", "resume_point",
-           "restore_eval_history"]
+           "restore_eval_history", "torn_file"]
 
 AUTO_CHECKPOINT_MAX = 1_000_000
 
@@ -50,6 +55,8 @@ class ResumePoint:
         The checkpoint's replay buffer (off-policy; None from ``model.zip``).
     from_final_model : bool
         True when continuing from ``model.zip``.
+    skipped : tuple of (Path, str)
+        Newer checkpoints passed over as torn, with the reason.
     """
 
     path: Path
@@ -57,6 +64,33 @@ class ResumePoint:
     vecnormalize_pkl: Path | None
     replay_buffer: Path | None
     from_final_model: bool
+    skipped: tuple[tuple[Path, str], ...] = ()
+
+
+#: Entries every SB3 model zip holds.
+_ZIP_ENTRIES = ("data", "policy.pth")
+
+
+def torn_file(path: Path) -> str | None:
+    """Why ``path`` (an SB3 model zip or a pickle a checkpoint wrote) is torn, or None when it
+    is whole.  Nothing is deserialised: a zip must open, hold ``data`` and ``policy.pth``, and
+    pass its CRC checks; a pickle must be non-empty and end with the STOP opcode."""
+    try:
+        if path.suffix == ".zip":
+            with zipfile.ZipFile(path) as z:
+                missing = [n for n in _ZIP_ENTRIES if n not in z.namelist()]
+                if missing:
+                    return f"no {', '.join(missing)} in the zip"
+                bad = z.testzip()
+                return None if bad is None else f"entry {bad} fails its CRC check"
+        size = path.stat().st_size
+        if size == 0:
+            return "empty file"
+        with path.open("rb") as f:
+            f.seek(size - 1)
+            return None if f.read(1) == b"." else "the pickle is cut short (no STOP opcode at its end)"
+    except (OSError, zipfile.BadZipFile, EOFError, ValueError) as e:
+        return f"{type(e).__name__}: {e}"
 
 
 def read_meta(run_path: Path) -> dict[str, Any]:
@@ -85,26 +119,31 @@ def mark_started(run_path: Path, fields: dict[str, Any]) -> None:
     meta_path.write_text(json.dumps(meta, indent=2), encoding="utf-8")
 
 
-def resume_point(run_path: Path, meta: dict[str, Any], latest_ckpt: tuple[Path, int] | None,
-                 ckpt_vecnormalize: Any, ckpt_replay_buffer: Any, target: int) -> ResumePoint:
-    """The newer of the last checkpoint and the final ``model.zip`` (see the module docstring).
+def resume_point(run_path: Path, meta: dict[str, Any], checkpoints: list[tuple[Path, int]],
+                 ckpt_vecnormalize: Any, ckpt_replay_buffer: Any, target: int, *,
+                 normalizes: bool = False) -> ResumePoint:
+    """The newer of the last whole checkpoint and the final ``model.zip`` (see the module docstring).
 
     Parameters
     ----------
     run_path : Path
     meta : dict
         The run's ``meta.json``.
-    latest_ckpt : (Path, int) or None
-        :func:`shimmy_env.train.artifacts.latest_checkpoint`.
+    checkpoints : list of (Path, int)
+        The run's checkpoints, newest first (:func:`shimmy_env.train.artifacts.checkpoints`).
     ckpt_vecnormalize, ckpt_replay_buffer : callable
         ``(ckpt) -> Path | None`` of :mod:`shimmy_env.train.artifacts`.
     target : int
         The total env-steps asked for.
+    normalizes : bool
+        The run's config normalises observations: a checkpoint needs its VecNormalize file,
+        ``model.zip`` its ``vecnormalize.npz``.
 
     Raises
     ------
     ConfigError
-        A completed run without more steps asked for, or nothing to resume from.
+        A completed run without more steps asked for, nothing (whole) to resume from, or a
+        resume point without its normalisation file.
     """
     done = int(meta.get("num_timesteps") or 0)
     model = run_path / "model.zip"
@@ -112,13 +151,33 @@ def resume_point(run_path: Path, meta: dict[str, Any], latest_ckpt: tuple[Path, 
         raise ConfigError(f"--resume {str(run_path)!r}: the run is complete at {done} env-steps; ask for more with "
                           f"--n-timesteps N (N > {done})")
     final_ok = model.is_file() and meta.get("status") in ("interrupted", "completed")
-    if latest_ckpt is not None and not (final_ok and done > latest_ckpt[1]):  # a tie: the checkpoint (its pickles)
-        return ResumePoint(latest_ckpt[0], latest_ckpt[1], ckpt_vecnormalize(latest_ckpt),
-                           ckpt_replay_buffer(latest_ckpt), False)
+    skipped: list[tuple[Path, str]] = []
+    for ckpt in checkpoints:
+        if final_ok and done > ckpt[1]:  # model.zip is newer (a tie: the checkpoint, with its pickles)
+            break
+        vn, rb = ckpt_vecnormalize(ckpt), ckpt_replay_buffer(ckpt)
+        why = next((w for w in (torn_file(f) for f in (ckpt[0], vn, rb) if f is not None) if w is not None), None)
+        if why is not None:
+            skipped.append((ckpt[0], why))
+            continue
+        if normalizes and vn is None:
+            raise ConfigError(f"--resume {str(run_path)!r}: checkpoint {ckpt[0].name} has no normalisation file "
+                              f"(ckpt_vecnormalize_{ckpt[1]}_steps.pkl); resuming would restart the statistics the "
+                              "model was trained with. Restore the file, or move the checkpoint away to resume "
+                              "from an earlier one")
+        return ResumePoint(ckpt[0], ckpt[1], vn, rb, False, tuple(skipped))
+    passed = "".join(f"; passed over {p.name} ({why})" for p, why in skipped)
     if final_ok:
-        return ResumePoint(model, done, None, None, True)
-    raise ConfigError(f"--resume {str(run_path)!r}: nothing to resume (no checkpoint and no model.zip); "
-                      "start a new run with --config")
+        why = torn_file(model)
+        if why is not None:
+            raise ConfigError(f"--resume {str(run_path)!r}: model.zip is torn ({why}) and no earlier whole "
+                              f"checkpoint is newer{passed}")
+        if normalizes and not (run_path / "vecnormalize.npz").is_file():
+            raise ConfigError(f"--resume {str(run_path)!r}: model.zip has no vecnormalize.npz beside it; resuming "
+                              "would restart the statistics the model was trained with. Restore the file")
+        return ResumePoint(model, done, None, None, True, tuple(skipped))
+    raise ConfigError(f"--resume {str(run_path)!r}: nothing to resume (no whole checkpoint and no model.zip"
+                      f"{passed}); start a new run with --config")
 
 
 def checkpoint_interval(freq: int | str | None, n_timesteps: int) -> int | None:
