@@ -10,13 +10,18 @@ A trained policy is a folder with
        "normalization": null | {"file": "vecnormalize.npz", "norm_obs": true, "norm_reward": false,
                                 "clip_obs": 10.0, "epsilon": 1e-08},
        "n_timesteps": 6000000, "seed": 0, "package_version": "0.1.0", "git_sha": "..." | null,
-       "config_name": "ppo"}
+       "config_name": "ppo", "env_steps": 6004736, "demo_env_steps": 0}
+
+  (``env_steps`` / ``demo_env_steps``: written since 0.2.0's step record; older cards lack them.)
 
 * ``vecnormalize.npz`` (when normalising) - the frozen VecNormalize statistics
   (:class:`NormalizationStats`): ``obs_mean``, ``obs_var``, ``obs_count``, ``ret_mean``,
   ``ret_var``, ``ret_count``, ``clip_obs``, ``epsilon``.
 
-Both are plain JSON / numpy data: reading them executes no code.  This module is their only
+Both are plain JSON / numpy data: reading them executes no code.  A card names no module:
+its ``env_id`` must be one of the package's registered ids (:data:`ENV_IDS`), since
+``gymnasium.make("mod:Env-v0")`` would import ``mod`` (:func:`check_env_id`); its
+``env_kwargs`` are validated by the env's constructor (``EnvConfig.from_kwargs``).  This module is their only
 writer and reader: the training (:func:`shimmy_env.train.write_model_card`) writes them with
 :meth:`ModelCard.write` and :meth:`NormalizationStats.from_vecnormalize` +
 :meth:`NormalizationStats.save`; :class:`shimmy_env.control.SB3Controller` reads them with
@@ -25,8 +30,8 @@ the card as the reader does, so a card that cannot be read back is never written
 :meth:`NormalizationStats.from_pickle` reads a legacy ``vecnormalize.pkl``, and it is unsafe
 (see there).
 
-Standard library and numpy only (no stable-baselines3 import: a VecNormalize is only read
-through its attributes).
+Standard library, numpy and the package's env ids only (no stable-baselines3 import: a
+VecNormalize is only read through its attributes).
 """
 
 from __future__ import annotations
@@ -41,7 +46,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import ENV_ID, REALISTIC_ENV_ID
+
 __all__ = [
+    "ENV_IDS",
     "MODEL_CARD_FORMAT",
     "MODEL_CARD_FILE",
     "NORMALIZATION_FILE",
@@ -49,6 +57,7 @@ __all__ = [
     "NormalizationSpec",
     "ModelCard",
     "NormalizationStats",
+    "check_env_id",
 ]
 
 #: Format tag of the model card (bumped on an incompatible change).
@@ -61,8 +70,31 @@ NORMALIZATION_FILE = "vecnormalize.npz"
 _STAT_ARRAYS = ("obs_mean", "obs_var", "obs_count", "ret_mean", "ret_var", "ret_count")
 
 
+#: The env ids a model card may name: the package's registered envs (``shimmy_env.ENV_ID``,
+#: ``shimmy_env.REALISTIC_ENV_ID``), never with a ``module:`` prefix.
+ENV_IDS: tuple[str, ...] = (ENV_ID, REALISTIC_ENV_ID)
+
+
 class ModelCardError(ValueError):
     """A model card or a statistics file is malformed (the message names the file and key)."""
+
+
+def check_env_id(env_id: object, source: str = "model card") -> str:
+    """``env_id`` if it is one of :data:`ENV_IDS`, exactly.
+
+    A Gymnasium id ``"module:Env-v0"`` makes ``gymnasium.make`` import ``module``: a model
+    card (a data file) must not name code to import, so nothing but the package's own
+    registered ids passes, and nothing is imported to check it.
+
+    Raises
+    ------
+    ModelCardError
+        Any other value; the message names ``source``.
+    """
+    if not isinstance(env_id, str) or env_id not in ENV_IDS:
+        raise ModelCardError(f"{source}: env_id = {env_id!r} must be one of {', '.join(map(repr, ENV_IDS))} "
+                             "(a registered shimmy_env id; a model card names no module to import)")
+    return env_id
 
 
 def _type_error(source: str, key: str, value: Any, expected: str) -> ModelCardError:
@@ -170,7 +202,8 @@ class ModelCard:
     policy : str
         SB3 policy alias (``MlpPolicy``).
     env_id : str
-        Gymnasium id of the training env (``NLGShimmy-v0``).
+        Gymnasium id of the training env: one of :data:`ENV_IDS` (``NLGShimmy-v0``,
+        ``NLGShimmyRealistic-v0``), no ``module:`` prefix.
     env_kwargs : dict
         Keyword arguments of the training env (``gymnasium.make(env_id, **env_kwargs)``).
     frame_stack : int
@@ -178,11 +211,18 @@ class ModelCard:
     normalization : NormalizationSpec or None
         Observation normalisation (None: the model sees raw observations).
     n_timesteps : int or None
-        Training budget [env steps].
+        Training budget asked for (the config's ``n_timesteps``) [env steps].
     seed : int or None
         Training seed.
     package_version, git_sha, config_name : str or None
         Provenance: shimmy_env version, git commit, training config name.
+    env_steps : int or None
+        RL env steps actually run (the model's ``num_timesteps``, over every session; PPO
+        rounds the budget up to whole rollouts of ``n_envs * n_steps``) [env steps]; None:
+        not recorded (older cards).
+    demo_env_steps : int or None
+        Env steps of the demonstrations the imitation warm start cloned, run before and
+        besides the RL steps (0: no warm start) [env steps]; None: not recorded.
     extra : dict
         Keys of the card this version does not know (kept on a round trip).
     format : str
@@ -200,8 +240,17 @@ class ModelCard:
     package_version: str | None = None
     git_sha: str | None = None
     config_name: str | None = None
+    env_steps: int | None = None
+    demo_env_steps: int | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
     format: str = MODEL_CARD_FORMAT
+
+    def __post_init__(self) -> None:
+        check_env_id(self.env_id, "ModelCard")
+        for name in ("env_steps", "demo_env_steps"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
+                raise _type_error("ModelCard", name, v, "an integer >= 0 or None")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form, keys in the documented order (then ``extra``); tuples and numpy
@@ -211,7 +260,10 @@ class ModelCard:
             "env_kwargs": _plain(dict(self.env_kwargs)), "frame_stack": self.frame_stack,
             "normalization": None if self.normalization is None else self.normalization.to_dict(),
             "n_timesteps": self.n_timesteps, "seed": self.seed, "package_version": self.package_version,
-            "git_sha": self.git_sha, "config_name": self.config_name, **_plain(dict(self.extra)),
+            "git_sha": self.git_sha, "config_name": self.config_name,
+            **{k: v for k, v in (("env_steps", self.env_steps), ("demo_env_steps", self.demo_env_steps))
+               if v is not None},  # absent from older cards: a round trip keeps them as they were
+            **_plain(dict(self.extra)),
         }
 
     @classmethod
@@ -235,14 +287,14 @@ class ModelCard:
             raise _type_error(source, "env_kwargs", env_kwargs, "an object")
         norm = d.get("normalization")
         known = {"format", "algo", "policy", "env_id", "env_kwargs", "frame_stack", "normalization", "n_timesteps",
-                 "seed", "package_version", "git_sha", "config_name"}
+                 "seed", "package_version", "git_sha", "config_name", "env_steps", "demo_env_steps"}
         frame_stack = _get_int(d, "frame_stack", source, low=1) if "frame_stack" in d else 1
         algo = _get_str(d, "algo", source)
         assert algo is not None and frame_stack is not None
         return cls(
             algo=algo.lower(),
             policy=str(_get_str(d, "policy", source)),
-            env_id=str(_get_str(d, "env_id", source)),
+            env_id=check_env_id(d.get("env_id"), source),
             env_kwargs=dict(env_kwargs),
             frame_stack=frame_stack,
             normalization=None if norm is None else NormalizationSpec.from_dict(norm, source),
@@ -251,6 +303,8 @@ class ModelCard:
             package_version=_get_str(d, "package_version", source, optional=True),
             git_sha=_get_str(d, "git_sha", source, optional=True),
             config_name=_get_str(d, "config_name", source, optional=True),
+            env_steps=_get_int(d, "env_steps", source, low=0, optional=True),
+            demo_env_steps=_get_int(d, "demo_env_steps", source, low=0, optional=True),
             extra={k: v for k, v in d.items() if k not in known},
         )
 

@@ -40,10 +40,17 @@ from numpy.typing import ArrayLike, NDArray
 from .. import ENV_ID
 from ..resources import policy_path
 from .activations import activation_class
-from .model_card import MODEL_CARD_FILE, NORMALIZATION_FILE, ModelCard, ModelCardError, NormalizationStats
+from .model_card import (
+    MODEL_CARD_FILE,
+    NORMALIZATION_FILE,
+    ModelCard,
+    ModelCardError,
+    NormalizationStats,
+    check_env_id,
+)
 
 __all__ = ["SB3_ALGOS", "ZOO_ARGS_FILE", "ZOO_CONFIG_FILE", "ZOO_STATS_FILE", "SB3Controller", "algo_class",
-           "detect_algo", "zoo_params_dir"]
+           "detect_algo", "saved_num_timesteps", "zoo_params_dir"]
 
 #: Algorithms SB3Controller loads (class names of stable_baselines3; PPO_LSTM is sb3-contrib's
 #: RecurrentPPO, by rl-zoo3's name).
@@ -71,6 +78,13 @@ def _zip_data(path: Path) -> dict[str, Any]:
 def _serialized_keys(data: Mapping[str, Any]) -> list[str]:
     """Entries SB3 would cloudpickle.loads (objects with a ``":serialized:"`` key)."""
     return [k for k, v in data.items() if isinstance(v, Mapping) and ":serialized:" in v]
+
+
+def saved_num_timesteps(path: str | Path) -> int | None:
+    """The env steps a saved SB3 zip was trained for (its ``num_timesteps``, read from the
+    zip's JSON data: nothing deserialised), or None when the zip does not record it."""
+    v = _zip_data(Path(path)).get("num_timesteps")
+    return v if isinstance(v, int) and not isinstance(v, bool) and v >= 0 else None
 
 
 def detect_algo(path: str | Path, data: Mapping[str, Any] | None = None) -> str:
@@ -224,7 +238,9 @@ class SB3Controller:
     ``VecFrameStack`` does on reset); the stacking itself is SB3's ``StackedObservations``.
 
     The card's ``env_kwargs`` are kept in ``train_env_kwargs`` so that the evaluation can
-    refuse to run the model in an env that observes or actuates differently.
+    refuse to run the model in an env that observes or actuates differently; ``env_id`` is
+    the card's env id, ``frame_observation_space`` / ``action_space`` the training env's
+    (one frame: before any stacking).
 
     Without a ``model_card.json`` the model is taken to be trained in the default
     ``NLGShimmy-v0`` (checked against the spaces stored in the zip), with ``vecnormalize.npz``
@@ -281,7 +297,10 @@ class SB3Controller:
         env_id = card.env_id if card is not None else ENV_ID
         env_kw = dict(card.env_kwargs) if card is not None else {}
         self.train_env_kwargs: dict[str, Any] | None = dict(env_kw) if card is not None else None
+        self.env_id: str = env_id
         frame_space, action_space = _env_spaces(env_id, env_kw)
+        self.frame_observation_space: Any = frame_space
+        self.action_space: Any = action_space
         stored_obs = data.get("observation_space")
         self.frame_stack = card.frame_stack if card is not None else _infer_frame_stack(stored_obs, frame_space)
         from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
@@ -465,9 +484,11 @@ def card_path(model: Path) -> Path:
 
 
 def _env_spaces(env_id: str, env_kwargs: Mapping[str, Any]) -> tuple[Any, Any]:
-    """(observation_space, action_space) of ``gymnasium.make(env_id, **env_kwargs)``."""
+    """(observation_space, action_space) of ``gymnasium.make(env_id, **env_kwargs)``
+    (``env_id`` one of :data:`~shimmy_env.control.model_card.ENV_IDS`: nothing is imported)."""
     import gymnasium as gym
 
+    check_env_id(env_id)
     try:
         env = gym.make(env_id, **dict(env_kwargs))
     except Exception as e:  # noqa: BLE001 - any failure to build the env is a card problem
