@@ -24,6 +24,13 @@ numbers are rejected for numeric keys with that hint.)  Of rl-zoo3's own keys,
 ``frame_stack`` (VecFrameStack over VecNormalize, as rl-zoo3 does; the evaluation's
 :class:`~shimmy_env.control.SB3Controller` stacks frames the same way) and the
 off-policy ``noise_type`` / ``noise_std`` are implemented; the others are refused by name.
+A key repeated in one mapping of the file is an error (plain YAML keeps the last one).
+
+A file can be a *delta* over a packaged config: a top-level ``base: <packaged config name>``
+(e.g. ``base: ppo_realistic``) next to the sections it changes, merged onto that config before
+the validation (:mod:`shimmy_env.train.config_file` gives the merge rule: mappings merged key
+by key, recursively; scalars and lists replaced).  rl-zoo3 does not know ``base``: give it the
+resolved ``config.yaml`` of a run directory.
 """
 
 from __future__ import annotations
@@ -37,17 +44,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from shimmy_env import ENV_ID
 from shimmy_env.control.activations import ACTIVATIONS
 from shimmy_env.control.activations import activation_name as _activation_name
 
 from . import checks
+from .config_file import ConfigError, merge, read_yaml, resolve_base
 
 __all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "PretrainSettings", "TrainConfig",
-           "TrainSettings", "action_noise", "activation_name", "algo_kwargs", "frame_stack", "load", "normalize_kwargs",
-           "validate", "with_overrides"]
+           "TrainSettings", "action_noise", "activation_name", "algo_kwargs", "frame_stack", "load", "merge",
+           "normalize_kwargs", "read_yaml", "validate", "with_overrides"]
 
 ALGOS = ("ppo", "ppo_lstm", "sac", "td3")
 #: On-policy algorithms (rollout buffer: ``batch_size`` divides ``n_steps * n_envs``; no action noise).
@@ -64,10 +70,6 @@ UNSUPPORTED_ZOO_KEYS = {"env_wrapper", "vec_env_wrapper", "callback", "monitor_k
                         "replay_buffer_class"}
 #: constructor arguments the trainer sets itself.
 RESERVED_ALGO_KEYS = {"env", "seed", "tensorboard_log", "verbose", "device", "_init_setup_model", "self"}
-
-
-class ConfigError(ValueError):
-    """An invalid training configuration (names the key and the file)."""
 
 
 #: Settings that are an interval [env-steps] >= 1 or null (off).
@@ -517,7 +519,8 @@ def _check_env_kwargs(env_kwargs: dict[str, Any], source: str, sec: str) -> None
 
 def load(path: str | Path) -> TrainConfig:
     """Read and validate a YAML config: a packaged config name (``"ppo"``, ``"sac"``, ``"td3"``,
-    :data:`shimmy_env.resources.CONFIG_NAMES`) or a file path.
+    :data:`shimmy_env.resources.CONFIG_NAMES`) or a file path; a file with a top-level ``base``
+    is merged onto that packaged config first (:mod:`shimmy_env.train.config_file`).
 
     Raises
     ------
@@ -531,18 +534,7 @@ def load(path: str | Path) -> TrainConfig:
     except FileNotFoundError:
         raise ConfigError(f"config file {str(path)!r} does not exist (packaged configs: "
                           f"{', '.join(CONFIG_NAMES) or 'none'})") from None
-    try:
-        with file.open(encoding="utf-8") as f:
-            raw = yaml.safe_load(f)
-    except UnicodeDecodeError:
-        raise ConfigError(f"{file}: not a YAML text file (not UTF-8)") from None
-    except yaml.YAMLError as e:  # malformed, or a !!python/ tag (safe_load constructs no objects)
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(e, "problem", None) or str(e)
-        raise ConfigError(" ".join(f"{file}: invalid YAML{where}: {problem}".split())) from None
-    except OSError as e:
-        raise ConfigError(f"{file}: cannot read ({e.strerror or e})") from None
+    raw = resolve_base(read_yaml(file), file)
     cfg = validate(raw, str(file))
     return dataclasses.replace(cfg, name=file.stem)
 
