@@ -28,12 +28,14 @@ test-all: install
 	$(PY) -m pytest -q
 
 lint: install
-	$(PY) -m ruff check shimmy_env agents tests benchmarks
+	$(PY) -m ruff check shimmy_env agents studies tests benchmarks
 	$(PY) -m mypy
 
-## The docs site (site/): runs the quickstart (its figure goes into the docs), then
-## `mkdocs build --strict` (a warning fails the build).
+## The docs site (site/): regenerates the results blocks of README.md, docs/ and studies/ from
+## the results data (unchanged data: unchanged files), runs the quickstart (its figure goes into
+## the docs, byte-stable), then `mkdocs build --strict` (a warning fails the build).
 docs: install
+	$(PY) -m studies.results.blocks
 	$(PY) docs/quickstart.py
 	$(PY) -m mkdocs build --strict --site-dir site
 

@@ -14,9 +14,18 @@ nav:
   - Home: index.md
   - Quickstart: quickstart.md
   - The environment: env.md
+  - The model and its parameters: model.md
+  - Limit cycles: lco.md
   - Physics and validation: physics.md
   - Controllers and evaluation: controllers.md
-  - Training and results: training.md
+  - Training: training.md
+  - Results:
+      - NLGShimmy-v0: results/v0.md
+      - NLGShimmyRealistic-v0: results/realistic.md
+  - Studies:
+      - Index: studies/index.md
+      - The realistic track: studies/realistic.md
+  - More than one machine: scale.md
   - API reference:
       - Physics: api/physics.md
       - Environments: api/envs.md
@@ -55,3 +64,6 @@ plugins:
 exclude_docs: |
   quickstart.py
   pypi.md
+  results/*/*.csv
+  results/*/*.json
+  results/v0/report.md

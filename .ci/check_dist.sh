@@ -36,7 +36,7 @@ for need in LICENSE README.md docs/pypi.md CHANGELOG.md CITATION.cff pyproject.t
             shimmy_env/policies/ppo_default/vecnormalize.npz shimmy_env/policies/ppo_default/meta.json; do
   grep -qxF "$need" "$tmp/sdist.txt" || { echo "check_dist: sdist lacks $need" >&2; exit 1; }
 done
-if grep -E '^(tests|benchmarks|agents|pretrained|docs|runs)/|\.pkl$|__pycache__' "$tmp/sdist.txt" | grep -vxF docs/pypi.md; then
+if grep -E '^(tests|benchmarks|agents|studies|configs|docs|runs)/|\.pkl$|__pycache__' "$tmp/sdist.txt" | grep -vxF docs/pypi.md; then
   echo "check_dist: the sdist ships files it must not (above)" >&2; exit 1
 fi
 # (to a file first: `tar | grep -q` fails under pipefail when grep exits before tar is done)
@@ -64,7 +64,7 @@ assert shimmy_env.__version__ == want, (shimmy_env.__version__, want)
 dist = md.distribution("shimmy-damper-env")
 assert dist.version == want and dist.metadata["License-Expression"] == "MIT", dict(dist.metadata)
 desc = dist.metadata.get_payload() or ""  # the PyPI page: no repository-relative image
-assert "Lateral Response of Nonlinear Nose-Wheel" in desc and "](pretrained/" not in desc and "![" not in desc
+assert "Lateral Response of Nonlinear Nose-Wheel" in desc and "](docs/" not in desc and "![" not in desc
 # every config and policy of the source tree is in the installed wheel, addressable by name
 configs = tuple(sorted(p.stem for p in (src / "shimmy_env" / "configs").glob("*.yaml")))
 policies = tuple(sorted(p.parent.name for p in (src / "shimmy_env" / "policies").glob("*/model.zip")))

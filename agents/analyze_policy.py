@@ -1,6 +1,6 @@
 """What a trained damping policy does: C_Sh(t) against theta(t), and simple statistics.
 
-    python -m agents.analyze_policy pretrained/ppo_default/model.zip --out pretrained/eval
+    python -m agents.analyze_policy shimmy_env/policies/ppo_default/model.zip --out docs/results/v0
 
 Writes ``policy_behaviour.png`` (theta/theta_fp and C_Sh over time at a few speeds, and a
 zoom on the first 0.3 s), ``policy_behaviour.json`` (statistics below) and prints them.

@@ -98,5 +98,6 @@ fig.tight_layout()
 here = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
 out = here / "assets" / "quickstart_comparison.png"
 out.parent.mkdir(parents=True, exist_ok=True)
-fig.savefig(out)
+# no version or date in the PNG: the same run writes the same bytes (make docs leaves the checkout clean)
+fig.savefig(out, metadata={"Software": None})
 print("wrote", out)

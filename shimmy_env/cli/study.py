@@ -25,7 +25,8 @@ def register(subparsers: Any) -> None:
                     "DIR/study_summary.json (mean and min-max per variant over seeds) and DIR/study.png. "
                     "A re-run skips finished trials. Example: shimmy-env study --config ppo --seeds 0:8 "
                     "--set 'learning_rate=1.0e-4' --executor ray --out runs/study")
-    p.add_argument("--config", required=True, help="a packaged config name (ppo, sac, td3) or a YAML file")
+    p.add_argument("--config", required=True,
+                   help="a packaged config name (ppo, ppo_realistic, sac, td3) or a YAML file")
     p.add_argument("--seeds", required=True, metavar="SEEDS",
                    help="seeds: A:B (A ... B-1) and/or a comma list, e.g. 0:8 or 0,3,7")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE[;KEY=VALUE]",

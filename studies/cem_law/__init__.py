@@ -10,7 +10,7 @@ an evolutionary optimiser on the evaluation's own objective, in a family that ho
 with features from the realistic sensors only (:data:`FEATURES`): |theta'| at lags 0..3 (four
 frames, as the learned policies see), |theta|, |hub acceleration| and V |theta'|.  The search
 (:func:`cem`, population :data:`POPULATION`, :data:`ELITES` elites, :data:`GENERATIONS`
-generations) starts at the ramp pick of :mod:`agents.ramp_tuning` and minimises mean effort +
+generations) starts at the ramp pick of :mod:`studies.ramp_tuning` and minimises mean effort +
 :data:`MISS_PENALTY` x (1 - LCO-free rate) over every second speed of the realistic **tuning**
 grid (:func:`search_grid`, 450 episodes).
 
@@ -21,10 +21,10 @@ of :mod:`shimmy_env.control` (``make_controller`` does not know its spec); the C
 seed's parameters to 6 significant digits, and ``FeatureRamp(params, config)`` rebuilds one
 (seed 0 rebuilt: tuning effort 0.374753 against the search's 0.374742, the same LCO-free rate).
 
-``python -m agents.cem_law run --seeds 0,1,2`` searches (about 6 min per seed on one core),
+``python -m studies.cem_law run --seeds 0,1,2`` searches (about 6 min per seed on one core),
 scores each seed on the tuning and the held-out grid and writes
-``pretrained/realistic_heldout/cem_law.csv``; ``python -m agents.cem_law [CSV]`` prints the
-block of ``pretrained/realistic_study.md``.
+``studies/cem_law/cem_law.csv``; ``python -m studies.cem_law [CSV]`` prints the
+block of ``studies/realistic_rounds/README.md``.
 """
 
 from __future__ import annotations
@@ -38,11 +38,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents import REPO, law_metrics, read_csv_rows, study_main, write_csv_rows
-from agents.law_families import carried_state
 from shimmy_env.control import Controller
+from studies.common import law_metrics, read_csv_rows, study_main, write_csv_rows
+from studies.law_families import carried_state
 
-DEFAULT = REPO / "pretrained" / "realistic_heldout" / "cem_law.csv"
+DEFAULT = Path(__file__).resolve().parent / "cem_law.csv"
 ENV = "NLGShimmyRealistic-v0"
 #: The features [-], in order, and their scales (the physical value that maps to 1).
 FEATURES = (("|theta'| (lag 0)", 0.01), ("|theta'| (lag 1)", 0.01), ("|theta'| (lag 2)", 0.01),
@@ -226,7 +226,8 @@ def cem_table(rows: Sequence[Mapping[str, str]], ramp: Mapping[str, float]) -> s
 def ramp_efforts() -> dict[str, float]:
     """The ramp pick's mean effort on the realistic tuning grid (``ramp_tuning.csv``) and the
     held-out grid (``summary.csv``)."""
-    from agents import ramp_tuning, realistic_results
+    from studies import ramp_tuning
+    from studies.results import realistic as realistic_results
 
     spec = f"ramp:deadband={RAMP[0]:g},saturation={RAMP[1]:g}"
     tuning = next(float(r["mean_effort"]) for r in ramp_tuning.read_rows() if r["spec"] == spec)
@@ -252,6 +253,3 @@ def main(argv: list[str] | None = None) -> int:
                       run_options=lambda ap: ap.add_argument("--seeds", type=_seeds, default=[0, 1, 2],
                                                              help="comma-separated CEM seeds (default 0,1,2)"))
 
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -16,11 +16,12 @@ C_max on the same episodes (common random numbers):
 
 No choice of a controller, a config or a parameter is made on these replicates.
 
-``python -m agents.excitation_replicates run --seeds 200001,400001 --controllers NAME=SPEC ...``
-writes the CSV (default ``pretrained/excitation_replicates/summary.csv``; one row per
-controller and seed).  ``python -m agents.excitation_replicates [CSV] [--plot PNG]`` prints the
-markdown block that ``pretrained/realistic_study.md`` shows between ``<!-- excitation-replicates -->`` markers (a test
-keeps them equal) and, with ``--plot``, draws the worst peak per replicate.
+``python -m studies.excitation_replicates run --seeds 200001,400001 --controllers NAME=SPEC ...``
+writes the CSV (default ``studies/excitation_replicates/summary.csv``; one row per
+controller and seed).  ``python -m studies.excitation_replicates [CSV] [--plot PNG]`` prints the
+markdown block that ``studies/realistic_rounds/README.md`` shows between
+``<!-- excitation-replicates -->`` markers (a test keeps them equal) and, with ``--plot``, draws the worst peak per
+replicate.
 """
 
 from __future__ import annotations
@@ -34,10 +35,10 @@ from typing import Any
 
 import numpy as np
 
-from agents import REPO, read_csv_rows, study_main, write_csv_rows
+from studies.common import REPO, read_csv_rows, study_main, write_csv_rows
 
-DEFAULT = REPO / "pretrained" / "excitation_replicates" / "summary.csv"
-FIGURE = REPO / "pretrained" / "excitation_replicates" / "peaks.png"
+DEFAULT = Path(__file__).resolve().parent / "summary.csv"
+FIGURE = Path(__file__).resolve().parent / "peaks.png"
 ENV = "NLGShimmyRealistic-v0"
 #: The reference: passive C_max of the realistic track [N m s/rad].
 REFERENCE = "passive:200"
@@ -207,6 +208,3 @@ def main(argv: list[str] | None = None) -> int:
                       run=_run, show=_show, run_options=_run_options,
                       show_options=lambda ap: ap.add_argument("--plot", type=Path, default=None))
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,7 +1,7 @@
 """Does the unobserved free play limit PPO?  Train a config with and without the episode's free
 play as an extra observation channel and compare the training returns.
 
-    python -m agents.free_play_diagnostic shimmy_env/configs/ppo_realistic.yaml --seed 0
+    python -m studies.free_play_diagnostic shimmy_env/configs/ppo_realistic.yaml --seed 0
 
 The channel, ``log10(theta_fp / 1 mrad)``, is appended to every observation of the batched
 training adapter (:class:`FreePlayChannel`, below VecNormalize and VecFrameStack, so it is
@@ -12,7 +12,7 @@ diagnostic.  Everything else is the config's run (env stack, PPO, ``init_action`
 
 Printed per run: the mean training episode return (the stochastic policy's, VecMonitor) over
 each tenth of training, and for reference the return per episode the config's reward gives
-the laws named by ``--laws`` (deterministic, :func:`agents.training_reward.score` times the
+the laws named by ``--laws`` (deterministic, :func:`studies.training_reward.score` times the
 episode length).  If the run with the free play does not end near or above the laws, the
 free play is not what keeps PPO from them.
 """
@@ -140,15 +140,15 @@ def run(config: str, seed: int, free_play: bool, n_timesteps: int | None = None)
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.free_play_diagnostic", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m studies.free_play_diagnostic", description=__doc__.split("\n\n")[0])
     p.add_argument("config", help="packaged config name or YAML path (PPO, vec_env: batched)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--n-timesteps", type=float, default=None, help="override of the training budget")
     p.add_argument("--laws", default="onoff:threshold=0.02,clipped_kf",
                    help="comma-separated laws scored under the config's reward, for reference")
     a = p.parse_args(argv)
-    from agents.training_reward import score
     from shimmy_env.train import config as cfgmod
+    from studies.training_reward import score
 
     try:
         cfg = cfgmod.load(a.config)
@@ -170,6 +170,3 @@ def main(argv: list[str] | None = None) -> int:
         print(f"PPO seed {a.seed}, {label}: mean training return per tenth of training: {text}", flush=True)
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,6 +1,6 @@
 """Damper laws outside the ramp family, on the realistic **tuning** grid.
 
-The oracle ramp (:mod:`agents.ramp_tuning`) bounds what any choice of the ``ramp`` law's two
+The oracle ramp (:mod:`studies.ramp_tuning`) bounds what any choice of the ``ramp`` law's two
 rates can reach: 0.901 x the least-effort ramp's effort, with hindsight per episode.  A law of
 another form is not bound by it.  Three families here leave the ramp's form while measuring
 only what the realistic sensors give (the encoder's theta and the gyro's theta'):
@@ -16,13 +16,13 @@ only what the realistic sensors give (the encoder's theta and the gyro's theta')
 The rule, fixed before the sweep: a law that is LCO-free on every episode with a mean effort
 <= :data:`PASS_FACTOR` x the least-effort ramp's (the effort target's margin) would be built
 into :mod:`shimmy_env.control` and reported on the held-out grid.  None passes
-(``pretrained/realistic_study.md``, "How far 10 % below the ramp is"), so the laws stay here;
+(``studies/realistic_rounds/README.md``, "How far 10 % below the ramp is"), so the laws stay here;
 their ``spec`` strings name them in results, and :func:`shimmy_env.control.make_controller`
 does not know them.
 
-``python -m agents.law_families run`` evaluates the sweep (:func:`sweep`, about 1 min on one
-core) and writes ``pretrained/realistic_heldout/law_families.csv``;
-``python -m agents.law_families [CSV]`` prints the study's block from it.
+``python -m studies.law_families run`` evaluates the sweep (:func:`sweep`, about 1 min on one
+core) and writes ``studies/law_families/law_families.csv``;
+``python -m studies.law_families [CSV]`` prints the study's block from it.
 """
 
 from __future__ import annotations
@@ -36,12 +36,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents import REPO, law_metrics, read_csv_rows, study_main, write_csv_rows
 from shimmy_env.control.laws import RampController
+from studies.common import law_metrics, read_csv_rows, study_main, write_csv_rows
 
-DEFAULT = REPO / "pretrained" / "realistic_heldout" / "law_families.csv"
+DEFAULT = Path(__file__).resolve().parent / "law_families.csv"
 ENV = "NLGShimmyRealistic-v0"
-#: The reference: ``agents.ramp_tuning``'s least-effort pick.
+#: The reference: ``studies.ramp_tuning``'s least-effort pick.
 REFERENCE = (0.02, 0.035)
 #: A law passes at <= this x the reference's mean effort, LCO-free on every episode.
 PASS_FACTOR = 0.9
@@ -199,7 +199,7 @@ def passing(rows: Sequence[Mapping[str, str]]) -> list[str]:
 
 
 def families_table(rows: Sequence[Mapping[str, str]]) -> str:
-    """The block of ``pretrained/realistic_study.md`` between ``<!-- law-families -->`` markers."""
+    """The block of ``studies/realistic_rounds/README.md`` between ``<!-- law-families -->`` markers."""
     ref = reference_effort(rows)
     lines = ["| family | parameter | deadband, saturation [rad/s] | LCO-free | mean effort | × the ramp's | "
              "steady peak [g] |", "|---|---|---|---|---|---|---|"]
@@ -222,6 +222,3 @@ def main(argv: list[str] | None = None) -> int:
                       description="Print the study's law-families block from the CSV.",
                       run=lambda ns: run(ns.csv, progress=not ns.no_progress), show=_show)
 
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -13,7 +13,7 @@ C_max as the reference.  Three laws are picked (:func:`pick`), by rules fixed be
   mean effort with every episode LCO-free and a worst steady peak <= :data:`TEACHER_PEAK_G`
   (a margin under C_max's, for a demonstrator whose fine-tuned policies drift upwards).
 
-All three are baselines of the realistic held-out table (``agents.realistic_results``); the
+All three are baselines of the realistic held-out table (``studies.results.realistic``); the
 held-out grid plays no part in the choice.
 
 The same sweep bounds what any choice of the two rates can reach (:func:`oracle_effort`): an
@@ -28,16 +28,15 @@ passive C_max itself, which meets both constraints by definition.  The mean effo
 ratio to ``least_effort``'s (the baseline the effort target measures against), go to
 ``ramp_oracle.csv``.
 
-``python -m agents.ramp_tuning run`` evaluates both sweeps (about 4 min on one core) and writes
-``pretrained/realistic_heldout/ramp_tuning.csv`` (one row per law, plus the reference) and
-``ramp_oracle.csv`` beside it; ``python -m agents.ramp_tuning [CSV]`` prints the picks from the
+``python -m studies.ramp_tuning run`` evaluates both sweeps (about 4 min on one core) and writes
+``studies/ramp_tuning/ramp_tuning.csv`` (one row per law, plus the reference) and
+``ramp_oracle.csv`` beside it; ``python -m studies.ramp_tuning [CSV]`` prints the picks from the
 CSV and the oracle bounds.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -45,9 +44,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents import REPO, law_metrics, read_csv_rows, study_main, write_csv_rows
+from studies.common import law_metrics, read_csv_rows, study_main, write_csv_rows
 
-DEFAULT = REPO / "pretrained" / "realistic_heldout" / "ramp_tuning.csv"
+DEFAULT = Path(__file__).resolve().parent / "ramp_tuning.csv"
 ENV = "NLGShimmyRealistic-v0"
 REFERENCE = "passive:200"
 #: Swept deadbands [rad/s] and widths saturation - deadband [rad/s].
@@ -69,7 +68,7 @@ ORACLE_SCOPES = {"speed": ("speed_kmh",), "speed_free_play": ("speed_kmh", "free
 #: What an oracle ramp's law must meet on every episode of its group.
 ORACLE_CONSTRAINTS = ("lco_free", "lco_free_peak")
 ORACLE_COLUMNS = ("scope", "constraint", "groups", "mean_effort", "vs_least_effort")
-#: The study's words for what each oracle knows (``pretrained/realistic_study.md``).
+#: The study's words for what each oracle knows (``studies/realistic_rounds/README.md``).
 ORACLE_LABELS = {"speed": "V (the best speed schedule of the two rates)",
                  "speed_free_play": "V and θ_fp (no sensor gives θ_fp)",
                  "episode": "the episode, its runway track included"}
@@ -206,7 +205,7 @@ def pick(rows: Sequence[dict[str, str]]) -> dict[str, str]:
 
 
 def oracle_table(rows: Sequence[dict[str, str]]) -> str:
-    """The block of ``pretrained/realistic_study.md`` between ``<!-- ramp-oracle -->`` markers:
+    """The block of ``studies/realistic_rounds/README.md`` between ``<!-- ramp-oracle -->`` markers:
     one row per oracle scope, a pair of columns (mean effort, x the ramp's) per constraint."""
     cells: dict[str, dict[str, dict[str, str]]] = {}
     for r in rows:
@@ -245,6 +244,3 @@ def main(argv: list[str] | None = None) -> int:
                       show_options=lambda ap: ap.add_argument("--oracle", action="store_true",
                                                               help="print the study's oracle block instead"))
 
-
-if __name__ == "__main__":
-    sys.exit(main())

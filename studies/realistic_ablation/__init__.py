@@ -1,15 +1,15 @@
-"""The realistic-track ablation: the study's table and figure from ``pretrained/realistic_ablation/summary.csv``.
+"""The realistic-track ablation: the study's table and figure from ``studies/realistic_ablation/summary.csv``.
 
 Each row of the CSV is one controller scored on the realistic *tuning* grid
 (``shimmy-env evaluate --env NLGShimmyRealistic-v0 --grid tuning``, 900 episodes, seed
 100000): the baselines, the packaged ``ppo_realistic`` config and every variant of
-``configs/realistic_ablation/`` per training seed (a row per ``(config, seed)``; columns
+``studies/realistic_ablation/configs/`` per training seed (a row per ``(config, seed)``; columns
 ``lco_free_rate`` [-], ``mean_effort`` [-], ``peak_hub_accel_g`` (worst steady, [g]),
 ``rms_hub_accel_g`` [g], ``env_steps``, ``wall_time_s`` of the training run [s]).
 
-``python -m agents.realistic_ablation [CSV] [--plot PNG]`` prints the markdown block that
-``pretrained/realistic_study.md`` shows between ``<!-- realistic-ablation -->`` markers (a test keeps them equal) and,
-with ``--plot``, draws effort against LCO-free rate per seed.
+``python -m studies.realistic_ablation [CSV] [--plot PNG]`` prints the markdown block that
+``studies/realistic_rounds/README.md`` shows between ``<!-- realistic-ablation -->`` markers (a test
+keeps them equal) and, with ``--plot``, draws effort against LCO-free rate per seed.
 """
 
 from __future__ import annotations
@@ -19,10 +19,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from agents import REPO, read_csv_rows
+from studies.common import read_csv_rows
 
-DEFAULT = REPO / "pretrained" / "realistic_ablation" / "summary.csv"
-FIGURE = REPO / "pretrained" / "realistic_ablation" / "ablation.png"
+DEFAULT = Path(__file__).resolve().parent / "summary.csv"
+FIGURE = Path(__file__).resolve().parent / "ablation.png"
 
 
 def read_rows(path: Path = DEFAULT) -> list[dict[str, str]]:
@@ -47,8 +47,8 @@ def _peak(v: float) -> str:
 
 def ablation_table(rows: Sequence[dict[str, str]]) -> str:
     """Markdown: a line per baseline, then per config its seeds' LCO-free rate, effort and peak."""
-    lines = ["| controller / config (`configs/realistic_ablation/`) | seeds | LCO-free per seed | mean effort per seed "
-             "(mean) | steady peak hub accel per seed [g] |", "|---|---|---|---|---|"]
+    lines = ["| controller / config (`studies/realistic_ablation/configs/`) | seeds | LCO-free per seed | "
+             "mean effort per seed (mean) | steady peak hub accel per seed [g] |", "|---|---|---|---|---|"]
     for r in rows:
         if r["kind"] == "baseline":
             lines.append(f"| `{r['config']}` | – | {100 * float(r['lco_free_rate']):.1f} % | "
@@ -140,6 +140,3 @@ def main(argv: list[str] | None = None) -> int:
         print(f"figure: {plot_ablation(rows, plot)}", file=sys.stderr)
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

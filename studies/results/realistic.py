@@ -1,4 +1,4 @@
-"""The README's realistic held-out results table, from ``pretrained/realistic_heldout/summary.csv``.
+"""The README's realistic held-out results table, from ``docs/results/realistic/summary.csv``.
 
 Each row of the CSV is one controller scored on the realistic *held-out* grid
 (``shimmy-env evaluate --env NLGShimmyRealistic-v0 --grid heldout``: 696 episodes, seed
@@ -10,7 +10,7 @@ measures.  Columns: ``lco_free_rate``, ``mean_effort``, ``effort_vs_least_passiv
 ``least_passive_c_sh`` [N m s/rad], ``rms_hub_accel_g`` and ``peak_hub_accel_g`` (worst
 steady, [g]).
 
-``python -m agents.realistic_results [CSV] [--targets] [--plot PNG]`` prints the markdown block
+``python -m studies.results.realistic [CSV] [--targets] [--plot PNG]`` prints the markdown block
 that README.md shows between ``<!-- realistic-heldout -->`` markers (a test keeps them equal): a
 line per baseline, then per config the mean (min–max) over its seeds and a line per seed.
 ``--targets`` prints instead the block between ``<!-- realistic-targets -->`` markers: each
@@ -29,15 +29,20 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from agents import REPO, read_csv_rows
+from studies.common import REPO, read_csv_rows
 
-DEFAULT = REPO / "pretrained" / "realistic_heldout" / "summary.csv"
-FIGURE = REPO / "pretrained" / "realistic_heldout" / "front.png"
-VARIANTS = REPO / "pretrained" / "realistic_heldout" / "variants.csv"
+DEFAULT = REPO / "docs" / "results" / "realistic" / "summary.csv"
+FIGURE = REPO / "docs" / "results" / "realistic" / "front.png"
+VARIANTS = REPO / "docs" / "results" / "realistic" / "variants.csv"
 VARIANT_COLUMNS = ("controller", "variant", "env_kwargs", "lco_free_rate", "mean_effort", "rms_hub_accel_g",
                    "peak_hub_accel_g")
 #: The passive C_max row, the reference of the LCO-free and the peak targets.
 REFERENCE = "passive:200"
+#: The law the README recommends on this track (a test checks it beats every seed of the
+#: shipped config on effort and on peak): the speed-scheduled ramp (measures θ̇ and V).
+RECOMMENDED = "ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200"
+#: The shipped config's group.
+SHIPPED_GROUP = "ppo_realistic"
 #: The issue's held-out targets: effort <= 0.6 x the least passive damper's with the same
 #: suppression, and >= 10 % below every baseline of equal suppression.
 LEAST_PASSIVE_FACTOR = 0.6
@@ -100,6 +105,34 @@ def best_baseline(rows: Sequence[dict[str, str]], lco_free_rate: float) -> dict[
     if not same:
         raise ValueError(f"no baseline has the LCO-free rate {lco_free_rate:g}")
     return min(same, key=lambda r: float(r["mean_effort"]))
+
+
+def summary_table(rows: Sequence[dict[str, str]]) -> str:
+    """Markdown for the README: passive C_max, the speed schedule, the least-effort law of equal
+    suppression, the recommended law (:data:`RECOMMENDED`), then the shipped config's mean
+    (min–max) over its seeds and the shipped seed (held-out grid)."""
+    by = {r["label"]: r for r in rows}
+    ref = _reference(rows)
+    best = best_baseline(rows, float(ref["lco_free_rate"]))
+    cols = (METRICS[0], METRICS[1], METRICS[5])
+    lines = ["| realistic held-out grid (696 episodes) | measures | LCO-free | mean effort C_Sh/C_max | "
+             "worst steady peak hub accel [g] |", "|---|---|---|---|---|"]
+    for label, what in ((REFERENCE, "passive C_max"), ("scheduled", "speed-scheduled passive law"),
+                        (best["label"], "least-effort law"), (RECOMMENDED, "**recommended**: speed-scheduled ramp")):
+        r = by[label]
+        lines.append(f"| `{label}` ({what}) | {r['measures']} | " + " | ".join(_cell(r, *m) for m in cols) + " |")
+    rs = sorted((r for r in rows if r["group"] == SHIPPED_GROUP), key=lambda r: int(r["seed"]))
+    stats = []
+    for col, fmt, scale, unit in cols:
+        xs = [scale * float(r[col]) for r in rs]
+        stats.append(f"{fmt.format(statistics.mean(xs))}{unit} ({fmt.format(min(xs))}–{fmt.format(max(xs))}{unit})")
+    lines.append(f"| `{SHIPPED_GROUP}` config, {len(rs)} seeds: mean (min–max) | {rs[0]['measures']} | "
+                 + " | ".join(stats) + " |")
+    for r in rs:
+        if r["shipped"] == "1":
+            lines.append(f"| seed {r['seed']}, shipped as `ppo_realistic` | | "
+                         + " | ".join(_cell(r, *m) for m in cols) + " |")
+    return "\n".join(lines)
 
 
 def _verdict(ok: bool) -> str:
@@ -210,7 +243,7 @@ def plot_front(rows: Sequence[dict[str, str]], path: Path = FIGURE) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m agents.realistic_results",
+    ap = argparse.ArgumentParser(prog="python -m studies.results.realistic",
                                  description="Print the README's realistic held-out block (and draw the front).")
     ap.add_argument("csv", nargs="?", type=Path, default=DEFAULT)
     ap.add_argument("--targets", action="store_true", help="print the targets block instead of the results block")

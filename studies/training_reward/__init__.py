@@ -1,6 +1,6 @@
 """Controllers scored by a training config's own reward, on its training distribution.
 
-    python -m agents.training_reward shimmy_env/configs/ppo_realistic.yaml \\
+    python -m studies.training_reward shimmy_env/configs/ppo_realistic.yaml \\
         onoff:threshold=0.02 clipped_kf ppo_realistic [--envs 64] [--steps 3000] [--seed 123]
 
 Every controller drives the same ``--envs`` envs of the config (its ``env_kwargs``: reward,
@@ -85,7 +85,7 @@ def score(config: str, specs: Sequence[str], *, n_envs: int = 64, steps: int = 3
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.training_reward", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m studies.training_reward", description=__doc__.split("\n\n")[0])
     p.add_argument("config", help="packaged config name or YAML path")
     p.add_argument("controllers", nargs="+", help="controller specs or model paths")
     p.add_argument("--envs", type=int, default=64)
@@ -111,6 +111,3 @@ def main(argv: list[str] | None = None) -> int:
         print("| " + " | ".join(cells) + " |")
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

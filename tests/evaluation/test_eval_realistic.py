@@ -102,22 +102,16 @@ def test_cli_env_flag(tmp_path, capsys):
 
 
 def test_issue_interface_with_the_repository_path(tmp_path, capsys):
-    """The issue's interface names the shipped policy by its repository path,
-    ``pretrained/ppo_realistic/model.zip``: a link to the package's copy, so both spellings run
-    the same files and give the same numbers."""
+    """The issue's interface names the shipped policy by a path to its ``model.zip``: the
+    package's copy (``shimmy_env/policies/ppo_realistic/``, the one copy in the repository),
+    by path and by name, runs the same files and gives the same numbers."""
     import json
-    from pathlib import Path
 
     from shimmy_env.cli.evaluate import main
     from shimmy_env.resources import policy_dir
 
     pytest.importorskip("stable_baselines3")
-    repo = Path(__file__).resolve().parents[2]
-    link = repo / "pretrained" / "ppo_realistic"
-    if not link.exists():
-        pytest.skip("not a repository checkout")
-    assert link.resolve() == (policy_dir() / "ppo_realistic").resolve()
-    path = str(link / "model.zip")
+    path = str(policy_dir() / "ppo_realistic" / "model.zip")
     common = ["--env", "NLGShimmyRealistic-v0", "--speeds", "150,285", "--free-play", "1e-3",
               "--initial-conditions", "1", "--t-end", "1", "--passive-sweep", "20,200", "--json", "--no-plots",
               "--no-progress"]

@@ -60,7 +60,7 @@ def test_changelog_and_citation_carry_the_version_and_the_env_policy() -> None:
 
 def test_manifest_ships_no_tests_and_ci_checks_the_dist() -> None:
     manifest = (ROOT / "MANIFEST.in").read_text().split("\n")
-    for d in ("tests", "benchmarks", "agents", "pretrained"):
+    for d in ("tests", "benchmarks", "agents", "studies", "configs"):
         assert f"prune {d}" in manifest
     assert "bash .ci/check_dist.sh" in (ROOT / ".ci" / "run").read_text()
 
@@ -69,11 +69,18 @@ def test_pypi_page_is_the_readme_without_repository_files(project: dict) -> None
     readme = project["project"]["readme"]
     assert readme == {"file": "docs/pypi.md", "content-type": "text/markdown"}
     page = (ROOT / "docs" / "pypi.md").read_text()
-    assert "![" not in page and "](pretrained/" not in page and "../shared" not in page
+    assert "![" not in page and "](docs/" not in page and "](studies/" not in page and "../shared" not in page
     assert "Lateral Response of Nonlinear Nose-Wheel Landing Gear Models with Torsional Free Play" in page
-    block = re.compile(r"<!-- results-table -->\n(.*?)\n<!-- /results-table -->", re.S)
-    m_page, m_readme = block.search(page), block.search((ROOT / "README.md").read_text())
-    assert m_page and m_readme and m_page.group(1) == m_readme.group(1)
+    for name in ("v0-summary", "realistic-summary"):  # the README's tables, one per track
+        block = re.compile(rf"<!-- {name} -->\n(.*?)\n<!-- /{name} -->", re.S)
+        m_page, m_readme = block.search(page), block.search((ROOT / "README.md").read_text())
+        assert m_page and m_readme and m_page.group(1) == m_readme.group(1)
+    # every extra of pyproject and every packaged config is named
+    for extra in project["project"]["optional-dependencies"]:
+        assert f"`[{extra}]`" in page, extra
+    for cfg in sorted((ROOT / "shimmy_env" / "configs").glob("*.yaml")):
+        assert f"`{cfg.stem}`" in page, cfg.stem
+    assert "pip install torch --index-url https://download.pytorch.org/whl/cpu" in page
     assert "include docs/pypi.md" in (ROOT / "MANIFEST.in").read_text()
 
 

@@ -1,123 +1,116 @@
-"""The README's generated parts are what the code generates."""
+"""The generated blocks of README.md, the docs pages and the study READMEs are what their
+generators give from the results data (``studies.results.blocks``), and the data behind them
+is what the tables say it is."""
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
-from shimmy_env.physics import NLGParams
+import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-#: The realistic-track study, which the README links to: its generated blocks are kept here too.
-STUDY = README.parent / "pretrained" / "realistic_study.md"
+from studies.results import blocks
 
-
-def test_parameter_table_matches_the_dataclass() -> None:
-    text = README.read_text()
-    m = re.search(r"<!-- params-table -->\n(.*?)\n<!-- /params-table -->", text, re.S)
-    assert m, "README lacks the params-table block"
-    assert m.group(1).strip() == NLGParams.markdown_table().strip()
+ROOT = Path(__file__).resolve().parents[2]
+README = ROOT / "README.md"
+#: The realistic-track study record and its docs page.
+STUDY = ROOT / "studies" / "realistic_rounds" / "README.md"
+REALISTIC_PAGE = ROOT / "docs" / "results" / "realistic.md"
 
 
-def test_readme_shows_the_two_commands_and_ci_calls_the_test_one() -> None:
-    text = README.read_text()
-    assert "make demo" in text and "make test" in text
-    ci = (README.parent / ".ci" / "run").read_text()
-    assert re.search(r"^make test\b", ci, re.M)
+@pytest.mark.parametrize(("rel", "name"), [(r, n) for r, n, _ in blocks.BLOCKS], ids=lambda x: str(x))
+def test_block_is_generated(rel: str, name: str) -> None:
+    gen = next(g for r, n, g in blocks.BLOCKS if (r, n) == (rel, name))
+    assert blocks.block((ROOT / rel).read_text(), name).strip() == gen().strip()
 
 
-def test_results_table_comes_from_the_shipped_report() -> None:
-    import json
+def test_blocks_tool_rewrites_nothing_on_a_current_checkout(tmp_path: Path) -> None:
+    assert blocks.stale() == []
+    # and it does rewrite a stale block (on a copy), then finds nothing stale
+    rel = "docs/results/v0.md"
+    copy = tmp_path / rel
+    copy.parent.mkdir(parents=True)
+    text = (ROOT / rel).read_text()
+    copy.write_text(blocks.replace_block(text, "v0-heldout", "| stale |"))
+    assert blocks.block(copy.read_text(), "v0-heldout") == "| stale |"
+    regenerated = blocks.replace_block(copy.read_text(), "v0-heldout", blocks._v0_heldout())
+    assert regenerated == text
+    with pytest.raises(ValueError, match="expected one"):
+        blocks.block("no markers", "v0-heldout")
 
-    from agents.readme_results import DEFAULT, results_table
 
-    text = README.read_text()
-    m = re.search(r"<!-- results-table -->\n(.*?)\n<!-- /results-table -->", text, re.S)
-    assert m, "README lacks the results-table block"
-    assert m.group(1).strip() == results_table(json.loads(DEFAULT.read_text())).strip()
+def test_pypi_page_shows_the_readme_tables() -> None:
+    page, text = (ROOT / "docs" / "pypi.md").read_text(), README.read_text()
+    for name in ("v0-summary", "realistic-summary"):
+        assert blocks.block(page, name) == blocks.block(text, name)
 
 
-def test_realistic_ablation_table_comes_from_its_csv() -> None:
-    from agents.realistic_ablation import DEFAULT, FIGURE, ablation_table, read_rows
+def test_realistic_ablation_configs_are_the_csvs() -> None:
+    from studies.realistic_ablation import DEFAULT, FIGURE, read_rows
 
-    m = re.search(r"<!-- realistic-ablation -->\n(.*?)\n<!-- /realistic-ablation -->", STUDY.read_text(), re.S)
-    assert m, "the study lacks the realistic-ablation block"
     rows = read_rows(DEFAULT)
-    assert m.group(1).strip() == ablation_table(rows).strip()
     assert FIGURE.is_file()
-    # every ablation config of the CSV is a file of configs/realistic_ablation/
+    # every ablation config of the CSV is a file of studies/realistic_ablation/configs/
     cfgs = {r["config"] for r in rows if r["kind"] == "policy"} - {"ppo_realistic"}
-    folder = README.parent / "configs" / "realistic_ablation"
+    folder = ROOT / "studies" / "realistic_ablation" / "configs"
     assert cfgs == {p.stem for p in folder.glob("*.yaml")}
 
 
-def test_excitation_replicate_table_comes_from_its_csv() -> None:
-    from agents.excitation_replicates import DEFAULT, FIGURE, read_rows, replicate_table
+def test_excitation_replicates_cover_the_heldout_seed() -> None:
+    from studies.excitation_replicates import DEFAULT, FIGURE, read_rows
 
-    m = re.search(r"<!-- excitation-replicates -->\n(.*?)\n<!-- /excitation-replicates -->", STUDY.read_text(), re.S)
-    assert m, "the study lacks the excitation-replicates block"
     rows = read_rows(DEFAULT)
-    assert m.group(1).strip() == replicate_table(rows).strip()
     assert FIGURE.is_file()
     # the held-out grid itself is one of the replicates, and the tuning grid's seed is not
     seeds = {int(r["seed"]) for r in rows}
     assert 200001 in seeds and 100000 not in seeds and len(seeds) >= 3
 
 
-def test_realistic_heldout_table_comes_from_its_csv() -> None:
-    from agents.realistic_results import DEFAULT, read_rows, results_table
+def test_realistic_heldout_rows() -> None:
+    from studies.results.realistic import DEFAULT, FIGURE, read_rows
 
-    m = re.search(r"<!-- realistic-heldout -->\n(.*?)\n<!-- /realistic-heldout -->", README.read_text(), re.S)
-    assert m, "README lacks the realistic-heldout block"
     rows = read_rows(DEFAULT)
-    assert m.group(1).strip() == results_table(rows).strip()
     # exactly one shipped seed, of the packaged config; every config has the seeds 0, 1, 2
     assert [(r["group"], r["seed"]) for r in rows if r["shipped"] == "1"] == [("ppo_realistic", "0")]
     for g in {r["group"] for r in rows if r["group"]}:
         assert sorted(int(r["seed"]) for r in rows if r["group"] == g) == [0, 1, 2]
+    assert FIGURE.is_file() and f"realistic/{FIGURE.name}" in REALISTIC_PAGE.read_text()
 
 
-def test_realistic_targets_block_comes_from_the_heldout_csv() -> None:
-    from agents.realistic_results import DEFAULT, FIGURE, read_rows, targets_table
+def test_realistic_variants_rows() -> None:
+    from studies.common import read_csv_rows
+    from studies.results.realistic import VARIANT_COLUMNS, VARIANTS
 
-    m = re.search(r"<!-- realistic-targets -->\n(.*?)\n<!-- /realistic-targets -->", README.read_text(), re.S)
-    assert m, "README lacks the realistic-targets block"
-    assert m.group(1).strip() == targets_table(read_rows(DEFAULT)).strip()
-    assert FIGURE.is_file() and FIGURE.name in README.read_text()
-
-
-def test_realistic_variants_block_comes_from_its_csv() -> None:
-    import json
-
-    from agents import read_csv_rows
-    from agents.realistic_results import VARIANT_COLUMNS, VARIANTS, variant_table
-
-    m = re.search(r"<!-- realistic-variants -->\n(.*?)\n<!-- /realistic-variants -->", README.read_text(), re.S)
-    assert m, "README lacks the realistic-variants block"
     rows = read_csv_rows(VARIANTS, VARIANT_COLUMNS)
-    assert m.group(1).strip() == variant_table(rows).strip()
     kws = {r["variant"]: json.loads(r["env_kwargs"]) for r in rows}
     assert {"measurement_delay_steps": 1} in kws.values() and {"mr_saturation": 2.5} in kws.values()
 
 
-def test_ramp_oracle_block_comes_from_its_csv() -> None:
-    from agents.ramp_tuning import ORACLE, oracle_table, read_oracle
+def test_v0_heldout_rows() -> None:
+    from studies.results.v0 import read_heldout
 
-    m = re.search(r"<!-- ramp-oracle -->\n(.*?)\n<!-- /ramp-oracle -->", STUDY.read_text(), re.S)
-    assert m, "the study lacks the ramp-oracle block"
-    assert m.group(1).strip() == oracle_table(read_oracle(ORACLE)).strip()
+    rows = read_heldout()
+    assert {int(r["episodes"]) for r in rows} == {696}
+    # C_max suppresses every held-out episode, so a miss is an unsuppressed episode
+    cmax = next(r for r in rows if r["label"] == "passive:200")
+    assert cmax["suppressed"] == cmax["episodes"]
+    for r in rows:
+        assert int(r["suppressed"]) + int(r["missed_vs_passive_max"]) == 696
+    assert [r["label"] for r in rows if r["shipped"] == "1"] == ["ppo_default"]
 
 
-def test_readme_and_study_link_each_other_and_their_images_exist() -> None:
-    text, study = README.read_text(), STUDY.read_text()
-    assert "(pretrained/realistic_study.md)" in text
-    assert "The realistic track" in study and "## The realistic track" in text
-    for doc, body in ((README, text), (STUDY, study)):
+def test_study_and_docs_link_each_other_and_their_images_exist() -> None:
+    study, page = STUDY.read_text(), REALISTIC_PAGE.read_text()
+    assert "studies/realistic_rounds/README.md" in page
+    assert "docs/results/realistic.md" in study
+    for doc in (STUDY, *ROOT.glob("studies/*/README.md"), *ROOT.glob("docs/**/*.md")):
+        body = doc.read_text()
         for target in re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", body):
-            assert (doc.parent / target).is_file(), f"{doc.name} shows a missing image {target}"
-    # every section the README sends the reader to in the study is one of its headings
+            assert (doc.parent / target).is_file(), f"{doc} shows a missing image {target}"
+    # every section the results page sends the reader to in the study is one of its headings
     heads = set(re.findall(r"^## (.+)$", study, re.M))
-    for ref in re.findall(r'the study\'s "([^"]+)"', text.replace("\n  ", " ").replace("\n", " ")):
+    for ref in re.findall(r'the study\'s "([^"]+)"', " ".join(page.split())):
         assert any(h.startswith(ref) or ref in h for h in heads), f"the study has no section {ref!r}"
 
 
@@ -143,10 +136,12 @@ def test_realistic_preset_table_is_generated_from_the_preset() -> None:
         assert text in doc, text
 
 
-def test_readme_names_the_makefiles_extras_and_torch_pin() -> None:
-    make = (README.parent / "Makefile").read_text()
-    extras = re.search(r"^EXTRAS \?= (\S+)$", make, re.M)
-    torch = re.search(r"^TORCH_SPEC \?= (\S+)$", make, re.M)
-    assert extras and torch
-    text = " ".join(README.read_text().split())  # line breaks do not matter
-    assert f"`{extras.group(1)}` extras" in text and f"`{torch.group(1)}`" in text
+def test_every_study_folder_has_a_readme_and_an_index_line() -> None:
+    index = (ROOT / "studies" / "README.md").read_text()
+    folders = [p for p in (ROOT / "studies").iterdir() if p.is_dir() and p.name not in ("__pycache__", "results")]
+    assert len(folders) >= 8
+    for folder in folders:
+        readme = (folder / "README.md").read_text()
+        assert f"`{folder.name}/`" in index, folder.name
+        for part in ("## Question", "## Rule", "## Reproduce", "## Result"):
+            assert part in readme, (folder.name, part)

@@ -1,4 +1,4 @@
-"""The CEM search of a feature ramp (agents.cem_law): the law by hand, the optimiser on a toy
+"""The CEM search of a feature ramp (studies.cem_law): the law by hand, the optimiser on a toy
 problem, the CSV against its rule and the study's block."""
 
 from __future__ import annotations
@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents import cem_law as cl
 from shimmy_env.control import ControllerConfig, RampController
+from studies import cem_law as cl
 
 CFG = ControllerConfig(observation_mode="sensor", c_min=20.0, c_max=200.0)
-STUDY = Path(__file__).resolve().parents[2] / "pretrained" / "realistic_study.md"
+STUDY = Path(__file__).resolve().parents[2] / "studies" / "realistic_rounds" / "README.md"
 
 
 def _obs(rate: np.ndarray, theta: float = 0.0, accel: float = 0.0) -> np.ndarray:

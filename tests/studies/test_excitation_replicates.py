@@ -1,4 +1,4 @@
-"""``agents.excitation_replicates``: the held-out peak comparison over excitation seeds."""
+"""``studies.excitation_replicates``: the held-out peak comparison over excitation seeds."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from agents.excitation_replicates import main, read_rows, replicate_table, run, write_rows
+from studies.excitation_replicates import main, read_rows, replicate_table, run, write_rows
 
 #: A small piece of the held-out grid: one high speed, one large free play (6 ICs).
 SMALL = {"speeds_kmh": (285.0,), "free_plays_rad": (7e-3,)}

@@ -1,4 +1,4 @@
-"""The law families outside the ramp (agents.law_families): the laws by hand, the CSV against
+"""The law families outside the ramp (studies.law_families): the laws by hand, the CSV against
 its rule and the study's block."""
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents import law_families as lf
 from shimmy_env.control import ControllerConfig
+from studies import law_families as lf
 
 CFG = ControllerConfig(observation_mode="sensor", c_min=20.0, c_max=200.0)
-STUDY = Path(__file__).resolve().parents[2] / "pretrained" / "realistic_study.md"
+STUDY = Path(__file__).resolve().parents[2] / "studies" / "realistic_rounds" / "README.md"
 
 
 def test_gated_ramp_damps_in_full_only_in_its_phase() -> None:
@@ -83,8 +83,8 @@ def test_passing_needs_every_episode_lco_free_and_the_margin() -> None:
 
 def test_the_csv_matches_the_study_and_no_law_passes() -> None:
     rows = lf.read_rows()
-    # the reference is agents.ramp_tuning's least-effort pick, on the same grid
-    from agents import ramp_tuning
+    # the reference is studies.ramp_tuning's least-effort pick, on the same grid
+    from studies import ramp_tuning
 
     tuned = ramp_tuning.read_rows()
     pick = ramp_tuning.pick(tuned)["least_effort"]

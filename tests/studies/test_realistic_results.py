@@ -1,4 +1,4 @@
-"""The realistic held-out targets table and front (agents.realistic_results) on hand-made rows."""
+"""The realistic held-out targets table and front (studies.results.realistic) on hand-made rows."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from agents.realistic_results import BASELINE_FACTOR, best_baseline, main, plot_front, targets_table
+from studies.results.realistic import BASELINE_FACTOR, best_baseline, main, plot_front, targets_table
 
 
 def _row(label: str, rate: float, effort: float, peak: float, group: str = "", seed: str = "",
@@ -62,8 +62,8 @@ def test_plot_front_writes_a_figure(tmp_path: Path) -> None:
 
 
 def test_ramp_picks_follow_their_rules_and_are_the_tables_baselines() -> None:
-    from agents import ramp_tuning
-    from agents.realistic_results import DEFAULT, read_rows
+    from studies import ramp_tuning
+    from studies.results.realistic import DEFAULT, read_rows
 
     rows = ramp_tuning.read_rows()
     picks = ramp_tuning.pick(rows)
@@ -86,7 +86,7 @@ def test_ramp_picks_follow_their_rules_and_are_the_tables_baselines() -> None:
 
 
 def test_ramp_pick_on_hand_made_rows() -> None:
-    from agents.ramp_tuning import pick
+    from studies.ramp_tuning import pick
 
     def r(spec: str, rate: float, eff: float, pk: float) -> dict[str, str]:
         return {"spec": spec, "deadband": "", "saturation": "", "speed_exponent": "0", "ref_speed_kmh": "150",
@@ -102,7 +102,7 @@ def test_ramp_pick_on_hand_made_rows() -> None:
 def test_oracle_effort_picks_the_cheapest_lco_free_law_per_group() -> None:
     import numpy as np
 
-    from agents.ramp_tuning import oracle_effort
+    from studies.ramp_tuning import oracle_effort
 
     # 3 laws x 4 episodes; episodes 0, 1 in group A, 2, 3 in group B
     ok = np.array([[1, 1, 1, 1], [1, 0, 1, 1], [1, 1, 0, 1]], dtype=bool)
@@ -123,7 +123,7 @@ def test_oracle_effort_picks_the_cheapest_lco_free_law_per_group() -> None:
 
 
 def test_oracle_csv_is_ordered_and_relative_to_the_least_effort_pick() -> None:
-    from agents import ramp_tuning
+    from studies import ramp_tuning
 
     rows = ramp_tuning.read_rows()
     least = next(float(r["mean_effort"]) for r in rows if r["spec"] == ramp_tuning.pick(rows)["least_effort"])
@@ -146,7 +146,7 @@ def test_oracle_csv_is_ordered_and_relative_to_the_least_effort_pick() -> None:
 
 
 def test_oracle_table_pivots_the_constraints_and_refuses_gaps() -> None:
-    from agents.ramp_tuning import ORACLE_CONSTRAINTS, ORACLE_SCOPES, oracle_table
+    from studies.ramp_tuning import ORACLE_CONSTRAINTS, ORACLE_SCOPES, oracle_table
 
     rows = [{"scope": s, "constraint": c, "groups": str(10 ** i), "mean_effort": f"{0.3 + 0.01 * i + 0.1 * j}",
              "vs_least_effort": f"{0.9 + 0.01 * i + 0.1 * j}"}
@@ -161,7 +161,7 @@ def test_oracle_table_pivots_the_constraints_and_refuses_gaps() -> None:
 
 
 def test_variant_table_needs_every_variant_per_controller() -> None:
-    from agents.realistic_results import variant_table
+    from studies.results.realistic import variant_table
 
     def r(name: str, v: str, rate: float) -> dict[str, str]:
         return {"controller": name, "variant": v, "env_kwargs": '{"x": 1}', "lco_free_rate": repr(rate),

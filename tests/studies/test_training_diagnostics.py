@@ -1,6 +1,6 @@
-"""The training diagnostics of ``agents/``: controllers scored by a config's own reward
-(``agents.training_reward``) and the free-play observation channel
-(``agents.free_play_diagnostic``)."""
+"""The training diagnostics of ``studies/``: controllers scored by a config's own reward
+(``studies.training_reward``) and the free-play observation channel
+(``studies.free_play_diagnostic``)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from agents.free_play_diagnostic import FREE_PLAY_REF_RAD, _free_play_channel_class  # noqa: E402
-from agents.training_reward import main as training_reward_main  # noqa: E402
-from agents.training_reward import score  # noqa: E402
+from studies.free_play_diagnostic import FREE_PLAY_REF_RAD, _free_play_channel_class  # noqa: E402
+from studies.training_reward import main as training_reward_main  # noqa: E402
+from studies.training_reward import score  # noqa: E402
 
 
 def test_training_reward_terms_sum_and_effort_follows_the_damper() -> None:

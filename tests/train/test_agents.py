@@ -276,8 +276,8 @@ def test_rl_zoo3_accepts_config(algo: str, tmp_path: Path) -> None:
 def test_shipped_policy_suppresses_where_passive_50_does_not() -> None:
     from shimmy_env.evaluation import EvalGrid, evaluate
 
-    # pretrained/eval: passive 50 fails at every one of these points, the policy suppresses them
-    # (its failures are the +-5 x paper IC at theta_fp <= 1e-3 and V >= 230 km/h; see pretrained/README.md)
+    # docs/results/v0: passive 50 fails at every one of these points, the policy suppresses them
+    # (its failures are the +-5 x paper IC at theta_fp <= 1e-3 and V >= 230 km/h; see studies/v0_seeds/README.md)
     grid = EvalGrid(speeds_kmh=(100.0, 200.0), free_plays_rad=(5e-4, 1e-2), ic_scales=(1.0, -5.0),
                     passive_sweep=(50.0,), t_end_s=5.0)
     name = str(PRETRAINED)

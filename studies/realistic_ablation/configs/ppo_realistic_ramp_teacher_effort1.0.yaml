@@ -1,56 +1,13 @@
-# Realistic-track ablation 'ppo_realistic_ramp_teacher_effort1.0' (pretrained/realistic_study.md, "How far 10 % below
+# Realistic-track ablation 'ppo_realistic_ramp_teacher_effort1.0' (studies/realistic_rounds/README.md, "How far 10 % below
 # the ramp is", tuning grid): ppo_realistic_ramp_teacher with the reward's effort weight 1.0 instead of 0.75.
 # Seventh round, one seed (rule: more seeds only if seed 0 is >= 99.5 % LCO-free at effort <= 0.370):
 # 99.9 % at 0.375, worst steady peak 0.549 g.  Not run on the held-out grid.
-# Train: shimmy-env train --config configs/realistic_ablation/ppo_realistic_ramp_teacher_effort1.0.yaml --seed S
+# Train: shimmy-env train --config studies/realistic_ablation/configs/ppo_realistic_ramp_teacher_effort1.0.yaml --seed S
+# A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
+# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+base: ppo_realistic
 NLGShimmy-v0:
-  n_timesteps: 2.5e+6
-  policy: MlpPolicy
-  n_envs: 32
-  frame_stack: 4
-  normalize: "{'norm_obs': True, 'norm_reward': False}"
-  n_steps: 256
-  batch_size: 2048
-  n_epochs: 10
-  gamma: 0.998
-  gae_lambda: 0.95
-  learning_rate: 2.5e-5
-  clip_range: 0.2
-  ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
   env_kwargs:
-    actuator_tau_s: 0.015
-    c_min: 20.0
-    observation_mode: sensor
-    encoder_bits: 16
-    sensor_noise:
-      hub_accel_g: 0.005
-      theta_rad: 5.0e-5
-      theta_dot_radps: 3.0e-3
-    track_rms_m: 3.0e-5
-    track_length_m: 1.0
-    speed_range_kmh: [10.0, 310.0]
-    reward:
-      oscillation: 10.0
-      acceleration: 2.0
-      accel_ref_g: 1.0
-      effort: 1.0
-      deadband: 0.5
-      cap: 3.0
+    reward: {effort: 1.0}
 shimmy_env:
-  algo: ppo
-  seed: 0
-  vec_env: batched
-  max_episode_steps: 2500
-  init_action: 1.0
-  checkpoint_freq: 1000000
-  max_wall_time_s: 1800.0
-  eval:
-    freq: 1000000
-    speeds_kmh: [10.0, 150.0, 300.0]
-    free_plays_rad: [5.0e-4, 1.0e-2]
-    ic_scales: [1.0, -5.0]
-  pretrain:
-    controller: "ramp:deadband=0.0175,saturation=0.0325"
-    critic_env_steps: 1.0e+6
-    target_scale: 1.0
+  pretrain: {controller: 'ramp:deadband=0.0175,saturation=0.0325', target_scale: 1.0}

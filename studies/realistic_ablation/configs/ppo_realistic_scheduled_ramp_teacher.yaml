@@ -1,60 +1,14 @@
-# Realistic-track ablation 'ppo_realistic_scheduled_ramp_teacher' (pretrained/realistic_study.md "A sixth round", tuning grid):
+# Realistic-track ablation 'ppo_realistic_scheduled_ramp_teacher' (studies/realistic_rounds/README.md "A sixth round", tuning grid):
 # ppo_realistic_ramp_teacher with a speed-scheduled demonstrator,
 # ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200 (both rates lowered as
 # (200 km/h / V)^4 above 200 km/h; the schedule of least effort with every episode LCO-free and a peak
-# <= 0.40 g on the tuning grid, agents.ramp_tuning: 0.440 with 0.35 g), clone on 1.0 x its actions.
+# <= 0.40 g on the tuning grid, studies.ramp_tuning: 0.440 with 0.35 g), clone on 1.0 x its actions.
 # Tuning grid: 100 / 99.7 / 99.3 % at effort 0.401 / 0.394 / 0.399, worst steady peak 0.415 / 0.404 /
 # 0.933 g (seed 2 below 99.5 % and above passive C_max's 0.521 g: not adopted).  Held-out (reported
 # after the choice): 100 % each at 0.403 / 0.396 / 0.401 with 0.415 / 0.443 / 0.459 g.
-# Train: shimmy-env train --config configs/realistic_ablation/ppo_realistic_scheduled_ramp_teacher.yaml --seed S
-NLGShimmy-v0:
-  n_timesteps: 2.5e+6
-  policy: MlpPolicy
-  n_envs: 32
-  frame_stack: 4
-  normalize: "{'norm_obs': True, 'norm_reward': False}"
-  n_steps: 256
-  batch_size: 2048
-  n_epochs: 10
-  gamma: 0.998
-  gae_lambda: 0.95
-  learning_rate: 2.5e-5
-  clip_range: 0.2
-  ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
-  env_kwargs:
-    actuator_tau_s: 0.015
-    c_min: 20.0
-    observation_mode: sensor
-    encoder_bits: 16
-    sensor_noise:
-      hub_accel_g: 0.005
-      theta_rad: 5.0e-5
-      theta_dot_radps: 3.0e-3
-    track_rms_m: 3.0e-5
-    track_length_m: 1.0
-    speed_range_kmh: [10.0, 310.0]
-    reward:
-      oscillation: 10.0
-      acceleration: 2.0
-      accel_ref_g: 1.0
-      effort: 0.75
-      deadband: 0.5
-      cap: 3.0
+# Train: shimmy-env train --config studies/realistic_ablation/configs/ppo_realistic_scheduled_ramp_teacher.yaml --seed S
+# A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
+# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+base: ppo_realistic
 shimmy_env:
-  algo: ppo
-  seed: 0
-  vec_env: batched
-  max_episode_steps: 2500
-  init_action: 1.0
-  checkpoint_freq: 1000000
-  max_wall_time_s: 1800.0
-  eval:
-    freq: 1000000
-    speeds_kmh: [10.0, 150.0, 300.0]
-    free_plays_rad: [5.0e-4, 1.0e-2]
-    ic_scales: [1.0, -5.0]
-  pretrain:
-    controller: "ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200"
-    critic_env_steps: 1.0e+6
-    target_scale: 1.0
+  pretrain: {controller: 'ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200', target_scale: 1.0}

@@ -1,42 +1,10 @@
-# v0 experiment (README "On the held-out grid"): the packaged ppo config with 4 stacked observation
+# v0 experiment (docs/results/v0.md "The held-out grid"): the packaged ppo config with 4 stacked observation
 # frames (frame_stack: 4; 8 ms of history, from which contact and the in-gap motion can be told apart)
 # and a 1800 s wall-time cap.  Not adopted: default grid 100 / 99.1 / 100 % for seeds 0 / 1 / 2
 # (the rule: every seed >= 99.5 %); held-out 100 / 99.0 / 100 % (default config: 100 / 95.8 / 98.4 %).
-# Train: shimmy-env train --config configs/ppo_fs4.yaml --seed S
-NLGShimmy-v0:
-  n_timesteps: 6.0e+6
-  policy: MlpPolicy
-  frame_stack: 4
-  n_envs: 32
-  normalize: "{'norm_obs': True, 'norm_reward': False}"
-  n_steps: 256
-  batch_size: 2048
-  n_epochs: 10
-  gamma: 0.99
-  gae_lambda: 0.95
-  learning_rate: 3.0e-4
-  clip_range: 0.2
-  ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
-  env_kwargs:
-    speed_range_kmh: [10.0, 310.0]
-    reward:
-      oscillation: 10.0
-      acceleration: 2.0
-      accel_ref_g: 0.1
-      effort: 0.3
-      deadband: 0.05
-      cap: 20.0
-shimmy_env:
-  algo: ppo
-  seed: 0
-  vec_env: batched
-  max_episode_steps: 1000
-  init_action: 1.0
-  checkpoint_freq: auto
-  max_wall_time_s: 1800.0
-  eval:
-    freq: 1000000
-    speeds_kmh: [10.0, 150.0, 300.0]
-    free_plays_rad: [5.0e-4, 1.0e-2]
-    ic_scales: [1.0, -5.0]
+# Train: shimmy-env train --config studies/v0_seeds/configs/ppo_fs4.yaml --seed S
+# A delta over the packaged ppo config (shimmy_env/configs/ppo.yaml): `base` below, then
+# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+base: ppo
+NLGShimmy-v0: {frame_stack: 4}
+shimmy_env: {max_wall_time_s: 1800.0}

@@ -1,41 +1,11 @@
-# v0 experiment (README "On the held-out grid"): the packaged ppo config with training initial
+# v0 experiment (docs/results/v0.md "The held-out grid"): the packaged ppo config with training initial
 # conditions up to 10x the paper IC (ic_scale_range [0.05, 10]; default [0.05, 5]) and a 1800 s wall-time cap.
 # Not adopted: 3 seeds reach 98.1-98.7 % of C_max's held-out suppression (default config: 95.8-100 %).
-# Train: shimmy-env train --config configs/ppo_ic10.yaml --seed S
+# Train: shimmy-env train --config studies/v0_seeds/configs/ppo_ic10.yaml --seed S
+# A delta over the packaged ppo config (shimmy_env/configs/ppo.yaml): `base` below, then
+# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+base: ppo
 NLGShimmy-v0:
-  n_timesteps: 6.0e+6
-  policy: MlpPolicy
-  n_envs: 32
-  normalize: "{'norm_obs': True, 'norm_reward': False}"
-  n_steps: 256
-  batch_size: 2048
-  n_epochs: 10
-  gamma: 0.99
-  gae_lambda: 0.95
-  learning_rate: 3.0e-4
-  clip_range: 0.2
-  ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
   env_kwargs:
-    speed_range_kmh: [10.0, 310.0]
     ic_scale_range: [0.05, 10.0]
-    reward:
-      oscillation: 10.0
-      acceleration: 2.0
-      accel_ref_g: 0.1
-      effort: 0.3
-      deadband: 0.05
-      cap: 20.0
-shimmy_env:
-  algo: ppo
-  seed: 0
-  vec_env: batched
-  max_episode_steps: 1000
-  init_action: 1.0
-  checkpoint_freq: auto
-  max_wall_time_s: 1800.0
-  eval:
-    freq: 1000000
-    speeds_kmh: [10.0, 150.0, 300.0]
-    free_plays_rad: [5.0e-4, 1.0e-2]
-    ic_scales: [1.0, -5.0]
+shimmy_env: {max_wall_time_s: 1800.0}
