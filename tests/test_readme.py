@@ -96,6 +96,21 @@ def test_readme_command_lines_parse() -> None:
             load(ROOT / args.config if "/" in args.config else args.config)
 
 
+@pytest.mark.parametrize("page", ["README.md", "docs/pypi.md", "docs/index.md", "docs/scale.md"])
+def test_shown_command_lines_parse(page: str) -> None:
+    """Every ``shimmy-env`` line of a bash block of the front pages parses (the subcommand and
+    its options exist)."""
+    from shimmy_env.cli.main import build_parser
+
+    text = (ROOT / page).read_text()
+    lines = [ln.split(" #")[0].strip() for block in re.findall(r"```bash\n(.*?)```", text, re.S)
+             for ln in block.splitlines() if "shimmy-env " in ln and "<" not in ln]
+    assert lines, page
+    for line in lines:
+        argv = shlex.split(line[line.index("shimmy-env"):])
+        build_parser().parse_args(argv[1:])
+
+
 def test_readme_recommendations_follow_the_results() -> None:
     """v0: the shipped policy beats every law held-out; realistic: the recommended law beats
     every seed of the shipped config on effort and on peak (what the README says)."""
