@@ -12,7 +12,7 @@
 # Not the packaged `ppo` config: the shipped ppo_default was trained by that one, and it stays.
 # Train: shimmy-env train --config configs/ppo_fs4_focus_bounded.yaml --seed S
 # A delta over the packaged ppo config (shimmy_env/configs/ppo.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo
 NLGShimmy-v0:
   frame_stack: 4
@@ -20,6 +20,6 @@ NLGShimmy-v0:
     focus:
       fraction: 0.25
       speed_range_kmh: [250.0, 310.0]
-      free_play_range_rad: [0.0005, 0.0015]
+      free_play_range_rad: [5.0e-4, 0.0015]
       ic_scale_range: [2.0, 10.0]
 shimmy_env: {bound_actions: true, max_wall_time_s: 1800.0}

@@ -4,11 +4,13 @@
 # (cap 1).
 # Train: shimmy-env train --config studies/realistic_ablation/configs/bc_onoff_excess4.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 NLGShimmy-v0:
-  learning_rate: 5.0e-05
+  learning_rate: 5.0e-5
   env_kwargs:
     reward: {accel_excess: 4.0, accel_limit_g: 0.25}
 shimmy_env:
-  pretrain: {controller: 'onoff:threshold=0.02', target_scale: 1.0}
+  pretrain:
+    controller: "onoff:threshold=0.02"
+    target_scale: 1.0

@@ -3,8 +3,12 @@
 # log_std_init -2.5 (exploration std 0.08 instead of 0.37).
 # Train: shimmy-env train --config studies/realistic_ablation/configs/bc_onoff_gamma0.998_5s_lr5e-5_std0.08.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
-NLGShimmy-v0: {learning_rate: 5.0e-05, policy_kwargs: 'dict(net_arch=[64, 64], log_std_init=-2.5)'}
+NLGShimmy-v0:
+  learning_rate: 5.0e-5
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.5)"
 shimmy_env:
-  pretrain: {controller: 'onoff:threshold=0.02', target_scale: 1.0}
+  pretrain:
+    controller: "onoff:threshold=0.02"
+    target_scale: 1.0

@@ -3,10 +3,13 @@
 # PPO update with the actor frozen): the cloned law itself, the starting point of the bc_onoff runs.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/bc_onoff_only.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
-NLGShimmy-v0: {n_timesteps: 8192, gamma: 0.99, learning_rate: 0.0003}
+NLGShimmy-v0: {n_timesteps: 8192, gamma: 0.99, learning_rate: 3.0e-4}
 shimmy_env:
   max_episode_steps: 1000
   checkpoint_freq: null
-  pretrain: {controller: 'onoff:threshold=0.02', critic_env_steps: 8191, target_scale: 1.0}
+  pretrain:
+    controller: "onoff:threshold=0.02"
+    critic_env_steps: 8191
+    target_scale: 1.0

@@ -5,10 +5,10 @@
 # lowered as (150 km/h / V)^2 above 150 km/h), with acceleration 4.0.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/bc_onoff_speed2_capped_accel4.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 NLGShimmy-v0:
-  learning_rate: 5.0e-05
+  learning_rate: 5.0e-5
   env_kwargs:
     reward: {acceleration: 4.0}
 shimmy_env:

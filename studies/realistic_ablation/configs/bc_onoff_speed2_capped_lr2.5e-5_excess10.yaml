@@ -6,10 +6,10 @@
 # accel_limit_g 0.2 (cap 1).
 # Train: shimmy-env train --config studies/realistic_ablation/configs/bc_onoff_speed2_capped_lr2.5e-5_excess10.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 NLGShimmy-v0:
-  learning_rate: 5.0e-05
+  learning_rate: 5.0e-5
   env_kwargs:
     reward: {accel_excess: 10.0, accel_limit_g: 0.2}
 shimmy_env:

@@ -6,7 +6,7 @@
 # 1.25.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/bc_onoff_speed2_capped_lr2.5e-5_target1.25.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 shimmy_env:
   pretrain: {target_scale: 1.25}

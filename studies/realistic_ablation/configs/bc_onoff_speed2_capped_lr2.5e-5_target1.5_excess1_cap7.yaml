@@ -6,7 +6,7 @@
 # and accel_excess 1, accel_limit_g 0.25, accel_excess_cap 7.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/bc_onoff_speed2_capped_lr2.5e-5_target1.5_excess1_cap7.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 NLGShimmy-v0:
   env_kwargs:

@@ -6,6 +6,6 @@
 # in the base).
 # Train: shimmy-env train --config studies/realistic_ablation/configs/bc_onoff_speed2_capped_target1.5.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
-NLGShimmy-v0: {learning_rate: 5.0e-05}
+NLGShimmy-v0: {learning_rate: 5.0e-5}

@@ -2,12 +2,12 @@
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: frame_stack: 16; effort: 0.85.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/fs16_effort0.85.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 NLGShimmy-v0:
   frame_stack: 16
   gamma: 0.99
-  learning_rate: 0.0003
+  learning_rate: 3.0e-4
   env_kwargs:
     reward: {effort: 0.85}
 shimmy_env:

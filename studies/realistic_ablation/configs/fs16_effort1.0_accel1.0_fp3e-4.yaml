@@ -2,14 +2,14 @@
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: frame_stack: 16; free_play_range_rad: [3.0e-4, 1.0e-2]; acceleration: 1.0; effort: 1.0.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/fs16_effort1.0_accel1.0_fp3e-4.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 NLGShimmy-v0:
   frame_stack: 16
   gamma: 0.99
-  learning_rate: 0.0003
+  learning_rate: 3.0e-4
   env_kwargs:
-    free_play_range_rad: [0.0003, 0.01]
+    free_play_range_rad: [3.0e-4, 0.01]
     reward: {acceleration: 1.0, effort: 1.0}
 shimmy_env:
   max_episode_steps: 1000

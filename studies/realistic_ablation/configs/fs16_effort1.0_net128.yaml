@@ -2,13 +2,13 @@
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) with: frame_stack: 16; policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-1.0)"; effort: 1.0.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/fs16_effort1.0_net128.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 NLGShimmy-v0:
   frame_stack: 16
   gamma: 0.99
-  learning_rate: 0.0003
-  policy_kwargs: dict(net_arch=[128, 128], log_std_init=-1.0)
+  learning_rate: 3.0e-4
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-1.0)"
   env_kwargs:
     reward: {effort: 1.0}
 shimmy_env:

@@ -7,7 +7,7 @@
 # median per-episode peak / passive C_max's 1.08 / 1.06 / 1.09 (packaged 1.06 / 1.06 / 1.07): no.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/ppo_realistic_focus_high_speed.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 NLGShimmy-v0:
   env_kwargs:

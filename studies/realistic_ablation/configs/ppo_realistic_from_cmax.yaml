@@ -4,9 +4,9 @@
 # are variants of this one.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/ppo_realistic_from_cmax.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
-NLGShimmy-v0: {gamma: 0.99, learning_rate: 0.0003}
+NLGShimmy-v0: {gamma: 0.99, learning_rate: 3.0e-4}
 shimmy_env:
   max_episode_steps: 1000
   pretrain: {controller: null, critic_env_steps: 300000, target_scale: 1.0}

@@ -4,8 +4,10 @@
 # 99.4 % at 0.361, worst steady peak 14.4 g (a limit cycle).  Not run on the held-out grid.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/ppo_realistic_ramp_teacher_6M.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
-NLGShimmy-v0: {n_timesteps: 6000000.0}
+NLGShimmy-v0: {n_timesteps: 6.0e+6}
 shimmy_env:
-  pretrain: {controller: 'ramp:deadband=0.0175,saturation=0.0325', target_scale: 1.0}
+  pretrain:
+    controller: "ramp:deadband=0.0175,saturation=0.0325"
+    target_scale: 1.0

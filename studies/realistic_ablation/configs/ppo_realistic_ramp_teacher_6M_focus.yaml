@@ -5,15 +5,17 @@
 # 99.9 / 100 % at 0.393 / 0.381, worst steady peak 0.525 / 0.485 g.  Not run on the held-out grid.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/ppo_realistic_ramp_teacher_6M_focus.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 NLGShimmy-v0:
-  n_timesteps: 6000000.0
+  n_timesteps: 6.0e+6
   env_kwargs:
     focus:
       fraction: 0.25
       speed_range_kmh: [250.0, 310.0]
-      free_play_range_rad: [0.0005, 0.0015]
+      free_play_range_rad: [5.0e-4, 0.0015]
       ic_scale_range: [2.0, 10.0]
 shimmy_env:
-  pretrain: {controller: 'ramp:deadband=0.0175,saturation=0.0325', target_scale: 1.0}
+  pretrain:
+    controller: "ramp:deadband=0.0175,saturation=0.0325"
+    target_scale: 1.0

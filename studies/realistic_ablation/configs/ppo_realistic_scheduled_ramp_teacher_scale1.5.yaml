@@ -5,7 +5,8 @@
 # 100 % each at 0.432 / 0.431 / 0.428 with 0.381 / 0.377 / 0.378 g.
 # Train: shimmy-env train --config studies/realistic_ablation/configs/ppo_realistic_scheduled_ramp_teacher_scale1.5.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 shimmy_env:
-  pretrain: {controller: 'ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200'}
+  pretrain:
+    controller: "ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200"

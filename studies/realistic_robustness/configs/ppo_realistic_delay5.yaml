@@ -8,7 +8,7 @@
 # Training: 166-183 s per seed (2.5e6 PPO env-steps plus the 4e5-step demonstration and the cloning).
 # Train: shimmy-env train --config studies/realistic_robustness/configs/ppo_realistic_delay5.yaml --seed S
 # A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo_realistic
 NLGShimmy-v0:
   env_kwargs: {measurement_delay_steps: 5}

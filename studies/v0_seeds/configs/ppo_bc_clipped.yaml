@@ -4,7 +4,7 @@
 # effort 0.258 / 0.265 (the cloning fit is poor: 29 % of the actions within 5 % of the law's).
 # Train: shimmy-env train --config studies/v0_seeds/configs/ppo_bc_clipped.yaml --seed S
 # A delta over the packaged ppo config (shimmy_env/configs/ppo.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo
 shimmy_env:
   max_wall_time_s: 1800.0

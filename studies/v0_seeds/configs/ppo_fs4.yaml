@@ -4,7 +4,7 @@
 # (the rule: every seed >= 99.5 %); held-out 100 / 99.0 / 100 % (default config: 100 / 95.8 / 98.4 %).
 # Train: shimmy-env train --config studies/v0_seeds/configs/ppo_fs4.yaml --seed S
 # A delta over the packaged ppo config (shimmy_env/configs/ppo.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo
 NLGShimmy-v0: {frame_stack: 4}
 shimmy_env: {max_wall_time_s: 1800.0}

@@ -3,7 +3,7 @@
 # Not adopted: 3 seeds reach 98.1-98.7 % of C_max's held-out suppression (default config: 95.8-100 %).
 # Train: shimmy-env train --config studies/v0_seeds/configs/ppo_ic10.yaml --seed S
 # A delta over the packaged ppo config (shimmy_env/configs/ppo.yaml): `base` below, then
-# only what differs (merge rule: shimmy_env.train.config; the resolved config is the run's config.yaml).
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo
 NLGShimmy-v0:
   env_kwargs:
