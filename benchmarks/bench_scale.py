@@ -12,7 +12,7 @@ timed):
   into as many shards as CPUs (``--eval-speeds`` / ``--eval-t-end`` shrink it).
 
 Prints the wall times and the ratios (1-CPU time / 2-CPU time) as ``SPEEDUP_STUDY`` and
-``SPEEDUP_EVAL`` (the README's placeholders), and writes them to ``--out``/bench_scale.json.
+``SPEEDUP_EVAL``, and writes them to ``--out``/bench_scale.json.
 Run it on an otherwise idle machine::
 
     OMP_NUM_THREADS=1 python benchmarks/bench_scale.py --out runs/bench_scale

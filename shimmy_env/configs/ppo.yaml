@@ -2,7 +2,7 @@
 # rl-zoo3 layout: python -m rl_zoo3.train --algo ppo --env NLGShimmy-v0 --gym-packages shimmy_env --conf-file shimmy_env/configs/ppo.yaml
 # Numbers in YAML: write 1.0e+6, not 1e6 (PyYAML reads 1e6 as a string).
 #
-# Tuning notes (default evaluation grid, 900 episodes; see the repository's pretrained/README.md):
+# Tuning notes (default evaluation grid, 900 episodes; see the repository's studies/v0_seeds/README.md):
 # * reward: the oscillation term must dominate wherever the wheel is outside the band,
 #   the effort term decides only inside it.  oscillation 10 with cap 20 (rho = 20 theta_fp
 #   saturates) keeps a gradient on large limit cycles (the paper IC x 5 starts at rho ~ 20-30;
@@ -14,7 +14,7 @@
 #   swivel amplitude down at every free play; without it (acceleration 0) the policy kept
 #   ~1e-3 rad oscillations that are harmless at theta_fp = 1e-2 but a large limit cycle at
 #   5e-4, and missed the +-5 x IC points at theta_fp <= 1e-3 above ~230 km/h (97.7 %, effort
-#   0.280); with it 99.8 % at effort 0.405 (pretrained/README.md lists the other attempts).
+#   0.280); with it 99.8 % at effort 0.405 (studies/v0_seeds/README.md lists the other attempts).
 # * speed_range_kmh [10, 310]: the grid's top speed (300 km/h) is then inside the training
 #   range rather than at its edge; with [10, 300] the policy held C_Sh ~ 185 instead of 200
 #   at 300 km/h and missed the two +-5 x IC points at theta_fp 5e-4 there (99.8 %); [10, 310]

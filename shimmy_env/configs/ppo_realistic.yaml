@@ -3,7 +3,8 @@
 # Evaluate with: shimmy-env evaluate --env NLGShimmyRealistic-v0 --grid heldout --controllers PATH/model.zip
 # Numbers in YAML: write 1.0e+6, not 1e6 (PyYAML reads 1e6 as a string).
 #
-# What differs from the v0 recipe (ppo.yaml) and why (README "Realistic track"):
+# What differs from the v0 recipe (ppo.yaml) and why (the repository's docs/results/realistic.md
+# and studies/realistic_rounds/README.md):
 # * env_kwargs: the NLGShimmyRealistic-v0 preset (shimmy_env/envs/realistic.py): MR damper lag
 #   15 ms, c_min 20, sensor observations (16-bit encoder, gyro, accelerometer noise), runway track
 #   irregularity 3e-5 m rms.  A test checks that these stay equal to the preset.
@@ -20,19 +21,21 @@
 # * effort 0.75 (tuning grid, 3 seeds x 2.5e6 steps each; effort, LCO-free): 0.5 -> 0.640-0.766,
 #   100 %; 0.75 -> 0.532-0.643, 100 %; 1.0 -> 0.414-0.487, 98.8-100 % (misses at theta_fp = 5e-4,
 #   which the policy cannot observe); 1.0 with deadband 0.7 -> 0.379-0.413, 94.7-99.6 %.
-# * the imitation warm start (shimmy_env.pretrain; README "A third round"): scored by this
+# * the imitation warm start (shimmy_env.pretrain; studies/realistic_rounds/README.md, "A third
+#   round"): scored by this
 #   reward on these training episodes, the tuned laws beat every seed of PPO started from passive
-#   C_max (python -m agents.training_reward), so PPO stopped short of the reward's better solutions.
+#   C_max (python -m studies.training_reward), so PPO stopped short of the reward's better solutions.
 #   In the third round the policy first cloned onoff:threshold=0.02 (4e5 demonstration env-steps),
 #   the critic learnt for 1e6 env-steps with the actor frozen, then PPO fine-tuned with learning_rate 5e-5
 #   (3e-4 and 1e-4 gave up LCO-freedom for effort: 82.6-84.0 % and 90.3 % on the tuning grid),
 #   gamma 0.998 and 5-s training episodes (max_episode_steps 2500: a 1-s discount horizon instead
 #   of 0.2 s, against limit cycles that grow over seconds).  Chosen on the tuning grid, 3 seeds:
 #   every seed >= 99.5 % LCO-free, then the lowest mean effort: 99.9 / 100 / 100 % at 0.416 /
-#   0.397 / 0.417 (PPO from C_max, configs/realistic_ablation/ppo_realistic_from_cmax.yaml:
+#   0.397 / 0.417 (PPO from C_max, studies/realistic_ablation/configs/ppo_realistic_from_cmax.yaml:
 #   100 / 100 / 100 % at 0.532 / 0.643 / 0.564).  That config is now
-#   configs/realistic_ablation/bc_onoff_gamma0.998_5s_lr5e-5.yaml.
-# * fourth round (README "A fourth round"): the warm-started policy kept the on-off law's steady
+#   studies/realistic_ablation/configs/bc_onoff_gamma0.998_5s_lr5e-5.yaml.
+# * fourth round (studies/realistic_rounds/README.md, "A fourth round"): the warm-started policy
+#   kept the on-off law's steady
 #   peaks (1.27 / 0.54 / 0.49 g on the tuning grid against passive C_max's 0.52 g), all at
 #   280-300 km/h with large free plays, where the in-gap dynamics need C_Sh near C_max all the
 #   time.  Now the demonstrator is onoff:threshold=0.02,speed_exponent=2,ref_speed_kmh=150,

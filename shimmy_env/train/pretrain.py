@@ -2,8 +2,9 @@
 value-function warm-up with the actor frozen, then ordinary PPO.
 
 Why: on the realistic track PPO started from passive C_max settles on policies that score worse
-under their own training reward than the tuned ``onoff`` law on the gyro rate (README,
-"Realistic track"), i.e. it stops at a local optimum, not at the reward's.  Starting the actor
+under their own training reward than the tuned ``onoff`` law on the gyro rate (the
+repository's studies/realistic_rounds/README.md, "A third round"), i.e. it stops at a local
+optimum, not at the reward's.  Starting the actor
 from a law that already suppresses everywhere cheaply, and fitting the critic to that actor
 before the actor moves (otherwise the first updates follow the advantages of an untrained
 value function and undo the imitation), lets PPO improve from there.  This is the recipe of
