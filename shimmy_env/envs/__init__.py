@@ -10,7 +10,8 @@
 Modules: ``config`` (:class:`EnvConfig`, every constructor argument, validated),
 ``layout`` (names of every row / column the kernels share, the observation channels and
 the output rows), ``kernels`` (the numba pre-step, post-step and observation kernels),
-``episodes`` (reset sampling), ``core``, ``nlg_env``, ``vector``, ``sb3_vec``, ``render``,
+``episodes`` (reset sampling), ``core``, ``state`` (:class:`CoreState`, the frozen state of
+envs of the core: snapshot / restore, pickling), ``nlg_env``, ``vector``, ``sb3_vec``, ``render``,
 ``observation`` (the signed-log codec).
 """
 
@@ -25,6 +26,7 @@ from .kernels import action_of_command, command_of_action
 from .layout import INFO_KEYS, OBS_CHANNELS, OUT_ROWS, REWARD_TERM_KEYS, SENSOR_OBS_NAMES, STATE_OBS_NAMES
 from .nlg_env import NLGShimmyEnv
 from .observation import ObservationCodec
+from .state import CoreState
 from .vector import NLGShimmyVectorEnv
 
 __all__ = [
@@ -32,6 +34,7 @@ __all__ = [
     "NLGShimmyVectorEnv",
     "NLGShimmySB3VecEnv",
     "NLGShimmyCore",
+    "CoreState",
     "EnvConfig",
     "RewardWeights",
     "SensorNoise",

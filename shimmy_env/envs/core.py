@@ -53,9 +53,10 @@ from .config import SPEED_PROFILES, THETA_REF_FLOOR, EnvConfig, RewardWeights, S
 from .episodes import OPTION_KEYS, draw_episodes
 from .layout import INFO_KEYS, REWARD_TERM_KEYS
 from .observation import ObservationCodec
+from .state import CoreState, generator_of
 
 __all__ = [
-    "NLGShimmyCore", "CoreViews",
+    "NLGShimmyCore", "CoreViews", "CoreState",
     # the former public names of this module, re-exported from their homes (config, layout,
     # episodes) so that ``from shimmy_env.envs.core import ...`` keeps working
     "RewardWeights", "SensorNoise", "INFO_KEYS", "REWARD_TERM_KEYS", "OPTION_KEYS", "SPEED_PROFILES",
@@ -314,6 +315,91 @@ class NLGShimmyCore:
         out[lo.O_C_CMD, rows] = self._E[lo.E_CCMD, rows]
         out[lo.O_MOMENT, rows] = c * self._x[rows, lo.X_THETA_DOT]
         out[lo.O_SPEED, rows] = self._E[lo.E_V, rows] * 3.6
+
+    # ------------------------------------------------------------------ state
+    def _rows(self, rows: Sequence[int] | NDArray[np.integer] | None) -> NDArray[np.intp]:
+        if rows is None:
+            return np.arange(self.num_envs)
+        r = np.asarray(rows)
+        if r.size == 0:
+            return np.zeros(0, dtype=np.intp)
+        if r.ndim != 1 or r.dtype.kind not in "iu" or np.any(r < 0) or np.any(r >= self.num_envs) \
+                or np.unique(r).size != r.size:
+            raise ValueError(f"rows = {rows!r} must be distinct env indices in [0, {self.num_envs})")
+        return r.astype(np.intp)
+
+    def snapshot(self, rows: Sequence[int] | NDArray[np.integer] | None = None) -> CoreState:
+        """A frozen copy of envs ``rows`` (default all, in order): see :class:`CoreState`."""
+        r = self._rows(rows)
+        d = self.config.measurement_delay_steps
+        if self._held is None:
+            held = np.zeros((0, r.size, self._delay_cols.size), dtype=np.float32)
+        else:
+            held = np.stack([self._held[(self._held_i + j) % d][r] for j in range(d)])
+        return CoreState(
+            x=self._x[r], coef=self._coef[r], V=self._V[r, lo.W0], c_sh=self._csh[r, lo.W0], E=self._E[:, r],
+            profile=self._prof[r], acc=self._acc[r], stats=self._stats[r], fail=self._fail[r], obs=self._obs[r],
+            held=held, ic_scale=self._ic_scale[r],
+            rng_states=tuple(self.rngs[i].bit_generator.state for i in r.tolist()),
+            episode_params=tuple(self._episode_params[i] for i in r.tolist()))
+
+    def restore(self, rows: Sequence[int] | NDArray[np.integer] | None, state: CoreState) -> None:
+        """Write ``state`` into envs ``rows`` (None: all): a state of k envs into k rows (in
+        order), or a state of one env into every row (each gets its own copy of the reset
+        generator).  Envs not in ``rows`` are untouched.
+
+        Raises ValueError (changing nothing) for a state of another observation mode,
+        measurement delay or profile length, or a row count that does not broadcast.
+        """
+        if not isinstance(state, CoreState):
+            raise ValueError(f"state must be a CoreState (from snapshot()), got {type(state).__name__}")
+        r = self._rows(rows)
+        k = state.num_envs
+        if k not in (1, r.size):
+            raise ValueError(f"a state of {k} envs cannot be restored into {r.size} rows (1 or {r.size} needed)")
+        d = self.config.measurement_delay_steps
+        if state.obs.shape[1] != self.n_obs or state.held.shape != (d, k, self._delay_cols.size) \
+                or state.coef.shape[1] != self._coef.shape[1]:
+            raise ValueError("the state comes from a core of another observation mode or measurement delay "
+                             f"(obs {state.obs.shape[1]}, delay {state.held.shape[0]}; this core: {self.n_obs}, {d})")
+        P, P_now = state.profile.shape[1], self._prof.shape[1]
+        if P != P_now and P != 1:
+            if P_now != 1:
+                raise ValueError(f"the state's speed profiles have {P} steps, this core's {P_now}")
+            self._prof = np.zeros((self.num_envs, P))
+            self._set_pre_args()
+        self._x[r] = state.x
+        self._coef[r] = state.coef
+        self._V[r, lo.W0] = state.V
+        self._csh[r, lo.W0] = state.c_sh
+        self._E[:, r] = state.E
+        self._prof[r] = state.profile if P == self._prof.shape[1] else 0.0  # P = 1: no profile in use
+        self._acc[r] = state.acc
+        self._stats[r] = state.stats
+        self._fail[r] = state.fail
+        self._obs[r] = state.obs
+        self._ic_scale[r] = state.ic_scale
+        if self._held is not None:
+            for j in range(d):
+                self._held[(self._held_i + j) % d, r] = state.held[j]
+        for n, i in enumerate(r.tolist()):
+            j = n if k > 1 else 0
+            self.rngs[i] = generator_of(state.rng_states[j])
+            self._episode_params[i] = state.episode_params[j]
+            self._params_cache.pop(i, None)
+        self.started = True
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle support: the configuration, the batch size, the time limit and a
+        :meth:`snapshot` of every env (the compiled kernels are rebuilt on unpickling)."""
+        return {"num_envs": self.num_envs, "config": self.config, "time_limit": self.time_limit,
+                "started": self.started, "state": self.snapshot()}
+
+    def __setstate__(self, d: Mapping[str, Any]) -> None:
+        self.__init__(d["num_envs"], d["config"])  # type: ignore[misc]
+        self.time_limit = d["time_limit"]
+        self.restore(None, d["state"])
+        self.started = d["started"]
 
     # ------------------------------------------------------------------ step
     def step(self, action: Any, out: NDArray[np.float64] | None = None,

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from ..physics import KMH, NLGParams
 from .config import EnvConfig
-from .core import CoreViews, NLGShimmyCore
+from .core import CoreState, CoreViews, NLGShimmyCore
 from .layout import INFO_KEYS, O_REW, O_TERM, OUT_INDEX, REWARD_TERM_KEYS, X_THETA, X_Y
 
 __all__ = ["NLGShimmyEnv"]
@@ -309,6 +309,44 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+    # ------------------------------------------------------------------ state
+    def get_state(self) -> CoreState:
+        """A frozen copy of the env's state (:class:`~shimmy_env.envs.core.CoreState`: the
+        physics, the actuator, time, the speed profile, the observation and delay history, the
+        runway track and the reset generator); :meth:`set_state` continues from it bit for bit.
+
+        Not in it: the configuration, the render history, and the Gymnasium wrappers' state
+        (``TimeLimit``'s step count: call it on ``env.unwrapped`` and keep the wrappers' count
+        yourself, or pickle the whole wrapped env)."""
+        return self.core.snapshot([0])
+
+    def set_state(self, state: CoreState) -> None:
+        """Continue from ``state`` (from :meth:`get_state`, of an env of the same observation
+        mode and measurement delay, or one env of a vector env's
+        ``core.snapshot(rows)``): the next steps, and the next reset without a seed, are
+        those that followed the snapshot.  ``np_random`` becomes the restored generator."""
+        self.core.restore([0], state)
+        self._np_random = self.core.rngs[0]
+        self._needs_reset = False
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle support: the core pickles as its configuration and a snapshot; the output
+        buffers and the renderer are rebuilt on unpickling."""
+        d = {k: v for k, v in self.__dict__.items() if k not in ("_out", "_flags", "_out_col", "_renderer")}
+        d["_rng_shared"] = self.__dict__.get("_np_random") is self.core.rngs[0]
+        return d
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        d = dict(d)
+        shared = d.pop("_rng_shared", False)
+        self.__dict__.update(d)
+        self._renderer = None
+        self._out = self.core.new_out()
+        self._flags = self.core.new_flags()
+        self._out_col = self._out[:, 0]
+        if shared and self._np_random is not None:  # the core draws resets from np_random, as before
+            self.core.set_rng(0, self._np_random)
 
     def _record(self) -> None:
         core = self.core

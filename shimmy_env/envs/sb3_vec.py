@@ -205,6 +205,15 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
     def _indices(self, indices: VecEnvIndices) -> Iterable[int]:
         return list(self._get_indices(indices))
 
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle support (SB3's ``SubprocVecEnv`` and cloudpickle): the core pickles as its
+        configuration and a snapshot; the renderer is rebuilt when next needed."""
+        return {k: (None if k == "_render_env" else v) for k, v in self.__dict__.items()}
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        self.__dict__.update(d)
+
     # ------------------------------------------------------------------ views
     @property
     def np_random(self) -> np.random.Generator:

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ..physics import KMH, NLGParams
 from .config import EnvConfig
-from .core import CoreViews, NLGShimmyCore
+from .core import CoreState, CoreViews, NLGShimmyCore
 from .episodes import RESET_MASK
 from .layout import F_TERM, F_TRUNC, INFO_KEYS, REWARD_TERM_KEYS, X_THETA, X_Y
 
@@ -175,6 +175,35 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
         if self._render_env is not None:
             self._render_env.close()
             self._render_env = None
+
+    # ------------------------------------------------------------------ state
+    def get_state(self, rows: Sequence[int] | None = None) -> CoreState:
+        """A frozen copy of envs ``rows`` (default all): :class:`~shimmy_env.envs.core.CoreState`."""
+        return self.core.snapshot(rows)
+
+    def set_state(self, state: CoreState, rows: Sequence[int] | None = None) -> None:
+        """Write ``state`` into envs ``rows`` (default all; a state of one env broadcasts to
+        every row).  An env whose state ended its episode (failure, or the time limit reached)
+        is autoreset by the next step, as it would have been."""
+        core = self.core
+        core.restore(rows, state)
+        r = np.arange(self.num_envs) if rows is None else np.asarray(rows, dtype=np.intp)
+        t_lim = core.time_limit
+        ended = (core.snapshot(r).fail >= 0) | ((t_lim > 0) & (core.steps[r] >= t_lim))
+        prev = self._prev_done.copy() if self._any_prev_done else np.zeros(self.num_envs, dtype=bool)
+        prev[r] = ended
+        self._any_prev_done = bool(prev.any())
+        self._prev_done = prev if self._any_prev_done else self._no_done
+        if r.size == self.num_envs:
+            self._needs_reset = False
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle support: the core pickles as its configuration and a snapshot; the renderer
+        is rebuilt when next needed."""
+        return {k: (None if k == "_render_env" else v) for k, v in self.__dict__.items()}
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        self.__dict__.update(d)
 
     # ------------------------------------------------------------------ views
     @property
