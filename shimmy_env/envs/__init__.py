@@ -10,9 +10,9 @@
 Modules: ``config`` (:class:`EnvConfig`, every constructor argument, validated),
 ``layout`` (names of every row / column the kernels share, the observation channels and
 the output rows), ``kernels`` (the numba pre-step, post-step and observation kernels),
-``episodes`` (reset sampling), ``core``, ``state`` (:class:`CoreState`, the frozen state of
-envs of the core: snapshot / restore, pickling), ``nlg_env``, ``vector``, ``sb3_vec``, ``render``,
-``observation`` (the signed-log codec).
+``episodes`` (reset sampling), ``profiles`` (speed profiles), ``core``, ``state``
+(:class:`CoreState`, the frozen state of envs of the core: snapshot / restore, pickling),
+``nlg_env``, ``vector``, ``sb3_vec``, ``render``, ``observation`` (the signed-log codec).
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ import dataclasses
 import difflib
 import inspect
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any, TypeVar
 
@@ -35,6 +35,7 @@ from ..physics import DEFAULT_DTAU, G0, KMH, NLGParams, preset
 from . import kernels as kn
 from . import layout as lo
 from .observation import ObservationCodec
+from .profiles import SPEED_PROFILES, SpeedProfile, speed_profile_table
 
 __all__ = ["EnvConfig", "ResetFocus", "RewardWeights", "SensorNoise", "SpeedProfile", "SPEED_PROFILES",
            "THETA_REF_FLOOR", "resolve_params", "speed_profile_table"]
@@ -45,11 +46,6 @@ THETA_REF_FLOOR = 1e-5
 #: Largest ``measurement_delay_steps`` [control steps] and ``mr_saturation`` kappa [-].
 MAX_DELAY_STEPS = 10
 MAX_MR_SATURATION = 20.0
-#: Named speed profiles.
-SPEED_PROFILES = ("constant", "takeoff", "landing")
-#: A speed profile: a name of :data:`SPEED_PROFILES`, a callable t [s] -> V [km/h], a table
-#: (times_s, speeds_kmh), or None (constant speed).
-SpeedProfile = str | Callable[[float], float] | tuple[Sequence[float], Sequence[float]] | None
 
 
 # ---------------------------------------------------------------------------- validators
@@ -300,53 +296,6 @@ def resolve_params(value: NLGParams | str | Mapping[str, Any] | None, base: NLGP
     raise ValueError(f"params = {value!r} must be an NLGParams, a preset name, a mapping of fields, or None")
 
 
-def speed_profile_table(spec: SpeedProfile, v0: float, accel: float | None, *, steps: int, T: float,
-                        max_speed_kmh: float, v_top_kmh: float) -> NDArray[np.float64] | None:
-    """Speeds [m/s] at the start of steps 0 .. steps-1 of a profile starting at v0 [m/s], or
-    None (constant speed).
-
-    ``accel`` [m/s^2] is the magnitude of the named profiles (default 2.5 takeoff, 3
-    landing); a takeoff roll accelerates up to ``v_top_kmh``; T is the control period [s].
-    Raises ValueError for a bad spec or a speed outside [0, max_speed_kmh].
-    """
-    if spec is None or (isinstance(spec, str) and spec == "constant"):
-        return None
-    t = np.arange(steps) * T
-    vmax = max_speed_kmh * KMH
-    if isinstance(spec, str):
-        if spec == "takeoff":  # takeoff roll: constant acceleration up to the range top
-            a = 2.5 if accel is None else accel
-            v_top = max(v_top_kmh * KMH, v0)
-            return np.minimum(v0 + a * t, v_top)
-        if spec == "landing":  # landing rollout: constant deceleration down to rest
-            a = 3.0 if accel is None else accel
-            return np.maximum(v0 - a * t, 0.0)
-        raise ValueError(f"speed_profile = {spec!r}: named profiles are {SPEED_PROFILES}")
-    if callable(spec):
-        try:
-            v = np.array([float(spec(float(tk))) for tk in t]) * KMH
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"speed_profile callable failed: {e}") from None
-    else:
-        try:
-            ts, vs = (np.asarray(a_, dtype=float) for a_ in spec)  # type: ignore[misc]
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"speed_profile = {spec!r} must be a name {SPEED_PROFILES}, a callable t [s] -> "
-                "V [km/h], or a table (times_s, speeds_kmh)") from None
-        if ts.ndim != 1 or ts.shape != vs.shape or ts.size < 1 or not np.all(np.isfinite(ts)) \
-                or np.any(np.diff(ts) <= 0):
-            raise ValueError("speed_profile table needs 1-D times_s (finite, strictly increasing) and "
-                             f"speeds_kmh of the same length; got shapes {ts.shape}, {vs.shape}")
-        v = np.interp(t, ts, vs) * KMH
-    bad = ~np.isfinite(v) | (v < 0) | (v > vmax * (1 + 1e-12))
-    if np.any(bad):
-        i = int(np.argmax(bad))
-        raise ValueError(f"speed_profile gives V = {v[i] / KMH!r} km/h at t = {t[i]:g} s: "
-                         f"must be in [0, {max_speed_kmh:g}]")
-    return v
-
-
 # ---------------------------------------------------------------------------- EnvConfig
 @dataclass(frozen=True)
 class EnvConfig:
@@ -429,6 +378,14 @@ class EnvConfig:
         and the applied coefficient is ``c_min + (c_max - c_min) (1 - exp(-kappa u)) /
         (1 - exp(-kappa))``, concave as the fluid's magnetisation saturates.  0 (default):
         the coefficient is linear in the command (the ideal model).
+    cost_hub_accel_limit_g : float
+        Hub lateral acceleration [g] above which a step pays the ``hub_accel_excess`` cost
+        (``info["cost_hub_accel_excess"] = clip(max|hub accel| / limit - 1, 0, 1)``), in
+        (0, 100].  Default 0.4 g: the steady peak the project's speed-scheduled laws were
+        tuned to stay under on the realistic track, 7 % above passive C_max's worst steady peak
+        there (0.374 g on the held-out grid), so a controller as smooth as full damping pays
+        (almost) nothing, while a contact limit cycle pays the cap of 1 on most steps (the
+        undamped gear's at 200 km/h peaks at about 11 g).  Costs never enter the reward.
     """
 
     params: Any = None
@@ -460,6 +417,7 @@ class EnvConfig:
     track_length_m: float = 1.0
     measurement_delay_steps: int = 0
     mr_saturation: float = 0.0
+    cost_hub_accel_limit_g: float = 0.4
 
     def __post_init__(self) -> None:
         put = self._put
@@ -517,6 +475,8 @@ class EnvConfig:
         put("measurement_delay_steps", _check_int("measurement_delay_steps", self.measurement_delay_steps, 0,
                                                   MAX_DELAY_STEPS, str(MAX_DELAY_STEPS)))
         put("mr_saturation", check_real("mr_saturation", self.mr_saturation, 0.0, MAX_MR_SATURATION, ""))
+        put("cost_hub_accel_limit_g", check_real("cost_hub_accel_limit_g", self.cost_hub_accel_limit_g, 0.0, 100.0,
+                                                 "g", lo_strict=True))
         if self.profile_accel_mps2 is not None:
             put("profile_accel_mps2", check_real("profile_accel_mps2", self.profile_accel_mps2, 0.0, 1e4, "m/s^2"))
         if self.speed_profile is not None:  # validate now (raises ValueError on a bad spec)
@@ -641,6 +601,7 @@ class EnvConfig:
         cfg[lo.C_TRK_SIG] = self.track_rms_m
         cfg[lo.C_TRK_INVL] = 1.0 / self.track_length_m
         cfg[lo.C_MRSAT] = self.mr_saturation
+        cfg[lo.C_COST_ALIM] = self.cost_hub_accel_limit_g
         sc = codec.scales()
         for k, ch in enumerate(lo.LOG_SCALES):
             x0, xm = sc[ch]

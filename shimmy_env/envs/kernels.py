@@ -45,6 +45,7 @@ from .layout import (
     C_CAP,
     C_CMAX,
     C_CMIN,
+    C_COST_ALIM,
     C_DEAD,
     C_ECAP,
     C_HOR,
@@ -94,6 +95,9 @@ from .layout import (
     O_ACC_G,
     O_C_CMD,
     O_C_SH,
+    O_COST,
+    O_COST_CONTACT,
+    O_COST_HUB,
     O_FAILED,
     O_MOMENT,
     O_POWER,
@@ -453,7 +457,7 @@ def track_step(cfg, E, coef, x):  # type: ignore[no-untyped-def]
 #: Constants of the post-step, read once per call from the config vector.
 PostConsts = namedtuple("PostConsts", ("w_osc", "w_acc", "w_eff", "w_exc", "w_sum", "dead", "inv_span", "inv_g",
                                        "inv_glim", "exc_cap", "inv_cmax", "pen_fixed", "horizon", "t_lim", "T",
-                                       "inv_T"))
+                                       "inv_T", "inv_cost_glim"))
 
 
 @nb.njit(inline="always", **_JIT)
@@ -467,13 +471,13 @@ def _post_consts(cfg):  # type: ignore[no-untyped-def]
     return PostConsts(w_osc, w_acc, w_eff, w_exc, w_osc + w_acc + w_eff + w_exc * exc_cap, dead,
                       1.0 / (cfg[C_CAP] - dead), 1.0 / (G0 * cfg[C_AREF]), 1.0 / (G0 * cfg[C_ALIM]),
                       exc_cap, 1.0 / cfg[C_CMAX], cfg[C_PEN], cfg[C_HOR], cfg[C_TLIM], cfg[C_T],
-                      1.0 / cfg[C_T])
+                      1.0 / cfg[C_T], 1.0 / (G0 * cfg[C_COST_ALIM]))
 
 
 @nb.njit(inline="always", **_JIT)
 def _env_values(pc, E, b, out, th_max, a_max, s_int, failed, vt):  # type: ignore[no-untyped-def]
-    """Reward, its terms, the termination row and the info values of env b after its
-    window, into the output rows ``out[O_*, b]``; returns the new step count and whether
+    """Reward, its terms, the termination row, the info values and the cost terms of env b
+    after its window, into the output rows ``out[O_*, b]``; returns the new step count and whether
     the time limit truncates the episode.
 
     th_max, a_max, s_int: the window's max |theta| [rad], max |hub acceleration| [m/s^2]
@@ -516,6 +520,14 @@ def _env_values(pc, E, b, out, th_max, a_max, s_int, failed, vt):  # type: ignor
     out[O_T_EFF, b] = t_eff
     out[O_T_EXC, b] = t_exc
     out[O_T_FAIL, b] = -pen
+    # the cost terms (layout.COST_TERMS; never in the reward): a failed step costs 1 in each
+    contact = 1.0 if (th_max > E[E_THREF, b]) | failed else 0.0
+    hub_x = a_max * pc.inv_cost_glim - 1.0
+    hub_x = hub_x if hub_x <= 1.0 else 1.0  # (also maps NaN / inf to 1)
+    hub_x = 1.0 if failed else (hub_x if hub_x >= 0.0 else 0.0)
+    out[O_COST_CONTACT, b] = contact
+    out[O_COST_HUB, b] = hub_x
+    out[O_COST, b] = contact + hub_x
     return k, truncated
 
 

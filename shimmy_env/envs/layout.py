@@ -22,7 +22,8 @@ Arrays
 * speed ``V`` and damper ``c_sh`` (B, 1): the physics' window column ``W0``; step flags
   (2, B): rows ``F_TERM`` (terminated), ``F_TRUNC`` (truncated).
 * step output ``out`` (:data:`N_OUT`, B): rows :data:`OUT_ROWS` = reward, terminated,
-  :data:`INFO_KEYS`, then the signed reward terms :data:`REWARD_TERM_KEYS` (``O_*``).
+  :data:`INFO_KEYS` (their last rows the cost and its terms :data:`COST_KEYS`), then the
+  signed reward terms :data:`REWARD_TERM_KEYS` (``O_*``).
 
 Recipe: add an observation channel (<= 3 files)
 -----------------------------------------------
@@ -63,7 +64,7 @@ from ..physics import COEF_NAMES, STAT_NAMES, STATE_NAMES
 __all__ = [
     "CFG_NAMES", "E_NAMES", "LOG_SCALES", "ObsChannel", "OBS_CHANNELS", "OBS_NAMES", "STATE_OBS_NAMES",
     "SENSOR_OBS_NAMES", "DELAYED_COLS", "OBSERVATION_MODES", "INFO_FIELDS", "INFO_KEYS", "REWARD_TERMS",
-    "REWARD_TERM_KEYS",
+    "REWARD_TERM_KEYS", "COST_TERMS", "COST_KEYS",
     "OUT_ROWS", "OUT_INDEX", "N_OUT", "N_CFG", "N_E", "N_OBS", "observation_bounds", "mode_tables",
     "LAYOUT_FINGERPRINT",
 ]
@@ -129,6 +130,7 @@ CFG_NAMES = (
     "track_sigma",  # rms lateral track irregularity [m] (0: no runway track input)
     "track_inv_length",  # 1 / correlation length of the track irregularity [1/m]
     "mr_saturation",  # saturation index kappa of the damper's coefficient-current curve [-] (0: linear)
+    "cost_hub_accel_limit_g",  # hub acceleration where the hub_accel_excess cost starts [g]
 )
 CFG = _index(CFG_NAMES)
 C_CMIN, C_CMAX, C_ALPHA, C_MAXDC, C_T = (CFG[n] for n in ("c_min", "c_max", "alpha", "max_dc", "T"))
@@ -141,6 +143,7 @@ C_N_HUB, C_N_TH, C_N_TD = (CFG[n] for n in ("noise_hub_accel", "noise_theta", "n
 C_VREF, C_VOBS, C_MODE, C_TLIM = (CFG[n] for n in ("V_ref", "v_obs_max", "mode", "time_limit"))
 C_QTH, C_TRK_SIG, C_TRK_INVL = (CFG[n] for n in ("theta_quantum", "track_sigma", "track_inv_length"))
 C_MRSAT = CFG["mr_saturation"]
+C_COST_ALIM = CFG["cost_hub_accel_limit_g"]
 #: Log-scaled channels of the observation codec (``ObservationCodec.scales()`` keys): the
 #: config vector holds x0 of scale k at ``C_X0 + k`` and asinh(x_max / x0) at ``C_ASINH + k``.
 LOG_SCALES = ("y", "theta", "y_dot", "theta_dot", "Delta", "hub_accel")
@@ -280,6 +283,16 @@ def observation_bounds(mode: str, v_obs_max: float) -> tuple[list[float], list[f
 
 
 # ---------------------------------------------------------------------------- step output rows
+#: Named cost terms of constrained RL (Safety-Gymnasium's convention: ``info["cost"]`` is their
+#: sum, ``info["cost_<name>"]`` each term; costs never enter the reward): (name, meaning).  Each
+#: term is in [0, 1] per step; a step that ends in physical failure costs 1 in each.
+COST_TERMS = (
+    ("contact", "1.0 if max|theta| over the step > theta_ref = max(theta_fp, 1e-5 rad): the swivel beyond "
+                "the free play, at the stops"),
+    ("hub_accel_excess", "clip(max|hub accel| / cost_hub_accel_limit_g - 1, 0, 1): the step's hub "
+                         "acceleration peak above the limit, relative to it"),
+)
+COST_KEYS = tuple(f"cost_{k}" for k, _ in COST_TERMS)
 #: Per-step ``info`` entries (besides ``reward_terms``): (key, unit, meaning), in row order.
 INFO_FIELDS = (
     ("C_Sh", "N m s/rad", "applied damper coefficient over the step"),
@@ -292,6 +305,8 @@ INFO_FIELDS = (
     ("speed_kmh", "km/h", "forward speed over the step"),
     ("time_s", "s", "episode time at the end of the step"),
     ("failed", "-", "1.0 if the step ended in physical failure"),
+    ("cost", "-", "sum of the cost terms of the step (COST_TERMS), in [0, 2]"),
+    *((key, "-", meaning) for key, (_, meaning) in zip(COST_KEYS, COST_TERMS)),
 )
 INFO_KEYS = tuple(k for k, _, _ in INFO_FIELDS)
 #: Signed reward terms (``info["reward_terms"]``; they sum to the reward): (key, meaning).
@@ -315,6 +330,8 @@ O_C_SH, O_C_CMD, O_MOMENT, O_POWER = (OUT_INDEX[k] for k in ("C_Sh", "C_Sh_comma
 O_TH_MAX, O_TH_REL, O_ACC_G = (OUT_INDEX[k] for k in ("theta_absmax_rad", "theta_absmax_rel",
                                                       "hub_accel_absmax_g"))
 O_SPEED, O_TIME, O_FAILED = (OUT_INDEX[k] for k in ("speed_kmh", "time_s", "failed"))
+O_COST = OUT_INDEX["cost"]
+O_COST_CONTACT, O_COST_HUB = (OUT_INDEX[k] for k in COST_KEYS)
 O_T_OSC, O_T_ACC, O_T_EFF, O_T_FAIL, O_T_EXC = (OUT_INDEX[f"term:{k}"] for k in REWARD_TERM_KEYS)
 # the vector env and the SB3 adapter read the rows in this order
 assert (O_REW, O_TERM, O_INFO, O_TERMS) == (0, 1, 2, 2 + len(INFO_KEYS))

@@ -127,6 +127,30 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     ``info["reward_terms"]`` (keys oscillation, acceleration, effort, failure, accel_excess;
     they sum to the reward).
 
+    ## Costs
+
+    Per step, for constrained RL, in the style of Safety-Gymnasium: ``info["cost"]`` is the
+    sum of the named terms ``info["cost_<name>"]`` (Safety-Gymnasium's builder puts named
+    ``cost_*`` terms into ``info``, and its Gymnasium conversion the total into
+    ``info["cost"]``).  Costs never enter the reward.  Each term is in [0, 1] per step, so
+    ``0 <= cost <= 2``; the episode cost is their sum over the episode's steps:
+
+    * ``cost_contact = 1.0 if max|theta| > theta_ref else 0.0`` (theta_ref = max(theta_fp,
+      1e-5 rad), the reward's reference: the free play itself for every free play of the reset
+      range): the swivel left the free play and hit the stops during the step.  An indicator,
+      not a normalised excess: a limit cycle's amplitude over theta_fp barely changes with the
+      controller (it is set by the gear), while *whether* the wheel reaches the stops is what
+      the evaluation's limit-cycle criterion counts (sustained contact), so the episode cost is
+      the number of contact steps, comparable to the criterion's contact fraction.
+    * ``cost_hub_accel_excess = clip(max|hub accel| / cost_hub_accel_limit_g - 1, 0, 1)``
+      (limit default 0.4 g, an ``EnvConfig`` field; see its docstring for the basis): the
+      step's hub-acceleration peak above the limit, relative to it.  A graded hinge, so that a
+      multiplier sees how far a peak is over the limit; capped at 1 (twice the limit) so that
+      one violent step cannot dominate an episode.
+
+    A step that ends in physical failure costs 1 in each term.  The autoreset step of the
+    vector env costs 0 (as its reward).
+
     ## Starting State
 
     ``reset(seed)`` draws, from the env's generator:
@@ -209,6 +233,8 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       ``c_min + (c_max - c_min) (1 - exp(-kappa u)) / (1 - exp(-kappa))``;
       ``action_for(c_sh)`` and the classical laws command a coefficient through the curve's
       inverse.
+    * ``cost_hub_accel_limit_g`` (default 0.4 g): where the ``hub_accel_excess`` cost starts
+      (see Costs); it changes no observation or reward.
     * ``render_mode``: ``"rgb_array"`` or ``"human"``.
     * ``config``: an :class:`~shimmy_env.envs.config.EnvConfig` whose values the other
       keywords override (how a variant registration sets its own defaults).
@@ -224,7 +250,18 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     Per-step ``info``: ``C_Sh`` (applied), ``C_Sh_command``, ``damper_moment`` (C_Sh
     theta' at the step end, N m), ``damper_power`` (mean dissipated power over the step,
     W, >= 0), ``theta_absmax_rad``, ``theta_absmax_rel``, ``hub_accel_absmax_g``,
-    ``speed_kmh``, ``time_s``, ``failed``, ``reward_terms``.
+    ``speed_kmh``, ``time_s``, ``failed``, ``cost``, ``cost_contact``,
+    ``cost_hub_accel_excess`` (see Costs), ``reward_terms``.
+
+    ## State and Pickling
+
+    ``env.unwrapped.get_state()`` returns a frozen copy of the whole env state
+    (:class:`~shimmy_env.envs.state.CoreState`: physics, actuator, time, speed profile,
+    observation and delay history, runway track and reset generator), and
+    ``env.unwrapped.set_state(state)`` continues from it bit for bit (the next steps and the
+    next reset); what planning controllers ask of an env.  The env pickles (``pickle``,
+    ``cloudpickle``, SB3's ``SubprocVecEnv``) as its configuration and that state, and the
+    unpickled env continues bit-identically.
 
     ## Version History
 
@@ -236,7 +273,9 @@ class NLGShimmyEnv(CoreViews, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       The optional reset ``focus`` (off by default) changes no default episode: without it
       the reset draws the same five numbers as before.  The optional
       ``measurement_delay_steps`` (0 by default) leaves the default observations unchanged,
-      and the optional ``mr_saturation`` (0 by default) the default damper.
+      and the optional ``mr_saturation`` (0 by default) the default damper.  The cost signals
+      (``info["cost"]``, ``info["cost_contact"]``, ``info["cost_hub_accel_excess"]``) are new
+      info keys only: observations, rewards, dynamics and the other infos are bit-identical.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

@@ -43,7 +43,11 @@ Sensors are sampled at the control rate (2 ms), without delay by default: the op
 digital controller acting on the previous sample would see it.  The damper's coefficient is
 linear in the command by default; ``mr_saturation=kappa`` makes the action a coil current
 with a saturating coefficient-current curve (see ``EnvConfig``).  Everything else (gear parameters,
-reward, reset distributions, control period) is ``NLGShimmy-v0``'s.
+reward, reset distributions, control period) is ``NLGShimmy-v0``'s, and so are the per-step
+cost signals of constrained RL (``info["cost"]``, ``info["cost_contact"]``,
+``info["cost_hub_accel_excess"]``: the ``NLGShimmy-v0`` docstring's Costs); their
+hub-acceleration limit (``cost_hub_accel_limit_g``, 0.4 g) was chosen on this track: just above
+passive C_max's worst steady peak on its held-out grid (0.374 g).
 """
 
 from __future__ import annotations

@@ -52,7 +52,8 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         Seed of the first reset (env i gets ``seed + i``); also settable with
         :meth:`seed` before :meth:`reset`, as for any SB3 VecEnv.
     step_info : bool
-        Put the single env's per-step info (``C_Sh``, ..., ``reward_terms``) into every
+        Put the single env's per-step info (``C_Sh``, ..., the costs ``cost``,
+        ``cost_contact``, ``cost_hub_accel_excess``, ``reward_terms``) into every
         ``infos[i]`` (slower: one dict per env per step).  Default False: ``infos[i]``
         is empty except at episode ends.
     **kwargs
@@ -66,6 +67,9 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
     per-env ``speed_mps``, ``free_play_rad``, ``params``, ``state``, ``c_sh``, and
     ``env_method`` the env methods that hold for every env, such as
     ``env_method("action_for", 50.0)``.
+
+    The adapter pickles (SB3's ``SubprocVecEnv`` uses cloudpickle) and continues
+    bit-identically after unpickling.
 
     Video: ``metadata["render_fps"]`` is the single env's (50), and a frame is one control
     step, so with the default 2 ms control period a ``VecVideoRecorder`` video plays at 1/10

@@ -52,9 +52,13 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
     arrays of ``num_envs`` values, ``initial_state`` a (num_envs, 5) array, and
     ``reset_mask`` (bool, num_envs) resets only the selected envs.
 
-    Step ``info`` holds arrays of the single env's info keys (``C_Sh``, ...,
-    ``reward_terms`` as a dict of arrays), each with its Gymnasium ``_key`` mask (all
-    True).  For an env that was autoreset in this step the reward terms are 0.
+    Step ``info`` holds arrays of the single env's info keys (``C_Sh``, ..., the costs
+    ``cost``, ``cost_contact``, ``cost_hub_accel_excess``, ``reward_terms`` as a dict of
+    arrays), each with its Gymnasium ``_key`` mask (all True).  For an env that was autoreset
+    in this step the reward terms and the costs are 0.
+    ``get_state(rows)`` / ``set_state(state, rows)`` copy and restore envs
+    (:class:`~shimmy_env.envs.state.CoreState`; one env's state broadcasts to many rows), and
+    the vector env pickles and continues bit-identically, as the single env.
     Attributes ``codec``, ``c_min``, ``c_max``, ``speeds_mps``, ``free_plays_rad``,
     ``states`` and ``c_sh`` mirror the single env's views, per env.
     """
