@@ -37,6 +37,7 @@ def concat_accumulators(parts: Sequence[EpisodeAccumulator]) -> EpisodeAccumulat
     for name in _PER_ENV:
         setattr(out, name, np.concatenate([getattr(p, name) for p in parts]))
     out.env_blocks = np.concatenate([p.env_blocks for p in parts], axis=1)
+    out.costs = np.concatenate([p.costs for p in parts], axis=1)
     return out
 
 

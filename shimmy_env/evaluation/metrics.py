@@ -10,11 +10,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..envs.layout import COST_KEYS
 from ..physics import classify_envelope
 from .grid import EvalGrid
 
-__all__ = ["GROWING_RATE_PER_S", "LCO_CONTACT_FRACTION", "EpisodeAccumulator", "episode_metrics", "growing",
-           "least_passive", "lco_free"]
+__all__ = ["COST_COLUMNS", "GROWING_RATE_PER_S", "LCO_CONTACT_FRACTION", "EpisodeAccumulator", "episode_metrics",
+           "growing", "least_passive", "lco_free"]
+
+#: The env's per-step cost info keys (``info["cost"]`` and its terms, ``envs.layout.COST_TERMS``):
+#: their sums over an episode are columns of the episode table of the same names.
+COST_COLUMNS: tuple[str, ...] = ("cost", *COST_KEYS)
 
 #: Envelope growth rate above which a suppressed episode is flagged as still growing [1/s].
 GROWING_RATE_PER_S = 0.1
@@ -32,8 +37,8 @@ class EpisodeAccumulator:
     """Per-episode accumulators of a rollout over B envs (no per-step history).
 
     ``thr`` is the suppression threshold of each env [rad]; :meth:`add` takes one control
-    step's damper [N m s/rad], damper power [W], max abs(theta) [rad], max hub acceleration [g]
-    and failure flags.
+    step's damper [N m s/rad], damper power [W], max abs(theta) [rad], max hub acceleration [g],
+    failure flags and the step's costs (:data:`COST_COLUMNS`, summed per episode in ``costs``).
     """
 
     B: int
@@ -53,6 +58,7 @@ class EpisodeAccumulator:
     env_blocks: NDArray[np.float64] = field(init=False)
     th_sq: NDArray[np.float64] = field(init=False)  # sum over the second half of (max abs theta per step)^2
     hub_sq: NDArray[np.float64] = field(init=False)  # and of (max abs hub accel per step [g])^2
+    costs: NDArray[np.float64] = field(init=False)  # (len(COST_COLUMNS), B): episode sums of the step costs
 
     def __post_init__(self) -> None:
         B = self.B
@@ -68,11 +74,16 @@ class EpisodeAccumulator:
         self.env_blocks = np.zeros((self.n_steps // self.block, B))
         self.th_sq = np.zeros(B)
         self.hub_sq = np.zeros(B)
+        self.costs = np.zeros((len(COST_COLUMNS), B))
 
     def add(self, k: int, c: NDArray[np.float64], power: NDArray[np.float64], th: NDArray[np.float64],
-            hub: NDArray[np.float64], failed: NDArray[np.bool_], T: float) -> None:
-        """Add step k (0-based) for the envs still running."""
+            hub: NDArray[np.float64], failed: NDArray[np.bool_], T: float,
+            costs: NDArray[np.float64] | None = None) -> None:
+        """Add step k (0-based) for the envs still running (``costs``: the step's
+        (len(COST_COLUMNS), B) cost values, None: 0)."""
         alive = self.fail_step < 0
+        if costs is not None:
+            self.costs += np.where(alive, costs, 0.0)
         if not alive.all():
             c = np.where(alive, c, 0.0)
             power = np.where(alive, power, 0.0)
@@ -104,6 +115,7 @@ class EpisodeAccumulator:
         for name in _PER_ENV:
             setattr(out, name, getattr(self, name)[sl].copy())
         out.env_blocks = self.env_blocks[:, sl].copy()
+        out.costs = self.costs[:, sl].copy()
         return out
 
 
@@ -190,6 +202,7 @@ def episode_metrics(acc: EpisodeAccumulator, F: NDArray[np.float64], grid: EvalG
         "lco_free": free,
         "rms_theta_rad": np.where(failed, np.inf, np.sqrt(acc.th_sq / n_half)),
         "rms_hub_accel_g": np.where(failed, np.inf, np.sqrt(acc.hub_sq / n_half)),
+        **{name: acc.costs[j].copy() for j, name in enumerate(COST_COLUMNS)},
     }
 
 

@@ -16,7 +16,7 @@ from ..common import to_jsonable
 from ..physics import NLGParams
 from ..provenance import code_identity
 from .grid import EvalGrid
-from .metrics import least_passive
+from .metrics import COST_COLUMNS, least_passive
 
 __all__ = ["CATEGORIES", "EPISODE_COLUMNS", "EpisodeTable", "ControllerSummary", "PassiveSweep", "Trace",
            "EvaluationResult", "episode_table"]
@@ -53,6 +53,8 @@ EPISODE_COLUMNS: dict[str, type] = {
     "lco_free": bool,
     "rms_theta_rad": float,
     "rms_hub_accel_g": float,
+    # the episode sums of the env's per-step costs (info["cost"] and its terms)
+    **{name: float for name in COST_COLUMNS},
 }
 
 
@@ -158,6 +160,12 @@ class ControllerSummary:
     lco_free_rate : float
         Fraction of episodes without sustained free-play contact (the sustained-contact
         criterion, ``metrics.lco_free``; = suppression_rate on an excited grid) [-].
+    cost : float
+        Mean over the episodes of the episode cost: the sum over its steps of the env's
+        ``info["cost"]`` (the constrained-RL cost, the env docstring's Costs) [-].
+    cost_terms : dict
+        The same mean for each named term (``cost_contact``: contact steps per episode,
+        ``cost_hub_accel_excess``) [-].
     """
 
     name: str
@@ -182,6 +190,8 @@ class ControllerSummary:
     rms_hub_accel_g: float = math.nan
     rms_theta_rad: float = math.nan
     lco_free_rate: float = math.nan
+    cost: float = math.nan
+    cost_terms: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict (non-finite floats become None)."""

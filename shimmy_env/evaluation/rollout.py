@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from ..common import ENV_ID
 from ..control import ControllerConfig, PolicyLike
 from .grid import EvalGrid
-from .metrics import EpisodeAccumulator
+from .metrics import COST_COLUMNS, EpisodeAccumulator
 from .results import Trace
 
 __all__ = ["TRACE_CHANNELS", "RowByRow", "make_vec_env", "probe", "rollout", "trace_of"]
@@ -141,7 +141,9 @@ def rollout(policies: Sequence[PolicyLike], V: NDArray[np.float64], F: NDArray[n
             c = np.asarray(info["C_Sh"], dtype=float)
             th = np.asarray(info["theta_absmax_rad"], dtype=float)
             hub = np.asarray(info["hub_accel_absmax_g"], dtype=float)
-            acc.add(k, c, np.asarray(info["damper_power"], dtype=float), th, hub, np.asarray(term, dtype=bool), T)
+            costs = np.stack([np.asarray(info[name], dtype=float) for name in COST_COLUMNS])
+            acc.add(k, c, np.asarray(info["damper_power"], dtype=float), th, hub, np.asarray(term, dtype=bool), T,
+                    costs)
             if trace:
                 tr["theta"][k] = codec.decode(obs, mode)["theta"]
                 tr["theta_absmax"][k] = th

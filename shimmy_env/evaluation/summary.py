@@ -9,7 +9,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from .metrics import growing
+from .metrics import COST_COLUMNS, growing
 from .results import CATEGORIES, ControllerSummary, EpisodeTable, PassiveSweep
 
 __all__ = ["passive_sweep", "summarize"]
@@ -80,4 +80,6 @@ def summarize(name: str, table: EpisodeTable, sweep: PassiveSweep, spec: str = "
         rms_hub_accel_g=float(np.mean(table["rms_hub_accel_g"][ok])) if ok.any() else math.nan,
         rms_theta_rad=float(np.mean(table["rms_theta_rad"][ok])) if ok.any() else math.nan,
         lco_free_rate=float(np.mean(table["lco_free"])) if len(table) else math.nan,
+        cost=float(np.mean(table["cost"])) if len(table) else math.nan,
+        cost_terms={k: float(np.mean(table[k])) if len(table) else math.nan for k in COST_COLUMNS[1:]},
     )

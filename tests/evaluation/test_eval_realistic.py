@@ -54,6 +54,14 @@ def test_realistic_passive_cmax_is_lco_free_and_passive_zero_is_not():
     assert 0.0 < s.rms_hub_accel_g <= s.peak_hub_accel_g and s.rms_theta_rad > 0.0
     # the excitation is felt: the steady criterion (0.25 theta_fp) fails somewhere under forcing
     assert (tabs["passive:200"]["theta_amp_over_fp"] > 0.25).any()
+    # the episode costs: every limit cycle of passive 0 is at the stops on more steps than full
+    # damping's forced response, and pays more in both terms (an episode's cost is their sum)
+    p0, p200 = tabs["passive:0"], tabs["passive:200"]
+    assert np.all(p0["cost_contact"] > p200["cost_contact"])
+    for k in ("cost_contact", "cost_hub_accel_excess"):
+        assert r.summaries["passive:0"].cost_terms[k] > r.summaries["passive:200"].cost_terms[k]
+    np.testing.assert_allclose(p200["cost"], p200["cost_contact"] + p200["cost_hub_accel_excess"], rtol=1e-12)
+    assert s.cost == pytest.approx(float(np.mean(p200["cost"])), rel=1e-15)
 
 
 def test_realistic_grids_keep_their_seeds_apart():
@@ -125,5 +133,6 @@ def test_issue_interface_with_the_repository_path(tmp_path, capsys):
     by_path = json.loads(capsys.readouterr().out)["controllers"][path]
     assert main([*common, "--controllers", "passive:200,ppo_realistic", "--out", str(tmp_path / "b")]) == 0
     by_name = json.loads(capsys.readouterr().out)["controllers"]["ppo_realistic"]
-    for key in ("suppression_rate", "mean_effort", "rms_hub_accel_g", "peak_hub_accel_g"):
+    for key in ("suppression_rate", "mean_effort", "rms_hub_accel_g", "peak_hub_accel_g", "cost"):
         assert by_path[key] == by_name[key]
+    assert by_name["cost"] > 0.0 and set(by_name["cost_terms"]) == {"cost_contact", "cost_hub_accel_excess"}

@@ -208,6 +208,60 @@ def test_resume_skips_controllers_already_computed(tmp_path) -> None:
     assert header == list(EPISODE_COLUMNS)
 
 
+def test_episode_costs_are_the_sums_of_the_env_step_costs() -> None:
+    """The cost columns of an episode are the sums over its steps of the env's info["cost"] and
+    its terms, as a single env run by hand with the episode's seed and options gives them."""
+    import gymnasium as gym
+
+    grid = EvalGrid(speeds_kmh=(150.0, 250.0), free_plays_rad=(5e-4,), ic_scales=(1.0,), t_end_s=1.0,
+                    passive_sweep=(0.0, 200.0))
+    r = evaluate(["passive:30", "onoff"], grid, traces=False)
+    V, F, S = grid.points()
+    for name in ("passive:30", "onoff"):
+        tab = r.episodes.select(name)
+        ctrl = make_controller(name)
+        for i in range(len(tab)):
+            env = gym.make("NLGShimmy-v0")
+            obs, _ = env.reset(seed=grid.seed + i, options={"speed_kmh": V[i], "free_play_rad": F[i],
+                                                              "ic_scale": S[i]})
+            sums = dict.fromkeys(("cost", "cost_contact", "cost_hub_accel_excess"), 0.0)
+            for k in range(500):
+                a, _ = ctrl.predict(obs[None], episode_start=np.array([k == 0]))
+                obs, _, term, _, info = env.step(np.asarray(a, np.float32).reshape(1))
+                for key in sums:
+                    sums[key] += info[key]
+                assert not term
+            for key, v in sums.items():
+                assert tab[key][i] == pytest.approx(v, rel=1e-12, abs=1e-12), (name, i, key)
+        s = r.summaries[name]
+        assert s.cost == pytest.approx(float(np.mean(tab["cost"])))
+        assert s.cost_terms == pytest.approx({k: float(np.mean(tab[k])) for k in ("cost_contact",
+                                                                                   "cost_hub_accel_excess")})
+    # passive 30 at 250 km/h runs into a limit cycle at the stops, onoff damps it
+    assert r.episodes.select("passive:30")["cost_contact"][1] > 200.0
+    assert r.episodes.select("onoff")["cost_contact"][1] < r.episodes.select("passive:30")["cost_contact"][1]
+
+
+def test_a_csv_without_the_cost_columns_is_set_aside(tmp_path) -> None:
+    """episodes.csv of the columns before the costs (with a matching code file) is not reused:
+    it is kept as episodes.csv.bak and the controllers are run again."""
+    grid = EvalGrid(speeds_kmh=(100,), free_plays_rad=(1e-3,), ic_scales=(1.0,), t_end_s=1.0,
+                    passive_sweep=(0.0, 200.0))
+    first = evaluate(["passive:50"], grid, out_dir=tmp_path, traces=False)
+    path = tmp_path / "episodes.csv"
+    rows = list(csv.reader(open(path, newline="")))
+    n_old = rows[0].index("cost")
+    assert rows[0][n_old:] == ["cost", "cost_contact", "cost_hub_accel_excess"]
+    with open(path, "w", newline="") as f:
+        csv.writer(f).writerows([r[:n_old] for r in rows])
+    with pytest.raises(ValueError, match="has columns"):
+        read_episodes_csv(path)
+    again = evaluate(["passive:50"], grid, out_dir=tmp_path, traces=False)
+    assert again.reused == () and (tmp_path / "episodes.csv.bak").exists()
+    _assert_tables_equal(again.episodes.select("passive:50"), first.episodes.select("passive:50"))
+    assert next(csv.reader(open(path, newline=""))) == list(EPISODE_COLUMNS)
+
+
 def test_grid_validation() -> None:
     with pytest.raises(ValueError, match="free_plays_rad"):
         EvalGrid(free_plays_rad=(0.0,))
@@ -241,8 +295,9 @@ def test_cli_json_report_and_figures(tmp_path, capsys) -> None:
     assert list(d["controllers"]) == ["passive:50", "scheduled", "onoff:threshold=2e-3,low=0,high=200", "clipped"]
     for s in d["controllers"].values():
         for key in ("suppression_rate", "mean_effort", "peak_hub_accel_g", "effort_vs_least_passive",
-                    "least_passive_c_sh", "failure_rate"):
+                    "least_passive_c_sh", "failure_rate", "cost", "cost_terms"):
             assert key in s
+    assert d["controllers"]["passive:50"]["cost"] > d["controllers"]["clipped"]["cost"] >= 0.0
     assert d["grid"]["speeds_kmh"] == [60.0, 140.0] and len(d["grid"]["ic_scales"]) == 2
     for f in ("episodes.csv", "summary.json", "report.md", "pareto.png", "stability_maps.png", "accel_vs_speed.png",
               "time_histories.png"):
