@@ -119,6 +119,17 @@ class CoreState:
         """k, the number of envs in the state."""
         return int(self.x.shape[0])
 
+    def repeat(self, n: int) -> CoreState:
+        """The state with every env repeated ``n`` times in a row (k * n envs: env 0 n times,
+        then env 1, ...): one restore seeds n copies of each env (e.g. a planner's samples)."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"n = {n!r} must be an integer >= 1")
+        per_env = {f.name: np.repeat(getattr(self, f.name), n, axis=0) for f in fields(self)
+                   if isinstance(getattr(self, f.name), np.ndarray) and f.name not in ("E", "held")}
+        return CoreState(**per_env, E=np.repeat(self.E, n, axis=1), held=np.repeat(self.held, n, axis=1),
+                         rng_states=tuple(r for r in self.rng_states for _ in range(n)),
+                         episode_params=tuple(p for p in self.episode_params for _ in range(n)))
+
     @property
     def steps(self) -> NDArray[np.float64]:
         """Steps taken in each env's episode (time = steps * control period)."""

@@ -8,7 +8,8 @@ a batch of one (``obs.shape[0] == 1``) and keeps one recurrent state per env, so
 exactly what it would see episode by episode in a single env.  The env runs for exactly
 ``t_end / control_period`` steps with the time limit set to that length, so no autoreset
 interferes; an episode that terminates early is cut at its failure step (the accumulators
-ignore the steps after it).
+ignore the steps after it).  A policy with ``attach_env(core, rows)`` (the privileged planner
+``mpc_oracle``) is given the vector env's core and its rows after the reset.
 """
 
 from __future__ import annotations
@@ -123,6 +124,10 @@ def rollout(policies: Sequence[PolicyLike], V: NDArray[np.float64], F: NDArray[n
         Vt, Ft, St = np.tile(V, P), np.tile(F, P), np.tile(S, P)
         obs, _ = env.reset(seed=[int(s) for s in np.tile(seeds, P)],
                            options={"speed_kmh": Vt, "free_play_rad": Ft, "ic_scale": St})
+        for p, pol in enumerate(pols):  # a privileged planner (mpc_oracle) reads its envs' own state
+            attach = getattr(pol, "attach_env", None)
+            if callable(attach):
+                attach(env.unwrapped.core, np.arange(p * n, (p + 1) * n))
         acc = EpisodeAccumulator(B, n_steps, n_last, block, grid.suppression_ratio * Ft)
         codec = env.unwrapped.codec if hasattr(env, "unwrapped") else env.codec
         mode = getattr(env, "observation_mode", "state")

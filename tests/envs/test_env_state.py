@@ -263,3 +263,21 @@ def test_subproc_vec_env_of_built_envs() -> None:
             assert np.array_equal(o1, o2) and np.array_equal(r1.astype(np.float32), r2) and np.array_equal(d1, d2)
     finally:
         sub.close()
+
+
+def test_repeat_seeds_copies_of_each_env() -> None:
+    src = NLGShimmyCore(2, REALISTIC, measurement_delay_steps=1)
+    src.seed_rows(range(2), [3, 4])
+    src.reset_rows(np.arange(2))
+    src.step(np.array([0.2, -0.4]))
+    s = src.snapshot().repeat(3)
+    assert s.num_envs == 6 and s.held.shape[1] == 6 and s.E.shape[1] == 6
+    with pytest.raises(ValueError, match="integer >= 1"):
+        src.snapshot().repeat(0)
+    dst = NLGShimmyCore(6, REALISTIC, measurement_delay_steps=1)
+    dst.restore(None, s)
+    obs, out, _, _ = dst.step(np.zeros(6))
+    ref, rout, _, _ = src.step(np.zeros(2))
+    obs, ref = obs.reshape(6, -1), ref.reshape(2, -1)
+    for i in range(6):
+        assert obs[i].tobytes() == ref[i // 3].tobytes() and np.array_equal(out[:, i], rout[:, i // 3])
