@@ -193,7 +193,7 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
         core.restore(rows, state)
         r = np.arange(self.num_envs) if rows is None else np.asarray(rows, dtype=np.intp)
         t_lim = core.time_limit
-        ended = (core.snapshot(r).fail >= 0) | ((t_lim > 0) & (core.steps[r] >= t_lim))
+        ended = np.broadcast_to((state.fail >= 0) | ((t_lim > 0) & (state.steps >= t_lim)), r.shape)
         prev = self._prev_done.copy() if self._any_prev_done else np.zeros(self.num_envs, dtype=bool)
         prev[r] = ended
         self._any_prev_done = bool(prev.any())
