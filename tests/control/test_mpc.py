@@ -60,3 +60,20 @@ def test_damps_a_limit_cycle_at_one_speed() -> None:
     assert 0.0 < r.summaries[SMALL].mean_effort < 0.9
     again = evaluate([SMALL], grid, traces=False)
     assert again.episodes.select(SMALL)["effort"][0] == mpc["effort"][0]
+
+
+def test_plans_on_the_nominal_model_without_the_future_track() -> None:
+    """The planning copies have the env's configuration without the runway track and impulses
+    (the planner does not know the future track); the state it copies is the env's true one."""
+    import dataclasses
+
+    env = gym.make("NLGShimmyRealistic-v0")
+    env.reset(seed=2)
+    core = env.unwrapped.core
+    ctrl = make_controller(SMALL, env)
+    ctrl.attach_env(core, [0])
+    plan_cfg = ctrl._plan_core.config
+    assert core.config.track_rms_m > 0.0 and plan_cfg.track_rms_m == 0.0 and plan_cfg.disturbance_rate_hz == 0.0
+    assert plan_cfg == dataclasses.replace(core.config, track_rms_m=0.0, disturbance_rate_hz=0.0)
+    with pytest.raises(ValueError, match="attached to 1 envs"):
+        ctrl.predict(np.zeros((2, 5), np.float32))
