@@ -8,7 +8,8 @@ a batch of one (``obs.shape[0] == 1``) and keeps one recurrent state per env, so
 exactly what it would see episode by episode in a single env.  The env runs for exactly
 ``t_end / control_period`` steps with the time limit set to that length, so no autoreset
 interferes; an episode that terminates early is cut at its failure step (the accumulators
-ignore the steps after it).
+ignore the steps after it).  A policy with ``attach_env(core, rows)`` (the privileged planner
+``mpc_oracle``) is given the vector env's core and its rows after the reset.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 from ..common import ENV_ID
 from ..control import ControllerConfig, PolicyLike
 from .grid import EvalGrid
-from .metrics import EpisodeAccumulator
+from .metrics import COST_COLUMNS, EpisodeAccumulator
 from .results import Trace
 
 __all__ = ["TRACE_CHANNELS", "RowByRow", "make_vec_env", "probe", "rollout", "trace_of"]
@@ -123,6 +124,10 @@ def rollout(policies: Sequence[PolicyLike], V: NDArray[np.float64], F: NDArray[n
         Vt, Ft, St = np.tile(V, P), np.tile(F, P), np.tile(S, P)
         obs, _ = env.reset(seed=[int(s) for s in np.tile(seeds, P)],
                            options={"speed_kmh": Vt, "free_play_rad": Ft, "ic_scale": St})
+        for p, pol in enumerate(pols):  # a privileged planner (mpc_oracle) reads its envs' own state
+            attach = getattr(pol, "attach_env", None)
+            if callable(attach):
+                attach(env.unwrapped.core, np.arange(p * n, (p + 1) * n))
         acc = EpisodeAccumulator(B, n_steps, n_last, block, grid.suppression_ratio * Ft)
         codec = env.unwrapped.codec if hasattr(env, "unwrapped") else env.codec
         mode = getattr(env, "observation_mode", "state")
@@ -141,7 +146,9 @@ def rollout(policies: Sequence[PolicyLike], V: NDArray[np.float64], F: NDArray[n
             c = np.asarray(info["C_Sh"], dtype=float)
             th = np.asarray(info["theta_absmax_rad"], dtype=float)
             hub = np.asarray(info["hub_accel_absmax_g"], dtype=float)
-            acc.add(k, c, np.asarray(info["damper_power"], dtype=float), th, hub, np.asarray(term, dtype=bool), T)
+            costs = np.stack([np.asarray(info[name], dtype=float) for name in COST_COLUMNS])
+            acc.add(k, c, np.asarray(info["damper_power"], dtype=float), th, hub, np.asarray(term, dtype=bool), T,
+                    costs)
             if trace:
                 tr["theta"][k] = codec.decode(obs, mode)["theta"]
                 tr["theta_absmax"][k] = th
