@@ -177,7 +177,7 @@ def evaluate(
         Reuse complete rows of the same controllers (name and spec) on the same grid from
         ``out_dir/episodes.csv`` instead of re-running them.
     progress : bool
-        tqdm progress bar (stderr) over simulated control steps.
+        Progress over simulated control steps on stderr (:func:`shimmy_env.progress.progress_bar`).
     traces : bool
         Also run one representative episode per controller and keep its time history.
     trace_point : int, optional
@@ -261,13 +261,12 @@ def evaluate(
     total = n_steps * ((sum(pieces) if runner is None else 0) + (1 if trace_names else 0))
     bar: Any = None
     if progress and total:
-        from tqdm.auto import tqdm
-
+        from ..progress import progress_bar
         from ..warmup import ensure_compiled
 
         ensure_compiled()  # a cold numba cache: say so, compile, then start the bar (its ETA excludes it)
 
-        bar = tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, leave=False)
+        bar = progress_bar(total, "evaluate", "step", stream=sys.stderr)  # plain lines unless a terminal
     tick = bar.update if bar is not None else None
     results: dict[str, EpisodeTable] = dict(done)
     trace_out: dict[str, Trace] = {}
