@@ -7,7 +7,11 @@ refuse what the machine cannot do with one line naming the value and the limit.
   for (about an hour of this machine's physics);
 * :func:`check` raises :class:`LimitError` (a ValueError) when an estimate is past a limit;
 * estimators of the commands: :func:`simulate_cost`, :func:`sweep_cost`,
-  :func:`evaluate_cost`.
+  :func:`evaluate_cost` (which also counts the fixed cost of a vector-env step, so that a
+  tiny control period is refused: :data:`STEP_OVERHEAD_SUBSTEPS`);
+* limits on the size of a command-line input before it is built: :data:`MAX_LIST_VALUES`
+  (the values a list or range may expand to) and :func:`check_nesting` (the bracket depth of
+  a JSON / YAML text, :data:`MAX_NESTING`; the parsers would recurse past Python's stack).
 
 ``--no-limits`` on the command line (``enabled=False`` here) skips the checks.  Standard
 library only (the physics layout sizes are imported lazily).
@@ -19,11 +23,21 @@ import math
 import os
 from dataclasses import dataclass
 
-__all__ = ["WORK_BUDGET", "Cost", "LimitError", "available_memory", "check", "evaluate_cost", "simulate_cost",
-           "sweep_cost"]
+__all__ = ["MAX_LIST_VALUES", "MAX_NESTING", "STEP_OVERHEAD_SUBSTEPS", "WORK_BUDGET", "Cost", "LimitError",
+           "available_memory", "check", "check_nesting", "evaluate_cost", "simulate_cost", "sweep_cost"]
 
 #: Most integrator substeps (summed over all runs / episodes) one request may take [-].
 WORK_BUDGET = 1e11
+#: Fixed cost of one step of a vector env (the Python around the compiled kernels: policy
+#: call, action map, accumulators), in integrator substeps of one env [-].  Measured on this
+#: 2-core machine at about 25 us per step of a 2-env vector env (a 1e-5 s control period,
+#: one substep per step), that is about 700 substeps at the budget's 36 ns per substep; 500
+#: keeps the estimate on the low side.
+STEP_OVERHEAD_SUBSTEPS = 500.0
+#: Most values one command-line list or ``start:stop:step`` range may expand to [-].
+MAX_LIST_VALUES = 100_000
+#: Deepest bracket nesting ``[`` / ``{`` of a JSON or YAML input text [-].
+MAX_NESTING = 100
 #: Bytes per float64.
 _F8 = 8
 #: Fraction of the available memory a request may use.
@@ -138,8 +152,55 @@ def evaluate_cost(n_points: int, n_controllers: int, n_steps: int, n_sub: int, m
                   n_blocks: int = 0, what: str = "evaluate") -> Cost:
     """Cost of :func:`shimmy_env.evaluation.evaluate`: ``n_controllers`` (sweep included) x
     ``n_points`` episodes of ``n_steps`` control steps of ``n_sub`` substeps, at most
-    ``max_envs`` envs at once (``n_blocks`` envelope blocks per episode)."""
+    ``max_envs`` envs at once (``n_blocks`` envelope blocks per episode).
+
+    The work is the substeps of every episode (``n_sub`` + 1 per control step: the substeps
+    and the step's own bookkeeping) plus :data:`STEP_OVERHEAD_SUBSTEPS` per step of each
+    vector env (at least ``ceil(episodes / max_envs)`` of them run one after the other), so
+    that a control period far below the integrator step, whose steps are one substep each but
+    many, is counted at what it costs.
+    """
     episodes = float(n_points) * float(n_controllers)
     envs = min(float(max_envs), episodes)
     mem = envs * (_ENV_BYTES + n_blocks * _F8) + episodes * _ROW_BYTES
-    return Cost(memory_bytes=mem, work=episodes * n_steps * (n_sub + 1), what=what)
+    rollouts = max(1.0, math.ceil(episodes / max(1.0, float(max_envs))))
+    work = episodes * n_steps * (n_sub + 1) + rollouts * n_steps * STEP_OVERHEAD_SUBSTEPS
+    return Cost(memory_bytes=mem, work=work, what=what)
+
+
+def check_nesting(text: str, what: str, limit: int = MAX_NESTING) -> None:
+    """Raise :class:`LimitError` when ``text`` (JSON, or a YAML flow value) nests brackets
+    ``[`` / ``{`` deeper than ``limit``, before a parser recurses into it.
+
+    Brackets inside single- or double-quoted strings (backslash escapes in double quotes)
+    do not count.
+
+    Parameters
+    ----------
+    text : str
+        The input.
+    what : str
+        Its name for the message (e.g. ``"--env-kwargs"``).
+    limit : int
+        Deepest nesting allowed [-] (default :data:`MAX_NESTING`).
+    """
+    depth = deepest = 0
+    quote = ""
+    escaped = False
+    for ch in text:
+        if quote:
+            if escaped:
+                escaped = False
+            elif ch == "\\" and quote == '"':
+                escaped = True
+            elif ch == quote:
+                quote = ""
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+            if deepest > limit:
+                raise LimitError(f"{what} nests brackets more than {limit} deep")
+        elif ch in "]}":
+            depth -= 1

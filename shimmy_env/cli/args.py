@@ -2,16 +2,22 @@
 
 * the parser class :class:`Parser` (errors raised as one-line :class:`UsageError`);
 * argument types that name the option, its unit and range in their messages:
-  :func:`real`, :func:`float_list` / :func:`parse_float_list`, :func:`positive_int`,
-  :func:`state_vector`, :func:`assignment`, :func:`json_object`;
+  :func:`real`, :func:`float_list` / :func:`parse_float_list`, :func:`seed_list` /
+  :func:`parse_seed_list`, :func:`positive_int`, :func:`state_vector`, :func:`assignment`,
+  :func:`json_object` (nesting limited, :func:`parse_json`);
+* the one range convention of every list option: ``start:stop:step`` (and ``A:B`` for
+  integers) includes both ends, :data:`RANGE_HELP` says so in each ``--help``; a range is
+  counted before it is built (at most :data:`~shimmy_env.limits.MAX_LIST_VALUES` values);
+  numbers are plain ASCII (Python's ``1_000`` and non-ASCII digits are refused);
 * the shared option groups :func:`model_options` (``--preset``, ``--damping``, ``--param``)
   and :func:`integration_options` (``--dtau``, ``--t-end``), and :func:`params_from_args`;
 * :class:`ProgressBar`, :func:`dump_json`, :func:`fmt`, :func:`one_line`, and
   :func:`join_negative_values` (``--opt -1e-3`` -> ``--opt=-1e-3``);
 * guards that run before any work: :func:`add_no_limits` / :func:`check_cost` (``--no-limits``;
   the memory and work estimates of :mod:`shimmy_env.limits`), :func:`figure_path` (the file a
-  ``--plot`` really writes), :func:`writable_dir` (an ``--out`` checked up front),
-  :func:`seed_int`, :func:`env_config` and :func:`evaluate_guard`.
+  ``--plot`` really writes), :func:`writable_dir` (an ``--out`` checked up front, by every
+  command that writes one, before it computes), :func:`seed_int`, :func:`env_config`,
+  :func:`check_initial_state` (simulate's physical ranges) and :func:`evaluate_guard`.
 """
 
 from __future__ import annotations
@@ -36,10 +42,15 @@ __all__ = [
     "real",
     "parse_float_list",
     "float_list",
+    "parse_seed_list",
+    "seed_list",
+    "RANGE_HELP",
+    "MAX_SPEED_KMH",
     "positive_int",
     "state_vector",
     "assignment",
     "json_object",
+    "parse_json",
     "model_options",
     "integration_options",
     "params_from_args",
@@ -54,10 +65,16 @@ __all__ = [
     "writable_dir",
     "seed_int",
     "env_config",
+    "check_initial_state",
     "evaluate_guard",
 ]
 
 PROG = "shimmy-env"
+#: The range convention of every list option, said in each one's ``--help``.
+RANGE_HELP = "a range start:stop:step includes both ends"
+#: Largest forward speed a command accepts [km/h]: the bound of EnvConfig.max_speed_kmh
+#: (0, 2000] and critical-speed's default search limit.
+MAX_SPEED_KMH = 2000.0
 
 
 class UsageError(Exception):
@@ -72,15 +89,32 @@ class Parser(argparse.ArgumentParser):
 
 
 # ---------------------------------------------------------------------- argument types
+def _plain(text: str) -> bool:
+    """True unless ``text`` has what Python's ``float`` / ``int`` take but a number on a
+    command line should not: ``_`` digit separators (``1_00``) and non-ASCII characters
+    (full-width or other scripts' digits)."""
+    return text.isascii() and "_" not in text
+
+
 def number(text: str, what: str, unit: str) -> float:
     """``text`` as a finite float; ``what`` and ``unit`` (e.g. ``" [km/h]"``) name it in errors."""
     try:
+        if not _plain(text):
+            raise ValueError
         x = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: {what} must be a number{unit}") from None
+        raise argparse.ArgumentTypeError(f"invalid value {text!r}: {what} must be a number{unit}"
+                                         + (" (no '_' in numbers)" if "_" in text else "")) from None
     if not math.isfinite(x):
         raise argparse.ArgumentTypeError(f"invalid value {text!r}: {what} must be finite")
     return x
+
+
+def integer(text: str) -> int:
+    """``text`` as an int (plain ASCII digits with an optional sign); ValueError otherwise."""
+    if not _plain(text):
+        raise ValueError(text)
+    return int(text)
 
 
 def _range(low: float | None, high: float | None, strict: bool, u: str) -> str:
@@ -108,9 +142,26 @@ def real(what: str, unit: str = "", low: float | None = None, strict: bool = Fal
     return conv
 
 
+def _range_count(item: str, span: float, step: float) -> int:
+    """Values of a range over ``span`` = stop - start by ``step`` (both ends included),
+    counted before it is built; ArgumentTypeError past :data:`~shimmy_env.limits.MAX_LIST_VALUES`
+    (an overflowing span or a tiny step included)."""
+    from ..limits import MAX_LIST_VALUES
+
+    q = span / step if math.isfinite(span) else math.inf
+    if not q < MAX_LIST_VALUES:  # inf and nan included
+        if not math.isfinite(q):
+            n = "that many values are"
+        else:
+            n = f"{math.floor(q + 1e-9) + 1} values is" if q < 1e15 else f"{q:.3g} values is"
+        raise argparse.ArgumentTypeError(f"invalid range {item!r}: {n} too many (max {MAX_LIST_VALUES})")
+    return int(math.floor(q + 1e-9)) + 1
+
+
 def parse_float_list(text: str, what: str = "value", unit: str = "", low: float | None = None,
                      high: float | None = None) -> list[float]:
-    """Parse ``"a:b:step"`` ranges (inclusive of ``b``) and comma lists, e.g. ``"10:100:10,150,200"``.
+    """Parse ``"a:b:step"`` ranges (both ends included: :data:`RANGE_HELP`) and comma lists,
+    e.g. ``"10:100:10,150,200"``.
 
     Parameters
     ----------
@@ -131,8 +182,11 @@ def parse_float_list(text: str, what: str = "value", unit: str = "", low: float 
     Raises
     ------
     argparse.ArgumentTypeError
-        Naming the bad item.
+        Naming the bad item (also a list of more than
+        :data:`~shimmy_env.limits.MAX_LIST_VALUES` values, refused before it is built).
     """
+    from ..limits import MAX_LIST_VALUES
+
     u = f" [{unit}]" if unit else ""
     out: list[float] = []
     items = [s.strip() for s in text.split(",")]
@@ -148,9 +202,9 @@ def parse_float_list(text: str, what: str = "value", unit: str = "", low: float 
                 raise argparse.ArgumentTypeError(f"invalid range {item!r}: step must be > 0")
             if b < a:
                 raise argparse.ArgumentTypeError(f"invalid range {item!r}: stop must be >= start")
-            n = int(math.floor((b - a) / step + 1e-9)) + 1
-            if n > 100_000:
-                raise argparse.ArgumentTypeError(f"invalid range {item!r}: {n} values is too many (max 100000)")
+            n = _range_count(item, b - a, step)
+            if len(out) + n > MAX_LIST_VALUES:
+                raise argparse.ArgumentTypeError(f"invalid list {text!r}: more than {MAX_LIST_VALUES} values")
             out.extend(float(f"{a + i * step:.12g}") for i in range(n))
         else:
             out.append(number(item, what, u))
@@ -168,13 +222,74 @@ def float_list(what: str, unit: str, low: float | None, high: float | None = Non
         return parse_float_list(text, what, unit, low, high)
 
     conv.__name__ = what
+    conv.takes_ranges = True  # type: ignore[attr-defined]  # (the range-convention test finds them)
+    return conv
+
+
+def parse_seed_list(text: str, what: str = "seeds") -> list[int]:
+    """Parse seeds: ``A:B`` (A, A+1, ..., B: both ends included, as every range of the
+    command line), ``A:B:STEP`` and comma lists, e.g. ``"0:7"`` (8 seeds) or ``"0,3,7"``.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Naming the bad item: not a whole number, a seed outside [0, :data:`MAX_SEED`], a
+        seed twice, stop < start, or more than :data:`~shimmy_env.limits.MAX_LIST_VALUES`
+        seeds (counted before the list is built).
+    """
+    from ..limits import MAX_LIST_VALUES
+
+    out: list[int] = []
+    items = [s.strip() for s in text.split(",")]
+    if not text.strip() or any(not s for s in items):
+        raise argparse.ArgumentTypeError(f"invalid list {text!r}: {what} needs comma-separated whole numbers or A:B")
+    for item in items:
+        parts = item.split(":")
+        try:
+            if len(parts) > 3:
+                raise ValueError
+            vals = [integer(x) for x in parts]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid value {item!r}: {what} must be whole numbers, A:B (A ... B, "
+                                             "both included) or A:B:STEP") from None
+        if len(vals) == 1:
+            out.append(vals[0])
+        else:
+            a, b = vals[0], vals[1]
+            step = vals[2] if len(vals) == 3 else 1
+            if step <= 0:
+                raise argparse.ArgumentTypeError(f"invalid range {item!r}: step must be > 0")
+            if b < a:
+                raise argparse.ArgumentTypeError(f"invalid range {item!r}: stop must be >= start")
+            n = (b - a) // step + 1
+            if n > MAX_LIST_VALUES or len(out) + n > MAX_LIST_VALUES:
+                raise argparse.ArgumentTypeError(f"invalid range {item!r}: {n} values is too many "
+                                                 f"(max {MAX_LIST_VALUES})")
+            out.extend(range(a, b + 1, step))
+        if len(out) > MAX_LIST_VALUES:
+            raise argparse.ArgumentTypeError(f"invalid list {text!r}: more than {MAX_LIST_VALUES} values")
+    for v in out:
+        if not 0 <= v <= MAX_SEED:
+            raise argparse.ArgumentTypeError(f"invalid value {v} in {text!r}: a seed must be in [0, {MAX_SEED}]")
+    if len(set(out)) != len(out):
+        raise argparse.ArgumentTypeError(f"invalid list {text!r}: a seed is given twice")
+    return out
+
+
+def seed_list(what: str = "seeds") -> Any:
+    """Argument type: :func:`parse_seed_list`."""
+    def conv(text: str) -> list[int]:
+        return parse_seed_list(text, what)
+
+    conv.__name__ = what
+    conv.takes_ranges = True  # type: ignore[attr-defined]
     return conv
 
 
 def positive_int(text: str) -> int:
     """Argument type: an integer >= 1."""
     try:
-        v = int(text)
+        v = integer(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"invalid value {text!r}: must be an integer >= 1") from None
     if v < 1:
@@ -199,14 +314,31 @@ def assignment(text: str) -> tuple[str, str]:
     return name.strip(), value.strip()
 
 
-def json_object(text: str) -> dict[str, Any]:
-    """Argument type: a JSON object."""
+def _short(text: str, n: int = 60) -> str:
+    """``repr(text)``, cut to about ``n`` characters (a long input in a one-line message)."""
+    return repr(text) if len(text) <= n else repr(text[:n]) + f"... ({len(text)} characters)"
+
+
+def parse_json(text: str, what: str = "JSON") -> Any:
+    """Every JSON input of the command line: ``json.loads`` of ``text`` after
+    :func:`shimmy_env.limits.check_nesting` (a deeper document would recurse past Python's
+    stack); ArgumentTypeError naming ``what`` otherwise."""
+    from ..limits import LimitError, check_nesting
+
     try:
-        d = json.loads(text)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(f"invalid JSON {text!r}: {e}") from None
+        check_nesting(text, what)
+        return json.loads(text)
+    except LimitError as e:
+        raise argparse.ArgumentTypeError(f"invalid JSON {_short(text)}: {e}") from None
+    except (ValueError, RecursionError) as e:
+        raise argparse.ArgumentTypeError(f"invalid JSON {_short(text)}: {e}") from None
+
+
+def json_object(text: str) -> dict[str, Any]:
+    """Argument type: a JSON object (:func:`parse_json`)."""
+    d = parse_json(text)
     if not isinstance(d, dict):
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: must be a JSON object")
+        raise argparse.ArgumentTypeError(f"invalid value {_short(text)}: must be a JSON object")
     return d
 
 
@@ -238,9 +370,18 @@ def integration_options() -> Parser:
     return sim_common
 
 
+#: NLGParams fields that have an option of their own: ``--param NAME=...`` beside the option
+#: is refused (one of the two would silently win).
+PARAM_OPTIONS = {"damping": "--damping", "theta_fp": "--free-play", "C_Sh": "--c-sh"}
+
+
 def params_from_args(args: argparse.Namespace, **fixed: Any) -> Any:
     """NLGParams from --preset, --damping, --param and the command's own options (``fixed``,
-    None values ignored)."""
+    None values ignored).
+
+    A parameter given twice (``--param`` repeated, or ``--param`` beside its own option of
+    :data:`PARAM_OPTIONS`) is a UsageError.
+    """
     from ..physics import NLGParams, preset
 
     p = preset(args.preset)
@@ -249,10 +390,18 @@ def params_from_args(args: argparse.Namespace, **fixed: Any) -> Any:
         changes["damping"] = args.damping
     names = {f.name for f in dataclasses.fields(NLGParams)}
     prog = f"{PROG} {args.command}"
+    seen: set[str] = set()
     for name, value in getattr(args, "param", []):
         if name not in names:
             raise UsageError(f"{prog}: error: argument --param: unknown parameter {name!r} "
                              f"(choose from {', '.join(sorted(names))})")
+        if name in seen:
+            raise UsageError(f"{prog}: error: argument --param: {name} is given twice")
+        seen.add(name)
+        option = PARAM_OPTIONS.get(name)
+        if option is not None and getattr(args, option[2:].replace("-", "_"), None) is not None:
+            raise UsageError(f"{prog}: error: argument --param: {name} is also given by {option}; "
+                             "give one of the two")
         if name == "damping":
             changes[name] = value
             continue
@@ -266,7 +415,8 @@ def params_from_args(args: argparse.Namespace, **fixed: Any) -> Any:
 
 # ---------------------------------------------------------------------- output helpers
 class ProgressBar:
-    """tqdm bar (on stderr) over simulated seconds, as a ``progress(done_s, total_s)`` callback."""
+    """Progress (on stderr) over simulated seconds, as a ``progress(done_s, total_s)`` callback:
+    :func:`shimmy_env.progress.progress_bar` (a bar on a terminal, a few lines otherwise)."""
 
     def __init__(self, desc: str) -> None:
         self.desc = desc
@@ -274,11 +424,11 @@ class ProgressBar:
 
     def __call__(self, done_s: float, total_s: float) -> None:
         if self.bar is None:
-            from tqdm.auto import tqdm
+            from ..progress import progress_bar
 
-            self.bar = tqdm(total=float(total_s), desc=self.desc, file=sys.stderr, leave=False,
-                            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated "
-                                       "[{elapsed}<{remaining}]")
+            self.bar = progress_bar(float(total_s), self.desc, "s simulated", stream=sys.stderr,
+                                    bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated "
+                                               "[{elapsed}<{remaining}]")
         self.bar.update(float(done_s) - self.bar.n)
 
     def close(self) -> None:
@@ -357,8 +507,10 @@ def check_cost(args: argparse.Namespace, cost: Any) -> None:
 def figure_path(args: argparse.Namespace, option: str, text: str | None) -> Path | None:
     """The figure file of ``option`` (``--plot``): ``text`` with ``.png`` added when it has no
     extension; a directory is refused (UsageError)."""
-    if not text:
+    if text is None:
         return None
+    if not text.strip():
+        raise UsageError(f"{PROG} {args.command}: error: argument {option}: the file name is empty")
     p = Path(text)
     if p.is_dir() or text.endswith(("/", os.sep)):
         raise UsageError(f"{PROG} {args.command}: error: argument {option}: {text!r} is a directory; "
@@ -368,7 +520,12 @@ def figure_path(args: argparse.Namespace, option: str, text: str | None) -> Path
 
 def writable_dir(args: argparse.Namespace, option: str, text: str | Path) -> Path:
     """Create the directory ``text`` (``option`` names it) and check it can be written;
-    UsageError otherwise."""
+    UsageError otherwise (an empty name included: it would write into the current folder).
+
+    Every command with an output folder calls it before it computes anything."""
+    if not str(text).strip():
+        raise UsageError(f"{PROG} {args.command}: error: argument {option}: the directory name is empty "
+                         "(give . for the current folder)")
     p = Path(text)
     try:
         p.mkdir(parents=True, exist_ok=True)
@@ -389,7 +546,7 @@ MAX_SEED = 2**32 - 1
 def seed_int(text: str) -> int:
     """Argument type: a seed, an integer in [0, 2**32 - 1]."""
     try:
-        v = int(text)
+        v = integer(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"invalid value {text!r}: the seed must be an integer in "
                                          f"[0, {MAX_SEED}]") from None
@@ -415,13 +572,55 @@ def env_config(args: argparse.Namespace, env_kwargs: dict[str, Any], option: str
         raise UsageError(f"{PROG} {args.command}: error: argument {option}: {e}") from None
 
 
+#: Largest initial rates, as a multiple of the paper's initial condition: the bound of
+#: EnvConfig.ic_scale_range (0, 1e3], the largest initial condition an env accepts [-].
+MAX_IC_SCALE = 1e3
+
+
+def check_initial_state(args: argparse.Namespace, x0: Any, params: Any, option: str = "--initial-state") -> None:
+    """The initial state ``x0`` = (y, theta, ydot, thetadot, Delta) [SI] of ``simulate``
+    inside its physical ranges; UsageError naming the entry otherwise.
+
+    * y and Delta within the simulation's lateral bound ``y_limit`` [m], theta within its
+      ``theta_limit`` [rad] (the defaults of :func:`shimmy_env.physics.simulate`: a state
+      outside them is a failed run before its first step);
+    * ydot and thetadot within :data:`MAX_IC_SCALE` times the paper's initial rates
+      (:func:`shimmy_env.physics.paper_initial_state`), the largest initial condition
+      ``EnvConfig.ic_scale_range`` allows.
+
+    The checks are :func:`shimmy_env.common.check_real`'s.
+    """
+    import inspect
+
+    from ..common import check_real
+    from ..physics import paper_initial_state, simulate
+
+    sig = inspect.signature(simulate).parameters
+    y_lim, th_lim = float(sig["y_limit"].default), float(sig["theta_limit"].default)
+    ref = paper_initial_state(params, MAX_IC_SCALE)
+    bounds = (("y", y_lim, "m"), ("theta", th_lim, "rad"), ("ydot", abs(float(ref[2])), "m/s"),
+              ("thetadot", abs(float(ref[3])), "rad/s"), ("Delta", y_lim, "m"))
+    for (name, lim, unit), v in zip(bounds, x0):
+        try:
+            check_real(name, float(v), -lim, lim, unit)
+        except ValueError as e:
+            raise UsageError(f"{PROG} {args.command}: error: argument {option}: {e}") from None
+
+
 def evaluate_guard(args: argparse.Namespace, grid: Any, specs: list[str]) -> None:
     """Check the env arguments of ``grid`` and the cost of evaluating ``specs`` on it (with the
     passive sweep) before anything is built; UsageError otherwise."""
+    from ..evaluation.grid import ENVELOPE_BLOCK_S
     from ..limits import evaluate_cost
 
     cfg = env_config(args, dict(grid.env_kwargs))
     T = cfg.control_period_s
+    if T > ENVELOPE_BLOCK_S:  # the metrics' envelope blocks and steady window need several steps
+        option = "--control-period" if getattr(args, "control_period", None) is not None else \
+            "--env-kwargs control_period_s"
+        raise UsageError(f"{PROG} {args.command}: error: argument {option}: invalid value {T:g}: the control period "
+                         f"must be <= {ENVELOPE_BLOCK_S:g} s (the envelope block of the metrics, about one shimmy "
+                         "period)")
     n_steps, _, block = grid.step_counts(T)
     n_ctrl = len(dict.fromkeys(specs)) + len(grid.sweep_values(cfg.c_min, cfg.c_max))
     check_cost(args, evaluate_cost(grid.n_points, n_ctrl, n_steps, cfg.n_sub, args.max_envs,

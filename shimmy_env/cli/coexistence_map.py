@@ -8,7 +8,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from .args import dump_json, float_list
+from .args import RANGE_HELP, dump_json, float_list, writable_dir
 
 __all__ = ["register", "run"]
 
@@ -21,7 +21,7 @@ def register(subparsers: Any) -> None:
                     "[lower fold, upper fold or linear V_cr] with the steering-free and linear critical speeds. "
                     "Writes DIR/coexistence.json and DIR/coexistence.png.")
     p.add_argument("--c-sh", required=True, type=float_list("c-sh", "N m s/rad", 0.0, 1e4), metavar="LIST",
-                   help="damper values, list or start:stop:step [N m s/rad], e.g. 20:200:10")
+                   help=f"damper values, list or start:stop:step [N m s/rad], e.g. 20:200:10 ({RANGE_HELP})")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
@@ -35,6 +35,7 @@ def run(args: argparse.Namespace) -> int:
     from ..plotting import plot_coexistence_map
 
     cs = sorted(set(float(c) for c in args.c_sh))
+    writable_dir(args, "--out", args.out)  # before the continuation over every C_Sh
     fc = fold_curves(NLGParams(), cs)
     payload = {
         "c_sh": fc.c_sh, "lower_fold_kmh": fc.lower_fold_kmh, "upper_fold_kmh": fc.upper_fold_kmh,

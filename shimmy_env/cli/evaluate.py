@@ -31,13 +31,13 @@ from ..evaluation import (
 from ..scale.options import add_executor_options, check_executor
 from .args import (
     PROG,
+    RANGE_HELP,
     Parser,
-    UsageError,
     add_no_limits,
     evaluate_guard,
     float_list,
+    join_negative_values,
     json_object,
-    one_line,
     positive_int,
     real,
     seed_int,
@@ -62,9 +62,9 @@ def register(subparsers: Any) -> None:
                    help="standard grid: default (= tuning: what configs were chosen on) or heldout (speeds, "
                         "free plays, ICs and seed off the tuning grid); --speeds/--free-play/--seed override it")
     p.add_argument("--speeds", type=float_list("speeds", "km/h", 0.0), default=None, metavar="LIST",
-                   help="speeds [km/h], list and/or a:b:step (default 10:300:10)")
+                   help=f"speeds [km/h], list and/or a:b:step ({RANGE_HELP}; default 10:300:10)")
     p.add_argument("--free-play", type=float_list("free-play", "rad", 0.0), default=None, metavar="LIST",
-                   help="free plays [rad] (default 5e-4,1e-3,2e-3,5e-3,1e-2)")
+                   help=f"free plays [rad], list and/or a:b:step ({RANGE_HELP}; default 5e-4,1e-3,2e-3,5e-3,1e-2)")
     p.add_argument("--initial-conditions", type=positive_int, default=None, metavar="N",
                    help=f"use N of the {len(DEFAULT_IC_SCALES)} ICs (paper IC x "
                         f"{','.join(f'{x:g}' for x in DEFAULT_IC_SCALES)}), chosen from the seed (default all)")
@@ -73,9 +73,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=seed_int, default=None,
                    help="seed (IC choice, env seeds; default the grid's: 0, heldout 1)")
     p.add_argument("--passive-sweep", type=float_list("passive-sweep", "N m s/rad", 0.0), default=None, metavar="LIST",
-                   help="passive reference dampers [N m s/rad] (default 21 values from c_min to c_max)")
+                   help=f"passive reference dampers [N m s/rad], list and/or a:b:step ({RANGE_HELP}; default 21 "
+                        "values from c_min to c_max)")
     p.add_argument("--control-period", type=real("control-period", "s", 0.0, strict=True), default=None, metavar="S",
-                   help="env control period [s] (default: the env's, 2e-3)")
+                   help="env control period [s], at most 0.05 (default: the env's, 2e-3)")
     p.add_argument("--observation-mode", choices=("state", "sensor"), default=None,
                    help="env observation mode (default state; must match any SB3 model)")
     p.add_argument("--env", default=ENV_ID, choices=(ENV_ID, REALISTIC_ENV_ID), metavar="ID",
@@ -182,24 +183,23 @@ def run(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m shimmy_env.cli.evaluate [evaluate options]`` (same as ``shimmy-env evaluate``).
 
-    Returns the exit status; a bad command line raises (``UsageError`` / ``ValueError``) when
-    called from Python with ``argv``, and prints one line with status 2 from the console.
+    Returns the exit status.  From the console (``argv`` None) it is ``shimmy-env evaluate``'s
+    own error contract (:func:`shimmy_env.cli.main.main`): one line on stderr, status 2 for a
+    bad command line, 1 for a runtime failure (a full disk), 130 on Ctrl-C.  Called from
+    Python with ``argv``, a bad command line raises (``UsageError`` / ``ValueError``).
     """
-    parser = Parser(prog=PROG)
-    sub = parser.add_subparsers(dest="command", required=True)
-    register(sub)
-    console = argv is None
     args_in = list(sys.argv[1:] if argv is None else argv)
     if not args_in or args_in[0] != "evaluate":
         args_in = ["evaluate", *args_in]
+    if argv is None:
+        from .main import main as cli_main
+
+        return cli_main(args_in)
+    parser = Parser(prog=PROG)
+    sub = parser.add_subparsers(dest="command", required=True)
+    register(sub)
     try:
-        return run(parser.parse_args(args_in))
-    except (UsageError, ValueError, TypeError, OverflowError, FileNotFoundError) as e:
-        if not console:
-            raise
-        msg = str(e) if isinstance(e, UsageError) else f"{PROG} evaluate: error: {e}"
-        print(one_line(msg), file=sys.stderr)
-        return 2
+        return run(parser.parse_args(join_negative_values(args_in)))
     except SystemExit as e:  # --help
         return int(e.code) if isinstance(e.code, int) else 0
 

@@ -8,7 +8,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from .args import dump_json, float_list, real
+from .args import RANGE_HELP, dump_json, float_list, real, writable_dir
 
 __all__ = ["register", "run", "branches_payload"]
 
@@ -25,8 +25,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--free-play", type=real("free-play", "rad", 0.0, strict=True, high=0.1), default=5e-4,
                    help="free play of the simulator dots [rad] (default 5e-4; the branches are in theta/theta_fp)")
     p.add_argument("--speeds", type=float_list("speeds", "km/h", 1.0, 2000.0), default=None, metavar="LIST",
-                   help="simulation-dot speeds start:stop:step or list [km/h] (default 60:280:1); the "
-                        "continuation itself is adaptive")
+                   help=f"simulation-dot speeds start:stop:step or list [km/h] ({RANGE_HELP}; default 60:280:1); "
+                        "the continuation itself is adaptive")
     p.add_argument("--no-sim", action="store_true", help="skip the simulator dots")
     p.add_argument("--t-end", type=real("t-end", "s", 0.0, strict=True, high=600.0), default=40.0,
                    help="length of every simulator run [s] (default 40: slow transients near the folds)")
@@ -76,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
     from ..plotting import plot_lco_branches
 
     c_sh = float(args.c_sh)
+    writable_dir(args, "--out", args.out)  # before the minutes of continuation
     p = NLGParams(theta_fp=float(args.free_play), C_Sh=c_sh)
     diagram = lco_diagram(p, c_sh, amp_cap=float(args.amp_cap))
     df = df_branch(p, c_sh, amp_max=float(args.amp_cap))

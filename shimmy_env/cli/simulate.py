@@ -9,10 +9,12 @@ import time
 from typing import Any
 
 from .args import (
+    MAX_SPEED_KMH,
     PROG,
     UsageError,
     add_no_limits,
     check_cost,
+    check_initial_state,
     dump_json,
     figure_path,
     fmt,
@@ -32,13 +34,15 @@ def register(subparsers: Any) -> None:
                               description="Simulate one constant-speed run (Newmark-beta); metrics over the last "
                                           "--window seconds, from the paper's initial condition unless "
                                           "--initial-state is given.")
-    p.add_argument("--speed", type=real("speed", "km/h", 0.0), required=True, help="forward speed [km/h]")
+    p.add_argument("--speed", type=real("speed", "km/h", 0.0, high=MAX_SPEED_KMH), required=True,
+                   help=f"forward speed [km/h], in [0, {MAX_SPEED_KMH:g}]")
     p.add_argument("--free-play", type=real("free-play", "rad", 0.0), default=None,
                    help="torsional free play theta_fp [rad] (default: the parameter set's; baseline 0 = linear)")
     p.add_argument("--c-sh", type=real("c-sh", "N m s/rad", 0.0), default=None,
                    help="shimmy damper [N m s/rad] (default 50)")
     p.add_argument("--initial-state", type=state_vector, default=None, metavar="Y,THETA,YDOT,THETADOT,DELTA",
-                   help="initial state in SI units [m, rad, m/s, rad/s, m] (default: the paper's IC)")
+                   help="initial state in SI units [m, rad, m/s, rad/s, m] (default: the paper's IC); y and Delta "
+                        "within 1 m, theta within 0.5 rad (the run's bounds), the rates within 1000 x the paper IC's")
     p.add_argument("--ic-scale", type=real("ic-scale"), default=1.0,
                    help="multiply the initial state by this factor (default 1)")
     p.add_argument("--window", type=real("window", "s", 0.0, strict=True), default=1.0,
@@ -60,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{PROG} simulate: error: argument --window: invalid value {args.window:g}: "
                          f"must be <= --t-end ({args.t_end:g} s)")
     x0 = np.asarray(args.initial_state, dtype=float) if args.initial_state is not None else paper_initial_state(p)
+    check_initial_state(args, [float(v) * args.ic_scale for v in x0], p,
+                        "--initial-state" if args.initial_state is not None else "--ic-scale")
     x0 = x0 * args.ic_scale
     dt = p.dt_from_dtau(args.dtau)
     n_steps = int(math.ceil(args.t_end / dt))

@@ -11,7 +11,7 @@ from typing import Any
 
 from ..evaluation import GRID_NAMES
 from ..scale.options import add_executor_options, check_executor
-from .args import positive_int, real
+from .args import RANGE_HELP, positive_int, real, seed_list, writable_dir
 
 __all__ = ["register", "run"]
 
@@ -23,11 +23,12 @@ def register(subparsers: Any) -> None:
         description="Train a config for every seed x override (a trial: a Ray task of 1 CPU with --executor ray), "
                     "evaluate each trial's model on the held-out grid, and write DIR/study.csv, "
                     "DIR/study_summary.json (mean and min-max per variant over seeds) and DIR/study.png. "
-                    "A re-run skips finished trials. Example: shimmy-env study --config ppo --seeds 0:8 "
+                    "A re-run skips finished trials. Example: shimmy-env study --config ppo --seeds 0:7 "
                     "--set 'learning_rate=1.0e-4' --executor ray --out runs/study")
     p.add_argument("--config", required=True, help="a packaged config name (ppo, sac, td3) or a YAML file")
     p.add_argument("--seeds", required=True, metavar="SEEDS",
-                   help="seeds: A:B (A ... B-1) and/or a comma list, e.g. 0:8 or 0,3,7")
+                   type=seed_list(), help=f"seeds: A:B (A ... B: {RANGE_HELP}) and/or a comma list, e.g. 0:7 "
+                                          "(8 seeds) or 0,3,7")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE[;KEY=VALUE]",
                    help="one variant of the config per --set (repeatable): ';'-separated assignments of dotted "
                         "config keys (hyperparameter section by default, or shimmy_env.KEY), values in YAML, "
@@ -50,10 +51,11 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study; exit status 0 if every trial finished, 1 if some failed (recorded)."""
-    from ..scale.study import parse_seeds, run_study
+    from ..scale.study import run_study
 
     check_executor(args, "study")
-    seeds = parse_seeds(args.seeds)
+    seeds = list(args.seeds)
+    writable_dir(args, "--out", args.out)
     grid: dict[str, Any] = {"name": args.grid}
     if args.t_end is not None:
         grid["t_end_s"] = args.t_end

@@ -12,7 +12,9 @@ from typing import Any
 
 from ..scale.options import add_executor_options, check_executor
 from .args import (
+    MAX_SPEED_KMH,
     PROG,
+    RANGE_HELP,
     ProgressBar,
     UsageError,
     add_no_limits,
@@ -34,12 +36,12 @@ def register(subparsers: Any) -> None:
                               help="sweep speed x free play x C_Sh",
                               description="Run a speed x free play x C_Sh grid in one batched call; write a tidy "
                                           "CSV and figures to --out.")
-    p.add_argument("--speeds", type=float_list("speeds", "km/h", 0.0), required=True, metavar="LIST",
-                   help="speeds [km/h]: a:b:step ranges (inclusive) and/or comma lists, e.g. 10:350:5")
+    p.add_argument("--speeds", type=float_list("speeds", "km/h", 0.0, MAX_SPEED_KMH), required=True, metavar="LIST",
+                   help=f"speeds [km/h]: a:b:step ranges and/or comma lists, e.g. 10:350:5 ({RANGE_HELP})")
     p.add_argument("--free-play", type=float_list("free-play", "rad", 0.0), default=None, metavar="LIST",
-                   help="free plays [rad], e.g. 5e-4,1e-3 (default: the parameter set's)")
+                   help=f"free plays [rad], e.g. 5e-4,1e-3 or a:b:step ({RANGE_HELP}; default: the parameter set's)")
     p.add_argument("--c-sh", type=float_list("c-sh", "N m s/rad", 0.0), default=None, metavar="LIST",
-                   help="damper values [N m s/rad], e.g. 50,100 (default 50)")
+                   help=f"damper values [N m s/rad], e.g. 50,100 or a:b:step ({RANGE_HELP}; default 50)")
     p.add_argument("--ic-scales-with-free-play", action="store_true",
                    help="scale the paper IC by theta_fp / 5e-4 (the response then scales with theta_fp)")
     p.add_argument("--out", default="sweep_out", metavar="DIR", help="output directory (default sweep_out)")

@@ -9,7 +9,7 @@ import json
 from typing import Any
 
 from ..scale.options import add_executor_options, check_executor
-from .args import positive_int, real
+from .args import positive_int, real, seed_int, writable_dir
 
 __all__ = ["register", "run"]
 
@@ -44,7 +44,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--t-end", type=real("t-end", "s", 0.0, strict=True), default=None, metavar="S",
                    help="validation episode length [s] (default 5; the steady window becomes min(1 s, S/2))")
     p.add_argument("--study-name", default=None, help="Optuna study name (default tune-<config>)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the samplers and of the trials' training")
+    p.add_argument("--seed", type=seed_int, default=0, help="seed of the samplers and of the trials' training")
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="parallel storage workers with --executor ray (default the cluster's CPU count)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     check_executor(args, "tune")
     if args.workers is not None and args.executor != "ray":
         raise ValueError(f"--workers = {args.workers} needs --executor ray")
+    writable_dir(args, "--out", args.out)
     grid: dict[str, Any] = {}
     if args.t_end is not None:
         grid = {"t_end_s": args.t_end, "steady_window_s": min(1.0, args.t_end / 2)}

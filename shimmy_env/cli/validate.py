@@ -7,7 +7,7 @@ import argparse
 import sys
 from typing import Any
 
-from .args import dump_json
+from .args import dump_json, writable_dir
 
 __all__ = ["register", "run"]
 
@@ -33,6 +33,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(s, file=sys.stderr, flush=True)
 
+    writable_dir(args, "--out", args.out)  # before the checks run
     rep = run_validation(args.out, figures=not args.no_figures, log=log)
     md, js = write_report(rep, args.out)
     n = len(rep.checks)

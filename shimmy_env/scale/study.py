@@ -40,8 +40,8 @@ import yaml
 from ..common import ENV_ID, to_jsonable
 from .cluster import ScaleError, require_ray, single_thread, task_options
 
-__all__ = ["STUDY_COLUMNS", "Trial", "apply_overrides", "parse_overrides", "parse_seeds", "run_study", "run_trial",
-           "summarize_study"]
+__all__ = ["STUDY_COLUMNS", "Trial", "apply_overrides", "parse_overrides", "run_study", "run_trial",
+           "summarize_study", "yaml_value"]
 
 #: Columns of ``study.csv``.
 STUDY_COLUMNS: tuple[str, ...] = ("trial", "variant", "overrides", "seed", "status", "suppression_rate",
@@ -49,37 +49,25 @@ STUDY_COLUMNS: tuple[str, ...] = ("trial", "variant", "overrides", "seed", "stat
                                   "eval_wall_s", "wall_time_s", "run_dir", "error")
 
 
-def parse_seeds(text: str) -> list[int]:
-    """Seeds from ``A:B`` (A, A+1, ..., B-1, as Python's range) and/or comma lists (``0,3,7``).
+def yaml_value(text: str, what: str) -> Any:
+    """``text`` read as YAML (``safe_load``: plain data only), its bracket nesting limited
+    first (:func:`shimmy_env.limits.check_nesting`); ValueError naming ``what`` otherwise."""
+    from ..limits import check_nesting
 
-    Raises ValueError naming the value.
-    """
-    out: list[int] = []
-    for tok in str(text).split(","):
-        tok = tok.strip()
-        try:
-            if ":" in tok:
-                a, b = (int(x) for x in tok.split(":"))
-                if b <= a:
-                    raise ValueError
-                out.extend(range(a, b))
-            else:
-                out.append(int(tok))
-        except ValueError:
-            raise ValueError(f"--seeds {text!r}: expected A:B (B > A, seeds A ... B-1) or a comma list of "
-                             "whole numbers") from None
-    if any(s < 0 for s in out) or len(set(out)) != len(out):
-        raise ValueError(f"--seeds {text!r}: seeds must be >= 0 and distinct")
-    return out
+    check_nesting(text, what)
+    try:
+        return yaml.safe_load(text)
+    except (yaml.YAMLError, RecursionError) as e:
+        raise ValueError(f"{what}: invalid YAML ({' '.join(str(e).split())[:200]})") from None
 
 
-def _value(text: str) -> Any:
+def _value(text: str, what: str) -> Any:
     for conv in (int, float):
         try:
             return conv(text)
         except ValueError:
             pass
-    return yaml.safe_load(text)
+    return yaml_value(text, what)
 
 
 def parse_overrides(text: str) -> dict[str, Any]:
@@ -99,7 +87,7 @@ def parse_overrides(text: str) -> dict[str, Any]:
         key = key.strip()
         if not sep or not key or any(not k for k in key.split(".")):
             raise ValueError(f"--set {part!r}: expected KEY=VALUE (KEY a dotted config path)")
-        out[key] = _value(val.strip())
+        out[key] = _value(val.strip(), f"--set {key}")
     if not out:
         raise ValueError(f"--set {text!r}: no KEY=VALUE")
     return out

@@ -51,6 +51,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import logging
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -61,7 +62,7 @@ import yaml
 
 from ..common import ENV_ID, to_jsonable
 from .cluster import ScaleError, require_ray, single_thread, task_options
-from .study import apply_overrides, parse_overrides
+from .study import apply_overrides, parse_overrides, yaml_value
 
 __all__ = ["DEFAULT_SPACES", "TuneSettings", "load_space", "make_storage", "run_tune"]
 
@@ -94,9 +95,10 @@ def load_space(source: str | Path | Mapping[str, Any]) -> dict[str, dict[str, An
     else:
         name = str(source)
         try:
-            raw = yaml.safe_load(Path(source).read_text())
+            text = Path(source).read_text()
         except OSError as e:
             raise ValueError(f"--space {name!r}: {e.strerror or e}") from None
+        raw = yaml_value(text, f"--space {name!r}")
     if not isinstance(raw, dict) or not raw:
         raise ValueError(f"--space {name!r}: expected a mapping KEY: {{type, low, high}} or {{type, choices}}")
     for key, d in raw.items():
@@ -136,6 +138,9 @@ def make_storage(storage: str, *, parallel: bool) -> Any:
     if "://" in text:
         return optuna.storages.RDBStorage(text, heartbeat_interval=60)
     path = Path(text)
+    if not text.strip() or path.is_dir():
+        raise ScaleError(f"--storage {text!r} is a directory; give a journal file path (e.g. DIR/tune.log) or an "
+                         "RDB URL")
     path.parent.mkdir(parents=True, exist_ok=True)
     return optuna.storages.JournalStorage(JournalFileBackend(str(path)))
 
@@ -284,9 +289,33 @@ def run_worker(s: TuneSettings, worker: int = 0) -> int:
         ran += 1
 
     if len(study.get_trials(deepcopy=False, states=states)) < s.n_trials:
-        study.optimize(_objective(s), n_trials=s.n_trials, catch=(Exception,),
-                       callbacks=[MaxTrialsCallback(s.n_trials, states=states), count])
+        log = logging.getLogger("optuna.study._optimize")  # where Optuna logs a failed trial
+        quiet = _QuietInterrupt()
+        log.addFilter(quiet)
+        try:
+            study.optimize(_objective(s), n_trials=s.n_trials, catch=(Exception,),
+                           callbacks=[MaxTrialsCallback(s.n_trials, states=states), count])
+        finally:
+            log.removeFilter(quiet)
     return ran
+
+
+class _QuietInterrupt(logging.Filter):
+    """Drop Optuna's report of a trial stopped by Ctrl-C (a warning with the whole traceback,
+    then "Trial N failed with value None."): the command says "interrupted" in one line.
+    A trial that failed by an exception is still reported."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.trials: set[str] = set()
+
+    def filter(self, record: logging.LogRecord) -> bool:  # noqa: D102
+        exc = record.exc_info[0] if record.exc_info else None
+        msg = record.getMessage()
+        if exc is not None and issubclass(exc, KeyboardInterrupt):
+            self.trials.add(msg.split(" failed", 1)[0])  # "Trial N"
+            return False
+        return not any(msg.startswith(f"{t} failed with value") for t in self.trials)
 
 
 def run_tune(config: str | Path, n_trials: int, storage: str, out_dir: str | Path, *,

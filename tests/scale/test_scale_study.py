@@ -20,7 +20,7 @@ SMALL = "n_envs=4;n_steps=256;batch_size=256"
 
 
 def _args(out: Path, *extra: str) -> list[str]:
-    return ["study", "--config", "ppo", "--seeds", "0:2", "--set", SMALL, "--n-timesteps", "2048",
+    return ["study", "--config", "ppo", "--seeds", "0:1", "--set", SMALL, "--n-timesteps", "2048",
             "--t-end", "0.2", "--out", str(out), *extra]
 
 
