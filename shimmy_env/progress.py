@@ -66,7 +66,7 @@ class PlainProgress:
         k = int(PLAIN_LINES * min(self.n, self.total) / self.total + 1e-9)
         if k >= self._next:
             self._next = k + 1
-            done = f"{self.n:g}/{self.total:g}{' ' + self.unit if self.unit else ''}"
+            done = f"{self.n:.4g}/{self.total:.4g}{' ' + self.unit if self.unit else ''}"
             print(f"{self.desc}: {100 * k // PLAIN_LINES} % ({done}), {time.perf_counter() - self.t0:.0f} s",
                   file=self.stream, flush=True)
 

@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_cost(args, sweep_cost(n_runs, args.t_end, p.dt_from_dtau(args.dtau),
                                 what=f"sweep of {n_runs} runs x {args.t_end:g} s at --dtau {args.dtau:g}"))
-    writable_dir(args, "--out", out)
+    writable_dir(args, "--out", args.out)
     print(f"sweep: {len(args.speeds)} speeds x {len(fps)} free plays x {len(cs)} C_Sh = {n_runs} runs "
           f"of {args.t_end:g} s", file=sys.stderr)
     check_executor(args, "sweep")

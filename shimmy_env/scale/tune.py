@@ -400,6 +400,7 @@ def run_tune(config: str | Path, n_trials: int, storage: str, out_dir: str | Pat
                             grid=dict(grid or {}), effort_weight=float(effort_weight), out_dir=str(out_dir),
                             seed=int(seed), parallel=workers > 1)
     store = make_storage(settings.storage, parallel=settings.parallel)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)  # no INFO lines (the study's creation) on stderr
     optuna.create_study(study_name=name, storage=store, direction="maximize", load_if_exists=True)
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

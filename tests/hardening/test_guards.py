@@ -176,3 +176,29 @@ def test_interrupt_exits_130_and_resume_continues_from_model_zip(tmp_path: Path,
             assert list(z["timesteps"]) == [128.0, 256.0]
     assert main(["train", "--resume", str(run)]) == 2  # complete: refused
     assert "complete at 256" in capsys.readouterr().err
+
+
+def test_evaluate_cost_counts_the_steps_of_a_tiny_control_period() -> None:
+    from shimmy_env.limits import STEP_OVERHEAD_SUBSTEPS, WORK_BUDGET, evaluate_cost
+
+    # 2 controllers x 1 episode at a 1e-9 s control period: 5e9 steps of one substep each
+    tiny = evaluate_cost(1, 2, 5_000_000_000, 1, 12_000)
+    assert tiny.work == 2 * 5e9 * 2 + 5e9 * STEP_OVERHEAD_SUBSTEPS > WORK_BUDGET
+    with pytest.raises(LimitError, match="work budget"):
+        check(tiny)
+    # the default grid (28 controllers x 900 episodes x 2500 steps of 32 substeps) is far inside it
+    default = evaluate_cost(900, 28, 2500, 32, 12_000)
+    assert default.work == 900 * 28 * 2500 * 33 + 3 * 2500 * STEP_OVERHEAD_SUBSTEPS < WORK_BUDGET / 10
+
+
+def test_check_nesting() -> None:
+    from shimmy_env.limits import MAX_NESTING, check_nesting
+
+    check_nesting("[" * MAX_NESTING + "]" * MAX_NESTING, "x")
+    with pytest.raises(LimitError, match="x nests brackets more than 100 deep"):
+        check_nesting("[" * (MAX_NESTING + 1), "x")
+    check_nesting('{"a": "' + "[" * 500 + '"}', "x")  # inside a string: not nesting
+    check_nesting('["\\"' + "[" * 500 + '"]', "x")  # an escaped quote does not end the string
+    check_nesting("['" + "{" * 500 + "']", "x")  # YAML's single quotes
+    with pytest.raises(LimitError):
+        check_nesting('["a", ' + "{" * 101 + "}" * 101 + "]", "x")
