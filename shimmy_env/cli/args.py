@@ -65,6 +65,7 @@ __all__ = [
     "writable_dir",
     "seed_int",
     "env_config",
+    "config_source",
     "check_initial_state",
     "evaluate_guard",
 ]
@@ -570,6 +571,20 @@ def env_config(args: argparse.Namespace, env_kwargs: dict[str, Any], option: str
         return EnvConfig(**env_kwargs)
     except (TypeError, ValueError, OverflowError) as e:
         raise UsageError(f"{PROG} {args.command}: error: argument {option}: {e}") from None
+
+
+def config_source(args: argparse.Namespace, text: str, option: str = "--config") -> None:
+    """Check that ``text`` names a packaged config or a readable file before any work;
+    UsageError otherwise (a name too long for the file system included)."""
+    from ..resources import config_path
+
+    try:
+        config_path(text)
+    except FileNotFoundError as e:
+        raise UsageError(f"{PROG} {args.command}: error: argument {option}: {e}") from None
+    except OSError as e:
+        raise UsageError(f"{PROG} {args.command}: error: argument {option}: cannot read {_short(text)} "
+                         f"({e.strerror or type(e).__name__})") from None
 
 
 #: Largest initial rates, as a multiple of the paper's initial condition: the bound of

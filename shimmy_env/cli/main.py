@@ -36,7 +36,8 @@ Subcommands
     Compile the numba kernels into the on-disk cache (first run only, about 20 s).
 
 Units on the command line: speeds in km/h, free play in rad, C_Sh in N m s/rad, times in
-s; ``--initial-state`` and ``--param`` values are SI.
+s; ``--initial-state`` and ``--param`` values are SI.  Lists are comma-separated values and
+ranges: a range ``start:stop:step`` (seeds: ``A:B``) includes both ends, in every option.
 
 Examples
 --------

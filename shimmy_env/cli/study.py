@@ -11,7 +11,7 @@ from typing import Any
 
 from ..evaluation import GRID_NAMES
 from ..scale.options import add_executor_options, check_executor
-from .args import RANGE_HELP, positive_int, real, seed_list, writable_dir
+from .args import RANGE_HELP, config_source, positive_int, real, seed_list, writable_dir
 
 __all__ = ["register", "run"]
 
@@ -55,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_executor(args, "study")
     seeds = list(args.seeds)
+    config_source(args, args.config)
     writable_dir(args, "--out", args.out)
     grid: dict[str, Any] = {"name": args.grid}
     if args.t_end is not None:

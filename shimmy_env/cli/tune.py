@@ -9,7 +9,7 @@ import json
 from typing import Any
 
 from ..scale.options import add_executor_options, check_executor
-from .args import positive_int, real, seed_int, writable_dir
+from .args import config_source, positive_int, real, seed_int, writable_dir
 
 __all__ = ["register", "run"]
 
@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     check_executor(args, "tune")
     if args.workers is not None and args.executor != "ray":
         raise ValueError(f"--workers = {args.workers} needs --executor ray")
+    config_source(args, args.config)
     writable_dir(args, "--out", args.out)
     grid: dict[str, Any] = {}
     if args.t_end is not None:

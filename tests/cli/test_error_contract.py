@@ -184,6 +184,10 @@ add("usage", "evaluate-controller-unknown", "evaluate", ["--controllers", "bogus
 add("usage", "evaluate-shards-without-ray", "evaluate", ["--shards", "2"], "--shards")
 add("usage", "tune-space-missing", "tune", ["--space", "{tmp}/nope.yaml"], "--space")
 add("usage", "study-config-missing", "study", ["--config", "{tmp}/nope.yaml"], "nope.yaml")
+add("usage", "tune-config-missing", "tune", ["--config", "{tmp}/nope.yaml"], "nope.yaml")
+add("usage", "study-config-name-too-long", "study", ["--config", "a" * 5000 + ".yaml"], "--config")
+add("usage", "tune-config-name-too-long", "tune", ["--config", "a" * 5000 + ".yaml"], "--config")
+add("usage", "study-config-unknown-name", "study", ["--config", "bogus"], "bogus")
 MISSING = {"simulate": ["simulate"], "sweep": ["sweep", "--out", "{tmp}/sw"], "coexistence-map": ["coexistence-map"],
            "lco-branches": ["lco-branches"], "study": ["study", "--config", "ppo"], "tune": ["tune", "--config", "ppo"]}
 for _cmd, _argv in MISSING.items():
