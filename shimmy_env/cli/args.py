@@ -320,15 +320,26 @@ def _short(text: str, n: int = 60) -> str:
     return repr(text) if len(text) <= n else repr(text[:n]) + f"... ({len(text)} characters)"
 
 
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object's members, a key given twice refused (``json.loads`` keeps the last)."""
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            raise ValueError(f"the key {k!r} is given twice")
+        out[k] = v
+    return out
+
+
 def parse_json(text: str, what: str = "JSON") -> Any:
     """Every JSON input of the command line: ``json.loads`` of ``text`` after
     :func:`shimmy_env.limits.check_nesting` (a deeper document would recurse past Python's
-    stack); ArgumentTypeError naming ``what`` otherwise."""
+    stack), a key given twice in an object refused; ArgumentTypeError naming ``what``
+    otherwise."""
     from ..limits import LimitError, check_nesting
 
     try:
         check_nesting(text, what)
-        return json.loads(text)
+        return json.loads(text, object_pairs_hook=_unique_keys)
     except LimitError as e:
         raise argparse.ArgumentTypeError(f"invalid JSON {_short(text)}: {e}") from None
     except (ValueError, RecursionError) as e:

@@ -150,6 +150,9 @@ add("json", "env-kwargs-malformed", "evaluate", ["--env-kwargs", "{"], "--env-kw
 add("json", "env-kwargs-unknown-key", "evaluate", ["--env-kwargs", '{"bogus": 1}'], "bogus")
 add("json", "env-kwargs-bad-value", "evaluate", ["--env-kwargs", '{"c_max": -1}'], "c_max")
 add("json", "env-kwargs-nan", "evaluate", ["--env-kwargs", '{"c_max": NaN}'], "c_max")
+add("json", "env-kwargs-duplicate-key", "evaluate", ["--env-kwargs", '{"c_max": 100, "c_max": 200}'], "twice")
+add("json", "env-kwargs-nested-duplicate-key", "evaluate",
+    ["--env-kwargs", '{"reward": {"effort": 0.1, "effort": 0.2}}'], "twice")
 add("json", "study-set-deep-yaml", "study", ["--set", "learning_rate=" + "[" * 20000], "--set")
 add("json", "study-set-malformed-yaml", "study", ["--set", "learning_rate=[1"], "--set")
 add("json", "tune-set-deep-yaml", "tune", ["--set", "learning_rate=" + "{a: " * 20000], "--set")
