@@ -29,11 +29,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..envs.kernels import action_of_coefficient
-from ..envs.observation import SENSOR_OBS_NAMES, STATE_OBS_NAMES, ObservationCodec
-from ..physics import STATE_NAMES, NLGParams
+from ..envs.layout import LOG, OBS_CHANNELS, OBS_NAMES
+from ..envs.observation import ObservationCodec
+from ..physics import NLGParams
 
 __all__ = ["PolicyLike", "ControllerConfig", "Controller"]
-
 
 
 @runtime_checkable
@@ -170,9 +170,7 @@ class Controller:
                              f"{self.config.observation_mode!r} does not provide")
 
     def _available(self) -> tuple[str, ...]:
-        if self.config.observation_mode == "state":
-            return (*STATE_NAMES, "V", "C_Sh")
-        return ("hub_accel", "theta", "theta_dot", "V", "C_Sh")
+        return OBS_NAMES[self.config.observation_mode]
 
     # ------------------------------------------------------------------ law
     def damping(self, phys: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
@@ -193,22 +191,26 @@ class Controller:
 
         Only the channels in ``measures`` are decoded (the env's documented scaling,
         :class:`~shimmy_env.envs.observation.ObservationCodec`); ``V`` is always included.
+        Channels are found by name in the mode's
+        :data:`~shimmy_env.envs.layout.OBS_CHANNELS`, so a channel appended to the layout
+        (the observation-channel recipe) leaves every law reading the same values.
         """
-        names = STATE_OBS_NAMES if self.config.observation_mode == "state" else SENSOR_OBS_NAMES
-        if obs.shape[-1] != len(names):
+        mode = self.config.observation_mode
+        channels = OBS_CHANNELS[mode]
+        if obs.shape[-1] != len(channels):
+            names = OBS_NAMES[mode]
             raise ValueError(f"observation has {obs.shape[-1]} entries; observation mode "
-                             f"{self.config.observation_mode!r} has {len(names)} ({', '.join(names)})")
+                             f"{mode!r} has {len(names)} ({', '.join(names)})")
         codec = self.config.obs_codec
-        n_log = len(names) - 2
-        out: dict[str, NDArray[np.float64]] = {"V": obs[:, n_log] * codec.V_ref}
-        logs = tuple(n for n in names[:n_log] if n in self.measures)
+        col = {c.name: j for j, c in enumerate(channels)}  # channels by name (envs/layout.py)
+        out: dict[str, NDArray[np.float64]] = {"V": obs[:, col["V"]] * codec.V_ref}
+        logs = tuple(c.name for c in channels if c.kind == LOG and c.name in self.measures)
         if logs:
-            idx = [names.index(n) for n in logs]
-            phys = codec.decode_log(obs[:, idx], logs)
+            phys = codec.decode_log(obs[:, [col[n] for n in logs]], logs)
             for i, n in enumerate(logs):
                 out[n] = phys[:, i]
         if "C_Sh" in self.measures:
-            out["C_Sh"] = obs[:, n_log + 1] * codec.c_max
+            out["C_Sh"] = obs[:, col["C_Sh"]] * codec.c_max
         return out
 
     def c_sh(self, obs: ArrayLike) -> NDArray[np.float64]:

@@ -159,8 +159,12 @@ _ADD_CHANNEL = """        ObsChannel("Delta", LOG, X_DELTA),
 
 _PROBE = textwrap.dedent("""
     import json, sys
+    import gymnasium as gym
     import numpy as np
+    import shimmy_env
+    from shimmy_env.control import CONTROLLER_KINDS, make_controller
     from shimmy_env.envs import NLGShimmyEnv
+    from shimmy_env.resources import POLICY_NAMES
     env = NLGShimmyEnv()
     obs, _ = env.reset(seed=3)
     for _ in range(5):
@@ -168,16 +172,60 @@ _PROBE = textwrap.dedent("""
     acc = env.core.accelerations()[0]
     hub = acc[0] + env.params.L * acc[1]
     ref = float(env.codec.encode_log(np.array([hub]), ("hub_accel",))[0])
+
+    def episode(env, ctrl, n=40):
+        # closed loop: the controller drives the env; its actions and the observations, as lists
+        obs, _ = env.reset(seed=5)
+        state, start, acts, seen = None, np.ones(1, bool), [], [obs.tolist()]
+        for _ in range(n):
+            a, state = ctrl.predict(obs[None], state, start, True)
+            obs, *_ = env.step(np.asarray(a, np.float32).reshape(1))
+            start = np.zeros(1, bool)
+            acts.append(float(np.asarray(a).reshape(-1)[0]))
+            seen.append(obs.tolist())
+        return {"actions": acts, "obs": seen}
+
+    # every registered law (its default parameters, and the speed-scheduled forms), in both modes
+    specs = {k: k for k in CONTROLLER_KINDS}
+    specs.update({"passive": "passive:100", "onoff:V": "onoff:speed_exponent=1",
+                  "ramp:V": "ramp:speed_exponent=1"})
+    laws = {}
+    for mode in ("state", "sensor"):
+        for key, spec in specs.items():
+            e = NLGShimmyEnv(observation_mode=mode)
+            try:
+                ctrl = make_controller(spec, e)
+            except ValueError as err:
+                laws[f"{mode}/{key}"] = {"refused": str(err)}
+                continue
+            laws[f"{mode}/{key}"] = episode(e, ctrl)
+    # the shipped policies, in their own training envs (refused if their observation changed)
+    for name in POLICY_NAMES:
+        try:
+            ctrl = make_controller(name)
+        except ValueError as err:
+            laws[name] = {"refused": str(err)}
+            continue
+        card = ctrl.model_card
+        laws[name] = episode(gym.make(card.env_id, **dict(card.env_kwargs)), ctrl)
     print(json.dumps({"n_obs": int(obs.shape[0]), "space": list(env.observation_space.shape),
-                      "last": float(obs[-1]), "ref": ref, "names": list(env.codec.decode(obs))}))
+                      "last": float(obs[-1]), "ref": ref, "names": list(env.codec.decode(obs)),
+                      "kinds": sorted(CONTROLLER_KINDS), "policies": list(POLICY_NAMES), "laws": laws}))
 """)
 
 
 @pytest.mark.slow
 def test_recipe_add_an_observation_channel_in_the_layout_only(tmp_path: Path) -> None:
     """The layout recipe: a state-mode hub-acceleration channel is one line in layout.py; the
-    kernels (whose numba cache is stale after the edit, and is detected so) follow."""
+    kernels (whose numba cache is stale after the edit, and is detected so) follow, and so does
+    every controller: each registered law (and each shipped policy) drives the env in closed
+    loop before and after the edit, and reads the same values by channel name (its actions and
+    the old channels are bit-identical); a policy trained on the old observation is refused with
+    a message naming the changed shape."""
     import json
+
+    from shimmy_env.control import CONTROLLER_KINDS
+    from shimmy_env.resources import POLICY_NAMES
 
     pkg = tmp_path / "src"
     shutil.copytree(Path(shimmy_env.__file__).parent, pkg / "shimmy_env",
@@ -186,7 +234,7 @@ def test_recipe_add_an_observation_channel_in_the_layout_only(tmp_path: Path) ->
 
     def probe() -> dict:
         out = subprocess.run([sys.executable, "-c", _PROBE], env=env, cwd=tmp_path, capture_output=True, text=True,
-                             timeout=600)
+                             timeout=900)
         assert out.returncode == 0, out.stderr[-3000:]
         return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -200,6 +248,33 @@ def test_recipe_add_an_observation_channel_in_the_layout_only(tmp_path: Path) ->
     after = probe()  # same numba cache directory: kernels.py is unchanged, the layout is not
     assert after["n_obs"] == 8 and after["space"] == [8] and after["names"][-1] == "hub_accel"
     assert after["last"] == pytest.approx(after["ref"], abs=1.2e-7)
+
+    # every registered controller ran, in each mode it supports, before and after
+    assert before["kinds"] == after["kinds"] == sorted(CONTROLLER_KINDS)
+    assert before["policies"] == after["policies"] == list(POLICY_NAMES)
+    laws_b, laws_a = before["laws"], after["laws"]
+    assert set(laws_b) == set(laws_a)
+    for kind in CONTROLLER_KINDS:
+        ran = [k for k in laws_b if k.split("/")[-1].split(":")[0] == kind and "actions" in laws_b[k]]
+        assert ran, f"controller {kind!r} ran in no observation mode"
+    assert "actions" in laws_b["state/clipped"] and "actions" in laws_b["state/scheduled"]
+    assert "refused" in laws_b["state/clipped_kf"]  # a sensor-mode law: refused in state mode
+    assert "actions" in laws_a["state/clipped_kf"]  # until the state mode observes the hub acceleration
+    for key, b in laws_b.items():
+        a = laws_a[key]
+        if key == "ppo_default":  # trained on the 7-channel state observation: refused, saying why
+            assert "actions" in b and set(a) == {"refused"}
+            assert "observation_space differs" in a["refused"] and "shape (7,) vs (8,)" in a["refused"]
+            continue
+        if "refused" in b:  # refused before: still refused, unless it lacked just the new channel
+            assert a == b or ("actions" in a and "needs ['hub_accel']" in b["refused"]), key
+            continue
+        assert "actions" in a, (key, a)
+        assert a["actions"] == b["actions"], key  # the law read the same values: bit-identical actions
+        old_cols = [row[:len(b["obs"][0])] for row in a["obs"]]
+        assert old_cols == b["obs"], key
+        if key.startswith("state/"):
+            assert all(len(row) == 8 for row in a["obs"]), key
 
 
 def test_unknown_env_keyword_names_the_nearest_fields() -> None:
