@@ -26,30 +26,35 @@ from . import ENV_ID
 __all__ = ["ENV_ID", "check_int", "check_real", "check_reals", "to_jsonable"]
 
 
-def _range_text(lo: float | None, hi: float | None, lo_strict: bool, hi_strict: bool, unit: str) -> str:
-    u = f" [{unit}]" if unit else ""
-    parts = []
+def _range_text(lo: float | None, hi: float | None, lo_strict: bool, hi_strict: bool) -> str:
+    """``in [lo, hi]`` (brackets by strictness) with both bounds, ``> lo`` / ``<= hi`` with one, else ``finite``."""
+    if lo is not None and hi is not None:
+        return f"in {'(' if lo_strict else '['}{lo:g}, {hi:g}{')' if hi_strict else ']'}"
     if lo is not None:
-        parts.append(f"{'>' if lo_strict else '>='} {lo:g}")
+        return f"{'>' if lo_strict else '>='} {lo:g}"
     if hi is not None:
-        parts.append(f"{'<' if hi_strict else '<='} {hi:g}")
-    return (" and ".join(parts) if parts else "finite") + u
+        return f"{'<' if hi_strict else '<='} {hi:g}"
+    return "finite"
 
 
 def check_real(name: str, value: Any, lo: float | None = None, hi: float | None = None, unit: str = "", *,
                lo_strict: bool = False, hi_strict: bool = False) -> float:
-    """A finite real number inside ``[lo, hi]`` (bounds optional, strict on request), as float.
+    """A real number inside ``[lo, hi]`` (bounds optional, strict on request), as float.
+
+    The one real-number validator of the package (the env config, the evaluation grid, ...).
+    A missing bound means finite on that side; an infinite value passes only an explicit
+    infinite bound (``hi=math.inf``: "no limit" allowed).  NaN never passes.
 
     Parameters
     ----------
     name : str
-        The value's name for the message (e.g. ``"EvalGrid.t_end_s"``).
+        The value's name for the message (e.g. ``"EvalGrid.t_end_s"``, ``"RewardWeights.cap"``).
     value : object
-        The value to check (bools are rejected).
+        The value to check (a Python or numpy real; bools are rejected).
     lo, hi : float, optional
         Bounds (inclusive unless ``lo_strict`` / ``hi_strict``), in ``unit``.
     unit : str
-        Unit for the message.
+        Unit for the message (e.g. ``"N m s/rad"``).
 
     Returns
     -------
@@ -58,19 +63,18 @@ def check_real(name: str, value: Any, lo: float | None = None, hi: float | None 
     Raises
     ------
     ValueError
-        Naming the value and the allowed range.
+        ``"<name> = <value> must be a real number"`` for a non-number, or
+        ``"<name> = <value> <unit> is out of range: must be in [lo, hi]"`` (``> lo`` / ``<= hi``
+        with one bound, ``finite`` with none).
     """
-    rng = _range_text(lo, hi, lo_strict, hi_strict, unit)
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} = {value!r} must be a finite number {rng}".replace("number finite", "number"))
+        raise ValueError(f"{name} = {value!r} must be a real number")
     x = float(value)
-    ok = math.isfinite(x)
-    if ok and lo is not None:
-        ok = x > lo if lo_strict else x >= lo
-    if ok and hi is not None:
-        ok = x < hi if hi_strict else x <= hi
-    if not ok:
-        raise ValueError(f"{name} = {value!r} must be a finite number {rng}".replace("number finite", "number"))
+    lo_ok = (x > -math.inf) if lo is None else (x > lo if lo_strict else x >= lo)
+    hi_ok = (x < math.inf) if hi is None else (x < hi if hi_strict else x <= hi)
+    if math.isnan(x) or not (lo_ok and hi_ok):
+        rng = _range_text(lo, hi, lo_strict, hi_strict)
+        raise ValueError(f"{name} = {value!r} {unit} is out of range: must be {rng}".replace("  ", " "))
     return x
 
 

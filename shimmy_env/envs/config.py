@@ -31,6 +31,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..common import check_real
 from ..physics import DEFAULT_DTAU, G0, KMH, NLGParams, preset
 from . import kernels as kn
 from . import layout as lo
@@ -53,20 +54,6 @@ SpeedProfile = str | Callable[[float], float] | tuple[Sequence[float], Sequence[
 
 
 # ---------------------------------------------------------------------------- validators
-def check_real(name: str, value: Any, lo_: float, hi: float, unit: str, *, lo_strict: bool = False,
-               hi_strict: bool = False) -> float:
-    """float(value) if it is a real number in the range, else ValueError naming it and the range."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} = {value!r} must be a real number")
-    v = float(value)
-    lo_ok = v > lo_ if lo_strict else v >= lo_
-    hi_ok = v < hi if hi_strict else v <= hi
-    if math.isnan(v) or not (lo_ok and hi_ok):
-        rng = f"{'(' if lo_strict else '['}{lo_:g}, {hi:g}{')' if hi_strict else ']'}"
-        raise ValueError(f"{name} = {value!r} {unit} is out of range: must be in {rng}".replace("  ", " "))
-    return v
-
-
 def _check_range(name: str, value: Any, lo_: float, hi: float, unit: str, *,
                  positive: bool = False) -> tuple[float, float]:
     try:

@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 
 from ..physics import (
     KMH,
+    KMH_PER_MPS,
     NLGParams,
     bind_windows,
     entry_point,
@@ -313,7 +314,7 @@ class NLGShimmyCore:
         out[lo.O_C_SH, rows] = c
         out[lo.O_C_CMD, rows] = self._E[lo.E_CCMD, rows]
         out[lo.O_MOMENT, rows] = c * self._x[rows, lo.X_THETA_DOT]
-        out[lo.O_SPEED, rows] = self._E[lo.E_V, rows] * 3.6
+        out[lo.O_SPEED, rows] = self._E[lo.E_V, rows] * KMH_PER_MPS
 
     # ------------------------------------------------------------------ step
     def step(self, action: Any, out: NDArray[np.float64] | None = None,

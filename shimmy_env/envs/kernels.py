@@ -34,7 +34,7 @@ from llvmlite import ir as llvm_ir
 from numba import types as nbtypes
 from numba.extending import intrinsic
 
-from ..physics import G0, hub_accel
+from ..physics import G0, KMH_PER_MPS, hub_accel
 from .layout import (
     ACC_THETA,
     ACC_Y,
@@ -508,7 +508,7 @@ def _env_values(pc, E, b, out, th_max, a_max, s_int, failed, vt):  # type: ignor
     out[O_TH_MAX, b] = th_max
     out[O_TH_REL, b] = rho
     out[O_ACC_G, b] = a_g if a_g <= 1e300 else 1e300
-    out[O_SPEED, b] = E[E_V, b] * 3.6
+    out[O_SPEED, b] = E[E_V, b] * KMH_PER_MPS
     out[O_TIME, b] = k * pc.T
     out[O_FAILED, b] = f
     out[O_T_OSC, b] = t_osc

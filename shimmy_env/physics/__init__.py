@@ -65,7 +65,7 @@ from .model import (
     state_matrix,
 )
 from .newmark import hub_accel
-from .params import KMH, PRESETS, NLGParams, preset
+from .params import KMH, KMH_PER_MPS, PRESETS, NLGParams, preset
 from .periodic import Orbit, OrbitSolveError, solve_orbit
 from .periodic_branch import Branch, BranchPoint, Diagram, lco_diagram
 from .periodic_brute import fold_checks, steady_amplitudes
@@ -77,7 +77,7 @@ from .threads import get_num_threads, set_num_threads
 from .windows import BLOCK_MIN_BATCH, PARALLEL_MIN_BATCH, bind_windows, equilibrium_accel, run_windows
 
 __all__ = [
-    "CLASSES", "G0", "KMH", "PRESETS", "DEFAULT_DTAU",
+    "CLASSES", "G0", "KMH", "KMH_PER_MPS", "PRESETS", "DEFAULT_DTAU",
     "COEF_NAMES", "COEF_INDEX", "N_COEF", "STATE_NAMES", "STATE_INDEX", "N_STATE", "STAT_NAMES", "STAT_INDEX",
     "N_STATS", "REC_NAMES", "REC_INDEX", "N_REC", "ACC_NAMES", "ACC_INDEX",
     "NLGParams", "preset", "CriticalSpeed", "ModalResult", "SteadyMetrics", "SimulationResult",

@@ -26,12 +26,17 @@ from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["NLGParams", "DampingReading", "PRESETS", "preset", "KMH"]
+__all__ = ["NLGParams", "DampingReading", "PRESETS", "preset", "KMH", "KMH_PER_MPS"]
 
 DampingReading = Literal["ratio", "literal"]
 
-#: One km/h in m/s.  ``V = 150 * KMH``.
-KMH: float = 1.0 / 3.6
+#: One m/s in km/h: ``speed_kmh = V * KMH_PER_MPS``.  The package's one literal of the unit
+#: conversion.  m/s -> km/h multiplies by it rather than dividing by :data:`KMH`: ``V / KMH``
+#: and ``V * 3.6`` differ in the last bit for some speeds, and the env's ``info["speed_kmh"]``,
+#: the sweep rows and the evaluation CSVs have always been ``V * 3.6``.
+KMH_PER_MPS: float = 3.6
+#: One km/h in m/s: ``V = 150 * KMH`` (the same double as ``1.0 / 3.6``).
+KMH: float = 1.0 / KMH_PER_MPS
 
 
 def _unit(unit: str, symbol: str, doc: str) -> dict[str, str]:

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from .analysis import CLASSES, G0, classify_envelope, dominant_frequency
 from .layout import R_THETA, S_DELTA, S_HUB, S_THETA, S_Y
-from .params import NLGParams
+from .params import KMH_PER_MPS, NLGParams
 
 __all__ = ["SteadyMetrics", "SimulationResult", "BatchResult", "SweepResult"]
 
@@ -244,7 +244,7 @@ class SweepResult:
     @property
     def speeds_kmh(self) -> NDArray[np.float64]:
         """Speeds [km/h]."""
-        return self.speeds_mps * 3.6
+        return self.speeds_mps * KMH_PER_MPS
 
     @property
     def class_codes(self) -> NDArray[np.int64]:
@@ -260,7 +260,7 @@ class SweepResult:
                 for k, c in enumerate(self.c_sh):
                     out.append(
                         {
-                            "speed_kmh": float(v * 3.6),
+                            "speed_kmh": float(v * KMH_PER_MPS),
                             "free_play_rad": float(fp),
                             "c_sh": float(c),
                             "classification": str(self.classification[i, j, k]),

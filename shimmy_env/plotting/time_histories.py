@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..physics import KMH_PER_MPS
 from ..plotstyle import PALETTE, save
 from .base import G0, band, decimate
 
@@ -58,7 +59,7 @@ def plot_time_history(
     sl = decimate(t.size, 2 * max_points)
     fig = Figure(figsize=(13, 11), layout="constrained")
     axs = fig.subplots(4, 2)
-    V_kmh = float(result.V[-1]) * 3.6 if result.V.size else math.nan
+    V_kmh = float(result.V[-1]) * KMH_PER_MPS if result.V.size else math.nan
     c_sh = float(result.C_Sh[-1]) if result.C_Sh.size else p.C_Sh
     if title is None:
         fp = f"θ_fp = {p.theta_fp:g} rad" if p.theta_fp > 0 else "linear (θ_fp = 0)"
@@ -136,7 +137,7 @@ def plot_time_responses(
     fig.suptitle(title)
     for i, r in enumerate(results):
         sl = decimate(r.t.size, max_points)
-        V_kmh = float(r.V[-1]) * 3.6
+        V_kmh = float(r.V[-1]) * KMH_PER_MPS
         for j, (data, lab) in enumerate(((r.y * 1e3, "y [mm]"), (r.theta * 1e3, "θ [mrad]"),
                                          (r.Delta * 1e3, "Δ [mm]"))):
             ax = axs[i, j]
