@@ -4,10 +4,10 @@ Run::
 
     OMP_NUM_THREADS=1 python benchmarks/bench_lco.py [--repeats 3] [--check] [--json]
 
-Times :func:`shimmy_env.physics.periodic_branch.lco_diagram` at C_Sh = 50 N m s/rad (the
+Times :func:`shimmy_env.physics.lco.continuation.lco_diagram` at C_Sh = 50 N m s/rad (the
 symmetric branch through both folds to theta_max = 1000 theta_fp, the separate large-branch
 search when needed, and the asymmetric pair) plus the describing-function curve
-(:func:`shimmy_env.physics.periodic_df.df_branch`), i.e. everything ``shimmy-env lco-branches
+(:func:`shimmy_env.physics.lco.describing_function.df_branch`), i.e. everything ``shimmy-env lco-branches
 --no-sim`` computes.  Best of ``--repeats`` wall times after one warm-up call.
 
 Target: < 10 s on 2 cores (the continuation is serial Python + LAPACK; it uses one core).
@@ -35,8 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     from shimmy_env.physics import NLGParams
-    from shimmy_env.physics.periodic_branch import lco_diagram
-    from shimmy_env.physics.periodic_df import df_branch
+    from shimmy_env.physics.lco import df_branch, lco_diagram
 
     p = NLGParams(theta_fp=5e-4)
 

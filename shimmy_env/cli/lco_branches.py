@@ -71,9 +71,9 @@ def run(args: argparse.Namespace) -> int:
     """Compute, write and print the branches at one C_Sh; returns 0."""
     import numpy as np
 
-    from ..physics import NLGParams, df_branch, lco_diagram, steady_amplitudes
-    from ..physics.periodic_brute import LARGE_IC, SMALL_IC
+    from ..physics import NLGParams, df_branch, lco_diagram
     from ..plotting import plot_lco_branches
+    from ..validation.brute import LARGE_IC, SMALL_IC, steady_amplitudes
 
     c_sh = float(args.c_sh)
     p = NLGParams(theta_fp=float(args.free_play), C_Sh=c_sh)

@@ -8,11 +8,12 @@ coefficients), :mod:`.layout` (named columns of the batched arrays), :mod:`.newm
 (the Newmark-beta step), :mod:`.drivers` (element and block drivers), :mod:`.windows`
 (``run_windows``, ``bind_windows``), :mod:`.threads` (thread policy), :mod:`.simulation`
 (``simulate``, ``simulate_batch``, ``sweep``), :mod:`.results`, :mod:`.analysis`
-(eigenvalues, critical speeds, envelopes); limit cycles (issue #13): :mod:`.periodic` (exact
-shooting, Floquet multipliers), :mod:`.periodic_branch` (continuation in V, folds:
-``lco_diagram``), :mod:`.periodic_folds` (coexistence zone over C_Sh: ``fold_curves``),
-:mod:`.periodic_df` (describing function: ``df_branch``), :mod:`.periodic_brute` (simulator
-cross-checks: ``fold_checks``, ``steady_amplitudes``).
+(eigenvalues, critical speeds, envelopes); limit cycles: the subpackage :mod:`.lco`
+(:mod:`.lco.shooting`: exact shooting, Floquet multipliers; :mod:`.lco.continuation`:
+continuation in V, folds, ``lco_diagram``; :mod:`.lco.folds`: coexistence zone over C_Sh,
+``fold_curves``; :mod:`.lco.describing_function`: ``df_branch``).  The brute-force
+simulator cross-checks of the limit cycles (``fold_checks``, ``steady_amplitudes``) are in
+:mod:`shimmy_env.validation.brute`.
 
 Examples
 --------
@@ -56,6 +57,19 @@ from .layout import (
     STATE_INDEX,
     STATE_NAMES,
 )
+from .lco import (
+    Branch,
+    BranchPoint,
+    DFBranch,
+    Diagram,
+    FoldCurves,
+    Orbit,
+    OrbitSolveError,
+    df_branch,
+    fold_curves,
+    lco_diagram,
+    solve_orbit,
+)
 from .model import (
     dead_zone,
     derivative,
@@ -66,11 +80,6 @@ from .model import (
 )
 from .newmark import hub_accel
 from .params import KMH, KMH_PER_MPS, PRESETS, NLGParams, preset
-from .periodic import Orbit, OrbitSolveError, solve_orbit
-from .periodic_branch import Branch, BranchPoint, Diagram, lco_diagram
-from .periodic_brute import fold_checks, steady_amplitudes
-from .periodic_df import DFBranch, df_branch
-from .periodic_folds import FoldCurves, fold_curves
 from .results import BatchResult, SimulationResult, SteadyMetrics, SweepResult
 from .simulation import DEFAULT_DTAU, simulate, simulate_batch, substep, sweep
 from .threads import get_num_threads, set_num_threads
@@ -86,6 +95,6 @@ __all__ = [
     "PARALLEL_MIN_BATCH", "BLOCK_MIN_BATCH", "dead_zone", "derivative", "hub_acceleration", "hub_accel",
     "pack_coefficients", "paper_initial_state", "state_matrix", "simulate", "simulate_batch", "substep", "sweep",
     "threads", "set_num_threads", "get_num_threads",
-    "lco_diagram", "fold_curves", "fold_checks", "df_branch", "steady_amplitudes", "solve_orbit",
+    "lco_diagram", "fold_curves", "df_branch", "solve_orbit",
     "Branch", "BranchPoint", "Diagram", "FoldCurves", "DFBranch", "Orbit", "OrbitSolveError",
 ]

@@ -9,7 +9,9 @@ On-disk cache and the split into modules: numba invalidates a cached kernel when
 own* source file changes, not when a function it inlines from another file does, so an
 edit of :mod:`.newmark` would leave the kernels of :mod:`.drivers` stale.  The physics
 therefore registers a cache locator whose source stamp covers every kernel source of
-the package (``_KERNEL_SOURCES``): any edit of them recompiles every physics kernel.  (It
+the package (``_KERNEL_SOURCES``, paths relative to this directory; a kernel in a subpackage
+such as :mod:`.lco` is stamped the same way): any edit of them recompiles every physics
+kernel.  (It
 uses numba's cache-locator hook, ``numba.core.caching``; if that changes, the physics
 falls back to numba's own locators, i.e. per-file invalidation.)
 """
@@ -26,7 +28,8 @@ from numba.extending import intrinsic
 
 __all__ = ["JIT", "entry_point"]
 
-#: Source files of the physics whose functions the cached kernels compile (and inline).
+#: Source files of the physics whose functions the cached kernels compile (and inline), relative
+#: to this directory (the limit-cycle code, ``lco/``, is numpy / scipy: no kernel, nothing inlined).
 _KERNEL_SOURCES = ("jit.py", "layout.py", "model.py", "newmark.py", "drivers.py")
 _HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -61,8 +64,8 @@ def _install_cache_locators() -> bool:
 
             @classmethod
             def from_function(cls, py_func: Any, py_file: str) -> Any:
-                if os.path.dirname(os.path.abspath(py_file)) != _HERE:
-                    return None
+                if os.path.commonpath([_HERE, os.path.abspath(py_file)]) != _HERE:
+                    return None  # not a physics file (the physics' subpackages included)
                 return super().from_function(py_func, py_file)
 
         _PhysicsLocator.__name__ = _PhysicsLocator.__qualname__ = "Physics" + base.__name__

@@ -12,7 +12,8 @@ figures included, takes a few seconds:
   decay / limit-cycle zones, amplitudes and peak hub accelerations (paper Figs. 4-9),
   and three properties any correct implementation shows (PHYSICS_NOTES 4.1-4.3);
 * the limit-cycle continuation's two folds at C_Sh = 50 against brute-force simulation
-  (:func:`shimmy_env.physics.fold_checks`).
+  (:func:`fold_checks`, :mod:`~shimmy_env.validation.brute`, which also maps the steady
+  amplitudes over speed and initial condition: :func:`steady_amplitudes`).
 
 Each :class:`Check` carries the paper's statement, the value of the independent
 reference implementation quoted in ``PHYSICS_NOTES.md``, our value, the tolerance and
@@ -20,12 +21,14 @@ the verdict.  :func:`markdown_report` and :meth:`ValidationReport.to_dict` write
 
 Units: speeds in km/h unless a name says ``mps``; angles in rad; accelerations in g.
 
-Modules: :mod:`~shimmy_env.validation.checks` (:func:`run_validation`) and
-:mod:`~shimmy_env.validation.report` (types and writers).
+Modules: :mod:`~shimmy_env.validation.checks` (:func:`run_validation`),
+:mod:`~shimmy_env.validation.report` (types and writers) and
+:mod:`~shimmy_env.validation.brute` (the simulator's cross-checks of :mod:`shimmy_env.physics.lco`).
 """
 
 from __future__ import annotations
 
+from .brute import LARGE_IC, SMALL_IC, attractor_threshold, fold_checks, steady_amplitudes
 from .checks import FIG7_FREE_PLAYS, FIG9_C_SH, MAP_FREE_PLAYS, PAPER_SPEEDS_KMH, run_validation
 from .report import Check, ValidationReport, markdown_report, markdown_table, write_report
 
@@ -40,4 +43,9 @@ __all__ = [
     "FIG9_C_SH",
     "MAP_FREE_PLAYS",
     "PAPER_SPEEDS_KMH",
+    "fold_checks",
+    "steady_amplitudes",
+    "attractor_threshold",
+    "SMALL_IC",
+    "LARGE_IC",
 ]

@@ -19,12 +19,12 @@ from ..physics import (
     NLGParams,
     critical_speed,
     eigen_analysis,
-    fold_checks,
     paper_initial_state,
     simulate,
     simulate_batch,
     sweep,
 )
+from .brute import fold_checks
 from .report import Check, ValidationReport
 
 __all__ = [
@@ -102,7 +102,7 @@ def _zone(speeds: NDArray[np.float64], mask: NDArray[np.bool_]) -> tuple[float, 
 
 def _fold_checks(params: NLGParams, c_sh: float = 50.0) -> list[Check]:
     """The continuation's two folds at ``c_sh`` against brute-force simulation
-    (:func:`shimmy_env.physics.fold_checks`: 40 s runs, 0.25 km/h bracket scan, +-1 km/h
+    (:func:`shimmy_env.validation.brute.fold_checks`: 40 s runs, 0.25 km/h bracket scan, +-1 km/h
     existence runs)."""
     fc = fold_checks(params, C_Sh=c_sh, theta_fp=params.theta_fp)
     fp = f"{params.theta_fp:.0e}".replace("e-0", "e-")

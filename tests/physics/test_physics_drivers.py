@@ -213,8 +213,10 @@ def test_kernel_cache_is_stamped_with_every_kernel_source() -> None:
     inlined into drivers.py's kernels) invalidates every cached physics kernel."""
     from shimmy_env.physics import drivers, jit
 
-    jitted = {p.name for p in PHYSICS.glob("*.py") if "njit" in p.read_text()} | {"model.py", "layout.py"}
-    assert jitted <= set(jit._KERNEL_SOURCES)
+    files = {p.relative_to(PHYSICS).as_posix(): p.read_text() for p in PHYSICS.rglob("*.py")}
+    assert "lco/shooting.py" in files  # the scan sees the subpackages
+    jitted = {name for name, text in files.items() if "njit" in text}
+    assert jitted | {"model.py", "layout.py"} <= set(jit._KERNEL_SOURCES)
     try:
         loc = drivers._run_serial._cache._impl.locator
     except AttributeError:  # pragma: no cover - numba internals changed

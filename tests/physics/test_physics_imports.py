@@ -83,9 +83,16 @@ def test_import_physics_loads_no_torch_or_sb3() -> None:
     assert _fresh(code)["bad"] == []
 
 
-def _imports(path: Path) -> list[tuple[str, int, bool]]:
-    """(top-level module name, line, at module level?) of every import; '.' for relative."""
+def _imports(path: Path, max_level: int | None = None) -> list[tuple[str, int, bool]]:
+    """(top-level module name, line, at module level?) of every import; '.' for an import
+    inside shimmy_env.physics (relative ones that do not climb out of it included: at most
+    ``max_level`` dots, by default 1 + the depth of ``path`` below physics/)."""
     tree = ast.parse(path.read_text(), filename=str(path))
+    if max_level is None:
+        try:  # a module of physics/<sub>/ may go up len(<sub>) + 1 levels and stay in physics
+            max_level = len(path.relative_to(PHYSICS).parent.parts) + 1
+        except ValueError:
+            max_level = 1
     top_level = {id(n) for n in tree.body}
     # imports directly under `if TYPE_CHECKING:` / try blocks at module level count as module level
     for n in tree.body:
@@ -96,24 +103,27 @@ def _imports(path: Path) -> list[tuple[str, int, bool]]:
         if isinstance(node, ast.Import):
             found += [(a.name.split(".")[0], node.lineno, id(node) in top_level) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
-            name = "." if node.level else (node.module or "").split(".")[0]
+            name = "." if 0 < node.level <= max_level else (node.module or "").split(".")[0]
+            if node.level > max_level:
+                name = "." * node.level + (node.module or "")  # out of the physics: never allowed
             if not node.level and node.module and node.module.startswith("shimmy_env.physics"):
                 name = "."
             found.append((name, node.lineno, id(node) in top_level))
     return found
 
 
-MODULES = sorted(PHYSICS.glob("*.py"))
+MODULES = sorted(PHYSICS.rglob("*.py"))
 
 
 def test_physics_modules_exist() -> None:
-    names = {p.name for p in MODULES}
+    names = {p.relative_to(PHYSICS).as_posix() for p in MODULES}
     assert {"__init__.py", "params.py", "model.py", "layout.py", "newmark.py", "drivers.py", "windows.py",
-            "jit.py", "threads.py", "analysis.py", "simulation.py", "results.py"} <= names
+            "jit.py", "threads.py", "analysis.py", "simulation.py", "results.py", "lco/__init__.py",
+            "lco/shooting.py", "lco/continuation.py", "lco/folds.py", "lco/describing_function.py"} <= names
 
 
 def test_physics_modules_are_at_most_600_lines() -> None:
-    long = {p.name: n for p in MODULES if (n := len(p.read_text().splitlines())) > 600}
+    long = {p.relative_to(PHYSICS).as_posix(): n for p in MODULES if (n := len(p.read_text().splitlines())) > 600}
     assert long == {}
 
 
@@ -140,6 +150,15 @@ def test_the_static_check_detects_a_violation(tmp_path: Path) -> None:
     f = tmp_path / "m.py"
     f.write_text("import numpy as np\nfrom . import x\nimport gymnasium\n\ndef g():\n    import torch\n")
     assert _imports(f) == [("numpy", 1, True), (".", 2, True), ("gymnasium", 3, True), ("torch", 6, False)]
+
+
+
+def test_the_static_check_detects_a_relative_import_out_of_the_physics(tmp_path: Path) -> None:
+    """In physics/lco/, ``from ..model`` stays in the physics, ``from ...common`` leaves it."""
+    f = tmp_path / "m.py"
+    f.write_text("from ..model import state_matrix\nfrom . import shooting\nfrom ...common import check_real\n")
+    assert _imports(f, max_level=2) == [(".", 1, True), (".", 2, True), ("...common", 3, True)]
+    assert _imports(PHYSICS / "lco" / "shooting.py") == _imports(PHYSICS / "lco" / "shooting.py", max_level=2)
 
 
 @pytest.mark.parametrize("name", FORBIDDEN)

@@ -12,7 +12,7 @@ a higher speed, so at fixed V a perturbation outward meets a stable equivalent s
 decays back), unstable where dV_df/dA < 0; local extrema of V_df(A) are the DF's folds.
 
 The state matrix is linear in K_theta, so the equivalent matrix is
-``A_gap + (N / K_theta) (A_out - A_gap)`` (:func:`.model.state_matrix` both ways).
+``A_gap + (N / K_theta) (A_out - A_gap)`` (:func:`..model.state_matrix` both ways).
 """
 
 from __future__ import annotations
@@ -25,10 +25,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from .model import state_matrix
-from .params import KMH, NLGParams
-from .periodic import describing_function
-from .periodic_branch import Branch
+from ..model import state_matrix
+from ..params import KMH, NLGParams
+from .continuation import Branch
+from .shooting import describing_function
 
 __all__ = ["DFBranch", "df_branch", "df_speed", "df_speed_error"]
 

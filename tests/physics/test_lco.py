@@ -16,9 +16,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from shimmy_env.physics import KMH, NLGParams, critical_speed
-from shimmy_env.physics.periodic import describing_function, flow, orbit_from_guess, pwl_system, solve_orbit
-from shimmy_env.physics.periodic_branch import lco_diagram, orbit_on_branch
-from shimmy_env.physics.periodic_df import df_branch
+from shimmy_env.physics.lco.continuation import lco_diagram, orbit_on_branch
+from shimmy_env.physics.lco.describing_function import df_branch
+from shimmy_env.physics.lco.shooting import describing_function, flow, orbit_from_guess, pwl_system, solve_orbit
 
 P = NLGParams()
 

@@ -9,7 +9,7 @@
 
 Near a fold the transient is slow (a saddle-node ghost), so the runs are long
 (``PHYSICS_NOTES.md`` 4.3: 40 s).  The simulator is fast: all runs go in one
-:func:`.simulation.simulate_batch` call.
+:func:`shimmy_env.physics.simulate_batch` call.
 """
 
 from __future__ import annotations
@@ -20,12 +20,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .model import paper_initial_state
-from .params import KMH, NLGParams
-from .periodic_branch import Diagram, lco_diagram
-from .simulation import simulate_batch
+from ..physics import KMH, Diagram, NLGParams, lco_diagram, paper_initial_state, simulate_batch
 
-__all__ = ["steady_amplitudes", "fold_checks", "attractor_threshold"]
+__all__ = ["steady_amplitudes", "fold_checks", "attractor_threshold", "SMALL_IC", "LARGE_IC"]
 
 #: IC scales (paper IC multiples) that land on the small and the large LCO (PHYSICS_NOTES 4.3).
 SMALL_IC, LARGE_IC = 0.01, 20.0
@@ -43,7 +40,7 @@ def steady_amplitudes(params: NLGParams, speeds_kmh: ArrayLike, ic_scales: Array
     speeds_kmh : array_like (nV,)
         Speeds [km/h].
     ic_scales : array_like (nS,)
-        Multiples of the paper IC (:func:`.model.paper_initial_state`) [-].
+        Multiples of the paper IC (:func:`shimmy_env.physics.paper_initial_state`) [-].
     C_Sh : float, optional
         Damper [N m s/rad]; default ``params.C_Sh``.
     t_end : float

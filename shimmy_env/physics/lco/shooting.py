@@ -3,9 +3,9 @@
 This module computes limit-cycle oscillations (LCOs) of paper eqs. (1)-(5) at constant speed V
 and damper C_Sh from the **exact solution of the ODE** (matrix exponentials per free-play
 region, switching times by root finding), not from the Newmark-beta map of
-:mod:`.simulation`.  Newmark at the paper's dtau = 0.01 agrees with it to ~1e-3 or better: the
+:mod:`..simulation`.  Newmark at the paper's dtau = 0.01 agrees with it to ~1e-3 or better: the
 simulator's steady max |theta| lies within 1e-5 (small LCO) and 5e-4 (large LCO) of the
-branches at C_Sh = 50 (tested to 0.5 % in ``tests/physics/test_periodic_brute.py``).
+branches at C_Sh = 50 (tested to 0.5 % in ``tests/validation/test_brute.py``).
 
 Model in first-order form
 -------------------------
@@ -58,10 +58,10 @@ from numpy.typing import NDArray
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from .analysis import G0
-from .layout import STATE_INDEX
-from .model import state_matrix
-from .params import NLGParams
+from ..analysis import G0
+from ..layout import STATE_INDEX
+from ..model import state_matrix
+from ..params import NLGParams
 
 __all__ = ["PWLSystem", "Orbit", "OrbitSolveError", "Shooting", "FlowResult", "pwl_system", "flow", "shooting",
            "solve_orbit", "make_orbit", "orbit_from_guess", "orbit_measures", "describing_function",
@@ -180,7 +180,7 @@ def pwl_system(params: NLGParams, V: float, C_Sh: float | None = None, *, theta_
 
 @functools.lru_cache(maxsize=64)
 def _base_matrices(params: NLGParams, c_sh: float) -> tuple[NDArray[np.float64], ...]:
-    """(A_out at V = 0, A_gap at V = 0, dA/dV) from :func:`.model.state_matrix` (cached per damper)."""
+    """(A_out at V = 0, A_gap at V = 0, dA/dV) from :func:`..model.state_matrix` (cached per damper)."""
     A0_out = state_matrix(params, 0.0, C_Sh=c_sh)
     A0_gap = state_matrix(params, 0.0, C_Sh=c_sh, steering_free=True)
     dA = state_matrix(params, 1.0, C_Sh=c_sh) - A0_out

@@ -1,6 +1,6 @@
 """Two-parameter picture: folds and the coexistence zone of the limit cycles over (V, C_Sh).
 
-For every damper value the branches are continued in V (:func:`.periodic_branch.lco_diagram`,
+For every damper value the branches are continued in V (:func:`.continuation.lco_diagram`,
 symmetric orbits); the fold pair of the S (the small branch's upper fold, the large branch's
 lower fold) bounds the zone where a large LCO coexists with a smaller attractor.  Results are
 homogeneous in theta_fp, so the map serves every free play.
@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .params import NLGParams
-from .periodic_branch import Diagram, lco_diagram
+from ..params import NLGParams
+from .continuation import Diagram, lco_diagram
 
 __all__ = ["FoldCurves", "fold_curves"]
 

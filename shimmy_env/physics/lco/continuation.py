@@ -1,11 +1,11 @@
 """Pseudo-arclength continuation of limit cycles in V, folds, and the coexistence zone.
 
-The orbits are those of :mod:`.periodic` (exact solution of the piecewise-linear ODE, units
+The orbits are those of :mod:`.shooting` (exact solution of the piecewise-linear ODE, units
 of theta_fp).  Unknowns ``X = (x0[5], T, V)``: section state (theta = theta_fp, theta' > 0),
 period [s] and speed [m/s].  Each step predicts along the unit tangent (in a metric scaled by
 the current amplitude, so the large branch is followed in roughly logarithmic steps toward
 the linear critical speed) and corrects with Newton on the shooting equations plus the
-arclength hyperplane, with the exact Jacobian of :func:`.periodic.shooting`.
+arclength hyperplane, with the exact Jacobian of :func:`.shooting.shooting`.
 
 Two families are followed (the field is odd, f(-x) = -f(x)):
 
@@ -40,9 +40,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from .analysis import critical_speed
-from .params import KMH, NLGParams
-from .periodic import (
+from ..analysis import critical_speed
+from ..params import KMH, NLGParams
+from .shooting import (
     _THETA_DOT,
     UT,
     UV,
@@ -557,7 +557,7 @@ def _flip(p: BranchPoint, s: float) -> BranchPoint:
 def orbit_on_branch(params: NLGParams, branch: Branch, V: float) -> Orbit:
     """The exact orbit of ``branch`` at speed ``V`` [m/s] (Newton from the nearest branch point).
 
-    Raises :class:`.periodic.OrbitSolveError` if Newton fails (e.g. V outside the piece).
+    Raises :class:`.shooting.OrbitSolveError` if Newton fails (e.g. V outside the piece).
     """
     i = int(np.argmin(np.abs(branch.V - V)))
     return solve_orbit(params, V, branch.section_states[i], float(branch.periods_s[i]), C_Sh=branch.C_Sh,

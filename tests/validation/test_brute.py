@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from shimmy_env.physics import KMH, NLGParams
-from shimmy_env.physics.periodic_branch import lco_diagram, orbit_on_branch
-from shimmy_env.physics.periodic_brute import LARGE_IC, SMALL_IC, fold_checks, steady_amplitudes
+from shimmy_env.physics.lco import lco_diagram, orbit_on_branch
+from shimmy_env.validation.brute import LARGE_IC, SMALL_IC, fold_checks, steady_amplitudes
 
 FP = 5e-4
 P = NLGParams(theta_fp=FP)
