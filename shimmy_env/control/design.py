@@ -10,7 +10,8 @@ grid (:func:`growth_rate_table`).
 
 Why not :func:`shimmy_env.physics.critical_speed` per damper value: it gives the same
 critical speeds to within the table's interpolation error (< 0.05 km/h; the tests check
-both against each other and against PHYSICS_NOTES 4.5), but not the same floating-point
+both against each other and against the values of docs/physics.md, section "Critical speeds"),
+but not the same floating-point
 numbers (Brent refinement of ``max_growth_rate(state_matrix(V, C))`` vs. linear
 interpolation of the grid's growth rate), and the speed schedule (hence the shipped
 evaluation of ``scheduled``) is defined by this grid scan.  The grid scan is kept so that

@@ -149,7 +149,7 @@ class ControllerSummary:
         Suppressed episodes whose theta envelope still grows (fitted growth rate over the end
         of the run > :data:`GROWING_RATE_PER_S`) fast enough to leave the suppression band
         within another episode length: small ICs just above a stability edge, which a longer
-        episode would not count as suppressed (PHYSICS_NOTES 4.4).
+        episode would not count as suppressed (docs/physics.md, section "Slow transients near the zone edges").
     rms_hub_accel_g : float
         Mean over non-failed episodes of the rms over the second half of the per-step max
         abs(hub lateral acceleration) [g] (an upper bound of the rms acceleration).

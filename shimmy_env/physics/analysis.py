@@ -230,7 +230,7 @@ def classify_envelope(
     failed : bool
         The run left the state bounds (a divergence).
     startup_s : float
-        Start-up transient excluded from the trend [s] (PHYSICS_NOTES 4.4).
+        Start-up transient excluded from the trend [s] (docs/physics.md, section "Slow transients near the zone edges").
     trend_s : float
         Length of the final stretch whose envelope trend decides [s]; at most half of
         the run after the start-up is used.
@@ -249,7 +249,7 @@ def classify_envelope(
     The final stretch is split in halves; the label needs both halves to agree with
     the overall trend (both decaying, both steady, or both growing), otherwise the
     response is still in a slow transient and is ``unsettled`` (e.g. near 65 km/h, whose
-    growth or decay rates are ~0.3 1/s: PHYSICS_NOTES 4.4).
+    growth or decay rates are ~0.3 1/s: docs/physics.md, section "Slow transients near the zone edges").
     """
     t = np.asarray(t_block, dtype=float)
     e = np.asarray(env_block, dtype=float)

@@ -1,6 +1,7 @@
 """Equations of the 3-DOF NLG lateral/torsional model with torsional free play.
 
-Dimensional form (paper eqs. 1-5, with the typo fixes of ``PHYSICS_NOTES.md`` section 1)::
+Dimensional form (paper eqs. 1-5; the misprints of the nondimensional form are listed in
+docs/physics.md, section "Reading of the paper: the equations")::
 
     m y'' + m L_cg theta'' + C_S y' + K_S y + F_N = 0                          (1)
     I theta'' + m L_cg y'' + (C_theta + C_Sh) theta' + M_theta(theta) + F_N L = 0  (2)
@@ -113,7 +114,7 @@ def paper_initial_state(params: NLGParams, scale: float = 1.0) -> NDArray[np.flo
     """The paper's initial condition in SI units, times ``scale``.
 
     The paper starts from nondimensional rates dȳ/dτ = 0.02 and dθ/dτ = -0.02 with all
-    else zero (``PHYSICS_NOTES.md`` section 2): y' = 0.02 L omega_s and
+    else zero (docs/physics.md, section "Reading of the paper: the parameters"): y' = 0.02 L omega_s and
     theta' = -0.02 omega_s, i.e. 0.2356 m/s and -3.1416 rad/s for the baseline.
     """
     w = params.omega_s

@@ -1,7 +1,7 @@
 """The Newmark-beta step of the free-play NLG model: step maps and one substep.
 
-The equations are the paper's (``nlg_free_play_shimmy_paper.txt``; ``PHYSICS_NOTES.md``
-section 1 and :mod:`.model`)::
+The equations are the paper's (:mod:`.model`; how they are read:
+docs/physics.md, section "Reading of the paper: the equations")::
 
     m y'' + m L_cg theta'' + C_S y' + K_S y + F_N = 0                              (1)
     I theta'' + m L_cg y'' + (C_theta + C_Sh) theta' + M_theta(theta) + F_N L = 0  (2)
@@ -9,8 +9,8 @@ section 1 and :mod:`.model`)::
     F_N = K_Delta Delta + C_Delta Delta'                                         (4)
     Delta' = V theta + y' + L theta'                                             (5)
 
-Scheme (``PHYSICS_NOTES.md`` section 5)
----------------------------------------
+Scheme (docs/physics.md, section "The numerical scheme")
+--------------------------------------------------------
 * q = [y, theta] by Newmark-beta with beta = 1/4, gamma = 1/2 (average acceleration, no
   numerical damping)::
 

@@ -1,7 +1,8 @@
 """Physical parameters of the 3-DOF nose-wheel landing-gear (NLG) model.
 
-The baseline is Table 1 of the paper (``nlg_free_play_shimmy_paper.txt``), read as
-``PHYSICS_NOTES.md`` section 2 says reproduces the paper's own results:
+The baseline is Table 1 of the paper (*Lateral Response of Nonlinear Nose-Wheel Landing Gear
+Models with Torsional Free Play*), read the way that reproduces the paper's own results
+(docs/physics.md, section "Reading of the paper: the parameters"):
 
 * ``I`` is the moment of inertia about the swivel axis, ``I = I_cg + m L_cg**2``
   (the paper's steering-free torsional frequency, 10.68 Hz = sqrt(K_Delta L^2 / I) / 2 pi,

@@ -71,8 +71,9 @@ class BatchResult:
     linear_growth_rate : ndarray, shape (B,)
         Largest real part of the steering-locked linear model's eigenvalues [1/s] at each
         run's V and C_Sh.  While it is negative the free-play response is bounded
-        (PHYSICS_NOTES 4.1), so a growing envelope there is a slow transient toward a
-        larger limit cycle ("unsettled"), not a divergence.
+        (docs/physics.md, section "Bounded below the linear critical speed"), so a growing
+        envelope there is a slow transient toward a larger limit cycle ("unsettled"), not a
+        divergence.
     """
 
     dt: float

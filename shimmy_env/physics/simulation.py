@@ -378,7 +378,7 @@ def sweep(
         Free plays [rad] and damper coefficients [N m s/rad]; default ``params``'s.
     t_end : float
         Simulated time of every run [s] (the paper uses ~20 s; slow transients near the
-        zone edges need it: PHYSICS_NOTES 4.4).
+        zone edges need it: docs/physics.md, section "Slow transients near the zone edges").
     initial_state : array_like, shape (5,), optional
         Default the paper's IC.
     ic_scales_with_free_play : bool

@@ -1,7 +1,8 @@
 """Reproduction of the paper's results as data: checks, a markdown report and figures.
 
 :func:`run_validation` computes everything the paper reports that the model can be held
-to (``PHYSICS_NOTES.md`` sections 3 and 4), with batched sweeps so that the whole run,
+to (docs/physics.md, section "Reading of the paper: results to reproduce", and
+docs/physics.md, section "Properties of the model"), with batched sweeps so that the whole run,
 figures included, takes a few seconds:
 
 * linear stability from eigenvalues: critical speeds steering-locked and steering-free
@@ -10,13 +11,14 @@ figures included, takes a few seconds:
 * time-domain responses of the linear system (paper Fig. 2) and of the free-play system
   with the paper's initial condition, 20 s per run, metrics over the last 1 s: the
   decay / limit-cycle zones, amplitudes and peak hub accelerations (paper Figs. 4-9),
-  and three properties any correct implementation shows (PHYSICS_NOTES 4.1-4.3);
+  and three properties any correct implementation shows (docs/physics.md, section "Properties of the model":
+  bounded below the linear critical speed, homogeneous in theta_fp, two coexisting cycles);
 * the limit-cycle continuation's two folds at C_Sh = 50 against brute-force simulation
   (:func:`fold_checks`, :mod:`~shimmy_env.validation.brute`, which also maps the steady
   amplitudes over speed and initial condition: :func:`steady_amplitudes`).
 
 Each :class:`Check` carries the paper's statement, the value of the independent
-reference implementation quoted in ``PHYSICS_NOTES.md``, our value, the tolerance and
+reference implementation (docs/physics.md, introduction), our value, the tolerance and
 the verdict.  :func:`markdown_report` and :meth:`ValidationReport.to_dict` write them.
 
 Units: speeds in km/h unless a name says ``mps``; angles in rad; accelerations in g.

@@ -8,7 +8,7 @@
   fold on a finer speed grid.  ``shimmy-env validate`` reports it.
 
 Near a fold the transient is slow (a saddle-node ghost), so the runs are long
-(``PHYSICS_NOTES.md`` 4.3: 40 s).  The simulator is fast: all runs go in one
+(40 s: docs/physics.md, section "Two coexisting limit cycles").  The simulator is fast: all runs go in one
 :func:`shimmy_env.physics.simulate_batch` call.
 """
 
@@ -24,7 +24,8 @@ from ..physics import KMH, Diagram, NLGParams, lco_diagram, paper_initial_state,
 
 __all__ = ["steady_amplitudes", "fold_checks", "attractor_threshold", "SMALL_IC", "LARGE_IC"]
 
-#: IC scales (paper IC multiples) that land on the small and the large LCO (PHYSICS_NOTES 4.3).
+#: IC scales (paper IC multiples) that land on the small and the large LCO
+#: (docs/physics.md, section "Two coexisting limit cycles").
 SMALL_IC, LARGE_IC = 0.01, 20.0
 
 

@@ -46,7 +46,7 @@ FIG7_FREE_PLAYS: tuple[float, ...] = (5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
 MAP_FREE_PLAYS: tuple[float, ...] = (5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 3e-2)
 #: Shimmy-damper values of paper Fig. 9 [N m s/rad].
 FIG9_C_SH: tuple[float, ...] = (50.0, 100.0, 150.0, 200.0)
-#: Reference linear / steering-free critical speeds (PHYSICS_NOTES 4.5) [km/h].
+#: Reference linear / steering-free critical speeds (docs/physics.md, section "Critical speeds") [km/h].
 REF_VCR_LINEAR = {50.0: 266.65, 100.0: 288.21, 150.0: 318.30, 200.0: 355.87}
 REF_VCR_FREE = {50.0: 63.31, 100.0: 134.64, 150.0: 224.58, 200.0: 337.37}
 #: Limit-cycle amplitude above which a limit cycle counts as "large" [theta / theta_fp].
@@ -153,7 +153,7 @@ def run_validation(
         Draw the figures (paper Figs. 2-9 analogues).
     t_end : float
         Simulated time of every time-domain run [s] (the slow transients near the zone
-        edges need ~20 s: PHYSICS_NOTES 4.4).
+        edges need ~20 s: docs/physics.md, section "Slow transients near the zone edges").
     dtau : float
         Nondimensional integration step (the paper's 0.01).
     log : callable, optional
@@ -319,7 +319,8 @@ def run_validation(
         f"{cls5[i180]}, θ = {r180:.2f} θ_fp, {a180:.2f} g",
         "lco, |θ/θ_fp − 2.7| ≤ 0.15, |a − 3.4| ≤ 0.2 g",
         bool(cls5[i180] == "lco" and _within(r180, 2.7, 0.15) and _within(a180, 3.4, 0.2)), r180,
-        "the paper's 'divergence' is the jump to the large limit cycle (PHYSICS_NOTES 4.1)"))
+        "the paper's 'divergence' is the jump to the large limit cycle "
+        '(docs/physics.md, section "Bounded below the linear critical speed")'))
     i65 = at(65)
     f65 = float(s5.frequency_hz[i65, 0, 0])
     checks.append(Check(
@@ -396,7 +397,7 @@ def run_validation(
 
     # ------------------------------------------------------------------ 6. special runs
     done = step("special runs: jump speed, coexisting limit cycles, homogeneity, folds vs brute force")
-    g = "Properties of the free-play model (PHYSICS_NOTES 4)"
+    g = 'Properties of the free-play model (docs/physics.md, section "Properties of the model")'
     V_jump = np.arange(170.0, 185.0 + 1e-9, 0.5)
     sj = sweep(pf, V_jump * KMH, [fp0], [50.0], t_end=t_end, dtau=dtau)
     rj = sj.theta_amplitude_rad[:, 0, 0] / fp0

@@ -28,7 +28,7 @@ class Check:
     paper : str
         What the paper reports ("-" if it does not).
     reference : str
-        The independent implementation's value (``PHYSICS_NOTES.md``).
+        The independent implementation's value (docs/physics.md, the opening section).
     ours : str
         Our value, formatted.
     tolerance : str
@@ -140,7 +140,7 @@ def markdown_report(rep: ValidationReport) -> str:
         f"**{n - rep.n_failed}/{n} PASS** ({status}); runtime {rep.runtime_s:.1f} s.",
         "",
         "Paper: *Lateral Response of Nonlinear Nose-Wheel Landing Gear Models with Torsional Free Play*.",
-        "\"reference\" is the independent implementation quoted in `PHYSICS_NOTES.md` (sections 3, 4). "
+        "\"reference\" is the value of the independent implementation described in docs/physics.md. "
         f"Time-domain runs: paper initial condition, dτ = {s.get('dtau', '')} "
         f"(dt = {s.get('dt_s', float('nan')):.3e} s), {s.get('t_end_s', '')} s simulated, metrics over the "
         "last 1 s; damping-ratio reading of C̄_S, C̄_θ. Speeds in km/h.",

@@ -1,6 +1,7 @@
 """The ``shimmy-env`` command line, run in-process through :func:`shimmy_env.cli.main`.
 
-Expected numbers are the values quoted in ``PHYSICS_NOTES.md`` (sections 3 and 4.5).
+Expected numbers are the values of docs/physics.md, section "Reading of the paper: results to
+reproduce" and docs/physics.md, section "Critical speeds".
 """
 
 from __future__ import annotations
@@ -92,7 +93,8 @@ def test_simulate_issue_example(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_simulate_initial_state_and_scale(capsys: pytest.CaptureFixture[str]) -> None:
-    # 170 km/h: the paper IC lands on the small LCO, a 10x IC on the large one (PHYSICS_NOTES 4.3)
+    # 170 km/h: the paper IC lands on the small LCO, a 10x IC on the large one
+    # (docs/physics.md, section "Two coexisting limit cycles")
     small = run_json(capsys, "simulate", "--speed", "170", "--free-play", "5e-4")
     large = run_json(capsys, "simulate", "--speed", "170", "--free-play", "5e-4", "--ic-scale", "10")
     assert small["theta_amplitude_rad"] / 5e-4 < 1.5 < 2.0 < large["theta_amplitude_rad"] / 5e-4

@@ -136,7 +136,7 @@ def test_steering_free_critical_speed_table_matches_physics() -> None:
     for c in (0.0, 50.0, 100.0, 150.0, 200.0):
         ref = critical_speed(p, C_Sh=c, steering_free=True).speed_kmh
         assert table[int(c)] == pytest.approx(ref, abs=0.05)
-    # PHYSICS_NOTES 4.5: 63.31 / 134.64 / 224.58 / 337.37 km/h
+    # docs/physics.md, section "Critical speeds": 63.31 / 134.64 / 224.58 / 337.37 km/h
     np.testing.assert_allclose(table[[50, 100, 150, 200]], [63.31, 134.64, 224.58, 337.37], atol=0.05)
     assert np.all(np.diff(table) > 0)
 

@@ -148,7 +148,8 @@ def test_summary_effort_relative_to_least_passive() -> None:
 
 
 def test_failed_episodes_are_cut_at_the_failure() -> None:
-    # above the linear critical speed an undamped gear really diverges (PHYSICS_NOTES 4.1)
+    # above the linear critical speed an undamped gear really diverges
+    # (docs/physics.md, section "Bounded below the linear critical speed")
     grid = EvalGrid(speeds_kmh=(300,), free_plays_rad=(1e-3,), ic_scales=(1.0,), t_end_s=2.0, passive_sweep=(0.0,))
     r = evaluate(["passive:0"], grid, traces=True)
     e = r.episodes.select("passive:0")
@@ -318,7 +319,8 @@ def test_sb3_model_by_path_runs_batched_and_checks_its_training_env(tmp_path) ->
 
 def test_suppressed_but_growing_flags_slow_growth_above_the_stability_edge() -> None:
     # 140 km/h is above the steering-free critical speed of C_Sh = 100 (134.6 km/h): a 0.1 x IC
-    # grows at only 0.25 1/s and is still inside 0.25 theta_fp after 5 s (PHYSICS_NOTES 4.4)
+    # grows at only 0.25 1/s and is still inside 0.25 theta_fp after 5 s
+    # (docs/physics.md, section "Slow transients near the zone edges")
     grid = EvalGrid(speeds_kmh=(140,), free_plays_rad=(1e-2,), ic_scales=(0.1,), passive_sweep=(100.0, 200.0))
     r = evaluate(["passive:100", "passive:200"], grid, traces=False)
     e = r.episodes.select("passive:100")

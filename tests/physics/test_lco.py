@@ -4,7 +4,8 @@ Checks: the per-region affine solution against a tight-tolerance ``solve_ivp``; 
 orbit against ``solve_ivp`` restarted at every free-play crossing; the trivial Floquet
 multiplier; homogeneity in theta_fp (solved directly in SI at two free plays); the branch
 diagram at C_Sh = 50 (folds, start, end, S-shape stability) and the describing function.
-Expected numbers: ``PHYSICS_NOTES.md`` sections 3-4.
+Expected numbers: docs/physics.md, section "Reading of the paper: results to reproduce", and
+docs/physics.md, section "Properties of the model".
 """
 
 from __future__ import annotations
@@ -121,7 +122,7 @@ def test_branch_diagram_c_sh_50(diagram50) -> None:
     assert d.upper_folds_kmh and d.lower_folds_kmh
     vu, vl = d.small_fold_kmh, d.large_fold_kmh
     assert d.folds_kmh == (vl, vu)
-    assert 178.5 <= vu <= 179.5 and 157.5 <= vl <= 158.5  # brute force (notes 4.3): 178.5 / 158.5
+    assert 178.5 <= vu <= 179.5 and 157.5 <= vl <= 158.5  # brute force: 178.5 / 158.5
     assert d.coexistence_kmh == (vl, vu)
     sym = [b for b in d.branches if b.symmetric]
     big = max(sym, key=lambda b: b.theta_amplitude_rel.max())
@@ -130,7 +131,8 @@ def test_branch_diagram_c_sh_50(diagram50) -> None:
     # the symmetric branch is born at the steering-free V_cr with amplitude -> theta_fp
     first = min(sym, key=lambda b: b.speeds_kmh.min())
     assert first.speeds_kmh.min() - v_sf < 0.5 and first.theta_amplitude_rel.min() < 1.01
-    # the large LCO at 180 km/h: 2.7 theta_fp, 3.4 g at 5e-4 (PHYSICS_NOTES 4.1)
+    # the large LCO at 180 km/h: 2.7 theta_fp, 3.4 g at 5e-4
+    # (docs/physics.md, section "Bounded below the linear critical speed")
     i = np.argmin(abs(big.speeds_kmh - 180))
     assert big.theta_amplitude_rel[i] == pytest.approx(2.75, abs=0.05)
     assert big.hub_accel_g_per_rad[i] * 5e-4 == pytest.approx(3.43, abs=0.1)

@@ -1,14 +1,15 @@
 """The physics against oracles that share no code with the implementation.
 
-The oracle model below is written from PHYSICS_NOTES.md section 1 (eqs. 1-5) and section 2
+The oracle model below is written from docs/physics.md, section "Reading of the paper: the
+equations" (eqs. 1-5) and docs/physics.md, section "Reading of the paper: the parameters"
 (reading of Table 1) using only the raw fields of ``NLGParams``; it does not call
 ``model.state_matrix``, ``model.derivative`` or the derived properties of ``NLGParams``.
 
 Checks
 ------
 * the state matrix, the RHS and the hub acceleration of the implementation equal the oracle's;
-* linear critical speeds (eigenvalues of the oracle matrix) equal the notes' values and
-  ``critical_speed``;
+* linear critical speeds (eigenvalues of the oracle matrix) equal the values of
+  docs/physics.md, section "Critical speeds" and ``critical_speed``;
 * linear case: the integrator against the exact solution ``expm(A t) x0`` (a-priori error
   bound), its order, and the exact trapezoidal map it must equal to round-off;
 * nonlinear case: the integrator against (a) an independent implicit-trapezoid stepper
@@ -49,7 +50,8 @@ KPH = 1.0 / 3.6  # km/h -> m/s (own constant)
 
 # ============================================================================ oracle model
 def oracle_coeffs(p: NLGParams) -> dict[str, float]:
-    """Dimensional coefficients from the raw Table-1 fields (PHYSICS_NOTES section 2)."""
+    """Dimensional coefficients from the raw Table-1 fields (docs/physics.md, section "Reading of
+    the paper: the parameters")."""
     I = p.I_cg + p.m * p.L_cg**2  # noqa: E741 - inertia about the swivel axis
     w_s = math.sqrt(p.K_S / p.m)
     w_t = p.Omega * w_s
@@ -180,7 +182,7 @@ def test_derivative_and_hub_acceleration_equal_oracle() -> None:
         rel=1e-12)
 
 
-# notes section 4.5: (C_Sh, linear, steering-free) critical speeds [km/h]
+# docs/physics.md, section "Critical speeds": (C_Sh, linear, steering-free) critical speeds [km/h]
 CRITICAL = [(50.0, 266.65, 63.31), (100.0, 288.21, 134.64), (150.0, 318.30, 224.58), (200.0, 355.87, 337.37)]
 
 
@@ -228,8 +230,8 @@ def test_literal_damping_switch_critical_speeds() -> None:
 
 
 def test_sign_flip_destabilises_every_speed() -> None:
-    """Notes section 1: flipping V in eq. 5 makes the system unstable at every speed, so the
-    oracle's sign convention is the stabilising (physical) one."""
+    """Flipping V in eq. 5 makes the system unstable at every speed, so the oracle's sign
+    convention is the stabilising (physical) one (docs/physics.md, section "Reading of the paper: the equations")."""
     p = NLGParams()
     c = oracle_coeffs(p)
     for v in (20.0, 100.0, 200.0):
@@ -306,9 +308,9 @@ def test_linear_step_is_exactly_the_trapezoidal_map() -> None:
 # ========================================================================== nonlinear case
 def oracle_trapezoid(c: dict[str, float], V: float, C_Sh: float, x0: np.ndarray, h: float, n: int) -> np.ndarray:
     """Implicit trapezoidal rule x1 = x0 + h/2 (f(x0) + f(x1)) on the piecewise-affine RHS,
-    with f(x1) in x1's own free-play region (total equilibrium at the step end, notes
-    section 5).  Each region's step is an exact linear solve; exactly one region must be
-    consistent."""
+    with f(x1) in x1's own free-play region (total equilibrium at the step end,
+    docs/physics.md, section "The numerical scheme").  Each region's step is an exact linear
+    solve; exactly one region must be consistent."""
     sysm = {r: region_system(c, V, C_Sh, r) for r in (-1, 0, 1)}
     lhs_inv = {r: np.linalg.inv(np.eye(5) - 0.5 * h * sysm[r][0]) for r in (-1, 0, 1)}
     X = np.empty((n + 1, 5))
@@ -420,7 +422,7 @@ def test_nonlinear_matches_solve_ivp(v_kmh: float, fp: float, C_Sh: float, min_c
     err, r, X, sel, ref = _nonlinear_error(v_kmh, fp, C_Sh, 2.0, 0.01)
     assert ref.crossings >= min_cross
     assert np.abs(X[:, 1]).max() > fp  # the reference leaves the gap
-    assert err[0] < 3e-3, err  # y(t), relative to max |y|  (notes section 5: ~3e-3)
+    assert err[0] < 3e-3, err  # y(t), relative to max |y|  (docs/physics.md: ~3e-3)
     assert err[1] < 3e-3, err  # theta(t)
     assert err[4] < 3e-3, err  # Delta(t)
     # peak hub acceleration over the second second (a paper metric): within 1e-3

@@ -1,4 +1,7 @@
-"""The paper's free-play results and the facts of PHYSICS_NOTES.md sections 3-4.
+"""The paper's free-play results and the model's properties.
+
+Expected numbers: docs/physics.md, section "Reading of the paper: results to reproduce", and
+docs/physics.md, section "Properties of the model".
 
 Baseline: theta_fp = 5e-4 rad, C_Sh = 50 N m s/rad, the paper's initial condition, 20 s runs,
 metrics over the last 1 s (``steady_state()``).  Also: homogeneity in theta_fp (exact
@@ -60,16 +63,17 @@ def test_small_lco_65_to_175(scan, v_kmh: float) -> None:
 
 
 def test_180_kmh_large_lco(scan) -> None:
-    """The paper's 'divergence above 175 km/h' is the jump to the large limit cycle (notes 4.1)."""
+    """The paper's 'divergence above 175 km/h' is the jump to the large limit cycle
+    (docs/physics.md, section "Bounded below the linear critical speed")."""
     assert _at(scan, 180.0, "classification") == "lco"
     ratio = _at(scan, 180.0, "theta_amplitude_rad") / FP
     assert ratio > 2.0, ratio
-    assert ratio < 4.0, ratio  # bounded: theta ~ 2.7 theta_fp (notes 4.1)
+    assert ratio < 4.0, ratio  # bounded: theta ~ 2.7 theta_fp
     assert _at(scan, 180.0, "hub_accel_peak_g") > 10 * _at(scan, 175.0, "hub_accel_peak_g")
 
 
 def test_lco_at_65_kmh_is_the_steering_free_torsional_mode(scan) -> None:
-    # notes section 3: the LCO at 65 km/h oscillates at ~10.65 Hz (10.68 Hz nominal)
+    # docs/physics.md: the LCO at 65 km/h oscillates at ~10.65 Hz (10.68 Hz nominal)
     assert _at(scan, 65.0, "frequency_hz") == pytest.approx(10.65, abs=0.1)
 
 
@@ -91,15 +95,15 @@ def test_stronger_damper_suppresses_lco_at_150_kmh() -> None:
     assert m.classification == "decay"
     assert m.hub_accel_peak_g < 1e-3  # paper: 0.12 g -> 0.001 g
     assert m.theta_amplitude_rad < 1e-3 * FP
-    # notes section 3: the envelope passes 0.001 g near t ~ 3 s
+    # docs/physics.md: the envelope passes 0.001 g near t ~ 3 s
     hub_g = r.batch.window_stats[0, :, 3] / G
     t_cross = r.batch.window_t[np.argmax(hub_g < 1e-3)]
     assert 2.0 < t_cross < 4.0, t_cross
 
 
 def test_two_limit_cycles_coexist_at_170_kmh() -> None:
-    """Notes 4.3: between ~158 and 178 km/h the paper IC lands on the small LCO and a 10x
-    larger IC on the large one."""
+    """Between ~158 and 178 km/h the paper IC lands on the small LCO and a 10x larger IC on
+    the large one (docs/physics.md, section "Two coexisting limit cycles")."""
     x0 = paper_initial_state(P)
     b = simulate_batch(P, [170 * KMH, 170 * KMH], 20.0, initial_state=np.stack([x0, 10 * x0]))
     small, large = (m.theta_amplitude_rad / FP for m in b.steady_state())
@@ -128,7 +132,8 @@ def _linear_system(p: NLGParams, V: float) -> tuple[np.ndarray, np.ndarray]:
 
 @pytest.mark.parametrize("v_kmh", [200.0, 240.0, 260.0])
 def test_no_divergence_below_linear_critical_speed(v_kmh: float) -> None:
-    """Notes 4.1: M_theta = K_theta theta - K_theta sat(theta), |sat| <= theta_fp, so
+    """docs/physics.md, section "Bounded below the linear critical speed":
+    M_theta = K_theta theta - K_theta sat(theta), |sat| <= theta_fp, so
     theta(t) = theta_lin(t) + int_0^t g(s) u(t - s) ds with g the theta impulse response of
     the (stable) linear system and |u| <= K_theta theta_fp.  Hence, independently of the
     integrator, |theta(t)| <= |theta_lin(t)| + K_theta theta_fp ||g||_1."""
@@ -163,7 +168,8 @@ def test_large_lco_grows_with_speed() -> None:
 @pytest.mark.parametrize("v_kmh", [60.0, 150.0, 180.0])
 @pytest.mark.parametrize("c", [10.0, 0.37])
 def test_homogeneity_in_free_play(v_kmh: float, c: float) -> None:
-    """Scaling theta_fp and the IC by c scales every response by c (notes 4.2)."""
+    """Scaling theta_fp and the IC by c scales every response by c (docs/physics.md, section
+    "Homogeneity in the free play")."""
     r1 = simulate(P, v_kmh * KMH, 5.0)
     rc = simulate(P.replace(theta_fp=c * FP), v_kmh * KMH, 5.0, initial_state=c * paper_initial_state(P))
     np.testing.assert_array_equal(rc.t, r1.t)

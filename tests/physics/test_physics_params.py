@@ -1,7 +1,8 @@
-"""Parameters: Table-1 values, the derived quantities of PHYSICS_NOTES section 2, validation.
+"""Parameters: Table-1 values, the derived quantities, validation (docs/physics.md, section
+"Reading of the paper: the parameters").
 
 The expected numbers are computed here from the raw Table-1 entries (and checked against the
-values quoted in the notes), not taken from ``NLGParams``.
+values quoted in docs/physics.md), not taken from ``NLGParams``.
 """
 
 from __future__ import annotations
@@ -42,13 +43,13 @@ def test_defaults_are_table1() -> None:
 def test_derived_values_match_notes_section2() -> None:
     p = NLGParams()
     t = TABLE1
-    # independent formulas (PHYSICS_NOTES section 2, damping-ratio reading)
+    # independent formulas (docs/physics.md, section "Reading of the paper: the parameters": damping-ratio reading)
     I = t["I_cg"] + t["m"] * t["L_cg"] ** 2  # noqa: E741
     w_s = math.sqrt(t["K_S"] / t["m"])
     K_th = I * (t["Omega"] * w_s) ** 2
     C_S = 2 * t["Cbar_S"] * t["m"] * w_s
     C_th = 2 * t["Cbar_theta"] * I * t["Omega"] * w_s
-    # my formulas reproduce the notes' quoted values (to their printed digits) ...
+    # these formulas reproduce the values quoted in docs/physics.md (to their printed digits) ...
     assert I == pytest.approx(0.29824, abs=5e-6)
     assert w_s == pytest.approx(157.08, abs=5e-3)
     assert K_th == pytest.approx(66229, abs=0.5)
