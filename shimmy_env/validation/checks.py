@@ -16,6 +16,7 @@ from ..physics import (
     DEFAULT_DTAU,
     G0,
     KMH,
+    STATE_INDEX,
     NLGParams,
     critical_speed,
     eigen_analysis,
@@ -430,12 +431,13 @@ def run_validation(
         "homogeneity", g, "θ_fp and IC × 10 ⇒ response × 10 (150, 200 km/h) [relative error]", "-",
         "exact", f"{e_h:.1e}", "≤ 1e-9", e_h <= 1e-9, e_h))
     ic = paper_initial_state(p0)
+    yd, td = float(ic[STATE_INDEX["y_dot"]]), float(ic[STATE_INDEX["theta_dot"]])
     dt = p0.dt_from_dtau(dtau)
     checks.append(Check(
         "paper_ic_dt", g, "paper IC ẏ [m/s], θ̇ [rad/s]; time step dt at dτ = 0.01 [s]",
         "dȳ/dτ = 0.02, dθ/dτ = −0.02; dt < 6.5e-5", "0.2356, −3.1416; 6.37e-5",
-        f"{ic[2]:.4f}, {ic[3]:.4f}; {dt:.3e}", "|Δ| ≤ 1e-4, dt < 6.5e-5 s",
-        bool(_within(ic[2], 0.2356, 1e-4) and _within(ic[3], -3.1416, 1e-4) and dt < 6.5e-5
+        f"{yd:.4f}, {td:.4f}; {dt:.3e}", "|Δ| ≤ 1e-4, dt < 6.5e-5 s",
+        bool(_within(yd, 0.2356, 1e-4) and _within(td, -3.1416, 1e-4) and dt < 6.5e-5
              and abs(dtau - 0.01) < 1e-12)))
     checks.extend(_fold_checks(pf))
     done()

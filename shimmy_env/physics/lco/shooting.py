@@ -67,7 +67,7 @@ __all__ = ["PWLSystem", "Orbit", "OrbitSolveError", "Shooting", "FlowResult", "p
            "solve_orbit", "make_orbit", "orbit_from_guess", "orbit_measures", "describing_function",
            "split_multipliers"]
 
-_THETA, _THETA_DOT = STATE_INDEX["theta"], STATE_INDEX["theta_dot"]
+_THETA, _Y_DOT, _THETA_DOT = STATE_INDEX["theta"], STATE_INDEX["y_dot"], STATE_INDEX["theta_dot"]
 _N = 5
 _MAX_SEGMENTS = 400
 # Block layout of the augmented segment maps (:func:`_segment_maps`): the state x (rows and
@@ -431,7 +431,7 @@ def orbit_measures(sys_: PWLSystem, fr: FlowResult, n_per_seg: int = 64
 
                 tm = brentq(thd, ts[i - 1], ts[i + 1], xtol=1e-14)
                 th_max = max(th_max, abs(float(sys_.states(s.r, c, np.array([tm]))[0, _THETA])))
-        hub = np.abs(D[:, 2] + sys_.L * D[:, 3])
+        hub = np.abs(D[:, _Y_DOT] + sys_.L * D[:, _THETA_DOT])  # y'' + L theta''
         hub_max = max(hub_max, float(hub.max()))
     return th_max, hub_max / G0, hi + lo, xabs
 
