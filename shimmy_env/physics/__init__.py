@@ -98,3 +98,13 @@ __all__ = [
     "lco_diagram", "fold_curves", "df_branch", "solve_orbit",
     "Branch", "BranchPoint", "Diagram", "FoldCurves", "DFBranch", "Orbit", "OrbitSolveError",
 ]
+
+#: Names this package exported before and where they live now (the brute-force checks of the
+#: limit cycles are validation, which the physics does not import).
+_MOVED = {"fold_checks": "shimmy_env.validation", "steady_amplitudes": "shimmy_env.validation"}
+
+
+def __getattr__(name: str) -> object:
+    if name in _MOVED:
+        raise AttributeError(f"shimmy_env.physics.{name} has moved: use {_MOVED[name]}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -100,3 +100,17 @@ def test_simulator_dots_lie_on_the_stable_branches(diagram) -> None:
         for j in range(2):
             err = min(abs(amp[i, j] / a - 1.0) for a in exact)
             assert err < 5e-3, (v, j, amp[i, j], exact)
+
+
+def test_the_brute_force_checks_moved_from_the_physics_to_the_validation() -> None:
+    import shimmy_env.physics as ph
+    import shimmy_env.validation as val
+
+    assert val.fold_checks is fold_checks and val.steady_amplitudes is steady_amplitudes
+    for name in ("fold_checks", "steady_amplitudes"):
+        assert name not in ph.__all__
+        moved = f"shimmy_env.physics.{name} has moved: use shimmy_env.validation.{name}"
+        with pytest.raises(AttributeError, match=moved):
+            getattr(ph, name)
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        ph.no_such_name  # noqa: B018
