@@ -2,7 +2,7 @@
 
 Plotting only: the branches come from :func:`shimmy_env.physics.lco_diagram`, the
 describing-function curve from :func:`shimmy_env.physics.df_branch`, the simulation dots
-from :func:`shimmy_env.physics.steady_amplitudes`, the coexistence zone from
+from :func:`shimmy_env.validation.steady_amplitudes`, the coexistence zone from
 :func:`shimmy_env.physics.fold_curves` (``shimmy-env lco-branches`` and
 ``shimmy-env coexistence-map`` draw them).
 
