@@ -1,7 +1,8 @@
 """Physical parameters of the 3-DOF nose-wheel landing-gear (NLG) model.
 
-The baseline is Table 1 of the paper (``nlg_free_play_shimmy_paper.txt``), read as
-``PHYSICS_NOTES.md`` section 2 says reproduces the paper's own results:
+The baseline is Table 1 of the paper (*Lateral Response of Nonlinear Nose-Wheel Landing Gear
+Models with Torsional Free Play*), read the way that reproduces the paper's own results
+(docs/physics.md, section "Reading of the paper: the parameters"):
 
 * ``I`` is the moment of inertia about the swivel axis, ``I = I_cg + m L_cg**2``
   (the paper's steering-free torsional frequency, 10.68 Hz = sqrt(K_Delta L^2 / I) / 2 pi,
@@ -26,12 +27,17 @@ from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["NLGParams", "DampingReading", "PRESETS", "preset", "KMH"]
+__all__ = ["NLGParams", "DampingReading", "PRESETS", "preset", "KMH", "KMH_PER_MPS"]
 
 DampingReading = Literal["ratio", "literal"]
 
-#: One km/h in m/s.  ``V = 150 * KMH``.
-KMH: float = 1.0 / 3.6
+#: One m/s in km/h: ``speed_kmh = V * KMH_PER_MPS``.  The package's one literal of the unit
+#: conversion.  m/s -> km/h multiplies by it rather than dividing by :data:`KMH`: ``V / KMH``
+#: and ``V * 3.6`` differ in the last bit for some speeds, and the env's ``info["speed_kmh"]``,
+#: the sweep rows and the evaluation CSVs have always been ``V * 3.6``.
+KMH_PER_MPS: float = 3.6
+#: One km/h in m/s: ``V = 150 * KMH`` (the same double as ``1.0 / 3.6``).
+KMH: float = 1.0 / KMH_PER_MPS
 
 
 def _unit(unit: str, symbol: str, doc: str) -> dict[str, str]:

@@ -3,9 +3,9 @@
 This module computes limit-cycle oscillations (LCOs) of paper eqs. (1)-(5) at constant speed V
 and damper C_Sh from the **exact solution of the ODE** (matrix exponentials per free-play
 region, switching times by root finding), not from the Newmark-beta map of
-:mod:`.simulation`.  Newmark at the paper's dtau = 0.01 agrees with it to ~1e-3 or better: the
+:mod:`..simulation`.  Newmark at the paper's dtau = 0.01 agrees with it to ~1e-3 or better: the
 simulator's steady max |theta| lies within 1e-5 (small LCO) and 5e-4 (large LCO) of the
-branches at C_Sh = 50 (tested to 0.5 % in ``tests/physics/test_periodic_brute.py``).
+branches at C_Sh = 50 (tested to 0.5 % in ``tests/validation/test_brute.py``).
 
 Model in first-order form
 -------------------------
@@ -58,16 +58,16 @@ from numpy.typing import NDArray
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from .analysis import G0
-from .layout import STATE_INDEX
-from .model import state_matrix
-from .params import NLGParams
+from ..analysis import G0
+from ..layout import STATE_INDEX
+from ..model import state_matrix
+from ..params import NLGParams
 
 __all__ = ["PWLSystem", "Orbit", "OrbitSolveError", "Shooting", "FlowResult", "pwl_system", "flow", "shooting",
            "solve_orbit", "make_orbit", "orbit_from_guess", "orbit_measures", "describing_function",
            "split_multipliers"]
 
-_THETA, _THETA_DOT = STATE_INDEX["theta"], STATE_INDEX["theta_dot"]
+_THETA, _Y_DOT, _THETA_DOT = STATE_INDEX["theta"], STATE_INDEX["y_dot"], STATE_INDEX["theta_dot"]
 _N = 5
 _MAX_SEGMENTS = 400
 # Block layout of the augmented segment maps (:func:`_segment_maps`): the state x (rows and
@@ -180,7 +180,7 @@ def pwl_system(params: NLGParams, V: float, C_Sh: float | None = None, *, theta_
 
 @functools.lru_cache(maxsize=64)
 def _base_matrices(params: NLGParams, c_sh: float) -> tuple[NDArray[np.float64], ...]:
-    """(A_out at V = 0, A_gap at V = 0, dA/dV) from :func:`.model.state_matrix` (cached per damper)."""
+    """(A_out at V = 0, A_gap at V = 0, dA/dV) from :func:`..model.state_matrix` (cached per damper)."""
     A0_out = state_matrix(params, 0.0, C_Sh=c_sh)
     A0_gap = state_matrix(params, 0.0, C_Sh=c_sh, steering_free=True)
     dA = state_matrix(params, 1.0, C_Sh=c_sh) - A0_out
@@ -431,7 +431,7 @@ def orbit_measures(sys_: PWLSystem, fr: FlowResult, n_per_seg: int = 64
 
                 tm = brentq(thd, ts[i - 1], ts[i + 1], xtol=1e-14)
                 th_max = max(th_max, abs(float(sys_.states(s.r, c, np.array([tm]))[0, _THETA])))
-        hub = np.abs(D[:, 2] + sys_.L * D[:, 3])
+        hub = np.abs(D[:, _Y_DOT] + sys_.L * D[:, _THETA_DOT])  # y'' + L theta''
         hub_max = max(hub_max, float(hub.max()))
     return th_max, hub_max / G0, hi + lo, xabs
 
