@@ -125,21 +125,20 @@ def test_no_module_over_the_line_limit() -> None:
 STACK = ("physics", "envs", "control", "evaluation", "train", "scale", "cli")
 #: Packages beside the stack (the diagram's validation/ and plotting/ columns) and what they import.
 #: validation's figures are drawn by plotting (a function-level import in validation.checks).
-SIDE = {"plotting": frozenset({"physics"}), "validation": frozenset({"physics", "plotting"})}
+#: policies/ (the shipped policies and load_sb3) sits beside control/: it builds envs and reads model
+#: cards, and nothing below it imports it.
+SIDE = {"plotting": frozenset({"physics"}), "validation": frozenset({"physics", "plotting"}),
+        "policies": frozenset({"physics", "envs", "control"})}
 #: Shared helper modules, usable by every package above physics; they import only physics, envs
 #: (warmup compiles the env kernels) and each other.  A package that imports a helper is checked
 #: against everything the helper imports in turn.
-HELPERS = frozenset({"common", "plotstyle", "resources", "limits", "provenance", "warmup"})
+HELPERS = frozenset({"common", "plotstyle", "resources", "limits", "provenance", "warmup", "progress"})
 HELPER_MAY_IMPORT = frozenset({"physics", "envs"})
 #: ``python -m shimmy_env`` runs the command line.
 TOP = {"__main__": frozenset({"cli"})}
 #: Deliberate exceptions (importer module, imported package) -> reason.  Keep this empty; each
 #: entry is a debt to pay.
-EXCEPTIONS: dict[tuple[str, str], str] = {
-    ("shimmy_env.scale.options", "cli"):
-        "the --executor / --address / --shards options (used only by the cli subcommands) take "
-        "cli.args.positive_int; the module belongs in cli/ (a move that touches four cli modules)",
-}
+EXCEPTIONS: dict[tuple[str, str], str] = {}
 
 
 def package_of(module: str) -> str:

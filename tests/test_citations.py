@@ -29,7 +29,8 @@ def _tracked() -> list[Path]:
         out = subprocess.run(["git", "ls-files", "-z"], cwd=REPO, capture_output=True, check=True, timeout=60)
     except (OSError, subprocess.CalledProcessError):
         pytest.skip("not a git checkout")
-    return [REPO / p for p in out.stdout.decode().split("\0") if p]
+    # this file holds the patterns it looks for, and pages made up for the checker's own tests
+    return [REPO / p for p in out.stdout.decode().split("\0") if p and REPO / p != Path(__file__).resolve()]
 
 
 def _text(path: Path) -> str | None:

@@ -16,8 +16,8 @@
 * guards that run before any work: :func:`add_no_limits` / :func:`check_cost` (``--no-limits``;
   the memory and work estimates of :mod:`shimmy_env.limits`), :func:`figure_path` (the file a
   ``--plot`` really writes), :func:`writable_dir` (an ``--out`` checked up front, by every
-  command that writes one, before it computes), :func:`seed_int`, :func:`env_config`,
-  :func:`check_initial_state` (simulate's physical ranges) and :func:`evaluate_guard`.
+  command that writes one, before it computes), :func:`seed_int`, :func:`env_config` and
+  :func:`evaluate_guard`.
 """
 
 from __future__ import annotations
@@ -66,7 +66,6 @@ __all__ = [
     "seed_int",
     "env_config",
     "config_source",
-    "check_initial_state",
     "evaluate_guard",
 ]
 
@@ -596,41 +595,6 @@ def config_source(args: argparse.Namespace, text: str, option: str = "--config")
     except OSError as e:
         raise UsageError(f"{PROG} {args.command}: error: argument {option}: cannot read {_short(text)} "
                          f"({e.strerror or type(e).__name__})") from None
-
-
-#: Largest initial rates, as a multiple of the paper's initial condition: the bound of
-#: EnvConfig.ic_scale_range (0, 1e3], the largest initial condition an env accepts [-].
-MAX_IC_SCALE = 1e3
-
-
-def check_initial_state(args: argparse.Namespace, x0: Any, params: Any, option: str = "--initial-state") -> None:
-    """The initial state ``x0`` = (y, theta, ydot, thetadot, Delta) [SI] of ``simulate``
-    inside its physical ranges; UsageError naming the entry otherwise.
-
-    * y and Delta within the simulation's lateral bound ``y_limit`` [m], theta within its
-      ``theta_limit`` [rad] (the defaults of :func:`shimmy_env.physics.simulate`: a state
-      outside them is a failed run before its first step);
-    * ydot and thetadot within :data:`MAX_IC_SCALE` times the paper's initial rates
-      (:func:`shimmy_env.physics.paper_initial_state`), the largest initial condition
-      ``EnvConfig.ic_scale_range`` allows.
-
-    The checks are :func:`shimmy_env.common.check_real`'s.
-    """
-    import inspect
-
-    from ..common import check_real
-    from ..physics import paper_initial_state, simulate
-
-    sig = inspect.signature(simulate).parameters
-    y_lim, th_lim = float(sig["y_limit"].default), float(sig["theta_limit"].default)
-    ref = paper_initial_state(params, MAX_IC_SCALE)
-    bounds = (("y", y_lim, "m"), ("theta", th_lim, "rad"), ("ydot", abs(float(ref[2])), "m/s"),
-              ("thetadot", abs(float(ref[3])), "rad/s"), ("Delta", y_lim, "m"))
-    for (name, lim, unit), v in zip(bounds, x0):
-        try:
-            check_real(name, float(v), -lim, lim, unit)
-        except ValueError as e:
-            raise UsageError(f"{PROG} {args.command}: error: argument {option}: {e}") from None
 
 
 def evaluate_guard(args: argparse.Namespace, grid: Any, specs: list[str]) -> None:

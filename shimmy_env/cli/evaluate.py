@@ -28,7 +28,6 @@ from ..evaluation import (
     summary_table,
     write_outputs,
 )
-from ..scale.options import add_executor_options, check_executor
 from .args import (
     PROG,
     RANGE_HELP,
@@ -43,6 +42,7 @@ from .args import (
     seed_int,
     writable_dir,
 )
+from .executor import add_executor_options, check_executor
 
 __all__ = ["register", "run", "main"]
 

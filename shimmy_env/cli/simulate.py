@@ -14,7 +14,6 @@ from .args import (
     UsageError,
     add_no_limits,
     check_cost,
-    check_initial_state,
     dump_json,
     figure_path,
     fmt,
@@ -26,6 +25,42 @@ from .args import (
 )
 
 __all__ = ["register", "run"]
+
+#: Largest initial rates, as a multiple of the paper's initial condition: the bound of
+#: EnvConfig.ic_scale_range (0, 1e3], the largest initial condition an env accepts [-].
+MAX_IC_SCALE = 1e3
+
+
+def check_initial_state(args: argparse.Namespace, x0: Any, params: Any, option: str = "--initial-state") -> None:
+    """The initial state ``x0`` = (y, theta, y_dot, theta_dot, Delta) [SI] of ``simulate``
+    inside its physical ranges; UsageError naming the entry otherwise.
+
+    * y and Delta within the simulation's lateral bound ``y_limit`` [m], theta within its
+      ``theta_limit`` [rad] (the defaults of :func:`shimmy_env.physics.simulate`: a state
+      outside them is a failed run before its first step);
+    * y_dot and theta_dot within :data:`MAX_IC_SCALE` times the paper's initial rates
+      (:func:`shimmy_env.physics.paper_initial_state`), the largest initial condition
+      ``EnvConfig.ic_scale_range`` allows.
+
+    The checks are :func:`shimmy_env.common.check_real`'s.
+    """
+    import inspect
+
+    from ..common import check_real
+    from ..physics import STATE_INDEX, STATE_NAMES, paper_initial_state, simulate
+
+    sig = inspect.signature(simulate).parameters
+    y_lim, th_lim = float(sig["y_limit"].default), float(sig["theta_limit"].default)
+    ref = paper_initial_state(params, MAX_IC_SCALE)
+    bounds = {"y": (y_lim, "m"), "theta": (th_lim, "rad"),
+              "y_dot": (abs(float(ref[STATE_INDEX["y_dot"]])), "m/s"),
+              "theta_dot": (abs(float(ref[STATE_INDEX["theta_dot"]])), "rad/s"), "Delta": (y_lim, "m")}
+    for name in STATE_NAMES:
+        lim, unit = bounds[name]
+        try:
+            check_real(name, float(x0[STATE_INDEX[name]]), -lim, lim, unit)
+        except ValueError as e:
+            raise UsageError(f"{PROG} {args.command}: error: argument {option}: {e}") from None
 
 
 def register(subparsers: Any) -> None:

@@ -10,8 +10,8 @@ import sys
 from typing import Any
 
 from ..evaluation import GRID_NAMES
-from ..scale.options import add_executor_options, check_executor
 from .args import RANGE_HELP, config_source, positive_int, real, seed_list, writable_dir
+from .executor import add_executor_options, check_executor
 
 __all__ = ["register", "run"]
 

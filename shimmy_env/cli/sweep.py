@@ -10,7 +10,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..scale.options import add_executor_options, check_executor
 from .args import (
     MAX_SPEED_KMH,
     PROG,
@@ -26,6 +25,7 @@ from .args import (
     params_from_args,
     writable_dir,
 )
+from .executor import add_executor_options, check_executor
 
 __all__ = ["register", "run"]
 

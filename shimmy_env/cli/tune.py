@@ -8,8 +8,8 @@ import argparse
 import json
 from typing import Any
 
-from ..scale.options import add_executor_options, check_executor
 from .args import config_source, positive_int, real, seed_int, writable_dir
+from .executor import add_executor_options, check_executor
 
 __all__ = ["register", "run"]
 

@@ -21,8 +21,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..common import check_real
 from ..physics import KMH, NLGParams, pack_coefficients, paper_initial_state
-from .config import EnvConfig, check_real, resolve_params
+from .config import EnvConfig, resolve_params
 
 __all__ = ["OPTION_KEYS", "Episodes", "draw_episodes"]
 

@@ -10,7 +10,6 @@ over seeds and overrides, and hyperparameter search.
   evaluated on the held-out grid (``shimmy-env study``);
 * :mod:`~shimmy_env.scale.tune` - :func:`run_tune`, Optuna TPE with pruning on the validation
   grid, as Optuna storage workers on Ray (``shimmy-env tune``);
-* :mod:`~shimmy_env.scale.options` - the shared ``--executor`` / ``--address`` / ``--shards``.
 
 Only these modules import ``ray``, and only inside functions: the package imports without it
 (:func:`require_ray` names the extra to install).

@@ -13,7 +13,8 @@ CLI_DIR = Path(__file__).resolve().parents[2] / "shimmy_env" / "cli"
 
 
 def test_every_subcommand_module_is_listed() -> None:
-    files = {p.stem for p in CLI_DIR.glob("*.py")} - {"__init__", "args", "main"}
+    # args and executor hold the options the subcommands share; main is the entry point
+    files = {p.stem for p in CLI_DIR.glob("*.py")} - {"__init__", "args", "executor", "main"}
     assert files == set(SUBCOMMANDS)
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 from shimmy_env.cli.main import main
+from shimmy_env.physics import STATE_NAMES
 
 #: Base command lines that pass validation, with {tmp} for the test's folder; a case puts its
 #: bad option after them (argparse keeps the last value of a repeated option).
@@ -103,7 +104,7 @@ add("physical", "simulate-speed-1e12", "simulate", ["--speed", "1e12"], "--speed
 add("physical", "simulate-speed-2001", "simulate", ["--speed", "2001"], "--speed")
 add("physical", "simulate-speed-negative", "simulate", ["--speed=-1"], "--speed")
 add("physical", "sweep-speed-1e12", "sweep", ["--speeds", "1e12"], "--speeds")
-for _i, _name in enumerate(("y", "theta", "ydot", "thetadot", "Delta")):
+for _i, _name in enumerate(STATE_NAMES):  # the message names the entry as the physics' layout does
     _x = ["0"] * 5
     _x[_i] = "1e308"
     add("physical", f"simulate-initial-{_name}-1e308", "simulate", ["--initial-state", ",".join(_x)], _name)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..cli.args import positive_int
+from .args import positive_int
 
 __all__ = ["EXECUTORS", "add_executor_options", "check_executor"]
 
