@@ -14,7 +14,7 @@ from contextlib import contextmanager
 from typing import Any
 
 __all__ = ["RAY_PIN", "TASK_ENV", "ScaleError", "check_reachable", "cluster_cpus", "ray_session", "require_ray",
-           "single_thread", "task_options"]
+           "restored_threads", "single_thread", "task_options"]
 
 #: The Ray release the ``[scale]`` extra pins (tested with 2.60.1).
 RAY_PIN = "ray==2.60.*"
@@ -54,6 +54,36 @@ def single_thread() -> None:
     torch = sys.modules.get("torch")
     if torch is not None:
         torch.set_num_threads(1)
+
+
+@contextmanager
+def restored_threads() -> Iterator[None]:
+    """Run a task's body (which calls :func:`single_thread`) in this process and put the
+    process back afterwards: :data:`TASK_ENV`'s variables, numba's and torch's thread counts.
+
+    The local executor runs trials and tuning workers in the caller's process; without this a
+    local study would leave the caller's numba pinned to one thread, and numba refuses a later
+    compile once ``NUMBA_NUM_THREADS`` disagrees with the threads it launched."""
+    import sys
+
+    import numba
+
+    env = {k: os.environ.get(k) for k in TASK_ENV}
+    nb = numba.get_num_threads()
+    torch = sys.modules.get("torch")
+    th = torch.get_num_threads() if torch is not None else None
+    try:
+        yield
+    finally:
+        for k, v in env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        numba.set_num_threads(nb)
+        torch = sys.modules.get("torch")
+        if torch is not None and th is not None:
+            torch.set_num_threads(th)
 
 
 def cluster_cpus() -> int:

@@ -38,7 +38,7 @@ from typing import Any
 import yaml
 
 from ..common import ENV_ID, to_jsonable
-from .cluster import ScaleError, require_ray, single_thread, task_options
+from .cluster import ScaleError, require_ray, restored_threads, single_thread, task_options
 
 __all__ = ["STUDY_COLUMNS", "Trial", "apply_overrides", "parse_overrides", "run_study", "run_trial",
            "summarize_study", "yaml_value"]
@@ -364,7 +364,9 @@ def run_study(config: str | Path, seeds: Sequence[int], out_dir: str | Path, *, 
                 record(row)
     elif executor == "local":
         for t in todo:
-            record(run_trial(t))
+            with restored_threads():
+                row = run_trial(t)
+            record(row)
     else:
         raise ValueError(f"executor = {executor!r}; choose local or ray")
     final = [rows[k] for k in order]

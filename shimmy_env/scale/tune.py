@@ -61,7 +61,7 @@ from typing import Any
 import yaml
 
 from ..common import ENV_ID, to_jsonable
-from .cluster import ScaleError, require_ray, single_thread, task_options
+from .cluster import ScaleError, require_ray, restored_threads, single_thread, task_options
 from .study import apply_overrides, parse_overrides, yaml_value
 
 __all__ = ["DEFAULT_SPACES", "TuneSettings", "load_space", "make_storage", "run_tune"]
@@ -409,7 +409,8 @@ def run_tune(config: str | Path, n_trials: int, storage: str, out_dir: str | Pat
         task = ray.remote(run_worker).options(**task_options())
         ray.get([task.remote(settings, k) for k in range(workers)])
     else:
-        run_worker(settings, 0)
+        with restored_threads():
+            run_worker(settings, 0)
     study = optuna.load_study(study_name=name, storage=store)
     return _write_outputs(study, settings, raw, base_cfg, Path(out_dir), time.perf_counter() - t0, workers)
 
