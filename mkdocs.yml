@@ -19,6 +19,7 @@ nav:
   - Physics and validation: physics.md
   - Controllers and evaluation: controllers.md
   - Training: training.md
+  - Using a shipped policy from SB3: sb3.md
   - Results:
       - NLGShimmy-v0: results/v0.md
       - NLGShimmyRealistic-v0: results/realistic.md

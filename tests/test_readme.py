@@ -29,6 +29,7 @@ def test_readme_is_a_front_page() -> None:
     # the first screen: what it is, a figure, then install and use
     first = "\n".join(lines[:60])
     assert "![" in first and "make demo" in first and "make test" in first and "pip install" in first
+    assert "gym.make" in first and "shimmy-env evaluate" in first and "shimmy-env train" in first
     assert text.index("gym.make") < text.index("## Results")
     for target in re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", text):
         assert (ROOT / target).is_file(), f"README shows a missing image {target}"
