@@ -86,8 +86,13 @@ def test_sigterm_saves_the_run_and_exits_143(tmp_path: Path) -> None:
 
 
 def test_sigterm_handler_is_restored_after_train(tmp_path: Path) -> None:
-    train(copy.deepcopy(_raw(128, None)), run_dir=tmp_path / "run")
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    # from the default handler (an earlier in-process ray.init leaves Ray's own, which train keeps)
+    old = signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        train(copy.deepcopy(_raw(128, None)), run_dir=tmp_path / "run")
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 # ---------------------------------------------------------------------------- resume
