@@ -18,6 +18,18 @@ Run::
 
 Targets: >= 80 M substeps/s, >= 500x LSODA, Fig. 7 sweep < 5 s on 2 cores.  ``--check``
 exits with status 1 if one is missed.
+
+A/B against another checkout (e.g. main before a change of the drivers)::
+
+    OMP_NUM_THREADS=1 python benchmarks/bench_physics.py --ab /path/to/other/checkout [--ab-repeats 5]
+
+runs real workloads, each in a fresh subprocess with ``PYTHONPATH`` set to A (the other
+checkout) or B (this one): the vector env's step (``NLGShimmyVectorEnv``, a fixed
+chattering on-off action pattern, default thread policy) at B = 8, 64, 200 and 1024 envs,
+and a default-grid ``shimmy-env evaluate`` (four baseline controllers, no plots).  A and B
+alternate within each repeat (ABBA order over repeats), and each repeat gives a ratio
+B / A of two runs measured back to back, so a load change on a shared machine hits both
+sides of most ratios; the median ratio per workload is reported (> 1: B is slower).
 """
 
 from __future__ import annotations
@@ -151,6 +163,92 @@ def bench_fig7(repeats: int = 3) -> dict[str, float]:
             "hub_150_fp5e-3_g": float(hub[i150, 3, 0])}
 
 
+# ------------------------------------------------------------------------------------ A/B
+#: Env batch sizes of the A/B: both sides of the element / block threshold (128) and of the
+#: threaded element driver's (64).
+AB_BATCHES = (8, 64, 200, 1024)
+#: Controllers of the A/B evaluation (default grid).
+AB_EVAL_CONTROLLERS = "passive:100,scheduled,onoff,clipped"
+
+
+def env_step_seconds(B: int, n_steps: int) -> float:
+    """Median wall time [s] of one vector-env step over ``n_steps`` steps (after a warm-up)
+    at B envs, actions chattering between the bounds (on-off-like)."""
+    from shimmy_env.envs.vector import NLGShimmyVectorEnv
+
+    env = NLGShimmyVectorEnv(num_envs=B, max_episode_steps=100_000)
+    env.reset(seed=0)
+    pattern = np.where(np.arange(B) % 3 == 0, 1.0, -1.0).astype(np.float32)
+    for k in range(20):  # warm-up: kernels, the adaptive thread policy
+        env.step(pattern if k % 2 else -pattern)
+    times = []
+    for k in range(n_steps):
+        a = pattern if (k // 3) % 2 else -pattern
+        t0 = time.perf_counter()
+        env.step(a)
+        times.append(time.perf_counter() - t0)
+    env.close()
+    return float(np.median(times))
+
+
+def _ab_worker(kind: str, arg: str) -> None:
+    """One A/B measurement in this process; prints {"seconds": ...} as JSON."""
+    if kind == "step":
+        B = int(arg)
+        sec = env_step_seconds(B, max(200, 200_000 // max(B, 1) // 10))
+    else:  # "evaluate": wall time of a default-grid evaluation into the folder ``arg``
+        from shimmy_env.cli.main import main as cli_main
+
+        t0 = time.perf_counter()
+        rc = cli_main(["evaluate", "--controllers", AB_EVAL_CONTROLLERS, "--no-progress", "--no-plots",
+                       "--no-traces", "--no-resume", "--out", arg])
+        sec = time.perf_counter() - t0
+        if rc not in (0, None):
+            raise SystemExit(rc)
+    print(json.dumps({"seconds": sec}))
+
+
+def _ab_run(tree: str, kind: str, arg: str) -> float:
+    import subprocess
+
+    env = dict(os.environ, PYTHONPATH=tree, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
+    out = subprocess.run([sys.executable, os.path.abspath(__file__), "--ab-worker", kind, arg], cwd=tree, env=env,
+                         check=True, capture_output=True, text=True).stdout
+    return float(json.loads(out.strip().splitlines()[-1])["seconds"])
+
+
+def run_ab(baseline: str, repeats: int, workloads: list[str]) -> dict[str, dict[str, float]]:
+    """Interleaved A/B of the workloads (``step:B`` or ``evaluate``); medians of B / A."""
+    import tempfile
+
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    trees = {"A": os.path.abspath(baseline), "B": here}
+    for t in trees.values():  # load or compile each side's kernels once, untimed
+        _ab_run(t, "step", "8")
+        _ab_run(t, "step", "200")
+    res: dict[str, dict[str, float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        ratios: dict[str, list[float]] = {w: [] for w in workloads}
+        secs: dict[str, dict[str, list[float]]] = {w: {"A": [], "B": []} for w in workloads}
+        for r in range(repeats):
+            for w in workloads:
+                got = {}
+                for side in ("AB" if r % 2 == 0 else "BA"):
+                    kind, _, arg = w.partition(":")
+                    if kind == "evaluate":
+                        arg = os.path.join(tmp, f"{side}{r}")
+                    got[side] = _ab_run(trees[side], kind, arg)
+                    secs[w][side].append(got[side])
+                ratios[w].append(got["B"] / got["A"])
+                print(f"    repeat {r + 1}/{repeats} {w:<10} A {got['A'] * 1e3:10.3f} ms  B {got['B'] * 1e3:10.3f} ms  "
+                      f"B/A {ratios[w][-1]:.3f}", flush=True)
+        for w in workloads:
+            res[w] = {"median_ratio": float(np.median(ratios[w])), "min_ratio": float(np.min(ratios[w])),
+                      "max_ratio": float(np.max(ratios[w])), "median_A_s": float(np.median(secs[w]["A"])),
+                      "median_B_s": float(np.median(secs[w]["B"]))}
+    return res
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="exit 1 if a target is missed")
@@ -162,7 +260,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="also print the raw numbers as JSON")
     ap.add_argument("--threads", type=int, default=None,
                     help="physics thread count (shimmy_env.physics.set_num_threads; default: the thread policy)")
+    ap.add_argument("--ab", metavar="CHECKOUT", default=None,
+                    help="instead: A/B of the env step and an evaluation against another checkout (A) vs this one (B)")
+    ap.add_argument("--ab-repeats", type=int, default=5, help="repeats of each A/B pair (median of the ratios)")
+    ap.add_argument("--ab-workloads", default=",".join([f"step:{b}" for b in AB_BATCHES] + ["evaluate"]),
+                    help="comma-separated A/B workloads: step:B (env step at B envs) and evaluate")
+    ap.add_argument("--ab-worker", nargs=2, metavar=("KIND", "ARG"), default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
+    if a.ab_worker is not None:
+        _ab_worker(*a.ab_worker)
+        return 0
+    if a.ab is not None:
+        print(f"A/B: A = {os.path.abspath(a.ab)}, B = this checkout; {a.ab_repeats} interleaved repeats",
+              flush=True)
+        res = run_ab(a.ab, a.ab_repeats, a.ab_workloads.split(","))
+        print()
+        print(f"{'workload':<12} {'median A':>12} {'median B':>12} {'median B/A':>11} {'min..max B/A':>14}")
+        for w, r in res.items():
+            print(f"{w:<12} {r['median_A_s'] * 1e3:10.3f}ms {r['median_B_s'] * 1e3:10.3f}ms {r['median_ratio']:11.3f} "
+                  f"{r['min_ratio']:6.3f}..{r['max_ratio']:.3f}")
+        if a.json:
+            print(json.dumps(res, indent=2))
+        return 0
     if a.threads is not None:
         from shimmy_env.physics import set_num_threads
 

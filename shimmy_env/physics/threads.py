@@ -29,10 +29,10 @@ numba kernels called from it use it too).  An explicit ``parallel=`` argument of
 
 To change the default (e.g. serial physics when the caller already runs one process per
 core), set :data:`DEFAULT_NUM_THREADS` here, or ``SHIMMY_ENV_NUM_THREADS=1`` in the
-environment.  Results do not depend on the thread count (each element's arithmetic is
-the same on any thread); the serial and threaded block drivers run the same block
-routine (bit-identical results on the build checked), and the block driver equals the
-element driver to round-off.
+environment.  Results do not depend on the thread count or the driver: each element's
+arithmetic is the same on any thread, and the element and block drivers perform the same
+operations in the same order (:mod:`.drivers`), so their results are bit-identical
+(``tests/physics/test_physics_drivers.py``).
 """
 
 from __future__ import annotations

@@ -13,6 +13,9 @@ or ``parallel=False``                       so (default from B >= PARALLEL_MIN_B
 nothing recorded, B >= BLOCK_MIN_BATCH      block driver: threaded if the policy says so
                                             (default: yes), else on the calling thread
 ==========================================  ============================================
+
+The choice changes the speed, not the result: every driver gives bit-identical states,
+accelerations, statistics and failure indices (:mod:`.drivers`).
 """
 
 from __future__ import annotations

@@ -139,7 +139,7 @@ def test_bound_and_unbound_element_driver_are_bit_identical() -> None:
 def test_block_driver_on_one_element_replays_its_failure_like_the_element_driver() -> None:
     """The block driver's failure replay is the element driver's window routine: for an
     element that fails it gives the same failing substep, last good state and statistics
-    of the failing window (to round-off: the windows before it ran in the vector pass)."""
+    of the failing window (bit for bit, as the windows before it in the vector pass)."""
     from shimmy_env.physics.drivers import _run_blocks_serial
     from shimmy_env.physics.windows import _block_work
 
@@ -155,7 +155,9 @@ def test_block_driver_on_one_element_replays_its_failure_like_the_element_driver
                            _block_work(1))
         assert fail[0] == ref[3][b]
         w_end = 10 if fail[0] < 0 else fail[0] // 31 + 1
-        assert _rel(x[0], ref[0][b]) < 1e-12 and _rel(stats[0, :w_end], ref[1][b, :w_end]) < 1e-12
+        np.testing.assert_array_equal(x[0], ref[0][b])
+        np.testing.assert_array_equal(acc[0], ref[2][b])
+        np.testing.assert_array_equal(stats[0, :w_end], ref[1][b, :w_end])
 
 
 # ------------------------------------------------------------------------- thread policy
@@ -196,15 +198,95 @@ def test_thread_count_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> N
 
 def test_serial_policy_runs_the_block_driver_on_the_calling_thread(policy: None) -> None:
     """With one thread, a large unrecorded batch still takes the (vectorised) block driver:
-    the element driver's results to round-off, failures at the same substep."""
+    the element driver's results bit for bit, failures at the same substep."""
     B = BLOCK_MIN_BATCH + 3
     x0, coef, Vw, Cw = _case(B, 6)
     ref = _run(x0, coef, Vw, Cw, 32, parallel=False)
     threads.set_num_threads(1)
     got = _run(x0, coef, Vw, Cw, 32)
     assert 0 < np.count_nonzero(ref[3] >= 0) < B
-    np.testing.assert_array_equal(got[3], ref[3])
-    assert _rel(got[0], ref[0]) < 1e-12 and _rel(got[2], ref[2]) < 1e-12
+    for g, r in zip(got, ref):
+        np.testing.assert_array_equal(g, r)
+
+
+# ------------------------------------------------- one episode, one answer (issue #26)
+#: Batch sizes on both sides of every driver threshold: serial element driver, threaded
+#: element driver (PARALLEL_MIN_BATCH), block driver (BLOCK_MIN_BATCH) with a partial block.
+_SIZES = sorted({1, ph.PARALLEL_MIN_BATCH - 1, ph.PARALLEL_MIN_BATCH, BLOCK_MIN_BATCH - 1, BLOCK_MIN_BATCH,
+                 BLOCK_MIN_BATCH + ph.windows.BK + 8})
+_ONOFF_WINDOWS, _ONOFF_NSUB, _ONOFF_H = 400, 16, 1.25e-4  # 400 control periods of 2 ms
+
+
+def _onoff_episodes(B: int, how: str) -> tuple[np.ndarray, ...]:
+    """Episodes 0..B-1 of a chaotic on-off feedback (C_Sh = 200 while |theta'| > 2e-3 rad/s,
+    else 0, decided on the float64 state every 2 ms window) in one batch of B, stepped by
+    ``bind_windows`` (the env's path) or ``run_windows``; returns the final states, every
+    window's statistics, the accelerations, the failing substep of each window and the
+    number of switches of the damper."""
+    rng = np.random.default_rng(26)
+    n = max(_SIZES)
+    p = NLGParams()
+    coef = pack_coefficients([p.replace(theta_fp=f) for f in rng.choice([5e-4, 1e-3, 5e-3], size=n)])[:B]
+    x = np.ascontiguousarray((np.tile(paper_initial_state(p), (n, 1)) * rng.uniform(-20, 20, size=(n, 1)))[:B])
+    V = np.ascontiguousarray((rng.uniform(60, 340, size=(n, 1)) * KMH)[:B])
+    c = np.zeros((B, 1))
+    stats = np.zeros((B, 1, len(STAT_NAMES)))
+    acc = np.zeros((B, 2))
+    fail = np.zeros(B, dtype=np.int64)
+    lim = {"theta_limit": 0.035, "y_limit": 0.05}  # about a fifth of the episodes fail
+    step = bind_windows(x, coef, V, c, _ONOFF_H, _ONOFF_NSUB, stats=stats, acc_out=acc, fail_step=fail, **lim) \
+        if how == "bind" else None
+    all_stats = np.zeros((B, _ONOFF_WINDOWS, len(STAT_NAMES)))
+    all_fail = np.zeros((B, _ONOFF_WINDOWS), dtype=np.int64)
+    switches = np.zeros(B, dtype=np.int64)
+    for w in range(_ONOFF_WINDOWS):
+        new = np.where(np.abs(x[:, STATE_INDEX["theta_dot"]]) > 2e-3, 200.0, 0.0)
+        switches += (new != c[:, 0]) & (w > 0)
+        c[:, 0] = new
+        if step is not None:
+            step()
+        else:
+            run_windows(x, coef, V, c, _ONOFF_H, _ONOFF_NSUB, stats=stats, acc_out=acc, fail_step=fail, **lim)
+        all_stats[:, w] = stats[:, 0]
+        all_fail[:, w] = fail
+    return x, all_stats, acc, all_fail, switches
+
+
+@pytest.mark.parametrize("n_threads", [None, 1, 2])
+@pytest.mark.parametrize("how", ["bind", "run"])
+def test_an_onoff_episode_is_bit_identical_whatever_its_batch_and_threads(policy: None, how: str,
+                                                                          n_threads: int | None) -> None:
+    """One episode, one answer: the float64 state, accelerations, window statistics and
+    failures of every episode after 400 on-off windows are the same bit for bit in batches
+    on both sides of every driver threshold (element driver serial and threaded, block
+    driver with full and partial blocks) and for any thread count.  (The on-off law turns a
+    last-bit difference into a different switching sequence within a few hundred windows.)"""
+    threads.set_num_threads(n_threads)
+    ref = _onoff_episodes(_SIZES[-1], how)
+    assert ref[4].mean() > 20  # a chattering law: many switches per episode
+    assert 0 < np.count_nonzero((ref[3] >= 0).any(axis=1)) < _SIZES[-1]  # some episodes fail (the replay)
+    for B in _SIZES[:-1]:
+        got = _onoff_episodes(B, how)
+        for name, g, r in zip(("state", "stats", "acc", "fail", "switches"), got, ref):
+            np.testing.assert_array_equal(g, r[:B], err_msg=f"{name}, B = {B}, {how}, threads {n_threads}")
+
+
+def test_recording_run_equals_the_block_driver() -> None:
+    """A recorded run (always the element driver) ends where the unrecorded block driver
+    does, bit for bit, and its last sample is that state."""
+    B, W, n_sub = BLOCK_MIN_BATCH + 5, 12, 31
+    x0, coef, Vw, Cw = _case(B, W, seed=8)
+    ref = _run(x0, coef, Vw, Cw, n_sub)  # block driver
+    x = x0.copy()
+    rec = np.zeros((B, W * n_sub, len(REC_NAMES)))
+    stats = np.zeros_like(ref[1])
+    _, acc, fail = run_windows(x, coef, Vw, Cw, 6.4e-5, n_sub, rec=rec, stats=stats, theta_limit=0.03,
+                               y_limit=0.02)
+    assert 0 < np.count_nonzero(fail >= 0) < B
+    for g, r in zip((x, stats, acc, fail), ref):
+        np.testing.assert_array_equal(g, r)
+    ok = fail < 0
+    np.testing.assert_array_equal(rec[ok, -1, : len(STATE_NAMES)], x[ok])
 
 
 # ------------------------------------------------------------------------ kernel cache
