@@ -1,8 +1,10 @@
 """``max_envs`` for grids bigger than it: the grid's episodes are split into chunks of at most
 ``max_envs`` envs, rolled out one after the other, and their accumulators joined in order.
 
-Every env is seeded and reset on its own, so a split rollout gives the same episodes as one
-vector env over the whole grid; a grid within the limit is rolled out exactly as before.
+Every env is seeded and reset on its own, and the physics gives an env the same float64 state
+whatever the batch it runs in (its drivers are bit-identical, :mod:`shimmy_env.physics.drivers`),
+so a split rollout gives the same episodes as one vector env over the whole grid, bit for bit
+(``tests/evaluation/test_one_answer.py``); a grid within the limit is rolled out exactly as before.
 """
 
 from __future__ import annotations
