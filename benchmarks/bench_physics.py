@@ -26,7 +26,8 @@ A/B against another checkout (e.g. main before a change of the drivers)::
 runs real workloads, each in a fresh subprocess with ``PYTHONPATH`` set to A (the other
 checkout) or B (this one): the vector env's step (``NLGShimmyVectorEnv``, a fixed
 chattering on-off action pattern, default thread policy) at B = 8, 64, 200 and 1024 envs,
-and a default-grid ``shimmy-env evaluate`` (four baseline controllers, no plots).  A and B
+and a default-grid ``shimmy-env evaluate`` (four baseline controllers, passive sweep 0 and
+200, no plots).  A and B
 alternate within each repeat (ABBA order over repeats), and each repeat gives a ratio
 B / A of two runs measured back to back, so a load change on a shared machine hits both
 sides of most ratios; the median ratio per workload is reported (> 1: B is slower).
@@ -167,7 +168,7 @@ def bench_fig7(repeats: int = 3) -> dict[str, float]:
 #: Env batch sizes of the A/B: both sides of the element / block threshold (128) and of the
 #: threaded element driver's (64).
 AB_BATCHES = (8, 64, 200, 1024)
-#: Controllers of the A/B evaluation (default grid).
+#: Controllers of the A/B evaluation (default grid, passive reference sweep 0 and 200).
 AB_EVAL_CONTROLLERS = "passive:100,scheduled,onoff,clipped"
 
 
@@ -200,8 +201,8 @@ def _ab_worker(kind: str, arg: str) -> None:
         from shimmy_env.cli.main import main as cli_main
 
         t0 = time.perf_counter()
-        rc = cli_main(["evaluate", "--controllers", AB_EVAL_CONTROLLERS, "--no-progress", "--no-plots",
-                       "--no-traces", "--no-resume", "--out", arg])
+        rc = cli_main(["evaluate", "--controllers", AB_EVAL_CONTROLLERS, "--passive-sweep", "0,200",
+                       "--no-progress", "--no-plots", "--no-traces", "--no-resume", "--out", arg])
         sec = time.perf_counter() - t0
         if rc not in (0, None):
             raise SystemExit(rc)
@@ -217,12 +218,14 @@ def _ab_run(tree: str, kind: str, arg: str) -> float:
     return float(json.loads(out.strip().splitlines()[-1])["seconds"])
 
 
-def run_ab(baseline: str, repeats: int, workloads: list[str]) -> dict[str, dict[str, float]]:
-    """Interleaved A/B of the workloads (``step:B`` or ``evaluate``); medians of B / A."""
+def run_ab(baseline: str, repeats: int, workloads: list[str], other: str | None = None
+           ) -> dict[str, dict[str, float]]:
+    """Interleaved A/B of the workloads (``step:B`` or ``evaluate``) of checkout ``baseline``
+    (A) against ``other`` (B; default this checkout); medians of B / A."""
     import tempfile
 
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    trees = {"A": os.path.abspath(baseline), "B": here}
+    trees = {"A": os.path.abspath(baseline), "B": os.path.abspath(other or here)}
     for t in trees.values():  # load or compile each side's kernels once, untimed
         _ab_run(t, "step", "8")
         _ab_run(t, "step", "200")
@@ -262,6 +265,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="physics thread count (shimmy_env.physics.set_num_threads; default: the thread policy)")
     ap.add_argument("--ab", metavar="CHECKOUT", default=None,
                     help="instead: A/B of the env step and an evaluation against another checkout (A) vs this one (B)")
+    ap.add_argument("--ab-b", metavar="CHECKOUT", default=None, help="B side of --ab (default this checkout)")
     ap.add_argument("--ab-repeats", type=int, default=5, help="repeats of each A/B pair (median of the ratios)")
     ap.add_argument("--ab-workloads", default=",".join([f"step:{b}" for b in AB_BATCHES] + ["evaluate"]),
                     help="comma-separated A/B workloads: step:B (env step at B envs) and evaluate")
@@ -271,9 +275,9 @@ def main(argv: list[str] | None = None) -> int:
         _ab_worker(*a.ab_worker)
         return 0
     if a.ab is not None:
-        print(f"A/B: A = {os.path.abspath(a.ab)}, B = this checkout; {a.ab_repeats} interleaved repeats",
-              flush=True)
-        res = run_ab(a.ab, a.ab_repeats, a.ab_workloads.split(","))
+        print(f"A/B: A = {os.path.abspath(a.ab)}, B = {os.path.abspath(a.ab_b) if a.ab_b else 'this checkout'}; "
+              f"{a.ab_repeats} interleaved repeats", flush=True)
+        res = run_ab(a.ab, a.ab_repeats, a.ab_workloads.split(","), a.ab_b)
         print()
         print(f"{'workload':<12} {'median A':>12} {'median B':>12} {'median B/A':>11} {'min..max B/A':>14}")
         for w, r in res.items():

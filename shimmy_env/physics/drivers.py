@@ -19,16 +19,17 @@ What is shared
   the bounds check after every substep, the window statistics and the recording.  The
   element driver calls it for each window; the failure replay is the very same routine
   applied to the failed slot, from its saved window-start state, so it stops at the
-  same substep with the last good state and the statistics up to it.  ``rec`` (an
-  array of zero samples records nothing) is its only variant.
+  same substep with the last good state and the statistics up to it.  Two arguments
+  set the variant: ``branchless`` (the element driver's branchy region search, or the
+  vector pass's branch-free selection, which the replay continues; the two agree to
+  round-off) and ``rec`` (an array of zero samples records nothing).
 * The window set-up (equilibrium accelerations :func:`~.newmark._equilibrium`, then the
   step maps :func:`~.newmark._maps_into`), the coefficient unpacking
   (:func:`~.newmark._coef_tuple`), the substep (:func:`~.newmark._substep`), the maxima
   update (:func:`_maxima`) and the hub acceleration (:func:`~.newmark.hub_accel`) are
-  the same functions in both drivers, and so are the branch-free region selection and
-  the sum of theta'^2 (:func:`_sq_sum_add`, closed by :func:`_trapezoid_close`).  (The
-  block driver calls the two set-up functions itself, as it stores the accelerations of
-  live slots between them.)
+  the same functions in both drivers.  (The block driver calls the two set-up functions
+  itself, as it stores the accelerations of live slots between them: keeping that order
+  keeps its compiled code, and so its results, bit-identical to the previous layout.)
 
 Why the block driver's substep pass is not :func:`_window`: the pass must run *one*
 substep of all BK slots before the next substep (the vector loop is the loop over slots,
@@ -36,24 +37,21 @@ innermost, so consecutive iterations are independent lanes), whereas :func:`_win
 all substeps of *one* element (each iteration depends on the previous one).  Calling
 :func:`_window` per slot would make the block driver latency-bound like the element
 driver.  The pass therefore carries each slot's state and statistics in work rows
-(:func:`_lane_substep`: :func:`~.newmark._substep` + :func:`_maxima` +
-:func:`_sq_sum_add`), without a bounds check.
+(:func:`_lane_substep`: :func:`~.newmark._substep` + :func:`_maxima`), without a bounds
+check and with the cheapest form of the theta'^2 integral: a running sum of theta'^2
+(one multiply-add per substep, :func:`_lane_substep`) closed by the trapezoid end
+correction after the window (:func:`_trapezoid_close`).  The element window accumulates
+the trapezoid term by term (:func:`_trapezoid_add`, three operations per substep, which
+the latency-bound element driver hides).  Both are the trapezoidal rule; they differ by
+round-off only, and the element form is kept so that single runs stay bit-identical.
 
-One episode, one answer: both drivers perform the same floating-point operations in the
-same order for every element, so the element driver, the block driver (serial or
-threaded, any thread count, any position of the element in its block) and the failure
-replay give bit-identical states, accelerations, statistics and failure indices; a run's
-result does not depend on the batch it runs in.  Three things make it so: one
-branch-free region selection (:func:`~.newmark._substep`) and one form of the theta'^2
-integral for every driver; and no multiply-add contraction by the compiler (``_JIT``),
-whose choices depended on the code around an expression (vectorised pass, scalar loop,
-inlined set-up): the multiply-adds of the substep are fused explicitly
-(:func:`~.newmark._fma`) instead.  ``tests/physics/test_physics_drivers.py`` checks it bit
-for bit on both sides of every driver threshold and thread count.  (Before, the element
-driver searched the region with branches, summed the trapezoid term by term, and the
-compiler contracted differently in each driver: the same scheme, but states differed from
-the block driver's by ~1e-15 relative, which on-off control amplified into different
-episode outcomes.)
+Which driver runs (:mod:`.windows`): the block driver for every unrecorded call, whatever
+the batch size (a batch of fewer than BK elements is one partial block), so that an
+element's result does not depend on its batch: the vector pass runs the same instructions
+for every slot of every block.  The element driver's scalar code equals it only to
+round-off (the compiler contracts multiply-adds into FMAs differently in scalar and
+vectorised code, and the region search and the trapezoid differ in form), so it runs only
+where samples are recorded.
 
 Failure handling: a non-finite value, or |theta| or |y| beyond the given (finite, > 0)
 limits at a substep end, stops that batch element, keeps its last good state and reports
@@ -99,20 +97,9 @@ from .layout import (
     X_Y,
     X_YDOT,
 )
-from .newmark import _M_L, BK, N_MAP, _coef_tuple, _equilibrium, _fma, _maps_into, _ok, _substep, hub_accel
+from .newmark import _M_L, BK, N_MAP, _coef_tuple, _equilibrium, _maps_into, _ok, _substep, hub_accel
 
 __all__: list[str] = []  # private: the public front is shimmy_env.physics.windows
-
-#: numba options of the drivers: the physics' (:data:`~.jit.JIT`) without multiply-add
-#: contraction.  Every floating-point operation is then rounded as written, in the scalar
-#: element driver and in the block driver's vectorised pass alike, so the drivers agree bit
-#: for bit.  (With contraction, LLVM fuses a multiply into an add only where it sees both in
-#: one basic block and the product has one use, which depends on the code around the
-#: expression: the element and block drivers fused different products, and their states
-#: differed by ~1e-15 relative, enough for on-off control to end episodes differently.)
-#: The functions of :mod:`.newmark` they inline are compiled with these options too; the
-#: substep's multiply-adds are fused explicitly there (:func:`~.newmark._fma`).
-_JIT = {**JIT, "fastmath": False}
 
 # ---------------------------------------------------------------------------------------
 # Work-array layout (private).  Row r of slot j is wk[r * BK + j].
@@ -138,7 +125,7 @@ _W_XS0 = _W_MAP + N_MAP
 _WK_LEN = (_W_XS0 + _N_LSTATE) * BK
 
 
-@nb.njit(inline="always", **_JIT)
+@nb.njit(inline="always", **JIT)
 def _maxima(s_y, s_t, s_D, s_a, y, th, D, hub):  # type: ignore[no-untyped-def]
     """Window maxima of |y|, |theta|, |Delta|, |hub acceleration| updated with a substep end.
 
@@ -153,21 +140,20 @@ def _maxima(s_y, s_t, s_D, s_a, y, th, D, hub):  # type: ignore[no-untyped-def]
             m_a if m_a > s_a else s_a)
 
 
-@nb.njit(inline="always", **_JIT)
-def _sq_sum_add(s, v):  # type: ignore[no-untyped-def]
-    """Running sum of theta'^2 [rad^2/s^2] over a window's substep ends: s + v^2 (one
-    multiply-add per substep; :func:`_trapezoid_close` turns it into the integral)."""
-    return _fma(v, v, s)
+@nb.njit(inline="always", **JIT)
+def _trapezoid_add(s, gg, v0, v1):  # type: ignore[no-untyped-def]
+    """Running trapezoid of theta'^2 dt: s + h/2 (v0^2 + v1^2), gg = h/2 [s]."""
+    return s + gg * (v0 * v0 + v1 * v1)
 
 
-@nb.njit(inline="always", **_JIT)
+@nb.njit(inline="always", **JIT)
 def _trapezoid_close(gg, sum_sq, v0, vn):  # type: ignore[no-untyped-def]
     """Trapezoid of theta'^2 dt over a window from the sum of theta'^2 at its substep ends:
     h/2 (v0^2 + 2 (v1^2 + ... + v(n-1)^2) + vn^2) = h/2 (2 sum_1..n vk^2 + v0^2 - vn^2)."""
     return gg * ((2.0 * sum_sq + v0 * v0) - vn * vn)
 
 
-@nb.njit(inline="always", **_JIT)
+@nb.njit(inline="always", **JIT)
 def _record(rec, b, k, rec_start, rec_every, y, th, vy, vt, D, hub):  # type: ignore[no-untyped-def]
     """Sample after substep k (counted from 1) into ``rec[b]`` if k is a recorded substep."""
     n_rec = rec.shape[1]
@@ -184,8 +170,9 @@ def _record(rec, b, k, rec_start, rec_every, y, th, vy, vt, D, hub):  # type: ig
                 rec[b, jr, R_HUB] = hub
 
 
-@nb.njit(inline="always", **_JIT)
-def _window(s, wk, mo, L, h, n_sub, k, theta_limit, y_limit, rec, b, rec_start, rec_every):  # type: ignore[no-untyped-def]
+@nb.njit(inline="always", **JIT)
+def _window(s, wk, mo, L, h, n_sub, k, branchless, theta_limit, y_limit, rec, b, rec_start,
+            rec_every):  # type: ignore[no-untyped-def]
     """One window of one element: ``n_sub`` substeps, bounds checked after each.
 
     Parameters
@@ -201,6 +188,8 @@ def _window(s, wk, mo, L, h, n_sub, k, theta_limit, y_limit, rec, b, rec_start, 
         Substep [s].
     n_sub, k : int
         Substeps in the window, substeps done before it (fail index base).
+    branchless : bool
+        Form of the region selection (:func:`~.newmark._substep`).
     theta_limit, y_limit : float
         Bounds [rad], [m].
     rec, b, rec_start, rec_every
@@ -225,15 +214,14 @@ def _window(s, wk, mo, L, h, n_sub, k, theta_limit, y_limit, rec, b, rec_start, 
     s_t = 0.0
     s_D = 0.0
     s_a = 0.0
-    s_sq = 0.0
-    v0 = vt
+    s_int = 0.0
     fail = -1
     for _ in range(n_sub):
-        y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg)
+        y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg, branchless)
         if not _ok(y1, th1, theta_limit, y_limit):
             fail = k
             break
-        s_sq = _sq_sum_add(s_sq, vt1)
+        s_int = _trapezoid_add(s_int, gg, vt, vt1)
         y = y1
         th = th1
         vy = vy1
@@ -245,12 +233,10 @@ def _window(s, wk, mo, L, h, n_sub, k, theta_limit, y_limit, rec, b, rec_start, 
         hub = hub_accel(ay, at, L)
         s_y, s_t, s_D, s_a = _maxima(s_y, s_t, s_D, s_a, y, th, D, hub)
         _record(rec, b, k, rec_start, rec_every, y, th, vy, vt, D, hub)
-    # the trapezoid up to the last good substep end (the block driver's closing, same operations)
-    s_int = _trapezoid_close(gg, s_sq, v0, vt)
     return (y, th, vy, vt, D, ay, at), (s_y, s_t, s_D, s_a, s_int), k, fail
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _integrate_element(
     b, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
     theta_limit, y_limit, wk,
@@ -276,8 +262,8 @@ def _integrate_element(
         # Accelerations re-derived from equilibrium with this window's V and C_Sh.
         ay, at = _equilibrium(c, V[b, w], csh[b, w], y, th, vy, vt, D)
         _maps_into(c, V[b, w], csh[b, w], h, wk, mo)
-        st, sw, k, fail = _window((y, th, vy, vt, D, ay, at), wk, mo, L, h, n_sub, k, theta_limit, y_limit,
-                                  rec, b, rec_start, rec_every)
+        st, sw, k, fail = _window((y, th, vy, vt, D, ay, at), wk, mo, L, h, n_sub, k, False, theta_limit,
+                                  y_limit, rec, b, rec_start, rec_every)
         y, th, vy, vt, D, ay, at = st
         s_y, s_t, s_D, s_a, s_int = sw
         stats[b, w, S_Y] = s_y
@@ -297,20 +283,20 @@ def _integrate_element(
     acc_out[b, A_THETA] = at
 
 
-@nb.njit(inline="always", **_JIT)
+@nb.njit(inline="always", **JIT)
 def _lane_load(wk, j):  # type: ignore[no-untyped-def]
     """Slot j's lane: state, accelerations, window statistics (rows 0-11)."""
     return (wk[j], wk[BK + j], wk[2 * BK + j], wk[3 * BK + j], wk[4 * BK + j], wk[5 * BK + j], wk[6 * BK + j],
             wk[7 * BK + j], wk[8 * BK + j], wk[9 * BK + j], wk[10 * BK + j], wk[11 * BK + j])
 
 
-@nb.njit(inline="always", **_JIT)
+@nb.njit(inline="always", **JIT)
 def _lane_store(wk, j, ln):  # type: ignore[no-untyped-def]
     for r in range(_N_LANE):
         wk[r * BK + j] = ln[r]
 
 
-@nb.njit(inline="always", **_JIT)
+@nb.njit(inline="always", **JIT)
 def _lane_substep(ln, wk, j, h, bb, gg):  # type: ignore[no-untyped-def]
     """One branch-free substep of slot j and its window statistics (see :func:`_lane_load`).
 
@@ -324,12 +310,12 @@ def _lane_substep(ln, wk, j, h, bb, gg):  # type: ignore[no-untyped-def]
     recomputes that window up to its first failing substep.
     """
     y, th, vy, vt, D, ay, at, s_y, s_t, s_D, s_a, s_i = ln
-    y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, _W_MAP * BK + j, h, bb, gg)
+    y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, _W_MAP * BK + j, h, bb, gg, True)
     s_y, s_t, s_D, s_a = _maxima(s_y, s_t, s_D, s_a, y1, th1, D1, hub_accel(ay1, at1, wk[(_W_MAP + _M_L) * BK + j]))
-    return y1, th1, vy1, vt1, D1, ay1, at1, s_y, s_t, s_D, s_a, _sq_sum_add(s_i, vt1)
+    return y1, th1, vy1, vt1, D1, ay1, at1, s_y, s_t, s_D, s_a, s_i + vt1 * vt1
 
 
-@nb.njit(inline="always", **_JIT)
+@nb.njit(inline="always", **JIT)
 def _window_failed(wk, j, theta_limit, y_limit):  # type: ignore[no-untyped-def]
     """Slot j left the bounds, or its state became non-finite, somewhere in the window.
 
@@ -343,16 +329,16 @@ def _window_failed(wk, j, theta_limit, y_limit):  # type: ignore[no-untyped-def]
                 & _ok(wk[X_Y * BK + j], wk[X_THETA * BK + j], theta_limit, y_limit))
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _replay_window(wk, j, k0, n_sub, h, theta_limit, y_limit):  # type: ignore[no-untyped-def]
     """Slot j's window again, by the element driver's window routine (:func:`_window`),
     from its saved start state: stops at the first failing substep, with the last good
-    state, the statistics up to it and the failing substep index (the same operations as
-    the vector pass, so the same verdict; -1 if it finds none)."""
+    state, the statistics up to it and the failing substep index (-1 if the replay finds
+    none: the vector pass's verdict is re-derived; they agree but for round-off)."""
     o = _W_XS0 * BK + j
     s0 = (wk[o], wk[o + BK], wk[o + 2 * BK], wk[o + 3 * BK], wk[o + 4 * BK], wk[o + 5 * BK], wk[o + 6 * BK])
     no_rec = np.empty((1, 0, N_REC))
-    st, sw, _, fail = _window(s0, wk, _W_MAP * BK + j, wk[(_W_MAP + _M_L) * BK + j], h, n_sub, k0,
+    st, sw, _, fail = _window(s0, wk, _W_MAP * BK + j, wk[(_W_MAP + _M_L) * BK + j], h, n_sub, k0, True,
                               theta_limit, y_limit, no_rec, 0, 1, 1)
     for r in range(_N_LSTATE):
         wk[r * BK + j] = st[r]
@@ -361,7 +347,7 @@ def _replay_window(wk, j, k0, n_sub, h, theta_limit, y_limit):  # type: ignore[n
     wk[_W_FAIL * BK + j] = float(fail)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit,
                      wk):  # type: ignore[no-untyped-def]
     """Block-major driver: elements lo..hi-1 (at most BK) advanced together, substep by substep.
@@ -375,8 +361,9 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
     lo and are never written out) of one work array with compile-time row stride, and is
     branch-free, so LLVM vectorises it over elements: throughput-bound instead of
     latency-bound.  It records no samples.  The substep arithmetic is
-    :func:`~.newmark._substep`'s and the statistics are :func:`_window`'s, so the result
-    equals the element-major driver's bit for bit, failures at the same substep.  Failures are rare (the episode
+    :func:`~.newmark._substep`'s, so the result equals the element-major driver's to
+    round-off (~1e-15 relative: the compiler may contract multiply-adds differently in the
+    vectorised loop), with failures at the same substep.  Failures are rare (the episode
     or run ends), so the vector loop carries no per-substep bounds check: after each
     window, :func:`_window_failed` finds the slots that failed in it, and their window is
     replayed (:func:`_replay_window`), which stops at the first failing substep; slots
@@ -465,7 +452,7 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
         fail_step[b] = int(wk[_W_FAIL * BK + j])
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(parallel=True, **JIT)
 def _run_blocks(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
     """Blocks of BK elements in threads; wk is (n_blocks, _WK_LEN)."""
     B = x.shape[0]
@@ -478,7 +465,7 @@ def _run_blocks(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limi
                          wk[ib])
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _run_blocks_serial(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
     """:func:`_run_blocks` on the calling thread (the thread policy asked for one thread)."""
     B = x.shape[0]
@@ -488,7 +475,7 @@ def _run_blocks_serial(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, the
                          theta_limit, y_limit, wk[ib])
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _run_serial(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
                 theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
     """The element driver over all elements, on the calling thread."""
@@ -497,7 +484,7 @@ def _run_serial(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc
                            acc_out, fail_step, theta_limit, y_limit, wk)
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(parallel=True, **JIT)
 def _run_parallel(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
                   theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
     """The element driver, elements in threads."""
@@ -507,7 +494,7 @@ def _run_parallel(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, a
                            acc_out, fail_step, theta_limit, y_limit, wk_b)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**JIT)
 def _equilibrium_batch(x, coef, V, csh, out):  # type: ignore[no-untyped-def]
     """Equilibrium accelerations (eqs. 1-2) of every element into out (B, N_ACC)."""
     for b in range(x.shape[0]):

@@ -43,14 +43,12 @@ row r): the block driver (:mod:`.drivers`) keeps the maps of BK elements in adja
 columns of one work array so that its substep loop vectorises over elements; the element
 driver uses the same layout with one column.  Rows: 0-13 the in-gap map P0 (rows 0-6
 give y''1, rows 7-13 theta''1, from s = (y, theta, y', theta', Delta, y'', theta'')),
-then ``_M_CT0`` ... ``_M_L`` (see :func:`_maps_into`).
+then ``_M_CT0`` ... ``_M_FP`` (see :func:`_maps_into`).
 """
 
 from __future__ import annotations
 
 import numba as nb
-from numba import types as nbtypes
-from numba.extending import intrinsic
 
 from .jit import JIT
 from .layout import COEF_NAMES
@@ -63,7 +61,7 @@ __all__ = ["hub_accel", "BK", "N_MAP"]
 #: vectorise over slots.  Private to the physics.
 BK = 64
 #: Rows of one element's step maps.
-N_MAP = 21
+N_MAP = 22
 # Map rows after the in-gap map P0 (rows 0-13): the outer-region update (see _maps_into)
 _M_CT0 = 14
 _M_CTT = 15
@@ -72,6 +70,7 @@ _M_RHO = 17
 _M_FPP = 18
 _M_HV2 = 19  # h V / 2
 _M_L = 20  # caster length L
+_M_FP = 21  # theta_fp
 
 #: Order in which :func:`_equilibrium` and :func:`_maps_into` unpack a coefficient tuple.
 _COEF_ORDER = ("m", "I", "L", "L_cg", "K_S", "C_S", "K_theta", "C_theta", "K_Delta", "C_Delta", "theta_fp")
@@ -80,26 +79,6 @@ assert COEF_NAMES == _COEF_ORDER, "the kernels unpack the coefficients in COEF_N
 #: Hub (axle) lateral acceleration y'' + L theta'' [m/s^2] for numba kernels: the formula
 #: of :func:`shimmy_env.physics.model.hub_acceleration`, compiled (inlined at each call).
 hub_accel = nb.njit(inline="always", **JIT)(_hub)
-
-
-@intrinsic
-def _fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]
-    """a * b + c rounded once (``llvm.fma.f64``, a fused multiply-add), for numba kernels.
-
-    The drivers are compiled without multiply-add contraction (``drivers._JIT``), so that
-    each operation is rounded as written whatever code surrounds it (the compiler's own
-    contraction depended on that, and the element and block drivers disagreed in the last
-    bits).  The substep's multiply-adds are written with this instead: fused where the
-    source says so, in scalar and vectorised code alike, at the speed of the contracted
-    code.  (On a CPU without FMA instructions LLVM calls libm's ``fma``: same results,
-    slower.)
-    """
-    sig = nbtypes.float64(nbtypes.float64, nbtypes.float64, nbtypes.float64)
-
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        return builder.fma(args[0], args[1], args[2])
-
-    return sig, codegen
 
 
 @nb.njit(inline="always", **JIT)
@@ -141,7 +120,8 @@ def _maps_into(c, V, csh, h, wk, mo):  # type: ignore[no-untyped-def]
     [N m s/rad], substep h [s]) into ``wk[mo + r * BK]``, r = 0..N_MAP-1.
 
     Rows 0-13 the in-gap map P0 (a1 = P0 s, s = (y, theta, y', theta', Delta, y'', theta'')),
-    rows 14-18 the outer-region update (ct0, ctt, ctr, rho, fpp below), 19 h V / 2, 20 L.
+    rows 14-18 the outer-region update (ct0, ctt, ctr, rho, fpp below), 19 h V / 2, 20 L,
+    21 theta_fp.
 
     Derivation (eqs. 1-5 at the end of the step).  With the Newmark predictors (a1 = 0)
     ``yh = y + h y' + h^2/4 y''``, ``vyh = y' + h/2 y''`` (same for theta), the end-of-step
@@ -201,22 +181,23 @@ def _maps_into(c, V, csh, h, wk, mo):  # type: ignore[no-untyped-def]
     wk[mo + _M_FPP * BK] = fp - bb * ctr  # fpp
     wk[mo + _M_HV2 * BK] = hV2
     wk[mo + _M_L * BK] = L
+    wk[mo + _M_FP * BK] = fp
 
 
 @nb.njit(inline="always", **JIT)
 def _accel_map(wk, mo, y, th, vy, vt, D, ay, at):  # type: ignore[no-untyped-def]
     """The in-gap map P0 (at ``wk[mo + r * BK]``) applied to s: (y''1, theta''1)."""
     o = mo
-    a1 = (_fma(wk[o + BK], th, wk[o] * y) + _fma(wk[o + 3 * BK], vt, wk[o + 2 * BK] * vy)) + _fma(
-        wk[o + 6 * BK], at, _fma(wk[o + 5 * BK], ay, wk[o + 4 * BK] * D))
+    a1 = ((wk[o] * y + wk[o + BK] * th) + (wk[o + 2 * BK] * vy + wk[o + 3 * BK] * vt)) + (
+        (wk[o + 4 * BK] * D + wk[o + 5 * BK] * ay) + wk[o + 6 * BK] * at)
     o += 7 * BK
-    a2 = (_fma(wk[o + BK], th, wk[o] * y) + _fma(wk[o + 3 * BK], vt, wk[o + 2 * BK] * vy)) + _fma(
-        wk[o + 6 * BK], at, _fma(wk[o + 5 * BK], ay, wk[o + 4 * BK] * D))
+    a2 = ((wk[o] * y + wk[o + BK] * th) + (wk[o + 2 * BK] * vy + wk[o + 3 * BK] * vt)) + (
+        (wk[o + 4 * BK] * D + wk[o + 5 * BK] * ay) + wk[o + 6 * BK] * at)
     return a1, a2
 
 
 @nb.njit(inline="always", **JIT)
-def _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg):  # type: ignore[no-untyped-def]
+def _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg, branchless):  # type: ignore[no-untyped-def]
     """One Newmark-beta substep of one element (maps at ``wk[mo + r * BK]``).
 
     Parameters: the state y [m], theta [rad], y' [m/s], theta' [rad/s], Delta [m] and
@@ -228,10 +209,11 @@ def _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg):  # type: ignore[no-un
     free-play region of eq. (3).  The step equation is monotone and continuous in theta1,
     so exactly one region's linear solution lands in its own region.  The in-gap
     solution a0 is one 2x7 map; an outer region's solution is a0 - uK g (rank-1 update,
-    see :func:`_maps_into`).  The selection is branch-free: both outer candidates are
-    formed and the consistent one is selected, so that the block driver's pass over
-    independent elements vectorises.  Every driver runs this one form (the element
-    driver too), which is what makes their results bit-identical (:mod:`.drivers`).
+    see :func:`_maps_into`).  ``branchless=False`` (latency-bound single runs) starts
+    from the region of the predictor and moves to the region the solution lands in
+    (monotone: at most three tries, one almost always); ``branchless=True`` (blocks of
+    independent elements) forms both outer candidates and selects the consistent one.
+    Same result.
     """
     o = mo + _M_CT0 * BK
     ct0 = wk[o]
@@ -241,21 +223,36 @@ def _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg):  # type: ignore[no-un
     fpp = wk[o + 4 * BK]
     hV2 = wk[o + 5 * BK]
     L = wk[o + 6 * BK]
-    thh = _fma(bb, at, _fma(h, vt, th))  # Newmark predictor of theta1
+    fp = wk[o + 7 * BK]
+    thh = th + h * vt + bb * at  # Newmark predictor of theta1
     ay0, at0 = _accel_map(wk, mo, y, th, vy, vt, D, ay, at)
-    atK = _fma(ct0, at0, ctt * thh)  # outer-region theta''1 without the +-theta_fp term
-    t0 = _fma(bb, atK, thh)
-    plus = t0 > fpp  # theta1 > theta_fp is consistent
-    minus = t0 < -fpp  # theta1 < -theta_fp is consistent
-    at1 = (atK + ctr) if plus else ((atK - ctr) if minus else at0)
-    ay1 = _fma(rho, at1 - at0, ay0)  # (= ay0 exactly in the gap)
-    y1 = _fma(bb, ay + ay1, _fma(h, vy, y))
-    th1 = _fma(bb, at1, thh)
-    vy1 = _fma(gg, ay + ay1, vy)
-    vt1 = _fma(gg, at + at1, vt)
+    atK = ct0 * at0 + ctt * thh  # outer-region theta''1 without the +-theta_fp term
+    if branchless:
+        t0 = thh + bb * atK
+        plus = t0 > fpp  # theta1 > theta_fp is consistent
+        minus = t0 < -fpp  # theta1 < -theta_fp is consistent
+        at1 = (atK + ctr) if plus else ((atK - ctr) if minus else at0)
+        ay1 = ay0 + rho * (at1 - at0)  # (= ay0 exactly in the gap)
+    else:
+        r = 1 if thh > fp else (-1 if thh < -fp else 0)
+        at1 = at0
+        for _it in range(3):
+            at1 = at0 if r == 0 else atK + r * ctr
+            t1 = thh + bb * at1
+            new_r = 1 if t1 > fp else (-1 if t1 < -fp else 0)
+            if new_r == r:
+                break
+            r = new_r
+        # the same update, associated so that it does not wait for theta''1 (this
+        # driver is latency-bound)
+        ay1 = ay0 if r == 0 else ay0 + rho * ((atK - at0) + r * ctr)
+    y1 = y + h * vy + bb * (ay + ay1)
+    th1 = thh + bb * at1
+    vy1 = vy + gg * (ay + ay1)
+    vt1 = vt + gg * (at + at1)
     # trapezoidal rule on eq. (5), exact with the Newmark velocity update (written with the
     # increments, which keeps the round-off relative to the change, not to y and theta)
-    D1 = _fma(hV2, th + th1, _fma(L, th1 - th, D + (y1 - y)))
+    D1 = D + (y1 - y) + L * (th1 - th) + hV2 * (th + th1)
     return y1, th1, vy1, vt1, D1, ay1, at1
 
 

@@ -29,10 +29,12 @@ numba kernels called from it use it too).  An explicit ``parallel=`` argument of
 
 To change the default (e.g. serial physics when the caller already runs one process per
 core), set :data:`DEFAULT_NUM_THREADS` here, or ``SHIMMY_ENV_NUM_THREADS=1`` in the
-environment.  Results do not depend on the thread count or the driver: each element's
-arithmetic is the same on any thread, and the element and block drivers perform the same
-operations in the same order (:mod:`.drivers`), so their results are bit-identical
-(``tests/physics/test_physics_drivers.py``).
+environment.  Results do not depend on the thread count (each element's arithmetic is
+the same on any thread): the serial and threaded block drivers run the same block
+routine, and every unrecorded batch, whatever its size, runs the block driver, so an
+env's episode is bit-identical for any batch size and thread count
+(``tests/physics/test_physics_drivers.py``, ``tests/evaluation/test_one_answer.py``).  The
+element driver (recorded runs) equals it to round-off.
 """
 
 from __future__ import annotations

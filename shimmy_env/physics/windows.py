@@ -8,14 +8,22 @@ thread policy (:mod:`.threads`):
 ==========================================  ============================================
 call                                        driver
 ==========================================  ============================================
-records samples, or B < BLOCK_MIN_BATCH,    element driver: threaded if the policy says
-or ``parallel=False``                       so (default from B >= PARALLEL_MIN_BATCH)
-nothing recorded, B >= BLOCK_MIN_BATCH      block driver: threaded if the policy says so
-                                            (default: yes), else on the calling thread
+records samples, or ``parallel=False``      element driver: threaded if the policy says
+                                            so (default from B >= PARALLEL_MIN_BATCH)
+nothing recorded (every env step)           block driver, whatever B: threaded if the
+                                            policy says so (default from B >=
+                                            BLOCK_MIN_BATCH), else on the calling thread
 ==========================================  ============================================
 
-The choice changes the speed, not the result: every driver gives bit-identical states,
-accelerations, statistics and failure indices (:mod:`.drivers`).
+One episode, one answer: every unrecorded call runs the block driver, whose result for an
+element does not depend on the batch (its vector pass runs the same instructions for each
+of its BK slots, in every block, on any thread), so an env's episode is the same bit for
+bit whatever the batch size, ``--max-envs``, shard or thread count.  The element driver
+equals it only to round-off (~1e-15 relative: the compiler contracts multiply-adds
+differently in its scalar code), which on-off control amplifies into different episodes;
+it therefore runs only where samples are recorded (``simulate``) or on request.  Measured
+(``benchmarks/bench_physics.py --ab``): the block driver is as fast as the element driver
+from about 8 envs, and much faster from 64; one env's step costs about 2 us more.
 """
 
 from __future__ import annotations
@@ -35,9 +43,11 @@ from .newmark import BK
 
 __all__ = ["run_windows", "bind_windows", "equilibrium_accel", "PARALLEL_MIN_BATCH", "BLOCK_MIN_BATCH"]
 
-#: Batch size from which the multi-threaded element driver is used (default policy).
+#: Batch size from which the multi-threaded element driver is used (default policy; recorded
+#: runs only).
 PARALLEL_MIN_BATCH = 64
-#: Batch size from which the block-major driver is used when nothing is recorded.
+#: Batch size from which the block driver runs threaded (default policy).  (Before issue #26
+#: smaller unrecorded batches ran the element driver.)
 BLOCK_MIN_BATCH = 128
 
 _EMPTY_REC = np.empty((1, 0, N_REC))
@@ -79,7 +89,7 @@ def _block_work(B: int, extra: int = 0) -> NDArray[np.float64]:
 
 def _driver(B: int, recording: bool, parallel: bool | None) -> tuple[Any, bool, int | None]:
     """(kernel, block driver?, threads to set or None) for a call over B elements."""
-    if not recording and B >= BLOCK_MIN_BATCH and parallel is not False:
+    if not recording and parallel is not False:  # every batch size: one answer per element
         threaded, n = (True, None) if parallel else threads.plan(B, BLOCK_MIN_BATCH)
         return (_run_blocks if threaded else _run_blocks_serial), True, (n if threaded else None)
     if parallel is None:
@@ -134,8 +144,9 @@ def run_windows(
         Bounds [rad], [m] beyond which an element is stopped as failed; finite and > 0
         (ValueError otherwise).
     parallel : bool, optional
-        Force the threaded (``True``) or serial element driver (``False``); default by the
-        thread policy (:mod:`shimmy_env.physics.threads`).
+        Force the threaded driver (``True``: the block driver unless recording) or the serial
+        element driver (``False``: equal to the block driver to round-off only); default by
+        the thread policy (:mod:`shimmy_env.physics.threads`).
 
     Returns
     -------

@@ -123,9 +123,9 @@ def _run(x0: np.ndarray, coef: np.ndarray, Vw: np.ndarray, Cw: np.ndarray, n_sub
     return x, stats, acc.copy(), fail.copy()
 
 
-def test_bound_and_unbound_element_driver_are_bit_identical() -> None:
+def test_bound_and_unbound_drivers_are_bit_identical() -> None:
     x0, coef, Vw, Cw = _case(1, 10)
-    ref = _run(x0, coef, Vw, Cw, 31)
+    ref = _run(x0, coef, Vw, Cw, 31)  # one element, nothing recorded: the block driver
     x = x0.copy()
     stats = np.zeros_like(ref[1])
     acc = np.zeros((1, 2))
@@ -139,7 +139,7 @@ def test_bound_and_unbound_element_driver_are_bit_identical() -> None:
 def test_block_driver_on_one_element_replays_its_failure_like_the_element_driver() -> None:
     """The block driver's failure replay is the element driver's window routine: for an
     element that fails it gives the same failing substep, last good state and statistics
-    of the failing window (bit for bit, as the windows before it in the vector pass)."""
+    of the failing window (to round-off: the windows before it ran in the vector pass)."""
     from shimmy_env.physics.drivers import _run_blocks_serial
     from shimmy_env.physics.windows import _block_work
 
@@ -155,9 +155,7 @@ def test_block_driver_on_one_element_replays_its_failure_like_the_element_driver
                            _block_work(1))
         assert fail[0] == ref[3][b]
         w_end = 10 if fail[0] < 0 else fail[0] // 31 + 1
-        np.testing.assert_array_equal(x[0], ref[0][b])
-        np.testing.assert_array_equal(acc[0], ref[2][b])
-        np.testing.assert_array_equal(stats[0, :w_end], ref[1][b, :w_end])
+        assert _rel(x[0], ref[0][b]) < 1e-12 and _rel(stats[0, :w_end], ref[1][b, :w_end]) < 1e-12
 
 
 # ------------------------------------------------------------------------- thread policy
@@ -198,20 +196,21 @@ def test_thread_count_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> N
 
 def test_serial_policy_runs_the_block_driver_on_the_calling_thread(policy: None) -> None:
     """With one thread, a large unrecorded batch still takes the (vectorised) block driver:
-    the element driver's results bit for bit, failures at the same substep."""
+    the element driver's results to round-off, failures at the same substep."""
     B = BLOCK_MIN_BATCH + 3
     x0, coef, Vw, Cw = _case(B, 6)
     ref = _run(x0, coef, Vw, Cw, 32, parallel=False)
     threads.set_num_threads(1)
     got = _run(x0, coef, Vw, Cw, 32)
     assert 0 < np.count_nonzero(ref[3] >= 0) < B
-    for g, r in zip(got, ref):
-        np.testing.assert_array_equal(g, r)
+    np.testing.assert_array_equal(got[3], ref[3])
+    assert _rel(got[0], ref[0]) < 1e-12 and _rel(got[2], ref[2]) < 1e-12
 
 
 # ------------------------------------------------- one episode, one answer (issue #26)
-#: Batch sizes on both sides of every driver threshold: serial element driver, threaded
-#: element driver (PARALLEL_MIN_BATCH), block driver (BLOCK_MIN_BATCH) with a partial block.
+#: Batch sizes on both sides of every threshold of the driver choice (PARALLEL_MIN_BATCH;
+#: BLOCK_MIN_BATCH, the threaded block driver's; before issue #26 smaller unrecorded batches
+#: ran the element driver) and with a partial last block.
 _SIZES = sorted({1, ph.PARALLEL_MIN_BATCH - 1, ph.PARALLEL_MIN_BATCH, BLOCK_MIN_BATCH - 1, BLOCK_MIN_BATCH,
                  BLOCK_MIN_BATCH + ph.windows.BK + 8})
 _ONOFF_WINDOWS, _ONOFF_NSUB, _ONOFF_H = 400, 16, 1.25e-4  # 400 control periods of 2 ms
@@ -271,22 +270,19 @@ def test_an_onoff_episode_is_bit_identical_whatever_its_batch_and_threads(policy
             np.testing.assert_array_equal(g, r[:B], err_msg=f"{name}, B = {B}, {how}, threads {n_threads}")
 
 
-def test_recording_run_equals_the_block_driver() -> None:
-    """A recorded run (always the element driver) ends where the unrecorded block driver
-    does, bit for bit, and its last sample is that state."""
-    B, W, n_sub = BLOCK_MIN_BATCH + 5, 12, 31
-    x0, coef, Vw, Cw = _case(B, W, seed=8)
-    ref = _run(x0, coef, Vw, Cw, n_sub)  # block driver
-    x = x0.copy()
-    rec = np.zeros((B, W * n_sub, len(REC_NAMES)))
-    stats = np.zeros_like(ref[1])
-    _, acc, fail = run_windows(x, coef, Vw, Cw, 6.4e-5, n_sub, rec=rec, stats=stats, theta_limit=0.03,
-                               y_limit=0.02)
-    assert 0 < np.count_nonzero(fail >= 0) < B
-    for g, r in zip((x, stats, acc, fail), ref):
-        np.testing.assert_array_equal(g, r)
-    ok = fail < 0
-    np.testing.assert_array_equal(rec[ok, -1, : len(STATE_NAMES)], x[ok])
+def test_unrecorded_calls_of_any_size_run_the_block_driver(policy: None) -> None:
+    """The driver choice behind "one answer": every unrecorded call, however small, runs the
+    block driver (threaded from BLOCK_MIN_BATCH by default, or with 1 thread serially);
+    recording, or ``parallel=False``, runs the element driver."""
+    from shimmy_env.physics import drivers
+    from shimmy_env.physics.windows import _driver
+
+    for B in _SIZES:
+        assert _driver(B, False, None)[:2] == ((drivers._run_blocks if B >= BLOCK_MIN_BATCH
+                                                 else drivers._run_blocks_serial), True)
+        assert _driver(B, True, None)[1] is False and _driver(B, False, False)[:2] == (drivers._run_serial, False)
+    threads.set_num_threads(1)
+    assert all(_driver(B, False, None)[:2] == (drivers._run_blocks_serial, True) for B in _SIZES)
 
 
 # ------------------------------------------------------------------------ kernel cache
