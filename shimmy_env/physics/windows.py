@@ -22,8 +22,10 @@ bit whatever the batch size, ``--max-envs``, shard or thread count.  The element
 equals it only to round-off (~1e-15 relative: the compiler contracts multiply-adds
 differently in its scalar code), which on-off control amplifies into different episodes;
 it therefore runs only where samples are recorded (``simulate``) or on request.  Measured
-(``benchmarks/bench_physics.py --ab``): the block driver is as fast as the element driver
-from about 8 envs, and much faster from 64; one env's step costs about 2 us more.
+(``benchmarks/bench_physics.py --ab``, env step, medians of 5 interleaved ratios): as fast
+as the element driver at 8 envs (ratio 1.00), 3.5x and 4.4x faster at 64 and 127 envs
+(the serial block against the element driver the policy chose), 1.44x slower for one env
+(7 to 10 us a step: a partial block computes all BK slots).
 """
 
 from __future__ import annotations
