@@ -1,152 +1,139 @@
-"""The README's generated parts are what the code generates."""
+"""README.md, the product's front page: its Python runs, its command lines parse, its claims
+hold (the generated tables themselves: ``tests/studies/test_blocks.py``)."""
 
 from __future__ import annotations
 
 import re
+import shlex
+import subprocess
+import sys
 from pathlib import Path
 
-from shimmy_env.physics import NLGParams
+import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-#: The realistic-track study, which the README links to: its generated blocks are kept here too.
-STUDY = README.parent / "pretrained" / "realistic_study.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 
 
-def test_parameter_table_matches_the_dataclass() -> None:
+def _fenced(name: str, lang: str) -> str:
+    """The fenced ``lang`` code of the README's ``name`` block."""
+    m = re.search(rf"<!-- {name} -->\n```{lang}\n(.*?)```\n<!-- /{name} -->", README.read_text(), re.S)
+    assert m, f"README lacks the {name} block"
+    return m.group(1)
+
+
+def test_readme_is_a_front_page() -> None:
     text = README.read_text()
-    m = re.search(r"<!-- params-table -->\n(.*?)\n<!-- /params-table -->", text, re.S)
-    assert m, "README lacks the params-table block"
-    assert m.group(1).strip() == NLGParams.markdown_table().strip()
+    lines = text.splitlines()
+    assert len(lines) <= 200, len(lines)
+    # the first screen: what it is, a figure, then install and use
+    first = "\n".join(lines[:60])
+    assert "![" in first and "make demo" in first and "make test" in first and "pip install" in first
+    assert "gym.make" in first and "shimmy-env evaluate" in first and "shimmy-env train" in first
+    assert text.index("gym.make") < text.index("## Results")
+    for target in re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", text):
+        assert (ROOT / target).is_file(), f"README shows a missing image {target}"
+    # every repository path it names in backquotes exists
+    for path in re.findall(r"`((?:docs|studies|configs|agents|shimmy_env)/[\w./-]+)`", text):
+        assert (ROOT / path).exists(), path
 
 
 def test_readme_shows_the_two_commands_and_ci_calls_the_test_one() -> None:
     text = README.read_text()
     assert "make demo" in text and "make test" in text
-    ci = (README.parent / ".ci" / "run").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
     assert re.search(r"^make test\b", ci, re.M)
 
 
-def test_results_table_comes_from_the_shipped_report() -> None:
-    import json
-
-    from agents.readme_results import DEFAULT, results_table
-
-    text = README.read_text()
-    m = re.search(r"<!-- results-table -->\n(.*?)\n<!-- /results-table -->", text, re.S)
-    assert m, "README lacks the results-table block"
-    assert m.group(1).strip() == results_table(json.loads(DEFAULT.read_text())).strip()
-
-
-def test_realistic_ablation_table_comes_from_its_csv() -> None:
-    from agents.realistic_ablation import DEFAULT, FIGURE, ablation_table, read_rows
-
-    m = re.search(r"<!-- realistic-ablation -->\n(.*?)\n<!-- /realistic-ablation -->", STUDY.read_text(), re.S)
-    assert m, "the study lacks the realistic-ablation block"
-    rows = read_rows(DEFAULT)
-    assert m.group(1).strip() == ablation_table(rows).strip()
-    assert FIGURE.is_file()
-    # every ablation config of the CSV is a file of configs/realistic_ablation/
-    cfgs = {r["config"] for r in rows if r["kind"] == "policy"} - {"ppo_realistic"}
-    folder = README.parent / "configs" / "realistic_ablation"
-    assert cfgs == {p.stem for p in folder.glob("*.yaml")}
-
-
-def test_excitation_replicate_table_comes_from_its_csv() -> None:
-    from agents.excitation_replicates import DEFAULT, FIGURE, read_rows, replicate_table
-
-    m = re.search(r"<!-- excitation-replicates -->\n(.*?)\n<!-- /excitation-replicates -->", STUDY.read_text(), re.S)
-    assert m, "the study lacks the excitation-replicates block"
-    rows = read_rows(DEFAULT)
-    assert m.group(1).strip() == replicate_table(rows).strip()
-    assert FIGURE.is_file()
-    # the held-out grid itself is one of the replicates, and the tuning grid's seed is not
-    seeds = {int(r["seed"]) for r in rows}
-    assert 200001 in seeds and 100000 not in seeds and len(seeds) >= 3
-
-
-def test_realistic_heldout_table_comes_from_its_csv() -> None:
-    from agents.realistic_results import DEFAULT, read_rows, results_table
-
-    m = re.search(r"<!-- realistic-heldout -->\n(.*?)\n<!-- /realistic-heldout -->", README.read_text(), re.S)
-    assert m, "README lacks the realistic-heldout block"
-    rows = read_rows(DEFAULT)
-    assert m.group(1).strip() == results_table(rows).strip()
-    # exactly one shipped seed, of the packaged config; every config has the seeds 0, 1, 2
-    assert [(r["group"], r["seed"]) for r in rows if r["shipped"] == "1"] == [("ppo_realistic", "0")]
-    for g in {r["group"] for r in rows if r["group"]}:
-        assert sorted(int(r["seed"]) for r in rows if r["group"] == g) == [0, 1, 2]
-
-
-def test_realistic_targets_block_comes_from_the_heldout_csv() -> None:
-    from agents.realistic_results import DEFAULT, FIGURE, read_rows, targets_table
-
-    m = re.search(r"<!-- realistic-targets -->\n(.*?)\n<!-- /realistic-targets -->", README.read_text(), re.S)
-    assert m, "README lacks the realistic-targets block"
-    assert m.group(1).strip() == targets_table(read_rows(DEFAULT)).strip()
-    assert FIGURE.is_file() and FIGURE.name in README.read_text()
-
-
-def test_realistic_variants_block_comes_from_its_csv() -> None:
-    import json
-
-    from agents import read_csv_rows
-    from agents.realistic_results import VARIANT_COLUMNS, VARIANTS, variant_table
-
-    m = re.search(r"<!-- realistic-variants -->\n(.*?)\n<!-- /realistic-variants -->", README.read_text(), re.S)
-    assert m, "README lacks the realistic-variants block"
-    rows = read_csv_rows(VARIANTS, VARIANT_COLUMNS)
-    assert m.group(1).strip() == variant_table(rows).strip()
-    kws = {r["variant"]: json.loads(r["env_kwargs"]) for r in rows}
-    assert {"measurement_delay_steps": 1} in kws.values() and {"mr_saturation": 2.5} in kws.values()
-
-
-def test_ramp_oracle_block_comes_from_its_csv() -> None:
-    from agents.ramp_tuning import ORACLE, oracle_table, read_oracle
-
-    m = re.search(r"<!-- ramp-oracle -->\n(.*?)\n<!-- /ramp-oracle -->", STUDY.read_text(), re.S)
-    assert m, "the study lacks the ramp-oracle block"
-    assert m.group(1).strip() == oracle_table(read_oracle(ORACLE)).strip()
-
-
-def test_readme_and_study_link_each_other_and_their_images_exist() -> None:
-    text, study = README.read_text(), STUDY.read_text()
-    assert "(pretrained/realistic_study.md)" in text
-    assert "The realistic track" in study and "## The realistic track" in text
-    for doc, body in ((README, text), (STUDY, study)):
-        for target in re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", body):
-            assert (doc.parent / target).is_file(), f"{doc.name} shows a missing image {target}"
-    # every section the README sends the reader to in the study is one of its headings
-    heads = set(re.findall(r"^## (.+)$", study, re.M))
-    for ref in re.findall(r'the study\'s "([^"]+)"', text.replace("\n  ", " ").replace("\n", " ")):
-        assert any(h.startswith(ref) or ref in h for h in heads), f"the study has no section {ref!r}"
-
-
-def test_realistic_preset_table_is_generated_from_the_preset() -> None:
-    import dataclasses
-
-    from shimmy_env.envs import realistic
-
-    m = re.search(r"<!-- --8<-- \[start:realistic-preset\] -->\n(.*?)\n<!-- --8<-- \[end:realistic-preset\] -->",
-                  README.read_text(), re.S)
-    assert m, "README lacks the realistic-preset block"
-    assert m.group(1).strip() == realistic.preset_table().strip()
-    # the values are read from the config, not written in
-    other = realistic.preset_table(dataclasses.replace(realistic.REALISTIC, c_min=10.0, encoder_bits=12))
-    assert "| 10 N m s/rad (5 % of c_max) |" in other and "12 bit: 2π/2^12 = 1.5e-3 rad quantum" in other
-    # the env docstring's table gives the same values
-    c, doc = realistic.REALISTIC, realistic.__doc__ or ""
-    for text in (f"{c.actuator_tau_s:g} s", f"{c.c_min:g} N m s/rad", f"{c.encoder_bits} (quantum",
-                 f"{realistic._e(c.sensor_noise.theta_rad)} rad",
-                 f"{realistic._e(c.sensor_noise.theta_dot_radps)} rad/s",
-                 f"{c.sensor_noise.hub_accel_g * 1e3:g} mg", f"{realistic._e(c.track_rms_m)} m",
-                 f"{c.track_length_m:g} m"):
-        assert text in doc, text
-
-
 def test_readme_names_the_makefiles_extras_and_torch_pin() -> None:
-    make = (README.parent / "Makefile").read_text()
+    make = (ROOT / "Makefile").read_text()
     extras = re.search(r"^EXTRAS \?= (\S+)$", make, re.M)
     torch = re.search(r"^TORCH_SPEC \?= (\S+)$", make, re.M)
     assert extras and torch
     text = " ".join(README.read_text().split())  # line breaks do not matter
     assert f"`{extras.group(1)}` extras" in text and f"`{torch.group(1)}`" in text
+    # the public-index route installs PyTorch's CPU wheel from PyTorch's index
+    assert "pip install torch --index-url https://download.pytorch.org/whl/cpu" in text
+    for extra in extras.group(1).split(","):
+        assert f"`[{extra}]`" in text, extra
+
+
+def test_readme_python_runs(tmp_path: Path) -> None:
+    """The README's Python, as printed, in a fresh interpreter (tiny grid, one PPO rollout)."""
+    pytest.importorskip("stable_baselines3")
+    code = _fenced("readme-python", "python")
+    for name in ("gym.make", "env.step", "make_controller", "ppo_default", "evaluate(", "train("):
+        assert name in code, name
+    assert len(code.splitlines()) <= 25
+    res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert (tmp_path / "runs" / "readme_ppo" / "model.zip").is_file()
+    out = res.stdout.strip().splitlines()
+    assert 0.0 < float(out[-2]) < 1.0  # the shipped policy's mean effort on the tiny grid
+
+
+def test_readme_command_lines_parse() -> None:
+    """Every ``shimmy-env`` line of the README's command block is a valid command line: the
+    parser accepts it, its controllers build and its config loads."""
+    from shimmy_env.cli.main import build_parser
+    from shimmy_env.control import make_controller
+
+    lines = [ln.split("#")[0].strip() for ln in _fenced("readme-cli", "bash").splitlines() if ln.strip()]
+    assert {ln.split()[1] for ln in lines} >= {"evaluate", "train"}
+    for line in lines:
+        argv = shlex.split(line)
+        assert argv[0] == "shimmy-env", line
+        args = build_parser().parse_args(argv[1:])
+        if argv[1] == "evaluate":
+            specs = argv[argv.index("--controllers") + 1].split(",")
+            for spec in specs:
+                if spec.startswith("ppo"):
+                    pytest.importorskip("stable_baselines3")
+                make_controller(spec)
+        if argv[1] == "train":
+            pytest.importorskip("stable_baselines3")
+            from shimmy_env.train.config import load
+
+            load(ROOT / args.config if "/" in args.config else args.config)
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/pypi.md", "docs/index.md", "docs/scale.md"])
+def test_shown_command_lines_parse(page: str) -> None:
+    """Every ``shimmy-env`` line of a bash block of the front pages parses (the subcommand and
+    its options exist)."""
+    from shimmy_env.cli.main import build_parser
+
+    text = (ROOT / page).read_text()
+    lines = [ln.split(" #")[0].strip() for block in re.findall(r"```bash\n(.*?)```", text, re.S)
+             for ln in block.splitlines() if "shimmy-env " in ln and "<" not in ln]
+    assert lines, page
+    for line in lines:
+        argv = shlex.split(line[line.index("shimmy-env"):])
+        build_parser().parse_args(argv[1:])
+
+
+def test_readme_recommendations_follow_the_results() -> None:
+    """v0: the shipped policy beats every law held-out; realistic: the recommended law beats
+    every seed of the shipped config on effort and on peak (what the README says)."""
+    from studies.results import realistic, v0
+
+    rows = v0.read_heldout()
+    by = {r["label"]: r for r in rows}
+    ship, cmax = by[v0.SHIPPED], by[v0.PASSIVE_MAX]
+    assert ship["suppressed"] == cmax["suppressed"]
+    laws = [r for r in rows if not r["group"] and r["label"] != v0.SHIPPED]
+    assert all(float(ship["mean_effort"]) < float(r["mean_effort"]) for r in laws)
+    best = v0.best_law(rows)
+    saving = 1 - float(ship["mean_effort"]) / float(best["mean_effort"])
+    text = " ".join(README.read_text().split())
+    assert f"{round(100 * saving)} % less than the best classical law" in text
+    assert f"{round(100 * (1 - float(ship['mean_effort'])))} % less damping than C_max" in text
+
+    rrows = realistic.read_rows()
+    rec = next(r for r in rrows if r["label"] == realistic.RECOMMENDED)
+    seeds = [r for r in rrows if r["group"] == realistic.SHIPPED_GROUP]
+    assert len(seeds) == 3 and float(rec["lco_free_rate"]) == 1.0
+    for r in seeds:
+        assert float(rec["mean_effort"]) < float(r["mean_effort"])
+        assert float(rec["peak_hub_accel_g"]) < float(r["peak_hub_accel_g"])
+    assert f"speed-scheduled ramp law** `{realistic.RECOMMENDED}`" in text

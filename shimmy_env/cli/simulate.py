@@ -9,6 +9,7 @@ import time
 from typing import Any
 
 from .args import (
+    MAX_SPEED_KMH,
     PROG,
     UsageError,
     add_no_limits,
@@ -25,6 +26,42 @@ from .args import (
 
 __all__ = ["register", "run"]
 
+#: Largest initial rates, as a multiple of the paper's initial condition: the bound of
+#: EnvConfig.ic_scale_range (0, 1e3], the largest initial condition an env accepts [-].
+MAX_IC_SCALE = 1e3
+
+
+def check_initial_state(args: argparse.Namespace, x0: Any, params: Any, option: str = "--initial-state") -> None:
+    """The initial state ``x0`` = (y, theta, y_dot, theta_dot, Delta) [SI] of ``simulate``
+    inside its physical ranges; UsageError naming the entry otherwise.
+
+    * y and Delta within the simulation's lateral bound ``y_limit`` [m], theta within its
+      ``theta_limit`` [rad] (the defaults of :func:`shimmy_env.physics.simulate`: a state
+      outside them is a failed run before its first step);
+    * y_dot and theta_dot within :data:`MAX_IC_SCALE` times the paper's initial rates
+      (:func:`shimmy_env.physics.paper_initial_state`), the largest initial condition
+      ``EnvConfig.ic_scale_range`` allows.
+
+    The checks are :func:`shimmy_env.common.check_real`'s.
+    """
+    import inspect
+
+    from ..common import check_real
+    from ..physics import STATE_INDEX, STATE_NAMES, paper_initial_state, simulate
+
+    sig = inspect.signature(simulate).parameters
+    y_lim, th_lim = float(sig["y_limit"].default), float(sig["theta_limit"].default)
+    ref = paper_initial_state(params, MAX_IC_SCALE)
+    bounds = {"y": (y_lim, "m"), "theta": (th_lim, "rad"),
+              "y_dot": (abs(float(ref[STATE_INDEX["y_dot"]])), "m/s"),
+              "theta_dot": (abs(float(ref[STATE_INDEX["theta_dot"]])), "rad/s"), "Delta": (y_lim, "m")}
+    for name in STATE_NAMES:
+        lim, unit = bounds[name]
+        try:
+            check_real(name, float(x0[STATE_INDEX[name]]), -lim, lim, unit)
+        except ValueError as e:
+            raise UsageError(f"{PROG} {args.command}: error: argument {option}: {e}") from None
+
 
 def register(subparsers: Any) -> None:
     """Add the ``simulate`` subcommand (``func`` = :func:`run`)."""
@@ -32,13 +69,15 @@ def register(subparsers: Any) -> None:
                               description="Simulate one constant-speed run (Newmark-beta); metrics over the last "
                                           "--window seconds, from the paper's initial condition unless "
                                           "--initial-state is given.")
-    p.add_argument("--speed", type=real("speed", "km/h", 0.0), required=True, help="forward speed [km/h]")
+    p.add_argument("--speed", type=real("speed", "km/h", 0.0, high=MAX_SPEED_KMH), required=True,
+                   help=f"forward speed [km/h], in [0, {MAX_SPEED_KMH:g}]")
     p.add_argument("--free-play", type=real("free-play", "rad", 0.0), default=None,
                    help="torsional free play theta_fp [rad] (default: the parameter set's; baseline 0 = linear)")
     p.add_argument("--c-sh", type=real("c-sh", "N m s/rad", 0.0), default=None,
                    help="shimmy damper [N m s/rad] (default 50)")
     p.add_argument("--initial-state", type=state_vector, default=None, metavar="Y,THETA,YDOT,THETADOT,DELTA",
-                   help="initial state in SI units [m, rad, m/s, rad/s, m] (default: the paper's IC)")
+                   help="initial state in SI units [m, rad, m/s, rad/s, m] (default: the paper's IC); y and Delta "
+                        "within 1 m, theta within 0.5 rad (the run's bounds), the rates within 1000 x the paper IC's")
     p.add_argument("--ic-scale", type=real("ic-scale"), default=1.0,
                    help="multiply the initial state by this factor (default 1)")
     p.add_argument("--window", type=real("window", "s", 0.0, strict=True), default=1.0,
@@ -60,6 +99,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{PROG} simulate: error: argument --window: invalid value {args.window:g}: "
                          f"must be <= --t-end ({args.t_end:g} s)")
     x0 = np.asarray(args.initial_state, dtype=float) if args.initial_state is not None else paper_initial_state(p)
+    check_initial_state(args, [float(v) * args.ic_scale for v in x0], p,
+                        "--initial-state" if args.initial_state is not None else "--ic-scale")
     x0 = x0 * args.ic_scale
     dt = p.dt_from_dtau(args.dtau)
     n_steps = int(math.ceil(args.t_end / dt))

@@ -10,9 +10,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..scale.options import add_executor_options, check_executor
 from .args import (
+    MAX_SPEED_KMH,
     PROG,
+    RANGE_HELP,
     ProgressBar,
     UsageError,
     add_no_limits,
@@ -24,6 +25,7 @@ from .args import (
     params_from_args,
     writable_dir,
 )
+from .executor import add_executor_options, check_executor
 
 __all__ = ["register", "run"]
 
@@ -34,12 +36,12 @@ def register(subparsers: Any) -> None:
                               help="sweep speed x free play x C_Sh",
                               description="Run a speed x free play x C_Sh grid in one batched call; write a tidy "
                                           "CSV and figures to --out.")
-    p.add_argument("--speeds", type=float_list("speeds", "km/h", 0.0), required=True, metavar="LIST",
-                   help="speeds [km/h]: a:b:step ranges (inclusive) and/or comma lists, e.g. 10:350:5")
+    p.add_argument("--speeds", type=float_list("speeds", "km/h", 0.0, MAX_SPEED_KMH), required=True, metavar="LIST",
+                   help=f"speeds [km/h]: a:b:step ranges and/or comma lists, e.g. 10:350:5 ({RANGE_HELP})")
     p.add_argument("--free-play", type=float_list("free-play", "rad", 0.0), default=None, metavar="LIST",
-                   help="free plays [rad], e.g. 5e-4,1e-3 (default: the parameter set's)")
+                   help=f"free plays [rad], e.g. 5e-4,1e-3 or a:b:step ({RANGE_HELP}; default: the parameter set's)")
     p.add_argument("--c-sh", type=float_list("c-sh", "N m s/rad", 0.0), default=None, metavar="LIST",
-                   help="damper values [N m s/rad], e.g. 50,100 (default 50)")
+                   help=f"damper values [N m s/rad], e.g. 50,100 or a:b:step ({RANGE_HELP}; default 50)")
     p.add_argument("--ic-scales-with-free-play", action="store_true",
                    help="scale the paper IC by theta_fp / 5e-4 (the response then scales with theta_fp)")
     p.add_argument("--out", default="sweep_out", metavar="DIR", help="output directory (default sweep_out)")
@@ -70,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_cost(args, sweep_cost(n_runs, args.t_end, p.dt_from_dtau(args.dtau),
                                 what=f"sweep of {n_runs} runs x {args.t_end:g} s at --dtau {args.dtau:g}"))
-    writable_dir(args, "--out", out)
+    writable_dir(args, "--out", args.out)
     print(f"sweep: {len(args.speeds)} speeds x {len(fps)} free plays x {len(cs)} C_Sh = {n_runs} runs "
           f"of {args.t_end:g} s", file=sys.stderr)
     check_executor(args, "sweep")

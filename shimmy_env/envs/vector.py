@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ..physics import KMH, NLGParams
 from .config import EnvConfig
-from .core import CoreViews, NLGShimmyCore
+from .core import CoreState, CoreViews, NLGShimmyCore
 from .episodes import RESET_MASK
 from .layout import F_TERM, F_TRUNC, INFO_KEYS, REWARD_TERM_KEYS, X_THETA, X_Y
 
@@ -52,9 +52,13 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
     arrays of ``num_envs`` values, ``initial_state`` a (num_envs, 5) array, and
     ``reset_mask`` (bool, num_envs) resets only the selected envs.
 
-    Step ``info`` holds arrays of the single env's info keys (``C_Sh``, ...,
-    ``reward_terms`` as a dict of arrays), each with its Gymnasium ``_key`` mask (all
-    True).  For an env that was autoreset in this step the reward terms are 0.
+    Step ``info`` holds arrays of the single env's info keys (``C_Sh``, ..., the costs
+    ``cost``, ``cost_contact``, ``cost_hub_accel_excess``, ``reward_terms`` as a dict of
+    arrays), each with its Gymnasium ``_key`` mask (all True).  For an env that was autoreset
+    in this step the reward terms and the costs are 0.
+    ``get_state(rows)`` / ``set_state(state, rows)`` copy and restore envs
+    (:class:`~shimmy_env.envs.state.CoreState`; one env's state broadcasts to many rows), and
+    the vector env pickles and continues bit-identically, as the single env.
     Attributes ``codec``, ``c_min``, ``c_max``, ``speeds_mps``, ``free_plays_rad``,
     ``states`` and ``c_sh`` mirror the single env's views, per env.
     """
@@ -175,6 +179,35 @@ class NLGShimmyVectorEnv(CoreViews, VectorEnv[NDArray[np.float32], NDArray[np.fl
         if self._render_env is not None:
             self._render_env.close()
             self._render_env = None
+
+    # ------------------------------------------------------------------ state
+    def get_state(self, rows: Sequence[int] | None = None) -> CoreState:
+        """A frozen copy of envs ``rows`` (default all): :class:`~shimmy_env.envs.core.CoreState`."""
+        return self.core.snapshot(rows)
+
+    def set_state(self, state: CoreState, rows: Sequence[int] | None = None) -> None:
+        """Write ``state`` into envs ``rows`` (default all; a state of one env broadcasts to
+        every row).  An env whose state ended its episode (failure, or the time limit reached)
+        is autoreset by the next step, as it would have been."""
+        core = self.core
+        core.restore(rows, state)
+        r = np.arange(self.num_envs) if rows is None else np.asarray(rows, dtype=np.intp)
+        t_lim = core.time_limit
+        ended = np.broadcast_to((state.fail >= 0) | ((t_lim > 0) & (state.steps >= t_lim)), r.shape)
+        prev = self._prev_done.copy() if self._any_prev_done else np.zeros(self.num_envs, dtype=bool)
+        prev[r] = ended
+        self._any_prev_done = bool(prev.any())
+        self._prev_done = prev if self._any_prev_done else self._no_done
+        if r.size == self.num_envs:
+            self._needs_reset = False
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle support: the core pickles as its configuration and a snapshot; the renderer
+        is rebuilt when next needed."""
+        return {k: (None if k == "_render_env" else v) for k, v in self.__dict__.items()}
+
+    def __setstate__(self, d: dict[str, Any]) -> None:
+        self.__dict__.update(d)
 
     # ------------------------------------------------------------------ views
     @property

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from .analysis import CLASSES, G0, classify_envelope, dominant_frequency
 from .layout import R_THETA, S_DELTA, S_HUB, S_THETA, S_Y
-from .params import NLGParams
+from .params import KMH_PER_MPS, NLGParams
 
 __all__ = ["SteadyMetrics", "SimulationResult", "BatchResult", "SweepResult"]
 
@@ -71,8 +71,9 @@ class BatchResult:
     linear_growth_rate : ndarray, shape (B,)
         Largest real part of the steering-locked linear model's eigenvalues [1/s] at each
         run's V and C_Sh.  While it is negative the free-play response is bounded
-        (PHYSICS_NOTES 4.1), so a growing envelope there is a slow transient toward a
-        larger limit cycle ("unsettled"), not a divergence.
+        (docs/physics.md, section "Bounded below the linear critical speed"), so a growing
+        envelope there is a slow transient toward a larger limit cycle ("unsettled"), not a
+        divergence.
     """
 
     dt: float
@@ -244,7 +245,7 @@ class SweepResult:
     @property
     def speeds_kmh(self) -> NDArray[np.float64]:
         """Speeds [km/h]."""
-        return self.speeds_mps * 3.6
+        return self.speeds_mps * KMH_PER_MPS
 
     @property
     def class_codes(self) -> NDArray[np.int64]:
@@ -260,7 +261,7 @@ class SweepResult:
                 for k, c in enumerate(self.c_sh):
                     out.append(
                         {
-                            "speed_kmh": float(v * 3.6),
+                            "speed_kmh": float(v * KMH_PER_MPS),
                             "free_play_rad": float(fp),
                             "c_sh": float(c),
                             "classification": str(self.classification[i, j, k]),

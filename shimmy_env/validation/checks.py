@@ -16,15 +16,16 @@ from ..physics import (
     DEFAULT_DTAU,
     G0,
     KMH,
+    STATE_INDEX,
     NLGParams,
     critical_speed,
     eigen_analysis,
-    fold_checks,
     paper_initial_state,
     simulate,
     simulate_batch,
     sweep,
 )
+from .brute import fold_checks
 from .report import Check, ValidationReport
 
 __all__ = [
@@ -46,7 +47,7 @@ FIG7_FREE_PLAYS: tuple[float, ...] = (5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
 MAP_FREE_PLAYS: tuple[float, ...] = (5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 3e-2)
 #: Shimmy-damper values of paper Fig. 9 [N m s/rad].
 FIG9_C_SH: tuple[float, ...] = (50.0, 100.0, 150.0, 200.0)
-#: Reference linear / steering-free critical speeds (PHYSICS_NOTES 4.5) [km/h].
+#: Reference linear / steering-free critical speeds (docs/physics.md, section "Critical speeds") [km/h].
 REF_VCR_LINEAR = {50.0: 266.65, 100.0: 288.21, 150.0: 318.30, 200.0: 355.87}
 REF_VCR_FREE = {50.0: 63.31, 100.0: 134.64, 150.0: 224.58, 200.0: 337.37}
 #: Limit-cycle amplitude above which a limit cycle counts as "large" [theta / theta_fp].
@@ -102,7 +103,7 @@ def _zone(speeds: NDArray[np.float64], mask: NDArray[np.bool_]) -> tuple[float, 
 
 def _fold_checks(params: NLGParams, c_sh: float = 50.0) -> list[Check]:
     """The continuation's two folds at ``c_sh`` against brute-force simulation
-    (:func:`shimmy_env.physics.fold_checks`: 40 s runs, 0.25 km/h bracket scan, +-1 km/h
+    (:func:`shimmy_env.validation.brute.fold_checks`: 40 s runs, 0.25 km/h bracket scan, +-1 km/h
     existence runs)."""
     fc = fold_checks(params, C_Sh=c_sh, theta_fp=params.theta_fp)
     fp = f"{params.theta_fp:.0e}".replace("e-0", "e-")
@@ -153,7 +154,7 @@ def run_validation(
         Draw the figures (paper Figs. 2-9 analogues).
     t_end : float
         Simulated time of every time-domain run [s] (the slow transients near the zone
-        edges need ~20 s: PHYSICS_NOTES 4.4).
+        edges need ~20 s: docs/physics.md, section "Slow transients near the zone edges").
     dtau : float
         Nondimensional integration step (the paper's 0.01).
     log : callable, optional
@@ -319,7 +320,8 @@ def run_validation(
         f"{cls5[i180]}, θ = {r180:.2f} θ_fp, {a180:.2f} g",
         "lco, |θ/θ_fp − 2.7| ≤ 0.15, |a − 3.4| ≤ 0.2 g",
         bool(cls5[i180] == "lco" and _within(r180, 2.7, 0.15) and _within(a180, 3.4, 0.2)), r180,
-        "the paper's 'divergence' is the jump to the large limit cycle (PHYSICS_NOTES 4.1)"))
+        "the paper's 'divergence' is the jump to the large limit cycle "
+        '(docs/physics.md, section "Bounded below the linear critical speed")'))
     i65 = at(65)
     f65 = float(s5.frequency_hz[i65, 0, 0])
     checks.append(Check(
@@ -396,7 +398,7 @@ def run_validation(
 
     # ------------------------------------------------------------------ 6. special runs
     done = step("special runs: jump speed, coexisting limit cycles, homogeneity, folds vs brute force")
-    g = "Properties of the free-play model (PHYSICS_NOTES 4)"
+    g = 'Properties of the free-play model (docs/physics.md, section "Properties of the model")'
     V_jump = np.arange(170.0, 185.0 + 1e-9, 0.5)
     sj = sweep(pf, V_jump * KMH, [fp0], [50.0], t_end=t_end, dtau=dtau)
     rj = sj.theta_amplitude_rad[:, 0, 0] / fp0
@@ -429,12 +431,13 @@ def run_validation(
         "homogeneity", g, "θ_fp and IC × 10 ⇒ response × 10 (150, 200 km/h) [relative error]", "-",
         "exact", f"{e_h:.1e}", "≤ 1e-9", e_h <= 1e-9, e_h))
     ic = paper_initial_state(p0)
+    yd, td = float(ic[STATE_INDEX["y_dot"]]), float(ic[STATE_INDEX["theta_dot"]])
     dt = p0.dt_from_dtau(dtau)
     checks.append(Check(
         "paper_ic_dt", g, "paper IC ẏ [m/s], θ̇ [rad/s]; time step dt at dτ = 0.01 [s]",
         "dȳ/dτ = 0.02, dθ/dτ = −0.02; dt < 6.5e-5", "0.2356, −3.1416; 6.37e-5",
-        f"{ic[2]:.4f}, {ic[3]:.4f}; {dt:.3e}", "|Δ| ≤ 1e-4, dt < 6.5e-5 s",
-        bool(_within(ic[2], 0.2356, 1e-4) and _within(ic[3], -3.1416, 1e-4) and dt < 6.5e-5
+        f"{yd:.4f}, {td:.4f}; {dt:.3e}", "|Δ| ≤ 1e-4, dt < 6.5e-5 s",
+        bool(_within(yd, 0.2356, 1e-4) and _within(td, -3.1416, 1e-4) and dt < 6.5e-5
              and abs(dtau - 0.01) < 1e-12)))
     checks.extend(_fold_checks(pf))
     done()

@@ -54,6 +54,14 @@ def test_realistic_passive_cmax_is_lco_free_and_passive_zero_is_not():
     assert 0.0 < s.rms_hub_accel_g <= s.peak_hub_accel_g and s.rms_theta_rad > 0.0
     # the excitation is felt: the steady criterion (0.25 theta_fp) fails somewhere under forcing
     assert (tabs["passive:200"]["theta_amp_over_fp"] > 0.25).any()
+    # the episode costs: every limit cycle of passive 0 is at the stops on more steps than full
+    # damping's forced response, and pays more in both terms (an episode's cost is their sum)
+    p0, p200 = tabs["passive:0"], tabs["passive:200"]
+    assert np.all(p0["cost_contact"] > p200["cost_contact"])
+    for k in ("cost_contact", "cost_hub_accel_excess"):
+        assert r.summaries["passive:0"].cost_terms[k] > r.summaries["passive:200"].cost_terms[k]
+    np.testing.assert_allclose(p200["cost"], p200["cost_contact"] + p200["cost_hub_accel_excess"], rtol=1e-12)
+    assert s.cost == pytest.approx(float(np.mean(p200["cost"])), rel=1e-15)
 
 
 def test_realistic_grids_keep_their_seeds_apart():
@@ -102,22 +110,16 @@ def test_cli_env_flag(tmp_path, capsys):
 
 
 def test_issue_interface_with_the_repository_path(tmp_path, capsys):
-    """The issue's interface names the shipped policy by its repository path,
-    ``pretrained/ppo_realistic/model.zip``: a link to the package's copy, so both spellings run
-    the same files and give the same numbers."""
+    """The issue's interface names the shipped policy by a path to its ``model.zip``: the
+    package's copy (``shimmy_env/policies/ppo_realistic/``, the one copy in the repository),
+    by path and by name, runs the same files and gives the same numbers."""
     import json
-    from pathlib import Path
 
     from shimmy_env.cli.evaluate import main
     from shimmy_env.resources import policy_dir
 
     pytest.importorskip("stable_baselines3")
-    repo = Path(__file__).resolve().parents[2]
-    link = repo / "pretrained" / "ppo_realistic"
-    if not link.exists():
-        pytest.skip("not a repository checkout")
-    assert link.resolve() == (policy_dir() / "ppo_realistic").resolve()
-    path = str(link / "model.zip")
+    path = str(policy_dir() / "ppo_realistic" / "model.zip")
     common = ["--env", "NLGShimmyRealistic-v0", "--speeds", "150,285", "--free-play", "1e-3",
               "--initial-conditions", "1", "--t-end", "1", "--passive-sweep", "20,200", "--json", "--no-plots",
               "--no-progress"]
@@ -125,5 +127,6 @@ def test_issue_interface_with_the_repository_path(tmp_path, capsys):
     by_path = json.loads(capsys.readouterr().out)["controllers"][path]
     assert main([*common, "--controllers", "passive:200,ppo_realistic", "--out", str(tmp_path / "b")]) == 0
     by_name = json.loads(capsys.readouterr().out)["controllers"]["ppo_realistic"]
-    for key in ("suppression_rate", "mean_effort", "rms_hub_accel_g", "peak_hub_accel_g"):
+    for key in ("suppression_rate", "mean_effort", "rms_hub_accel_g", "peak_hub_accel_g", "cost"):
         assert by_path[key] == by_name[key]
+    assert by_name["cost"] > 0.0 and set(by_name["cost_terms"]) == {"cost_contact", "cost_hub_accel_excess"}

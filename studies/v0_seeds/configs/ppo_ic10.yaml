@@ -1,0 +1,11 @@
+# v0 experiment (docs/results/v0.md "The held-out grid"): the packaged ppo config with training initial
+# conditions up to 10x the paper IC (ic_scale_range [0.05, 10]; default [0.05, 5]) and a 1800 s wall-time cap.
+# Not adopted: 3 seeds reach 98.1-98.7 % of C_max's held-out suppression (default config: 95.8-100 %).
+# Train: shimmy-env train --config studies/v0_seeds/configs/ppo_ic10.yaml --seed S
+# A delta over the packaged ppo config (shimmy_env/configs/ppo.yaml): `base` below, then
+# only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
+base: ppo
+NLGShimmy-v0:
+  env_kwargs:
+    ic_scale_range: [0.05, 10.0]
+shimmy_env: {max_wall_time_s: 1800.0}
