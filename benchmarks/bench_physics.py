@@ -25,7 +25,7 @@ A/B against another checkout (e.g. main before a change of the drivers)::
 
 runs real workloads, each in a fresh subprocess with ``PYTHONPATH`` set to A (the other
 checkout) or B (this one): the vector env's step (``NLGShimmyVectorEnv``, a fixed
-chattering on-off action pattern, default thread policy) at B = 8, 64, 200 and 1024 envs,
+chattering on-off action pattern, default thread policy) at B = 1, 8, 64, 127, 200 and 1024 envs,
 and a default-grid ``shimmy-env evaluate`` (four baseline controllers, passive sweep 0 and
 200, no plots).  A and B
 alternate within each repeat (ABBA order over repeats), and each repeat gives a ratio
@@ -165,9 +165,9 @@ def bench_fig7(repeats: int = 3) -> dict[str, float]:
 
 
 # ------------------------------------------------------------------------------------ A/B
-#: Env batch sizes of the A/B: both sides of the element / block threshold (128) and of the
-#: threaded element driver's (64).
-AB_BATCHES = (8, 64, 200, 1024)
+#: Env batch sizes of the A/B: one env, and both sides of the thresholds of the driver choice
+#: (BLOCK_MIN_BATCH = 128, PARALLEL_MIN_BATCH = 64).
+AB_BATCHES = (1, 8, 64, 127, 200, 1024)
 #: Controllers of the A/B evaluation (default grid, passive reference sweep 0 and 200).
 AB_EVAL_CONTROLLERS = "passive:100,scheduled,onoff,clipped"
 
