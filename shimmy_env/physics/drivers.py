@@ -45,6 +45,14 @@ the trapezoid term by term (:func:`_trapezoid_add`, three operations per substep
 the latency-bound element driver hides).  Both are the trapezoidal rule; they differ by
 round-off only, and the element form is kept so that single runs stay bit-identical.
 
+Which driver runs (:mod:`.windows`): the block driver for every unrecorded call, whatever
+the batch size (a batch of fewer than BK elements is one partial block), so that an
+element's result does not depend on its batch: the vector pass runs the same instructions
+for every slot of every block.  The element driver's scalar code equals it only to
+round-off (the compiler contracts multiply-adds into FMAs differently in scalar and
+vectorised code, and the region search and the trapezoid differ in form), so it runs only
+where samples are recorded.
+
 Failure handling: a non-finite value, or |theta| or |y| beyond the given (finite, > 0)
 limits at a substep end, stops that batch element, keeps its last good state and reports
 the substep index in ``fail_step`` (``-1`` means it ran to the end).  No NaN is written

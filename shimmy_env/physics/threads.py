@@ -30,9 +30,11 @@ numba kernels called from it use it too).  An explicit ``parallel=`` argument of
 To change the default (e.g. serial physics when the caller already runs one process per
 core), set :data:`DEFAULT_NUM_THREADS` here, or ``SHIMMY_ENV_NUM_THREADS=1`` in the
 environment.  Results do not depend on the thread count (each element's arithmetic is
-the same on any thread); the serial and threaded block drivers run the same block
-routine (bit-identical results on the build checked), and the block driver equals the
-element driver to round-off.
+the same on any thread): the serial and threaded block drivers run the same block
+routine, and every unrecorded batch, whatever its size, runs the block driver, so an
+env's episode is bit-identical for any batch size and thread count
+(``tests/physics/test_physics_drivers.py``, ``tests/evaluation/test_one_answer.py``).  The
+element driver (recorded runs) equals it to round-off.
 """
 
 from __future__ import annotations

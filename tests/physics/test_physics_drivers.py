@@ -123,9 +123,9 @@ def _run(x0: np.ndarray, coef: np.ndarray, Vw: np.ndarray, Cw: np.ndarray, n_sub
     return x, stats, acc.copy(), fail.copy()
 
 
-def test_bound_and_unbound_element_driver_are_bit_identical() -> None:
+def test_bound_and_unbound_drivers_are_bit_identical() -> None:
     x0, coef, Vw, Cw = _case(1, 10)
-    ref = _run(x0, coef, Vw, Cw, 31)
+    ref = _run(x0, coef, Vw, Cw, 31)  # one element, nothing recorded: the block driver
     x = x0.copy()
     stats = np.zeros_like(ref[1])
     acc = np.zeros((1, 2))
@@ -205,6 +205,84 @@ def test_serial_policy_runs_the_block_driver_on_the_calling_thread(policy: None)
     assert 0 < np.count_nonzero(ref[3] >= 0) < B
     np.testing.assert_array_equal(got[3], ref[3])
     assert _rel(got[0], ref[0]) < 1e-12 and _rel(got[2], ref[2]) < 1e-12
+
+
+# ------------------------------------------------- one episode, one answer (issue #26)
+#: Batch sizes on both sides of every threshold of the driver choice (PARALLEL_MIN_BATCH;
+#: BLOCK_MIN_BATCH, the threaded block driver's; before issue #26 smaller unrecorded batches
+#: ran the element driver) and with a partial last block.
+_SIZES = sorted({1, ph.PARALLEL_MIN_BATCH - 1, ph.PARALLEL_MIN_BATCH, BLOCK_MIN_BATCH - 1, BLOCK_MIN_BATCH,
+                 BLOCK_MIN_BATCH + ph.windows.BK + 8})
+_ONOFF_WINDOWS, _ONOFF_NSUB, _ONOFF_H = 400, 16, 1.25e-4  # 400 control periods of 2 ms
+
+
+def _onoff_episodes(B: int, how: str) -> tuple[np.ndarray, ...]:
+    """Episodes 0..B-1 of a chaotic on-off feedback (C_Sh = 200 while |theta'| > 2e-3 rad/s,
+    else 0, decided on the float64 state every 2 ms window) in one batch of B, stepped by
+    ``bind_windows`` (the env's path) or ``run_windows``; returns the final states, every
+    window's statistics, the accelerations, the failing substep of each window and the
+    number of switches of the damper."""
+    rng = np.random.default_rng(26)
+    n = max(_SIZES)
+    p = NLGParams()
+    coef = pack_coefficients([p.replace(theta_fp=f) for f in rng.choice([5e-4, 1e-3, 5e-3], size=n)])[:B]
+    x = np.ascontiguousarray((np.tile(paper_initial_state(p), (n, 1)) * rng.uniform(-20, 20, size=(n, 1)))[:B])
+    V = np.ascontiguousarray((rng.uniform(60, 340, size=(n, 1)) * KMH)[:B])
+    c = np.zeros((B, 1))
+    stats = np.zeros((B, 1, len(STAT_NAMES)))
+    acc = np.zeros((B, 2))
+    fail = np.zeros(B, dtype=np.int64)
+    lim = {"theta_limit": 0.035, "y_limit": 0.05}  # about a fifth of the episodes fail
+    step = bind_windows(x, coef, V, c, _ONOFF_H, _ONOFF_NSUB, stats=stats, acc_out=acc, fail_step=fail, **lim) \
+        if how == "bind" else None
+    all_stats = np.zeros((B, _ONOFF_WINDOWS, len(STAT_NAMES)))
+    all_fail = np.zeros((B, _ONOFF_WINDOWS), dtype=np.int64)
+    switches = np.zeros(B, dtype=np.int64)
+    for w in range(_ONOFF_WINDOWS):
+        new = np.where(np.abs(x[:, STATE_INDEX["theta_dot"]]) > 2e-3, 200.0, 0.0)
+        switches += (new != c[:, 0]) & (w > 0)
+        c[:, 0] = new
+        if step is not None:
+            step()
+        else:
+            run_windows(x, coef, V, c, _ONOFF_H, _ONOFF_NSUB, stats=stats, acc_out=acc, fail_step=fail, **lim)
+        all_stats[:, w] = stats[:, 0]
+        all_fail[:, w] = fail
+    return x, all_stats, acc, all_fail, switches
+
+
+@pytest.mark.parametrize("n_threads", [None, 1, 2])
+@pytest.mark.parametrize("how", ["bind", "run"])
+def test_an_onoff_episode_is_bit_identical_whatever_its_batch_and_threads(policy: None, how: str,
+                                                                          n_threads: int | None) -> None:
+    """One episode, one answer: the float64 state, accelerations, window statistics and
+    failures of every episode after 400 on-off windows are the same bit for bit in batches
+    on both sides of every driver threshold (element driver serial and threaded, block
+    driver with full and partial blocks) and for any thread count.  (The on-off law turns a
+    last-bit difference into a different switching sequence within a few hundred windows.)"""
+    threads.set_num_threads(n_threads)
+    ref = _onoff_episodes(_SIZES[-1], how)
+    assert ref[4].mean() > 20  # a chattering law: many switches per episode
+    assert 0 < np.count_nonzero((ref[3] >= 0).any(axis=1)) < _SIZES[-1]  # some episodes fail (the replay)
+    for B in _SIZES[:-1]:
+        got = _onoff_episodes(B, how)
+        for name, g, r in zip(("state", "stats", "acc", "fail", "switches"), got, ref):
+            np.testing.assert_array_equal(g, r[:B], err_msg=f"{name}, B = {B}, {how}, threads {n_threads}")
+
+
+def test_unrecorded_calls_of_any_size_run_the_block_driver(policy: None) -> None:
+    """The driver choice behind "one answer": every unrecorded call, however small, runs the
+    block driver (threaded from BLOCK_MIN_BATCH by default, or with 1 thread serially);
+    recording, or ``parallel=False``, runs the element driver."""
+    from shimmy_env.physics import drivers
+    from shimmy_env.physics.windows import _driver
+
+    for B in _SIZES:
+        assert _driver(B, False, None)[:2] == ((drivers._run_blocks if B >= BLOCK_MIN_BATCH
+                                                 else drivers._run_blocks_serial), True)
+        assert _driver(B, True, None)[1] is False and _driver(B, False, False)[:2] == (drivers._run_serial, False)
+    threads.set_num_threads(1)
+    assert all(_driver(B, False, None)[:2] == (drivers._run_blocks_serial, True) for B in _SIZES)
 
 
 # ------------------------------------------------------------------------ kernel cache
