@@ -13,6 +13,10 @@ A trained policy is a folder with
        "config_name": "ppo", "env_steps": 6004736, "demo_env_steps": 0}
 
   (``env_steps`` / ``demo_env_steps``: written since 0.2.0's step record; older cards lack them.)
+  A residual policy's card (:mod:`shimmy_env.control.residual`) adds
+  ``"residual": {"controller": "<law spec>", "scale": 0.3}`` and has the format
+  ``shimmy_env.model_card/2`` (:data:`RESIDUAL_CARD_FORMAT`), so that a reader that does not
+  know the key refuses the card instead of running the correction without its law.
 
 * ``vecnormalize.npz`` (when normalising) - the frozen VecNormalize statistics
   (:class:`NormalizationStats`): ``obs_mean``, ``obs_var``, ``obs_count``, ``ret_mean``,
@@ -53,8 +57,10 @@ __all__ = [
     "MODEL_CARD_FORMAT",
     "MODEL_CARD_FILE",
     "NORMALIZATION_FILE",
+    "RESIDUAL_CARD_FORMAT",
     "ModelCardError",
     "NormalizationSpec",
+    "ResidualSpec",
     "ModelCard",
     "NormalizationStats",
     "check_env_id",
@@ -62,6 +68,8 @@ __all__ = [
 
 #: Format tag of the model card (bumped on an incompatible change).
 MODEL_CARD_FORMAT = "shimmy_env.model_card/1"
+#: Format tag of a residual policy's card: format 1 plus the ``residual`` key.
+RESIDUAL_CARD_FORMAT = "shimmy_env.model_card/2"
 #: File name of the model card beside ``model.zip``.
 MODEL_CARD_FILE = "model_card.json"
 #: Default file name of the normalisation statistics beside ``model.zip``.
@@ -191,6 +199,49 @@ class NormalizationSpec:
 
 
 @dataclass(frozen=True)
+class ResidualSpec:
+    """The card's ``residual`` entry: the policy is a correction on a law
+    (:mod:`shimmy_env.control.residual`).
+
+    Parameters
+    ----------
+    controller : str
+        Canonical spec of the base law (``"ramp:deadband=0.0175,saturation=0.0325,low=20,..."``;
+        a law of the controller registry, checked when the law is built).
+    scale : float
+        Bound of the correction [-], in (0, 2]: env action = clip(law + scale * clip(policy, -1, 1), -1, 1).
+    """
+
+    controller: str
+    scale: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.controller, str) or not self.controller.strip():
+            raise _type_error("ResidualSpec", "controller", self.controller, "a non-empty controller spec string")
+        s = self.scale
+        if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) or not 0.0 < s <= 2.0:
+            raise _type_error("ResidualSpec", "scale", s, "a number in (0, 2]")
+        object.__setattr__(self, "scale", float(s))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (the card's ``residual`` object)."""
+        return {"controller": self.controller, "scale": self.scale}
+
+    @classmethod
+    def from_dict(cls, d: Any, source: str = "model card") -> ResidualSpec:
+        """Validate a card's ``residual`` object (errors name ``source`` and the key)."""
+        if not isinstance(d, Mapping):
+            raise _type_error(source, "residual", d, "null or an object")
+        unknown = sorted(set(d) - {"controller", "scale"})
+        if unknown:
+            raise ModelCardError(f"{source}: unknown key residual.{unknown[0]} (allowed: controller, scale)")
+        try:
+            return cls(controller=d.get("controller"), scale=d.get("scale"))  # type: ignore[arg-type]
+        except ModelCardError as e:
+            raise ModelCardError(str(e).replace("ResidualSpec", f"{source}: residual")) from None
+
+
+@dataclass(frozen=True)
 class ModelCard:
     """What a saved policy's loader needs: algorithm, policy, env, frame stacking, normalisation.
 
@@ -223,10 +274,12 @@ class ModelCard:
     demo_env_steps : int or None
         Env steps of the demonstrations the imitation warm start cloned, run before and
         besides the RL steps (0: no warm start) [env steps]; None: not recorded.
+    residual : ResidualSpec or None
+        The policy is a correction on this law (None: the policy acts alone).
     extra : dict
         Keys of the card this version does not know (kept on a round trip).
     format : str
-        :data:`MODEL_CARD_FORMAT`.
+        :data:`MODEL_CARD_FORMAT`; :data:`RESIDUAL_CARD_FORMAT` with a ``residual`` (set so).
     """
 
     algo: str
@@ -242,11 +295,16 @@ class ModelCard:
     config_name: str | None = None
     env_steps: int | None = None
     demo_env_steps: int | None = None
+    residual: ResidualSpec | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
     format: str = MODEL_CARD_FORMAT
 
     def __post_init__(self) -> None:
         check_env_id(self.env_id, "ModelCard")
+        if self.residual is not None:
+            if not isinstance(self.residual, ResidualSpec):
+                raise _type_error("ModelCard", "residual", self.residual, "a ResidualSpec or None")
+            object.__setattr__(self, "format", RESIDUAL_CARD_FORMAT)
         for name in ("env_steps", "demo_env_steps"):
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
@@ -263,6 +321,7 @@ class ModelCard:
             "git_sha": self.git_sha, "config_name": self.config_name,
             **{k: v for k, v in (("env_steps", self.env_steps), ("demo_env_steps", self.demo_env_steps))
                if v is not None},  # absent from older cards: a round trip keeps them as they were
+            **({} if self.residual is None else {"residual": self.residual.to_dict()}),
             **_plain(dict(self.extra)),
         }
 
@@ -278,8 +337,14 @@ class ModelCard:
         if not isinstance(d, Mapping):
             raise ModelCardError(f"{source}: a model card is a JSON object, got {type(d).__name__}")
         fmt = d.get("format")
-        if fmt != MODEL_CARD_FORMAT:
-            raise ModelCardError(f"{source}: format = {fmt!r}; this version reads {MODEL_CARD_FORMAT!r}")
+        if fmt not in (MODEL_CARD_FORMAT, RESIDUAL_CARD_FORMAT):
+            raise ModelCardError(f"{source}: format = {fmt!r}; this version reads {MODEL_CARD_FORMAT!r} and "
+                                 f"{RESIDUAL_CARD_FORMAT!r}")
+        residual = d.get("residual")
+        if (residual is not None) != (fmt == RESIDUAL_CARD_FORMAT):
+            raise ModelCardError(f"{source}: format {fmt!r} with{'' if residual is not None else 'out'} a residual "
+                                 f"entry; a residual policy's card is {RESIDUAL_CARD_FORMAT!r}, any other "
+                                 f"{MODEL_CARD_FORMAT!r}")
         env_kwargs = d.get("env_kwargs", {})
         if env_kwargs is None:
             env_kwargs = {}
@@ -287,7 +352,7 @@ class ModelCard:
             raise _type_error(source, "env_kwargs", env_kwargs, "an object")
         norm = d.get("normalization")
         known = {"format", "algo", "policy", "env_id", "env_kwargs", "frame_stack", "normalization", "n_timesteps",
-                 "seed", "package_version", "git_sha", "config_name", "env_steps", "demo_env_steps"}
+                 "seed", "package_version", "git_sha", "config_name", "env_steps", "demo_env_steps", "residual"}
         frame_stack = _get_int(d, "frame_stack", source, low=1) if "frame_stack" in d else 1
         algo = _get_str(d, "algo", source)
         assert algo is not None and frame_stack is not None
@@ -305,6 +370,7 @@ class ModelCard:
             config_name=_get_str(d, "config_name", source, optional=True),
             env_steps=_get_int(d, "env_steps", source, low=0, optional=True),
             demo_env_steps=_get_int(d, "demo_env_steps", source, low=0, optional=True),
+            residual=None if residual is None else ResidualSpec.from_dict(residual, source),
             extra={k: v for k, v in d.items() if k not in known},
         )
 

@@ -20,7 +20,7 @@ from .laws import (
     ScheduledPassiveController,
 )
 from .observer import ClippedKalmanController
-from .sb3 import SB3Controller
+from .sb3 import SB3Controller, model_card_of
 
 __all__ = ["CONTROLLER_KINDS", "parse_spec", "make_controller", "valid_specs"]
 
@@ -117,7 +117,23 @@ def make_controller(spec: str, env_or_config: Any = None) -> Controller | SB3Con
     """
     kind, params = parse_spec(spec)
     if kind == "sb3":
-        return SB3Controller(spec)
+        return _sb3_controller(spec)
     config = ControllerConfig() if env_or_config is None else ControllerConfig.from_env(env_or_config)
     cls = CONTROLLER_KINDS[kind][0]
     return cls(**params, config=config)  # type: ignore[call-arg]
+
+
+def _sb3_controller(spec: str) -> SB3Controller:
+    """A saved model; for a residual policy (a card with ``residual``) with its base law, built
+    for the card's training env (:func:`shimmy_env.control.residual.law_config`)."""
+    card = model_card_of(spec)
+    if card is None or card.residual is None:
+        return SB3Controller(spec)
+    from .residual import law_config
+
+    base = card.residual.controller
+    if parse_spec(base)[0] == "sb3":
+        raise ValueError(f"{spec}: the model card's residual law {base!r} must be a law of the registry, not a model")
+    law = make_controller(base, law_config(card.env_id, card.env_kwargs))
+    assert isinstance(law, Controller)
+    return SB3Controller(spec, residual_law=law)

@@ -32,7 +32,7 @@ import re
 import zipfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,8 +49,12 @@ from .model_card import (
     check_env_id,
 )
 
+if TYPE_CHECKING:
+    from .base import Controller
+    from .residual import ResidualAction
+
 __all__ = ["SB3_ALGOS", "ZOO_ARGS_FILE", "ZOO_CONFIG_FILE", "ZOO_STATS_FILE", "SB3Controller", "algo_class",
-           "detect_algo", "saved_num_timesteps", "zoo_params_dir"]
+           "detect_algo", "model_card_of", "saved_num_timesteps", "zoo_params_dir"]
 
 #: Algorithms SB3Controller loads (class names of stable_baselines3; PPO_LSTM is sb3-contrib's
 #: RecurrentPPO, by rl-zoo3's name).
@@ -262,6 +266,12 @@ class SB3Controller:
         UNSAFE, default False.  Allow reading a legacy ``vecnormalize.pkl`` (given as
         ``vecnormalize``, or found beside a model with neither a card nor an ``.npz``).
         Unpickling executes code stored in the file: only for files you trust.
+    residual_law : Controller, optional
+        The base law of a residual policy (a card with ``residual``,
+        :mod:`shimmy_env.control.residual`): required then, and its ``spec`` must be the card's;
+        :func:`~shimmy_env.control.make_controller` builds it from the card.  ``predict`` then
+        returns ``clip(law + scale * clip(policy, -1, 1), -1, 1)`` (:attr:`residual`) and its
+        state is the pair (policy state, law state).
 
     Raises
     ------
@@ -277,7 +287,7 @@ class SB3Controller:
     measures: tuple[str, ...] = ("observation",)
 
     def __init__(self, path: str | Path, algo: str | None = None, vecnormalize: str | Path | None | bool = None,
-                 device: str = "cpu", *, trust_pickle: bool = False) -> None:
+                 device: str = "cpu", *, trust_pickle: bool = False, residual_law: Controller | None = None) -> None:
         self._spec = str(path)
         try:
             self.path = policy_path(path)
@@ -321,6 +331,26 @@ class SB3Controller:
         self._frame_shape: tuple[int, ...] = tuple(frame_space.shape or ())
 
         self.vecnormalize_path, self.obs_normalizer = self._normalization(vecnormalize, trust_pickle)
+        self.residual: ResidualAction | None = self._residual(residual_law)
+
+    def _residual(self, law: Controller | None) -> ResidualAction | None:
+        """The residual composition of a card with ``residual`` (None without)."""
+        spec = None if self.model_card is None else self.model_card.residual
+        if spec is None:
+            if law is not None:
+                raise ValueError(f"{self.path}: residual_law given, but {MODEL_CARD_FILE} has no residual entry")
+            return None
+        if law is None:
+            raise ValueError(f"{self.path} is a residual policy (the correction on {spec.controller!r}, scale "
+                             f"{spec.scale:g}): load it with shimmy_env.control.make_controller(path), which builds "
+                             "the law from the model card, or pass residual_law= (see shimmy_env.control.residual "
+                             "for plain SB3)")
+        from .residual import ResidualAction
+
+        if getattr(law, "spec", None) != spec.controller:
+            raise ValueError(f"{self.path}: residual_law {getattr(law, 'spec', law)!r} is not the model card's "
+                             f"{spec.controller!r}")
+        return ResidualAction(law, spec.scale)
 
     # ------------------------------------------------------------------ loading
     def _custom_objects(self, data: Mapping[str, Any], cls: Any, card: ModelCard | None,
@@ -434,8 +464,20 @@ class SB3Controller:
         """``model.predict`` on the (normalised, frame-stacked) observation.
 
         With ``frame_stack > 1`` the returned ``state`` is the frame buffer (n, frame_stack *
-        obs_dim); a ``state`` of None (or of another batch size) starts a new buffer.
+        obs_dim); a ``state`` of None (or of another batch size) starts a new buffer.  A residual
+        policy (:attr:`residual`) returns its law's action plus the bounded correction, and the
+        state (policy state, law state).
         """
+        if self.residual is not None:
+            pol_state, law_state = state if isinstance(state, tuple) and len(state) == 2 else (None, None)
+            a, pol_state = self._predict(observation, pol_state, episode_start, deterministic)
+            out, law_state = self.residual(observation, a, law_state, episode_start)
+            return out, (pol_state, law_state)
+        return self._predict(observation, state, episode_start, deterministic)
+
+    def _predict(self, observation: ArrayLike, state: Any, episode_start: NDArray[np.bool_] | None,
+                 deterministic: bool) -> tuple[NDArray[np.float32], Any]:
+        """The policy's own action (the correction, for a residual policy)."""
         obs = np.asarray(observation, dtype=np.float32)
         if self.obs_normalizer is not None and self.obs_normalizer.norm_obs:
             obs = self.obs_normalizer.normalize_obs(obs)
@@ -476,6 +518,26 @@ def zoo_params_dir(model: Path) -> Path | None:
              and (d / ZOO_STATS_FILE).is_file()] if model.parent.is_dir() else []
     named = [d for d in found if d.name == model.stem]
     return named[0] if named else (found[0] if len(found) == 1 else None)
+
+
+def model_card_of(path: str | Path) -> ModelCard | None:
+    """The model card beside a model (a ``.zip``, a folder holding ``model.zip`` or a packaged
+    policy name), or None when it has none.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such model.
+    ModelCardError
+        A malformed card.
+    """
+    try:
+        model = policy_path(path)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"SB3 model {str(path)!r} does not exist (a model.zip, a folder holding one, "
+                                "or a packaged policy name)") from None
+    card = card_path(model)
+    return ModelCard.read(card) if card.is_file() else None
 
 
 def card_path(model: Path) -> Path:

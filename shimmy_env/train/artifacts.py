@@ -36,6 +36,7 @@ from shimmy_env.control.model_card import MODEL_CARD_FILE, NORMALIZATION_FILE, M
 from shimmy_env.control.sb3 import saved_num_timesteps
 
 from .config import TrainConfig, frame_stack, normalize_kwargs
+from .residual import residual_spec
 
 __all__ = ["LEGACY_VECNORMALIZE_PKL", "checkpoints", "demo_env_steps", "export_model_card", "git_sha",
            "latest_checkpoint", "learning_curve_band", "learning_curve_title", "plot_learning_curve", "update_meta",
@@ -178,7 +179,8 @@ def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any, *, sha:
         normalization=normalization, n_timesteps=int(cfg.hyperparams["n_timesteps"]), seed=int(cfg.settings.seed),
         package_version=shimmy_env.__version__, git_sha=sha, config_name=cfg.name,
         env_steps=None if env_steps is None else int(env_steps),
-        demo_env_steps=None if demo_env_steps is None else int(demo_env_steps))
+        demo_env_steps=None if demo_env_steps is None else int(demo_env_steps),
+        residual=residual_spec(cfg.settings, dict(cfg.hyperparams.get("env_kwargs") or {})))
     return card.write(run_dir / MODEL_CARD_FILE)
 
 

@@ -44,6 +44,7 @@ from shimmy_env.control.activations import ACTIVATIONS
 from shimmy_env.control.activations import activation_name as _activation_name
 
 from . import checks
+from .residual import ResidualSettings, check_residual
 
 __all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "PretrainSettings", "TrainConfig",
            "TrainSettings", "action_noise", "activation_name", "algo_kwargs", "frame_stack", "load", "normalize_kwargs",
@@ -177,6 +178,8 @@ class TrainSettings:
     eval : EvalSettings
     pretrain : PretrainSettings
         Imitation warm start (off unless ``pretrain.controller`` is set).
+    residual : ResidualSettings
+        Residual policy on a law (off unless ``residual.controller`` is set).
     """
 
     algo: str = "ppo"
@@ -191,6 +194,7 @@ class TrainSettings:
     progress_bar: bool = True
     eval: EvalSettings = field(default_factory=EvalSettings)
     pretrain: PretrainSettings = field(default_factory=PretrainSettings)
+    residual: ResidualSettings = field(default_factory=ResidualSettings)
 
 
 @dataclass(frozen=True)
@@ -492,6 +496,7 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
             raise ConfigError(f"{source}: shimmy_env.pretrain.learning_rate must be > 0")
         if not 1.0 <= pre.target_scale <= 3.0:
             raise ConfigError(f"{source}: shimmy_env.pretrain.target_scale = {pre.target_scale!r} must be in [1, 3]")
+    check_residual(settings, hp["n_timesteps"], source, ConfigError)  # shimmy_env.residual's block
     if settings.algo in ON_POLICY and "batch_size" in hp and "n_steps" in hp:
         total = int(hp["n_steps"]) * hp["n_envs"]
         if total % int(hp["batch_size"]) != 0:

@@ -142,6 +142,10 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
         from .pretrain import freeze_actor
 
         extra.append(freeze_actor(settings.pretrain.critic_env_steps))
+    if settings.residual.controller is not None and settings.residual.critic_env_steps > 0:
+        from .pretrain import freeze_actor
+
+        extra.append(freeze_actor(settings.residual.critic_env_steps))  # the critic learns the law's returns
     if settings.bound_actions:
         from .callbacks import ActionBoundsCallback
 
@@ -357,6 +361,15 @@ def train(
                         tensorboard_log=str(run_path / "tb"), **kwargs)
         if settings.init_action is not None:
             _init_action(model, settings.init_action)
+        if settings.residual.controller is not None:  # step 0 is the law: the correction's output is zero
+            from shimmy_env.control.residual import zero_action_output
+
+            zero_action_output(model)
+            pretrain_record["residual"] = {"controller": settings.residual.controller,
+                                           "scale": settings.residual.scale,
+                                           "critic_env_steps": settings.residual.critic_env_steps}
+            print(f"[train] residual policy: {settings.residual.controller} + {settings.residual.scale:g} x "
+                  "policy (output layer zeroed)", file=sys.stderr, flush=True)
         if settings.pretrain.controller is not None:
             from .pretrain import pretrain
 

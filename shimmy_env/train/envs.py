@@ -19,6 +19,7 @@ from shimmy_env import ENV_ID
 
 from . import config as cfgmod
 from .config import TrainConfig
+from .residual import wrap_env as _residual
 
 __all__ = ["FixedPointsCycle", "build_eval_env", "build_train_env", "validation_points"]
 
@@ -109,7 +110,9 @@ def build_train_env(cfg: TrainConfig, seed: int, vecnormalize: Path | None = Non
     Returns
     -------
     VecEnv
-        The batched adapter or DummyVecEnv, under VecMonitor / VecNormalize / VecFrameStack.
+        The batched adapter or DummyVecEnv, under VecMonitor / VecNormalize / VecFrameStack
+        (a residual config: the :class:`~shimmy_env.control.residual.ResidualVecEnv` directly
+        over the adapter, so the law reads raw observations).
     """
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecMonitor
@@ -121,10 +124,11 @@ def build_train_env(cfg: TrainConfig, seed: int, vecnormalize: Path | None = Non
 
         venv: Any = NLGShimmySB3VecEnv(num_envs=n_envs, max_episode_steps=cfg.settings.max_episode_steps, seed=seed,
                                        **kwargs)
-        venv = VecMonitor(venv)
+        venv = VecMonitor(_residual(venv, cfg.settings, kwargs))
     else:
         venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed,
                             env_kwargs={**kwargs, "max_episode_steps": cfg.settings.max_episode_steps})
+        venv = _residual(venv, cfg.settings, kwargs)
     return _wrap_obs(venv, cfg, cfgmod.normalize_kwargs(cfg), vecnormalize)
 
 
@@ -158,6 +162,7 @@ def build_eval_env(cfg: TrainConfig, seed: int) -> tuple[Any, int]:
 
     venv: Any = DummyVecEnv([make])
     venv.seed(seed + EVAL_SEED_OFFSET)
+    venv = _residual(venv, cfg.settings, kwargs)
     if batched:
         # same wrapper stack as the training env, so VecNormalize statistics can be synced
         venv = VecMonitor(venv)
