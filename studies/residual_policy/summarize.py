@@ -1,0 +1,177 @@
+"""Tables, target ratios and the figure of the residual-policy study (README.md).
+
+Reads the ``--json`` output of one ``shimmy-env evaluate --env NLGShimmyRealistic-v0 --grid
+<grid>`` run per grid (every controller of the study, laws and seeds; the run directory
+resumes, so a run of all of them after the first ones reuses their rows), writes
+``results.csv`` (one row per grid and controller, with the laws' front at its steady peak and
+its target ratio) and ``effort_vs_peak_heldout.png``, and prints the README's tables::
+
+    python studies/residual_policy/summarize.py --tuning runs/residual/eval_tuning.json \\
+        --heldout runs/residual/eval_heldout.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+#: The laws of the front: the law rows of the README's realistic held-out table, tuned parameters.
+LAWS = (
+    "passive:200", "scheduled", "onoff", "onoff:threshold=0.02", "onoff:threshold=0.02,speed_exponent=0.5",
+    "onoff:threshold=0.022,speed_exponent=0.25",
+    "onoff:threshold=0.02,speed_exponent=2,ref_speed_kmh=150,max_threshold=0.02", "clipped_kf",
+    "ramp:deadband=0.02,saturation=0.035", "ramp:deadband=0.0175,saturation=0.0325",
+    "ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200",
+)
+BASE = LAWS[-1]
+SEED_RE = re.compile(r"runs/residual/(?P<variant>s[^/]+)/seed(?P<seed>\d+)/model\.zip$")
+FIELDS = ("grid", "controller", "kind", "variant", "seed", "lco_free_rate", "mean_effort", "peak_hub_accel_g",
+          "rms_hub_accel_g", "front_effort", "front_law", "target_ratio")
+
+
+def front(laws: dict[str, dict[str, float]], peak: float) -> tuple[float, str]:
+    """Least mean effort of the laws whose steady peak is <= ``peak`` [g] (nan, "" if none)."""
+    best, name = math.nan, ""
+    for n, s in laws.items():
+        if s["peak_hub_accel_g"] <= peak and not (s["mean_effort"] >= best):
+            best, name = s["mean_effort"], n
+    return best, name
+
+
+def rows_of(grid: str, summary: dict[str, Any]) -> list[dict[str, Any]]:
+    """One row per controller of an evaluate --json output."""
+    ctrl = summary["controllers"]
+    laws = {n: ctrl[n] for n in LAWS}
+    out = []
+    for name, s in ctrl.items():
+        m = SEED_RE.search(name)
+        kind = "law" if name in LAWS else ("residual" if m else "learned")
+        peak, effort = float(s["peak_hub_accel_g"]), float(s["mean_effort"])
+        f, law = front(laws, peak)
+        out.append({"grid": grid, "controller": name, "kind": kind, "variant": m["variant"] if m else "",
+                    "seed": int(m["seed"]) if m else "", "lco_free_rate": float(s["suppression_rate"]),
+                    "mean_effort": effort, "peak_hub_accel_g": peak, "rms_hub_accel_g": float(s["rms_hub_accel_g"]),
+                    "front_effort": f, "front_law": law, "target_ratio": effort / f if f == f else math.nan})
+    return out
+
+
+def variant_table(rows: list[dict[str, Any]], grid: str) -> list[str]:
+    """Markdown rows: per variant mean (min-max) over seeds, then each seed."""
+    lines = ["| controller | LCO-free | mean effort | steady peak [g] | target ratio |", "|---|---|---|---|---|"]
+
+    def fmt(vals: list[float], pct: bool = False, nd: int = 3) -> str:
+        f = (lambda v: f"{100 * v:.1f} %") if pct else (lambda v: f"{v:.{nd}f}")
+        mean = sum(vals) / len(vals)
+        return f"{f(mean)} ({f(min(vals))}–{f(max(vals))})" if len(vals) > 1 else f(mean)
+
+    for r in rows:
+        if r["grid"] == grid and r["kind"] != "residual" and r["controller"] in (BASE, "passive:200", "ppo_realistic"):
+            lines.append(f"| `{r['controller']}` | {100 * r['lco_free_rate']:.1f} % | {r['mean_effort']:.3f} | "
+                         f"{r['peak_hub_accel_g']:.3f} | {r['target_ratio']:.3f} |")
+    for v in sorted({r["variant"] for r in rows if r["kind"] == "residual"}):
+        sel = sorted((r for r in rows if r["grid"] == grid and r["variant"] == v), key=lambda r: r["seed"])
+        if not sel:
+            continue
+        lines.append(f"| **residual {v}**, {len(sel)} seeds: mean (min–max) | "
+                     f"{fmt([r['lco_free_rate'] for r in sel], pct=True)} | {fmt([r['mean_effort'] for r in sel])} | "
+                     f"{fmt([r['peak_hub_accel_g'] for r in sel])} | {fmt([r['target_ratio'] for r in sel])} |")
+        for r in sel:
+            lines.append(f"| seed {r['seed']} | {100 * r['lco_free_rate']:.1f} % | {r['mean_effort']:.3f} | "
+                         f"{r['peak_hub_accel_g']:.3f} | {r['target_ratio']:.3f} |")
+    return lines
+
+
+def choice(rows: list[dict[str, Any]]) -> str:
+    """The README's rule on the tuning grid."""
+    tun = [r for r in rows if r["grid"] == "tuning"]
+    passive = next(r for r in tun if r["controller"] == "passive:200")
+    base = next(r for r in tun if r["controller"] == BASE)
+    lines = [f"base law on the tuning grid: target ratio {base['target_ratio']:.3f}; passive:200 LCO-free "
+             f"{100 * passive['lco_free_rate']:.1f} %"]
+    best: tuple[float, str] | None = None
+    for v in sorted({r["variant"] for r in tun if r["kind"] == "residual"}):
+        sel = [r for r in tun if r["variant"] == v]
+        ok = all(r["lco_free_rate"] >= passive["lco_free_rate"] for r in sel)
+        ratio = sum(r["target_ratio"] for r in sel) / len(sel)
+        lines.append(f"{v}: {len(sel)} seeds, every seed LCO-free wherever passive C_max is: {ok}; "
+                     f"mean target ratio {ratio:.3f}")
+        if ok and (best is None or ratio < best[0]):
+            best = (ratio, v)
+    if best is None or not best[0] < base["target_ratio"]:
+        lines.append("choice: no residual (no qualifying variant's mean ratio is below the base law's)")
+    else:
+        sel = sorted((r for r in tun if r["variant"] == best[1]), key=lambda r: r["target_ratio"])
+        lines.append(f"choice: {best[1]}; median seed by tuning-grid target ratio: {sel[len(sel) // 2]['seed']}")
+    return "\n".join(lines)
+
+
+def figure(rows: list[dict[str, Any]], path: Path) -> None:
+    """Effort against steady peak on the held-out grid: the laws, their front, the seeds."""
+    import matplotlib.pyplot as plt
+
+    from shimmy_env.plotstyle import save, series_colors
+
+    held = [r for r in rows if r["grid"] == "heldout"]
+    laws = sorted((r for r in held if r["kind"] == "law"), key=lambda r: r["peak_hub_accel_g"])
+    fig, ax = plt.subplots(figsize=(7.0, 4.6))
+    ax.scatter([r["peak_hub_accel_g"] for r in laws], [r["mean_effort"] for r in laws], marker="s", color="0.4",
+               label="laws (tuned)", zorder=3)
+    xs, ys, best = [], [], math.inf
+    for r in laws:  # the front: least effort at a steady peak no higher than x
+        best = min(best, r["mean_effort"])
+        xs.append(r["peak_hub_accel_g"])
+        ys.append(best)
+    x_end = max(r["peak_hub_accel_g"] for r in held) + 0.05
+    ax.step(xs + [x_end], ys + [ys[-1]], where="post", color="0.4", lw=1.0, label="laws' front")
+    ax.step(xs + [x_end], [0.9 * y for y in ys + [ys[-1]]], where="post", color="0.4", lw=0.8, ls=":",
+            label="0.9 x front (target)")
+    variants = sorted({r["variant"] for r in held if r["kind"] == "residual"})
+    for c, v in zip(series_colors(len(variants) + 1), variants):
+        sel = [r for r in held if r["variant"] == v]
+        ax.scatter([r["peak_hub_accel_g"] for r in sel], [r["mean_effort"] for r in sel], color=c,
+                   label=f"residual {v} (seeds)", zorder=4)
+    for r in held:
+        if r["kind"] == "learned":
+            ax.scatter([r["peak_hub_accel_g"]], [r["mean_effort"]], marker="^", color="k", label=r["controller"],
+                       zorder=4)
+    base = next(r for r in held if r["controller"] == BASE)
+    ax.annotate("base law", (base["peak_hub_accel_g"], base["mean_effort"]), textcoords="offset points",
+                xytext=(6, 6), fontsize=8)
+    ax.set_xlabel("steady peak hub acceleration [g]")
+    ax.set_ylabel("mean effort [-]")
+    ax.set_title("NLGShimmyRealistic-v0, held-out grid")
+    ax.legend(fontsize=7, loc="upper right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save(fig, path)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tuning", type=Path, required=True, help="evaluate --json output on the tuning grid")
+    ap.add_argument("--heldout", type=Path, required=True, help="evaluate --json output on the held-out grid")
+    ap.add_argument("--out", type=Path, default=HERE, help="folder of results.csv and the figure")
+    args = ap.parse_args()
+    rows = [*rows_of("tuning", json.loads(args.tuning.read_text())),
+            *rows_of("heldout", json.loads(args.heldout.read_text()))]
+    with (args.out / "results.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=FIELDS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    figure(rows, args.out / "effort_vs_peak_heldout.png")
+    print(choice(rows))
+    for g in ("tuning", "heldout"):
+        print(f"\n{g}:")
+        print("\n".join(variant_table(rows, g)))
+
+
+if __name__ == "__main__":
+    main()
