@@ -143,12 +143,21 @@ def figure(rows: list[dict[str, Any]], path: Path) -> None:
     base = next(r for r in held if r["controller"] == BASE)
     ax.annotate("base law", (base["peak_hub_accel_g"], base["mean_effort"]), textcoords="offset points",
                 xytext=(6, 6), fontsize=8)
-    ax.set_xlabel("steady peak hub acceleration [g]")
+    y_hi = 0.56
+    above = [f"{r['controller']} {r['mean_effort']:.3f} at {r['peak_hub_accel_g']:.3f} g" for r in laws
+             if r["mean_effort"] > y_hi]
+    ax.set_ylim(0.35, y_hi)
+    ax.set_xscale("log")
+    ax.set_xticks([0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.5, 2.0])
+    ax.set_xticklabels(["0.35", "0.4", "0.5", "0.6", "0.8", "1", "1.5", "2"])
+    ax.set_xlabel("steady peak hub acceleration [g] (log scale)")
     ax.set_ylabel("mean effort [-]")
     ax.set_title("NLGShimmyRealistic-v0, held-out grid")
     ax.legend(fontsize=7, loc="upper right")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
+    if above:
+        fig.text(0.01, 0.01, "above the axes: " + "; ".join(above), fontsize=7)
     save(fig, path)
     plt.close(fig)
 
