@@ -194,6 +194,10 @@ def test_an_untrained_residual_policy_evaluates_as_its_law_bit_for_bit(tmp_path:
     assert isinstance(ctrl, SB3Controller) and ctrl.residual is not None and ctrl.residual.scale == 0.3
     with pytest.raises(ValueError, match="is a residual policy"):
         SB3Controller(model)
+    from shimmy_env.policies import load_sb3
+
+    with pytest.raises(ValueError, match="is a residual policy"):  # plain SB3 would run the correction alone
+        load_sb3(model.parent)
     with pytest.raises(ValueError, match="is not the model card's"):
         SB3Controller(model, residual_law=_law("ramp:deadband=0.02,saturation=0.035"))
     grid = named_grid("tuning", env=REALISTIC_ENV_ID, speeds_kmh=(60.0, 200.0, 290.0),
