@@ -176,6 +176,8 @@ _PROBE = textwrap.dedent("""
     def episode(env, ctrl, n=40):
         # closed loop: the controller drives the env; its actions and the observations, as lists
         obs, _ = env.reset(seed=5)
+        if hasattr(ctrl, "attach_env"):  # a planner on the env's own state (mpc_oracle), as the evaluation does
+            ctrl.attach_env(env.core, [0])
         state, start, acts, seen = None, np.ones(1, bool), [], [obs.tolist()]
         for _ in range(n):
             a, state = ctrl.predict(obs[None], state, start, True)
