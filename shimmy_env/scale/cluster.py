@@ -13,14 +13,21 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["RAY_PIN", "TASK_ENV", "ScaleError", "check_reachable", "cluster_cpus", "ray_session", "require_ray",
-           "restored_threads", "single_thread", "task_options"]
+__all__ = ["NODE_RETRIES", "RAY_PIN", "TASK_ENV", "ScaleError", "check_reachable", "cluster_cpus", "ray_session",
+           "require_ray", "restored_threads", "single_thread", "task_options"]
 
 #: The Ray release the ``[scale]`` extra pins (tested with 2.60.1).
 RAY_PIN = "ray==2.60.*"
 
 #: Environment of every task: one numba / OpenMP / MKL thread.
 TASK_ENV: dict[str, str] = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+#: Re-runs of a task whose worker process or node died (a system failure: ``NodeDiedError``,
+#: ``WorkerCrashedError``; an exception raised by the task itself is never retried).  For the
+#: tasks whose result is a pure function of their inputs (evaluation shards) or that start
+#: from a clean folder (study trials).
+NODE_RETRIES = 3
 
 
 class ScaleError(ValueError):
@@ -37,10 +44,28 @@ def require_ray() -> Any:
     return ray
 
 
-def task_options(num_cpus: float = 1.0) -> dict[str, Any]:
-    """``ray.remote(...).options(**task_options())``: ``num_cpus`` CPUs, :data:`TASK_ENV`,
-    no retries of a failed task (a failure is reported, not repeated)."""
-    return {"num_cpus": num_cpus, "max_retries": 0, "runtime_env": {"env_vars": dict(TASK_ENV)}}
+def task_options(num_cpus: float = 1.0, max_retries: int = 0) -> dict[str, Any]:
+    """``ray.remote(...).options(**task_options())``: ``num_cpus`` CPUs, :data:`TASK_ENV`.
+
+    Parameters
+    ----------
+    num_cpus : float
+        CPUs of the task.
+    max_retries : int
+        Re-runs of the task after a system failure (its worker process or node died; Ray
+        then schedules it again on a node that is alive).  An exception the task raises
+        is never retried (``retry_exceptions`` stays off): it is reported, not repeated.
+        0 (default): a lost node fails the task.  Only a task that may run twice safely
+        takes retries (:data:`NODE_RETRIES`).
+
+    Returns
+    -------
+    dict
+    """
+    if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
+        raise ValueError(f"max_retries = {max_retries!r}; expected an int >= 0")
+    return {"num_cpus": num_cpus, "max_retries": max_retries, "retry_exceptions": False,
+            "runtime_env": {"env_vars": dict(TASK_ENV)}}
 
 
 def single_thread() -> None:

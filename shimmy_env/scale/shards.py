@@ -18,6 +18,11 @@ chunk's names and specs, the shard's bounds and the code identity
 (:func:`~shimmy_env.provenance.code_identity`; a task on a node with other code refuses);
 a re-run reuses those files, and deletes them once their chunk is in ``episodes.csv``
 (whose resume then covers it).
+
+A lost node: a shard whose node (or worker process) dies is run again on a node that is
+alive (:data:`~shimmy_env.scale.cluster.NODE_RETRIES` times at most).  That is safe because
+a shard is a pure function of its inputs (the episodes are seeded by grid-point index) and
+writes nothing itself (the driver writes the shard files): the re-run returns the same rows.
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from ..evaluation.grid import EvalGrid
 from ..evaluation.results import EpisodeTable
 from ..evaluation.store import CODE_FILE, read_episodes_csv, write_csv
 from ..provenance import code_identity
-from .cluster import cluster_cpus, require_ray, single_thread, task_options
+from .cluster import NODE_RETRIES, cluster_cpus, require_ray, single_thread, task_options
 
 __all__ = ["SHARD_DIR", "PaddedPolicy", "ray_runner", "remove_empty", "shard_bounds"]
 
@@ -186,7 +191,7 @@ def ray_runner(out_dir: str | Path | None = None, *, n_shards: int | None = None
     def runner(chunks: Sequence[Sequence[str]], policies: Mapping[str, Any], specs: Mapping[str, str],
                grid: EvalGrid, T: float, c_max: float) -> Iterator[Sequence[EpisodeTable]]:
         bounds = shard_bounds(grid.n_points, n_shards or cluster_cpus())
-        task = ray.remote(_shard_task).options(**task_options())
+        task = ray.remote(_shard_task).options(**task_options(max_retries=NODE_RETRIES))
         parts: list[list[list[EpisodeTable] | None]] = []
         paths: list[list[Path | None]] = []
         refs: dict[Any, tuple[int, int]] = {}

@@ -38,7 +38,7 @@ from typing import Any
 import yaml
 
 from ..common import ENV_ID, to_jsonable
-from .cluster import ScaleError, require_ray, restored_threads, single_thread, task_options
+from .cluster import NODE_RETRIES, ScaleError, require_ray, restored_threads, single_thread, task_options
 
 __all__ = ["STUDY_COLUMNS", "Trial", "apply_overrides", "parse_overrides", "run_study", "run_trial",
            "summarize_study", "yaml_value"]
@@ -199,6 +199,44 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     return row
 
 
+#: A trial's attempt marker on Ray (in its trial folder while a task runs it).
+ATTEMPT_FILE = ".attempt.json"
+
+
+def _ray_trial(trial: Trial, token: str) -> dict[str, Any]:
+    """:func:`run_trial` in a Ray task that Ray re-runs after a lost node.
+
+    ``token`` names the driver's submission.  Each attempt first reads the trial folder's
+    :data:`ATTEMPT_FILE`: if an earlier attempt of the same submission wrote it, that attempt
+    died with its node (or worker) mid-trial and may have left a half-written run directory,
+    checkpoint, evaluation or ``trial.json`` (the nodes share the study folder), so the folder
+    is removed and the trial starts clean.  The marker (token, attempt, node) is then written
+    atomically, and removed once the trial's row is written.
+    """
+    import os
+    import shutil
+    import socket
+
+    folder = Path(trial.trial_dir)
+    marker = folder / ATTEMPT_FILE
+    try:
+        prev = json.loads(marker.read_text())
+    except (OSError, ValueError):
+        prev = None
+    attempt = 1
+    if isinstance(prev, dict) and prev.get("token") == token:
+        attempt = int(prev.get("attempt", 1)) + 1
+        shutil.rmtree(folder, ignore_errors=True)
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = marker.with_name(f"{ATTEMPT_FILE}.tmp{os.getpid()}")
+    tmp.write_text(json.dumps({"token": token, "attempt": attempt, "host": socket.gethostname(),
+                               "pid": os.getpid()}) + "\n")
+    os.replace(tmp, marker)
+    row = run_trial(trial)
+    marker.unlink(missing_ok=True)
+    return row
+
+
 def _prepare(config: str | Path, seeds: Sequence[int], overrides: Sequence[str], out: Path,
              n_timesteps: int | None, grid: Mapping[str, Any]) -> list[Trial]:
     """The trials (variants x seeds), every variant's config validated (ScaleError naming it)."""
@@ -349,15 +387,19 @@ def run_study(config: str | Path, seeds: Sequence[int], out_dir: str | Path, *, 
 
     if executor == "ray":
         ray = require_ray()
-        task = ray.remote(run_trial).options(**task_options())
-        refs = {task.remote(t): t for t in todo}
+        import uuid
+
+        # a trial whose node dies is re-run on a live node, from a clean trial folder (_ray_trial)
+        task = ray.remote(_ray_trial).options(**task_options(max_retries=NODE_RETRIES))
+        token = uuid.uuid4().hex
+        refs = {task.remote(t, token): t for t in todo}
         while refs:
             ready, _ = ray.wait(list(refs), num_returns=1)
             for ref in ready:
                 t = refs.pop(ref)
                 try:
                     row = ray.get(ref)
-                except Exception as e:  # noqa: BLE001 - a lost worker, ...: recorded, the study goes on
+                except Exception as e:  # noqa: BLE001 - retries used up, ...: recorded, the study goes on
                     row = {"trial": t.trial_id, "variant": t.variant, "overrides": t.overrides, "seed": t.seed,
                            "status": "failed", "error": f"{type(e).__name__}: {e}".splitlines()[0][:500],
                            "run_dir": str(Path(t.trial_dir) / "run")}
