@@ -210,8 +210,8 @@ def _ray_trial(trial: Trial, token: str) -> dict[str, Any]:
     :data:`ATTEMPT_FILE`: if an earlier attempt of the same submission wrote it, that attempt
     died with its node (or worker) mid-trial and may have left a half-written run directory,
     checkpoint, evaluation or ``trial.json`` (the nodes share the study folder), so the folder
-    is removed and the trial starts clean.  The marker (token, attempt, node) is then written
-    atomically, and removed once the trial's row is written.
+    is removed and the trial starts clean.  The marker (token, attempt, host, pid) is then
+    written atomically, and removed once :func:`run_trial` has returned.
     """
     import os
     import shutil
@@ -232,9 +232,10 @@ def _ray_trial(trial: Trial, token: str) -> dict[str, Any]:
     tmp.write_text(json.dumps({"token": token, "attempt": attempt, "host": socket.gethostname(),
                                "pid": os.getpid()}) + "\n")
     os.replace(tmp, marker)
-    row = run_trial(trial)
-    marker.unlink(missing_ok=True)
-    return row
+    try:
+        return run_trial(trial)
+    finally:  # not reached when the node dies: the marker tells the retry
+        marker.unlink(missing_ok=True)
 
 
 def _prepare(config: str | Path, seeds: Sequence[int], overrides: Sequence[str], out: Path,

@@ -27,9 +27,7 @@ from shimmy_env.cli import main  # noqa: E402
 from shimmy_env.evaluation import evaluate, write_outputs  # noqa: E402
 from shimmy_env.scale import study as study_mod  # noqa: E402
 from shimmy_env.scale.cluster import NODE_RETRIES, task_options  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).parent))
-import node_loss_driver as drv  # noqa: E402
+from tests.scale import node_loss_driver as drv  # noqa: E402
 
 STORE_BYTES = 100 * 1024 * 1024  # object store of each node [B]
 TIMEOUT_S = 300.0
