@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .cluster import cluster_cpus, require_ray, single_thread, task_options
+from .cluster import NODE_RETRIES, cluster_cpus, require_ray, single_thread, task_options
 from .shards import SHARD_DIR, remove_empty, shard_bounds
 
 __all__ = ["sharded_sweep"]
@@ -94,7 +94,8 @@ def sharded_sweep(params: Any, speeds_mps: Any, free_plays_rad: Sequence[float],
     folder = Path(out_dir) / SHARD_DIR if out_dir is not None else None
     paths = [folder / f"sweep-{_key(params, V[lo:hi], fps, cs, kwargs)}.npz" if folder else None
              for lo, hi in bounds]
-    task = ray.remote(_shard_task).options(**task_options())
+    # a shard is a pure function of its speeds and writes nothing itself: safe to re-run on a lost node
+    task = ray.remote(_shard_task).options(**task_options(max_retries=NODE_RETRIES))
     refs = {}
     parts: list[Any] = [None] * len(bounds)
     for i, ((lo, hi), path) in enumerate(zip(bounds, paths)):
