@@ -132,7 +132,8 @@ SIDE = {"plotting": frozenset({"physics"}), "validation": frozenset({"physics", 
 #: Shared helper modules, usable by every package above physics; they import only physics, envs
 #: (warmup compiles the env kernels) and each other.  A package that imports a helper is checked
 #: against everything the helper imports in turn.
-HELPERS = frozenset({"common", "plotstyle", "resources", "limits", "provenance", "warmup", "progress"})
+HELPERS = frozenset({"common", "plotstyle", "resources", "limits", "provenance", "warmup", "progress",
+                     "outlock"})
 HELPER_MAY_IMPORT = frozenset({"physics", "envs"})
 #: ``python -m shimmy_env`` runs the command line.
 TOP = {"__main__": frozenset({"cli"})}

@@ -28,6 +28,7 @@ from ..evaluation import (
     summary_table,
     write_outputs,
 )
+from ..outlock import output_lock
 from .args import (
     PROG,
     RANGE_HELP,
@@ -156,27 +157,28 @@ def run(args: argparse.Namespace) -> int:
     check_executor(args, "evaluate")
     evaluate_guard(args, grid, specs)
     writable_dir(args, "--out", args.out)
-    cmd = _command_line(args, specs)
-    kw: dict[str, Any] = {"out_dir": args.out, "resume": not args.no_resume, "progress": not args.no_progress,
-                          "traces": not args.no_traces and not args.no_plots, "max_envs": args.max_envs,
-                          "command": cmd, "allow_env_mismatch": args.allow_env_mismatch}
-    if args.executor == "ray":
-        from ..scale import ray_runner, ray_session
+    with output_lock(args.out, "shimmy-env evaluate"):  # one writer per folder (exit 2 otherwise)
+        cmd = _command_line(args, specs)
+        kw: dict[str, Any] = {"out_dir": args.out, "resume": not args.no_resume, "progress": not args.no_progress,
+                              "traces": not args.no_traces and not args.no_plots, "max_envs": args.max_envs,
+                              "command": cmd, "allow_env_mismatch": args.allow_env_mismatch}
+        if args.executor == "ray":
+            from ..scale import ray_runner, ray_session
 
-        with ray_session(args.address):
-            result = evaluate(specs, grid, runner=ray_runner(args.out, n_shards=args.shards,
-                                                             resume=not args.no_resume), **kw)
-    else:
-        result = evaluate(specs, grid, **kw)
-    for name, diff in result.env_mismatch.items():
-        print(f"{PROG} evaluate: note: {name} runs outside its training env ({'; '.join(diff)})", file=sys.stderr)
-    write_outputs(result, args.out, plots=not args.no_plots)
-    if args.json:
-        print(json.dumps(result.summary_dict(), indent=2, allow_nan=False))
-    else:
-        print(summary_table(result))
-        print(f"\n{len(result.controllers)} controllers x {grid.n_points} episodes in {result.elapsed_s:.1f} s; "
-              f"report: {Path(args.out) / 'report.md'}")
+            with ray_session(args.address):
+                result = evaluate(specs, grid, runner=ray_runner(args.out, n_shards=args.shards,
+                                                                 resume=not args.no_resume), **kw)
+        else:
+            result = evaluate(specs, grid, **kw)
+        for name, diff in result.env_mismatch.items():
+            print(f"{PROG} evaluate: note: {name} runs outside its training env ({'; '.join(diff)})", file=sys.stderr)
+        write_outputs(result, args.out, plots=not args.no_plots)
+        if args.json:
+            print(json.dumps(result.summary_dict(), indent=2, allow_nan=False))
+        else:
+            print(summary_table(result))
+            print(f"\n{len(result.controllers)} controllers x {grid.n_points} episodes in {result.elapsed_s:.1f} s; "
+                  f"report: {Path(args.out) / 'report.md'}")
     return 0
 
 

@@ -10,6 +10,7 @@ import sys
 from typing import Any
 
 from ..evaluation import GRID_NAMES
+from ..outlock import output_lock
 from .args import RANGE_HELP, config_source, positive_int, real, seed_list, writable_dir
 from .executor import add_executor_options, check_executor
 
@@ -73,13 +74,14 @@ def run(args: argparse.Namespace) -> int:
 
     kw: dict[str, Any] = {"overrides": args.overrides, "n_timesteps": args.n_timesteps, "grid": grid,
                           "executor": args.executor, "on_result": progress}
-    if args.executor == "ray":
-        from ..scale import ray_session
+    with output_lock(args.out, "shimmy-env study"):  # one writer per folder (exit 2 otherwise)
+        if args.executor == "ray":
+            from ..scale import ray_session
 
-        with ray_session(args.address):
+            with ray_session(args.address):
+                rows = run_study(args.config, seeds, args.out, **kw)
+        else:
             rows = run_study(args.config, seeds, args.out, **kw)
-    else:
-        rows = run_study(args.config, seeds, args.out, **kw)
     keys = ("trial", "variant", "seed", "status", "suppression_rate", "mean_effort", "wall_time_s", "error")
     if args.json:
         print(json.dumps([{k: r.get(k) for k in keys} for r in rows], indent=2))

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..outlock import output_lock
 from .args import (
     MAX_SPEED_KMH,
     PROG,
@@ -73,60 +74,61 @@ def run(args: argparse.Namespace) -> int:
     check_cost(args, sweep_cost(n_runs, args.t_end, p.dt_from_dtau(args.dtau),
                                 what=f"sweep of {n_runs} runs x {args.t_end:g} s at --dtau {args.dtau:g}"))
     writable_dir(args, "--out", args.out)
-    print(f"sweep: {len(args.speeds)} speeds x {len(fps)} free plays x {len(cs)} C_Sh = {n_runs} runs "
-          f"of {args.t_end:g} s", file=sys.stderr)
-    check_executor(args, "sweep")
-    t0 = time.perf_counter()
-    kw: dict[str, Any] = {"t_end": args.t_end, "dtau": args.dtau,
-                          "ic_scales_with_free_play": args.ic_scales_with_free_play}
-    if args.executor == "ray":  # shards of speeds as Ray tasks (resume per shard in DIR/shards)
-        from ..scale import ray_session
-        from ..scale.sweep import sharded_sweep
+    with output_lock(out, "shimmy-env sweep"):  # one writer per folder (exit 2 otherwise)
+        print(f"sweep: {len(args.speeds)} speeds x {len(fps)} free plays x {len(cs)} C_Sh = {n_runs} runs "
+              f"of {args.t_end:g} s", file=sys.stderr)
+        check_executor(args, "sweep")
+        t0 = time.perf_counter()
+        kw: dict[str, Any] = {"t_end": args.t_end, "dtau": args.dtau,
+                              "ic_scales_with_free_play": args.ic_scales_with_free_play}
+        if args.executor == "ray":  # shards of speeds as Ray tasks (resume per shard in DIR/shards)
+            from ..scale import ray_session
+            from ..scale.sweep import sharded_sweep
 
-        with ray_session(args.address):
-            res = sharded_sweep(p, np.asarray(args.speeds) * KMH, fps, cs, n_shards=args.shards, out_dir=out, **kw)
-    else:
-        bar = None if args.no_progress else ProgressBar(f"sweep ({n_runs} runs)")
-        try:
-            res = sweep(p, np.asarray(args.speeds) * KMH, fps, cs, progress=bar, **kw)
-        finally:
-            if bar is not None:
-                bar.close()
-    wall = time.perf_counter() - t0
-    out.mkdir(parents=True, exist_ok=True)
-    rows = res.rows()
-    for row in rows:
-        row["speed_kmh"] = float(f"{row['speed_kmh']:.10g}")
-    csv_path = out / "sweep.csv"
-    with csv_path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    files = [str(csv_path)]
-    if not args.no_plots:
-        from .. import plotting
+            with ray_session(args.address):
+                res = sharded_sweep(p, np.asarray(args.speeds) * KMH, fps, cs, n_shards=args.shards, out_dir=out, **kw)
+        else:
+            bar = None if args.no_progress else ProgressBar(f"sweep ({n_runs} runs)")
+            try:
+                res = sweep(p, np.asarray(args.speeds) * KMH, fps, cs, progress=bar, **kw)
+            finally:
+                if bar is not None:
+                    bar.close()
+        wall = time.perf_counter() - t0
+        out.mkdir(parents=True, exist_ok=True)
+        rows = res.rows()
+        for row in rows:
+            row["speed_kmh"] = float(f"{row['speed_kmh']:.10g}")
+        csv_path = out / "sweep.csv"
+        with csv_path.open("w", newline="", encoding="utf-8") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        files = [str(csv_path)]
+        if not args.no_plots:
+            from .. import plotting
 
-        for fname, fn in (
-            ("hub_accel_by_free_play.png", lambda f: plotting.plot_sweep_hub_accel(res, f, by="free_play")),
-            ("hub_accel_by_c_sh.png", lambda f: plotting.plot_sweep_hub_accel(res, f, by="c_sh")),
-            ("classification_map.png", lambda f: plotting.plot_classification_map(res, f)),
-        ):
-            fn(out / fname)
-            files.append(str(out / fname))
-    counts = {c: int(np.sum(res.classification == c)) for c in CLASSES}
-    summary = {
-        "n_runs": n_runs, "t_end_s": float(res.t_end), "wall_time_s": round(wall, 3),
-        "speeds_kmh": args.speeds, "free_plays_rad": fps, "c_sh": cs, "dtau": args.dtau,
-        "damping": p.damping, "ic_scales_with_free_play": bool(args.ic_scales_with_free_play),
-        "classification_counts": counts, "files": files, "params": p.to_dict(),
-    }
-    (out / "sweep.json").write_text(dump_json(summary) + "\n", encoding="utf-8")
-    files.append(str(out / "sweep.json"))
-    if args.json:
-        print(dump_json(summary))
-    else:
-        cnt = ", ".join(f"{k} {v}" for k, v in counts.items() if v)
-        print(f"sweep: {n_runs} runs x {res.t_end:.4g} s in {wall:.2f} s ({cnt})")
-        for f in files:
-            print(f"  wrote {f}")
+            for fname, fn in (
+                ("hub_accel_by_free_play.png", lambda f: plotting.plot_sweep_hub_accel(res, f, by="free_play")),
+                ("hub_accel_by_c_sh.png", lambda f: plotting.plot_sweep_hub_accel(res, f, by="c_sh")),
+                ("classification_map.png", lambda f: plotting.plot_classification_map(res, f)),
+            ):
+                fn(out / fname)
+                files.append(str(out / fname))
+        counts = {c: int(np.sum(res.classification == c)) for c in CLASSES}
+        summary = {
+            "n_runs": n_runs, "t_end_s": float(res.t_end), "wall_time_s": round(wall, 3),
+            "speeds_kmh": args.speeds, "free_plays_rad": fps, "c_sh": cs, "dtau": args.dtau,
+            "damping": p.damping, "ic_scales_with_free_play": bool(args.ic_scales_with_free_play),
+            "classification_counts": counts, "files": files, "params": p.to_dict(),
+        }
+        (out / "sweep.json").write_text(dump_json(summary) + "\n", encoding="utf-8")
+        files.append(str(out / "sweep.json"))
+        if args.json:
+            print(dump_json(summary))
+        else:
+            cnt = ", ".join(f"{k} {v}" for k, v in counts.items() if v)
+            print(f"sweep: {n_runs} runs x {res.t_end:.4g} s in {wall:.2f} s ({cnt})")
+            for f in files:
+                print(f"  wrote {f}")
     return 0

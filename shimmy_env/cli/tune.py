@@ -8,6 +8,7 @@ import argparse
 import json
 from typing import Any
 
+from ..outlock import output_lock
 from .args import config_source, positive_int, real, seed_int, writable_dir
 from .executor import add_executor_options, check_executor
 
@@ -68,13 +69,14 @@ def run(args: argparse.Namespace) -> int:
                           "n_timesteps": args.n_timesteps, "n_stages": args.stages, "grid": grid,
                           "effort_weight": args.effort_weight, "seed": args.seed, "executor": args.executor,
                           "n_workers": args.workers}
-    if args.executor == "ray":
-        from ..scale import ray_session
+    with output_lock(args.out, "shimmy-env tune"):  # one writer per folder (exit 2 otherwise)
+        if args.executor == "ray":
+            from ..scale import ray_session
 
-        with ray_session(args.address):
+            with ray_session(args.address):
+                summary = run_tune(args.config, args.n_trials, args.storage, args.out, **kw)
+        else:
             summary = run_tune(args.config, args.n_trials, args.storage, args.out, **kw)
-    else:
-        summary = run_tune(args.config, args.n_trials, args.storage, args.out, **kw)
     if args.json:
         print(json.dumps(summary, indent=2, default=str))
     else:

@@ -3,6 +3,7 @@ resume from ``episodes.csv``, representative time histories)."""
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -13,12 +14,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import Controller, ControllerConfig, PassiveController, PolicyLike, make_controller
+from ..outlock import output_lock
 from .chunking import n_pieces, rollout_in_pieces
 from .grid import EvalGrid
 from .metrics import episode_metrics
 from .results import EpisodeTable, EvaluationResult, Trace, episode_table
 from .rollout import probe, rollout, trace_of
-from .store import reusable, write_csv
+from .store import append_chunk, reusable, set_aside
 from .summary import passive_sweep, summarize
 
 __all__ = ["DEFAULT_CONTROLLERS", "POLICY_ENV_KEYS", "ChunkRunner", "evaluate", "run_chunk", "split_controller_specs"]
@@ -238,68 +240,72 @@ def evaluate(
             all_pols[nm] = pc
             all_specs[nm] = pc.spec
         sweep_names.append(nm)
-    # --- resume
-    csv_path = Path(out_dir) / "episodes.csv" if out_dir is not None else None
-    done: dict[str, EpisodeTable] = {}
-    if csv_path is not None and resume:
-        done = reusable(csv_path, grid, all_specs)
-    elif csv_path is not None and csv_path.exists():
-        csv_path.replace(csv_path.with_suffix(".csv.bak"))
-    reused = tuple(n for n in all_pols if n in done)
-    # batch-capable policies first (the order of the rows in episodes.csv)
-    todo = [n for n in all_pols if n not in done]
-    todo = [n for n in todo if _batches(all_pols[n])] + [n for n in todo if not _batches(all_pols[n])]
-    # --- run
-    V, F, S = grid.points()
-    n = V.size
-    seeds = grid.seed + np.arange(n, dtype=np.int64)
-    n_steps, _, _ = grid.step_counts(T)
-    per_chunk = max(1, int(max_envs) // max(1, n))
-    chunks = [todo[i:i + per_chunk] for i in range(0, len(todo), per_chunk)]
-    trace_names = list(requested) if traces else []
-    pieces = [n_pieces(n, len(ch), max_envs) for ch in chunks]  # more than 1 when the grid exceeds max_envs
-    total = n_steps * ((sum(pieces) if runner is None else 0) + (1 if trace_names else 0))
-    bar: Any = None
-    if progress and total:
-        from ..progress import progress_bar
-        from ..warmup import ensure_compiled
+    lock: contextlib.AbstractContextManager[Any] = contextlib.nullcontext()
+    if out_dir is not None:
+        lock = output_lock(out_dir, command or "evaluate")
+    with lock:  # one writer per output folder (OutputLocked otherwise)
+        # --- resume
+        csv_path = Path(out_dir) / "episodes.csv" if out_dir is not None else None
+        done: dict[str, EpisodeTable] = {}
+        if csv_path is not None and resume:
+            done = reusable(csv_path, grid, all_specs)
+        elif csv_path is not None and csv_path.exists():
+            set_aside(csv_path)
+        reused = tuple(n for n in all_pols if n in done)
+        # batch-capable policies first (the order of the rows in episodes.csv)
+        todo = [n for n in all_pols if n not in done]
+        todo = [n for n in todo if _batches(all_pols[n])] + [n for n in todo if not _batches(all_pols[n])]
+        # --- run
+        V, F, S = grid.points()
+        n = V.size
+        seeds = grid.seed + np.arange(n, dtype=np.int64)
+        n_steps, _, _ = grid.step_counts(T)
+        per_chunk = max(1, int(max_envs) // max(1, n))
+        chunks = [todo[i:i + per_chunk] for i in range(0, len(todo), per_chunk)]
+        trace_names = list(requested) if traces else []
+        pieces = [n_pieces(n, len(ch), max_envs) for ch in chunks]  # more than 1 when the grid exceeds max_envs
+        total = n_steps * ((sum(pieces) if runner is None else 0) + (1 if trace_names else 0))
+        bar: Any = None
+        if progress and total:
+            from ..progress import progress_bar
+            from ..warmup import ensure_compiled
 
-        ensure_compiled()  # a cold numba cache: say so, compile, then start the bar (its ETA excludes it)
+            ensure_compiled()  # a cold numba cache: say so, compile, then start the bar (its ETA excludes it)
 
-        bar = progress_bar(total, "evaluate", "step", stream=sys.stderr)  # plain lines unless a terminal
-    tick = bar.update if bar is not None else None
-    results: dict[str, EpisodeTable] = dict(done)
-    trace_out: dict[str, Trace] = {}
-    def local_chunks() -> Iterator[Sequence[EpisodeTable]]:
-        for chunk in chunks:
+            bar = progress_bar(total, "evaluate", "step", stream=sys.stderr)  # plain lines unless a terminal
+        tick = bar.update if bar is not None else None
+        results: dict[str, EpisodeTable] = dict(done)
+        trace_out: dict[str, Trace] = {}
+        def local_chunks() -> Iterator[Sequence[EpisodeTable]]:
+            for chunk in chunks:
+                if bar is not None:
+                    bar.set_description(f"evaluate [{', '.join(chunk)[:60]}]")
+                yield run_chunk([all_pols[nm] for nm in chunk], chunk, [all_specs[nm] for nm in chunk], grid,
+                                V, F, S, seeds, T, config.c_max, tick, max_envs=max_envs)
+
+        try:
+            ran = local_chunks() if runner is None else runner(
+                chunks, {nm: all_pols[nm] for nm in todo}, {nm: all_specs[nm] for nm in todo}, grid, T, config.c_max)
+            for c, new in enumerate(ran):  # run to the end: a runner may clean up after its last chunk
+                for nm, tab in zip(chunks[c], new):
+                    results[nm] = tab
+                if csv_path is not None:
+                    append_chunk(csv_path, EpisodeTable.concat(list(new)))
+            # --- representative time histories: one episode per requested controller, same rollout
+            if trace_names:
+                j = _default_trace_point(grid) if trace_point is None else int(trace_point)
+                if not 0 <= j < n:
+                    raise ValueError(f"trace_point = {trace_point} is not a grid-point index in [0, {n})")
+                sl = slice(j, j + 1)
+                t_axis: NDArray[np.float64] = (np.arange(n_steps, dtype=np.float64) + 1.0) * T
+                if bar is not None:
+                    bar.set_description("evaluate [time histories]")
+                _, tr = rollout([all_pols[nm] for nm in trace_names], V[sl], F[sl], S[sl], seeds[sl], grid, T, tick,
+                                trace=True)
+                trace_out = {nm: trace_of(nm, tr, p, V[j], F[j], S[j], t_axis) for p, nm in enumerate(trace_names)}
+        finally:
             if bar is not None:
-                bar.set_description(f"evaluate [{', '.join(chunk)[:60]}]")
-            yield run_chunk([all_pols[nm] for nm in chunk], chunk, [all_specs[nm] for nm in chunk], grid,
-                            V, F, S, seeds, T, config.c_max, tick, max_envs=max_envs)
-
-    try:
-        ran = local_chunks() if runner is None else runner(
-            chunks, {nm: all_pols[nm] for nm in todo}, {nm: all_specs[nm] for nm in todo}, grid, T, config.c_max)
-        for c, new in enumerate(ran):  # run to the end: a runner may clean up after its last chunk
-            for nm, tab in zip(chunks[c], new):
-                results[nm] = tab
-            if csv_path is not None:
-                write_csv(csv_path, EpisodeTable.concat(list(new)))
-        # --- representative time histories: one episode per requested controller, same rollout
-        if trace_names:
-            j = _default_trace_point(grid) if trace_point is None else int(trace_point)
-            if not 0 <= j < n:
-                raise ValueError(f"trace_point = {trace_point} is not a grid-point index in [0, {n})")
-            sl = slice(j, j + 1)
-            t_axis: NDArray[np.float64] = (np.arange(n_steps, dtype=np.float64) + 1.0) * T
-            if bar is not None:
-                bar.set_description("evaluate [time histories]")
-            _, tr = rollout([all_pols[nm] for nm in trace_names], V[sl], F[sl], S[sl], seeds[sl], grid, T, tick,
-                            trace=True)
-            trace_out = {nm: trace_of(nm, tr, p, V[j], F[j], S[j], t_axis) for p, nm in enumerate(trace_names)}
-    finally:
-        if bar is not None:
-            bar.close()
+                bar.close()
     sweep = passive_sweep(results, c_values, sweep_names, config.c_max)
     summaries = {nm: summarize(nm, results[nm], sweep, specs[nm], suppression_ratio=grid.suppression_ratio,
                                horizon_s=n_steps * T) for nm in requested}

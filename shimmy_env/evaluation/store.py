@@ -4,11 +4,20 @@ and the resume lookup of complete results of the same grid.
 The resume identity of a row is (grid id, controller name, spec) and the code that computed
 it: ``episodes.code.json`` beside the csv holds :func:`~shimmy_env.provenance.code_identity`
 (package version and source hash) of the run that started the file; a csv without it, or
-from other code, is set aside (``episodes.csv.bak``) instead of reused."""
+from other code, is set aside (``episodes.csv.bak``) instead of reused.
+
+Every chunk of rows :func:`append_chunk` writes is recorded in ``episodes.chunks.jsonl``
+beside the csv, after the rows are flushed and fsynced: one JSON line per chunk with its
+byte range in the csv, its row count and the SHA-256 of those bytes.  Resume reuses only the
+rows of chunks whose bytes, row count and checksum match their record; a torn last row (an
+interrupted write), an altered row or rows without a record are dropped, the file is rewritten
+with the verified chunks alone, and their controllers are computed again."""
 
 from __future__ import annotations
 
 import csv
+import hashlib
+import io
 import json
 import math
 import os
@@ -23,15 +32,25 @@ from ..provenance import code_identity
 from .grid import EvalGrid
 from .results import EPISODE_COLUMNS, EpisodeTable
 
-__all__ = ["CODE_FILE", "code_file", "read_episodes_csv", "reusable", "written_by_this_code", "write_csv"]
+__all__ = ["CHUNKS_SUFFIX", "CODE_FILE", "append_chunk", "chunks_file", "code_file", "read_episodes_csv",
+           "reusable", "set_aside", "verified_rows", "written_by_this_code", "write_csv"]
 
 #: Beside ``episodes.csv``: the code identity of the run that started it.
 CODE_FILE = "episodes.code.json"
+
+#: Beside ``NAME.csv``: ``NAME`` + this, the records of its chunks (byte range, rows, SHA-256).
+CHUNKS_SUFFIX = ".chunks.jsonl"
 
 
 def code_file(csv_path: Path) -> Path:
     """The code-identity file beside ``csv_path``."""
     return Path(csv_path).with_name(CODE_FILE)
+
+
+def chunks_file(csv_path: Path) -> Path:
+    """The chunk records beside ``csv_path`` (``episodes.csv`` -> ``episodes.chunks.jsonl``)."""
+    csv_path = Path(csv_path)
+    return csv_path.with_name(csv_path.stem + CHUNKS_SUFFIX)
 
 
 def written_by_this_code(csv_path: Path) -> bool:
@@ -52,22 +71,135 @@ def _fmt_cell(v: Any, t: type) -> str:
     return str(v)
 
 
-def write_csv(path: Path, table: EpisodeTable) -> None:
-    """Append ``table`` to ``path`` (header written for a new file), flushed and fsynced."""
-    new = not path.exists() or path.stat().st_size == 0
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a", newline="") as f:
-        w = csv.writer(f)
-        if new:
-            w.writerow(list(EPISODE_COLUMNS))
-        cols = [table.columns[k] for k in EPISODE_COLUMNS]
-        types = list(EPISODE_COLUMNS.values())
-        for i in range(len(table)):
-            w.writerow([_fmt_cell(c[i], t) for c, t in zip(cols, types)])
+def _header() -> bytes:
+    """The header line of an episode csv."""
+    buf = io.StringIO(newline="")
+    csv.writer(buf).writerow(list(EPISODE_COLUMNS))
+    return buf.getvalue().encode()
+
+
+def _csv_text(table: EpisodeTable) -> bytes:
+    """The csv lines of the rows of ``table``."""
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    cols = [table.columns[k] for k in EPISODE_COLUMNS]
+    types = list(EPISODE_COLUMNS.values())
+    for i in range(len(table)):
+        w.writerow([_fmt_cell(c[i], t) for c, t in zip(cols, types)])
+    return buf.getvalue().encode()
+
+
+def _append_synced(path: Path, data: bytes) -> int:
+    """Append ``data`` to ``path``, flushed and fsynced; the offset [bytes] it starts at."""
+    with open(path, "ab") as f:
+        start = f.seek(0, os.SEEK_END)
+        f.write(data)
         f.flush()
         os.fsync(f.fileno())
+    return start
+
+
+def write_csv(path: Path, table: EpisodeTable) -> int:
+    """Append ``table`` to ``path`` (header written for a new file), flushed and fsynced;
+    returns the byte offset at which its rows start."""
+    new = not path.exists() or path.stat().st_size == 0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    head = _header() if new else b""
+    start = _append_synced(path, head + _csv_text(table)) + len(head)
     if new:
         code_file(path).write_text(json.dumps(code_identity(), indent=2) + "\n")
+    return start
+
+
+def _chunk_record(start: int, data: bytes, rows: int) -> dict[str, Any]:
+    return {"start": start, "end": start + len(data), "rows": rows, "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def append_chunk(path: Path, table: EpisodeTable) -> None:
+    """Append one chunk of rows to ``path`` (:func:`write_csv`), then its record (byte range,
+    row count, SHA-256) to :func:`chunks_file`, both flushed and fsynced."""
+    if not path.exists() or path.stat().st_size == 0:
+        chunks_file(path).unlink(missing_ok=True)  # records of an earlier file are not this file's
+    start = write_csv(path, table)
+    data = _csv_text(table)
+    line = json.dumps(_chunk_record(start, data, len(table))) + "\n"
+    _append_synced(chunks_file(path), line.encode())
+
+
+def set_aside(path: Path) -> None:
+    """Move ``path`` to ``path.csv.bak`` (kept, not reused) and drop its chunk records."""
+    path.replace(path.with_suffix(".csv.bak"))
+    chunks_file(path).unlink(missing_ok=True)
+
+
+def _records(path: Path) -> list[dict[str, Any]]:
+    """The readable chunk records of ``path`` (a torn last record line is skipped)."""
+    try:
+        text = chunks_file(path).read_text()
+    except OSError:
+        return []
+    out = []
+    for line in text.splitlines():
+        try:
+            r = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(r, dict) and all(isinstance(r.get(k), int) for k in ("start", "end", "rows")) \
+                and isinstance(r.get("sha256"), str):
+            out.append(r)
+    return out
+
+
+def _n_rows(data: bytes) -> int:
+    """Complete csv rows of ``data`` (-1 unless it ends with a line end)."""
+    if data and not data.endswith(b"\n"):
+        return -1
+    try:
+        return len(list(csv.reader(io.StringIO(data.decode(), newline=""))))
+    except (UnicodeDecodeError, csv.Error):
+        return -1
+
+
+def verified_rows(path: Path) -> EpisodeTable:
+    """The rows of ``path`` in its verified chunks (byte range, row count and SHA-256 as
+    recorded, after the header).  If anything else is in the file (a torn or altered chunk,
+    rows without a record), the file and its records are rewritten with the verified chunks
+    only, so that the next chunk appends after a complete row.
+
+    Raises ValueError for a file with another header (older format)."""
+    raw = path.read_bytes()
+    head = _header()
+    if not raw.startswith(head):
+        raise ValueError(f"{path} does not start with the header {list(EPISODE_COLUMNS)}")
+    good: list[bytes] = []
+    pos = len(head)
+    clean = True
+    for r in _records(path):
+        data = raw[r["start"]:r["end"]]
+        ok = (r["start"] >= len(head) and len(data) == r["end"] - r["start"]
+              and hashlib.sha256(data).hexdigest() == r["sha256"]
+              and _n_rows(data) == r["rows"])
+        clean = clean and ok and r["start"] == pos
+        if ok:
+            good.append(data)
+            pos = r["end"]
+    clean = clean and pos == len(raw)
+    if not clean:  # rewrite: header + the verified chunks, then their records
+        tmp = path.with_suffix(".csv.tmp")
+        tmp.write_bytes(head + b"".join(good))
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        tmp.replace(path)
+        recs: list[str] = []
+        start = len(head)
+        for data in good:
+            recs.append(json.dumps(_chunk_record(start, data, _n_rows(data))) + "\n")
+            start += len(data)
+        tmp_rec = chunks_file(path).with_suffix(".jsonl.tmp")
+        tmp_rec.write_text("".join(recs))
+        tmp_rec.replace(chunks_file(path))
+    rows = list(csv.reader(io.StringIO(b"".join(good).decode(), newline="")))
+    return _table_of(path, rows)
 
 
 def read_episodes_csv(path: str | Path) -> EpisodeTable:
@@ -84,7 +216,13 @@ def read_episodes_csv(path: str | Path) -> EpisodeTable:
     header = rows[0]
     if header != list(EPISODE_COLUMNS):
         raise ValueError(f"{path} has columns {header}, expected {list(EPISODE_COLUMNS)}")
-    body = [r for r in rows[1:] if len(r) == len(header)]
+    return _table_of(path, [r for r in rows[1:] if len(r) == len(header)])
+
+
+def _table_of(path: Path, body: list[list[str]]) -> EpisodeTable:
+    """The rows ``body`` (lists of cells) of ``path`` as a table; ValueError naming a bad column."""
+    if any(len(r) != len(EPISODE_COLUMNS) for r in body):
+        raise ValueError(f"{path}: a row without {len(EPISODE_COLUMNS)} columns")
     cols: dict[str, NDArray[Any]] = {}
     for j, (k, t) in enumerate(EPISODE_COLUMNS.items()):
         raw = [r[j] for r in body]
@@ -103,16 +241,16 @@ def read_episodes_csv(path: str | Path) -> EpisodeTable:
 
 
 def reusable(path: Path, grid: EvalGrid, names_specs: Mapping[str, str]) -> dict[str, EpisodeTable]:
-    """Complete results of these controllers on this grid already in ``path``."""
+    """Complete results of these controllers on this grid already in ``path``, from its
+    verified chunks only (:func:`verified_rows`)."""
     if not path.exists():
         return {}
     try:
         if not written_by_this_code(path):
             raise ValueError(f"{path} was written by other code (or its {CODE_FILE} is missing)")
-        old = read_episodes_csv(path)
+        old = verified_rows(path)
     except ValueError:
-        bak = path.with_suffix(".csv.bak")
-        path.replace(bak)  # keep an incompatible file, start a new one
+        set_aside(path)  # keep an incompatible file, start a new one
         return {}
     if not len(old):
         return {}
