@@ -20,7 +20,7 @@ from .grid import EvalGrid
 from .metrics import episode_metrics
 from .results import EpisodeTable, EvaluationResult, Trace, episode_table
 from .rollout import probe, rollout, trace_of
-from .store import append_chunk, reusable, set_aside
+from .store import reusable, set_aside, write_csv
 from .summary import passive_sweep, summarize
 
 __all__ = ["DEFAULT_CONTROLLERS", "POLICY_ENV_KEYS", "ChunkRunner", "evaluate", "run_chunk", "split_controller_specs"]
@@ -290,7 +290,7 @@ def evaluate(
                 for nm, tab in zip(chunks[c], new):
                     results[nm] = tab
                 if csv_path is not None:
-                    append_chunk(csv_path, EpisodeTable.concat(list(new)))
+                    write_csv(csv_path, EpisodeTable.concat(list(new)), record=True)
             # --- representative time histories: one episode per requested controller, same rollout
             if trace_names:
                 j = _default_trace_point(grid) if trace_point is None else int(trace_point)

@@ -6,9 +6,9 @@ it: ``episodes.code.json`` beside the csv holds :func:`~shimmy_env.provenance.co
 (package version and source hash) of the run that started the file; a csv without it, or
 from other code, is set aside (``episodes.csv.bak``) instead of reused.
 
-Every chunk of rows :func:`append_chunk` writes is recorded in ``episodes.chunks.jsonl``
-beside the csv, after the rows are flushed and fsynced: one JSON line per chunk with its
-byte range in the csv, its row count and the SHA-256 of those bytes.  Resume reuses only the
+Every chunk of rows evaluate appends (``write_csv(..., record=True)``) is recorded in
+``episodes.chunks.jsonl`` beside the csv, after the rows are flushed and fsynced: one JSON
+line per chunk with its byte range in the csv, its row count and the SHA-256 of those bytes.  Resume reuses only the
 rows of chunks whose bytes, row count and checksum match their record; a torn last row (an
 interrupted write), an altered row or rows without a record are dropped, the file is rewritten
 with the verified chunks alone, and their controllers are computed again."""
@@ -32,7 +32,7 @@ from ..provenance import code_identity
 from .grid import EvalGrid
 from .results import EPISODE_COLUMNS, EpisodeTable
 
-__all__ = ["CHUNKS_SUFFIX", "CODE_FILE", "append_chunk", "chunks_file", "code_file", "read_episodes_csv",
+__all__ = ["CHUNKS_SUFFIX", "CODE_FILE", "chunks_file", "code_file", "read_episodes_csv",
            "reusable", "set_aside", "verified_rows", "written_by_this_code", "write_csv"]
 
 #: Beside ``episodes.csv``: the code identity of the run that started it.
@@ -99,31 +99,26 @@ def _append_synced(path: Path, data: bytes) -> int:
     return start
 
 
-def write_csv(path: Path, table: EpisodeTable) -> int:
-    """Append ``table`` to ``path`` (header written for a new file), flushed and fsynced;
-    returns the byte offset at which its rows start."""
-    new = not path.exists() or path.stat().st_size == 0
-    path.parent.mkdir(parents=True, exist_ok=True)
-    head = _header() if new else b""
-    start = _append_synced(path, head + _csv_text(table)) + len(head)
-    if new:
-        code_file(path).write_text(json.dumps(code_identity(), indent=2) + "\n")
-    return start
-
-
 def _chunk_record(start: int, data: bytes, rows: int) -> dict[str, Any]:
     return {"start": start, "end": start + len(data), "rows": rows, "sha256": hashlib.sha256(data).hexdigest()}
 
 
-def append_chunk(path: Path, table: EpisodeTable) -> None:
-    """Append one chunk of rows to ``path`` (:func:`write_csv`), then its record (byte range,
-    row count, SHA-256) to :func:`chunks_file`, both flushed and fsynced."""
-    if not path.exists() or path.stat().st_size == 0:
+def write_csv(path: Path, table: EpisodeTable, *, record: bool = False) -> None:
+    """Append ``table`` to ``path`` (header written for a new file), flushed and fsynced.
+
+    With ``record``, then append the chunk's record (byte range, row count, SHA-256) to
+    :func:`chunks_file`, flushed and fsynced too: what resume checks (:func:`verified_rows`)."""
+    new = not path.exists() or path.stat().st_size == 0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if new and record:
         chunks_file(path).unlink(missing_ok=True)  # records of an earlier file are not this file's
-    start = write_csv(path, table)
+    head = _header() if new else b""
     data = _csv_text(table)
-    line = json.dumps(_chunk_record(start, data, len(table))) + "\n"
-    _append_synced(chunks_file(path), line.encode())
+    start = _append_synced(path, head + data) + len(head)
+    if new:
+        code_file(path).write_text(json.dumps(code_identity(), indent=2) + "\n")
+    if record:
+        _append_synced(chunks_file(path), (json.dumps(_chunk_record(start, data, len(table))) + "\n").encode())
 
 
 def set_aside(path: Path) -> None:

@@ -14,10 +14,13 @@ models for the full passive comparison).
 
 The driver writes ``OUT/study.csv`` (one row per trial, rewritten as trials finish),
 ``OUT/study_summary.json`` (per variant over its seeds: mean, min and max of suppression
-rate and mean effort, mean wall time) and ``OUT/study.png``.  A re-run skips the trials
-with a ``trial.json`` of status ``ok`` (failed ones are run again); a failed trial is
-recorded with its error and the study goes on.  On a cluster ``OUT`` must be on storage
-every node shares (the tasks write the run directories).
+rate and mean effort, mean wall time) and ``OUT/study.png``.  A trial is ``ok`` only once its
+training reached the budget and its evaluation completed.  A re-run skips the trials with a
+``trial.json`` of status ``ok``; the others (``failed``, ``interrupted``) run again from the
+start, in a clean trial folder.  A failed trial is recorded with its error and the study goes
+on; Ctrl-C records the running trial as ``interrupted`` and stops the study (the command
+exits 130).  On a cluster ``OUT`` must be on storage every node shares (the tasks write the
+run directories).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import shutil
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -165,20 +169,35 @@ def _eval_grid(trial: Trial) -> Any:
 
 
 def run_trial(trial: Trial) -> dict[str, Any]:
-    """Train and evaluate one trial (single-threaded); the row of ``study.csv`` (also written
-    to ``trial_dir/trial.json``).  Failures are caught: status ``failed`` and the error."""
+    """Train and evaluate one trial (single-threaded, in a clean ``run/`` and ``eval/``); the
+    row of ``study.csv`` (also written to ``trial_dir/trial.json``).
+
+    Status ``ok`` only once training reached its budget and the evaluation completed.
+    Failures are caught: status ``failed`` and the error (training that stopped short of its
+    budget included).  An interrupt (Ctrl-C: training stops and returns ``interrupted``, or a
+    KeyboardInterrupt / SystemExit anywhere in the trial) is recorded as ``interrupted`` in
+    ``trial.json`` and raised again."""
     single_thread()
     t0 = time.perf_counter()
     row: dict[str, Any] = {"trial": trial.trial_id, "variant": trial.variant, "overrides": trial.overrides,
                            "seed": trial.seed, "run_dir": str(Path(trial.trial_dir) / "run")}
+    stop: BaseException | None = None
     try:
         from ..evaluation import evaluate, write_outputs
         from ..train import train, validate
 
         cfg = dataclasses.replace(validate(copy.deepcopy(trial.config), f"study trial {trial.trial_id}"),
                                   name=trial.config_name)
+        for sub in ("run", "eval"):  # what an unfinished earlier attempt left is not this run's
+            shutil.rmtree(Path(trial.trial_dir) / sub, ignore_errors=True)
         res = train(cfg, seed=trial.seed, n_timesteps=trial.n_timesteps, run_dir=row["run_dir"],
                     progress_bar=False)
+        budget = int(res.config.hyperparams["n_timesteps"])
+        if res.status == "interrupted":
+            raise _Interrupted(f"interrupted at {res.num_timesteps:,} of {budget:,} env-steps")
+        if res.status != "completed" or res.num_timesteps < budget:
+            raise RuntimeError(f"training stopped at {res.num_timesteps:,} of {budget:,} env-steps "
+                               f"(status {res.status})")
         t1 = time.perf_counter()
         model = str(res.model_path)
         grid = _eval_grid(trial)
@@ -189,6 +208,10 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         row.update(status="ok", suppression_rate=s.suppression_rate, mean_effort=s.mean_effort,
                    failure_rate=s.failure_rate, n_episodes=s.n_episodes, num_timesteps=res.num_timesteps,
                    train_wall_s=t1 - t0, eval_wall_s=time.perf_counter() - t1, error="")
+    except (KeyboardInterrupt, SystemExit) as e:  # Ctrl-C, SIGTERM: recorded, then raised again
+        row.update(status="interrupted", error=str(e) if isinstance(e, _Interrupted) else
+                   f"interrupted ({type(e).__name__})")
+        stop = e
     except Exception as e:  # noqa: BLE001 - a failed trial is recorded, the study goes on
         row.update(status="failed", error=f"{type(e).__name__}: {e}".splitlines()[0][:500],
                    traceback=traceback.format_exc())
@@ -196,7 +219,13 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     path = Path(trial.trial_dir) / "trial.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(to_jsonable(row), indent=2) + "\n")
+    if stop is not None:
+        raise stop
     return row
+
+
+class _Interrupted(KeyboardInterrupt):
+    """Training returned ``interrupted`` (it caught the Ctrl-C and saved the model so far)."""
 
 
 def _prepare(config: str | Path, seeds: Sequence[int], overrides: Sequence[str], out: Path,
@@ -224,14 +253,20 @@ def _prepare(config: str | Path, seeds: Sequence[int], overrides: Sequence[str],
     return trials
 
 
-def _finished(trial: Trial) -> dict[str, Any] | None:
-    """The row of a trial finished by an earlier run (``trial.json`` of status ok), or None."""
+def _recorded(trial: Trial) -> dict[str, Any] | None:
+    """The row in the trial's ``trial.json``, or None."""
     path = Path(trial.trial_dir) / "trial.json"
     try:
         row = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    return row if isinstance(row, dict) and row.get("status") == "ok" else None
+    return row if isinstance(row, dict) else None
+
+
+def _finished(trial: Trial) -> dict[str, Any] | None:
+    """The row of a trial finished by an earlier run (``trial.json`` of status ok), or None."""
+    row = _recorded(trial)
+    return row if row is not None and row.get("status") == "ok" else None
 
 
 def _write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
@@ -364,8 +399,15 @@ def run_study(config: str | Path, seeds: Sequence[int], out_dir: str | Path, *, 
                 record(row)
     elif executor == "local":
         for t in todo:
-            with restored_threads():
-                row = run_trial(t)
+            try:
+                with restored_threads():
+                    row = run_trial(t)
+            except (KeyboardInterrupt, SystemExit):  # the trial is recorded as interrupted: stop here
+                last = _recorded(t)
+                if last is not None and last.get("status") == "interrupted":
+                    rows[t.trial_id] = last
+                    _write_csv(out / "study.csv", [rows[k] for k in order if k in rows])
+                raise
             record(row)
     else:
         raise ValueError(f"executor = {executor!r}; choose local or ray")

@@ -17,8 +17,9 @@ Why storage workers, not Ray Tune
 Each worker is one Ray task (1 CPU, one thread) running ``study.optimize`` against the
 shared Optuna storage; Ray only places the workers.  The storage is the single source of
 truth, so (1) a study interrupted or crashed continues where it stopped (same ``--storage``
-and study name), and workers can be added at any time from any machine; (2) pruning is
-Optuna's own (``trial.report`` / ``should_prune``, seen by every worker through the storage)
+and study name; a trial stopped by Ctrl-C is marked ``interrupted``, is not counted, and
+runs again with the same parameters), and workers can be added at any time from any
+machine; (2) pruning is Optuna's own (``trial.report`` / ``should_prune``, seen by every worker through the storage)
 instead of a Tune scheduler beside an ``OptunaSearch`` searcher, whose reporting API
 (``tune.report`` / ``ray.train.report``) moved between Ray releases; (3) the same code runs
 without Ray (``--executor local``: one worker in this process).  The trials are minutes
@@ -85,6 +86,41 @@ DEFAULT_SPACES: dict[str, dict[str, dict[str, Any]]] = {
 DEFAULT_SPACES["td3"] = dict(DEFAULT_SPACES["sac"])
 
 _TYPES = ("float", "int", "categorical")
+
+#: User attribute of a trial stopped by Ctrl-C (Optuna state FAIL): not counted as finished,
+#: run again (same parameters) by the next :func:`run_tune` of the study.
+INTERRUPTED = "interrupted"
+#: User attribute of such a re-run: the number of the interrupted trial.
+RERUN_OF = "rerun_of"
+
+
+def _interrupted(trial: Any) -> bool:
+    return bool(trial.user_attrs.get(INTERRUPTED))
+
+
+def _state_name(trial: Any) -> str:
+    """The trial's state as ``tune_trials.csv`` shows it (``INTERRUPTED`` for a Ctrl-C'd FAIL)."""
+    return "INTERRUPTED" if _interrupted(trial) else str(trial.state.name)
+
+
+def _n_finished(study: Any) -> int:
+    """Trials that count towards ``n_trials``: complete, pruned or failed, not interrupted."""
+    from optuna.trial import TrialState
+
+    states = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL)
+    return sum(not _interrupted(t) for t in study.get_trials(deepcopy=False, states=states))
+
+
+def _requeue_interrupted(study: Any) -> int:
+    """Enqueue the parameters of every interrupted trial not yet re-run; their number."""
+    from optuna.trial import TrialState
+
+    trials = study.get_trials(deepcopy=False)
+    done = {t.user_attrs.get(RERUN_OF) for t in trials}
+    todo = [t for t in trials if t.state == TrialState.FAIL and _interrupted(t) and t.number not in done]
+    for t in todo:
+        study.enqueue_trial(t.params, user_attrs={RERUN_OF: t.number})
+    return len(todo)
 
 
 def load_space(source: str | Path | Mapping[str, Any]) -> dict[str, dict[str, Any]]:
@@ -248,12 +284,21 @@ def _objective(s: TuneSettings) -> Any:
         value = math.nan
         for k in range(1, s.n_stages + 1):
             t0 = time.perf_counter()
-            if k == 1:
-                res = train(cfg, seed=s.seed, n_timesteps=stage, run_dir=run, progress_bar=False)
-            else:
-                res = train(resume=run, n_timesteps=stage * k, progress_bar=False)
-            model = str(res.model_path)
-            ev = evaluate([model], grid, traces=False)
+            try:
+                if k == 1:
+                    res = train(cfg, seed=s.seed, n_timesteps=stage, run_dir=run, progress_bar=False)
+                else:
+                    res = train(resume=run, n_timesteps=stage * k, progress_bar=False)
+                if res.status == "interrupted":  # training caught the Ctrl-C: the trial is not finished
+                    raise KeyboardInterrupt
+                if res.status != "completed" or res.num_timesteps < stage * k:
+                    raise RuntimeError(f"training stopped at {res.num_timesteps:,} of {stage * k:,} env-steps "
+                                       f"(status {res.status})")
+                model = str(res.model_path)
+                ev = evaluate([model], grid, traces=False)
+            except KeyboardInterrupt:  # FAIL in the storage, marked: the next run runs it again
+                trial.set_user_attr(INTERRUPTED, True)
+                raise
             summ = ev.summaries[model]
             value = summ.suppression_rate - s.effort_weight * summ.mean_effort
             trial.set_user_attr(f"stage{k}", {"num_timesteps": res.num_timesteps, "suppression_rate":
@@ -274,27 +319,25 @@ def run_worker(s: TuneSettings, worker: int = 0) -> int:
     returns the number of trials this worker ran."""
     single_thread()
     import optuna
-    from optuna.study import MaxTrialsCallback
-    from optuna.trial import TrialState
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.load_study(study_name=s.study_name, storage=make_storage(s.storage, parallel=s.parallel),
                               sampler=optuna.samplers.TPESampler(seed=s.seed + worker, n_startup_trials=5),
                               pruner=optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=0))
-    states = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL)
     ran = 0
 
     def count(study: Any, trial: Any) -> None:
         nonlocal ran
         ran += 1
+        if _n_finished(study) >= s.n_trials:  # Optuna's MaxTrialsCallback, interrupted trials not counted
+            study.stop()
 
-    if len(study.get_trials(deepcopy=False, states=states)) < s.n_trials:
+    if _n_finished(study) < s.n_trials:
         log = logging.getLogger("optuna.study._optimize")  # where Optuna logs a failed trial
         quiet = _QuietInterrupt()
         log.addFilter(quiet)
         try:
-            study.optimize(_objective(s), n_trials=s.n_trials, catch=(Exception,),
-                           callbacks=[MaxTrialsCallback(s.n_trials, states=states), count])
+            study.optimize(_objective(s), n_trials=s.n_trials, catch=(Exception,), callbacks=[count])
         finally:
             log.removeFilter(quiet)
     return ran
@@ -401,7 +444,8 @@ def run_tune(config: str | Path, n_trials: int, storage: str, out_dir: str | Pat
                             seed=int(seed), parallel=workers > 1)
     store = make_storage(settings.storage, parallel=settings.parallel)
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # no INFO lines (the study's creation) on stderr
-    optuna.create_study(study_name=name, storage=store, direction="maximize", load_if_exists=True)
+    study0 = optuna.create_study(study_name=name, storage=store, direction="maximize", load_if_exists=True)
+    _requeue_interrupted(study0)
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     if executor == "ray":
@@ -427,13 +471,14 @@ def _write_outputs(study: Any, s: TuneSettings, raw: dict[str, Any], base_cfg: A
         w.writerow(["number", "state", "value", "suppression_rate", "mean_effort", "last_step", *keys])
         for t in trials:
             last = max(t.intermediate_values) if t.intermediate_values else ""
-            w.writerow([t.number, t.state.name, "" if t.value is None else t.value,
+            w.writerow([t.number, _state_name(t), "" if t.value is None else t.value,
                         t.user_attrs.get("suppression_rate", ""), t.user_attrs.get("mean_effort", ""), last,
                         *[t.params.get(k, "") for k in keys]])
     done = [t for t in trials if t.state == TrialState.COMPLETE]
     summary: dict[str, Any] = {
         "study_name": s.study_name, "storage": s.storage, "n_trials": len(trials), "workers": workers,
-        "states": {st.name: sum(t.state == st for t in trials) for st in TrialState},
+        "states": {st: sum(_state_name(t) == st for t in trials) for st in [*(x.name for x in TrialState),
+                                                                              "INTERRUPTED"]},
         "objective": f"suppression_rate - {s.effort_weight:g} x mean_effort on the validation grid",
         "validation_grid": validation_grid(raw, **s.grid).to_dict(), "space": s.space,
         "n_timesteps_per_trial": s.n_timesteps, "n_stages": s.n_stages, "wall_time_s": wall, "best": None,
