@@ -56,6 +56,9 @@ def _try_lock(fd: int) -> bool:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         return False
+    except OSError as e:  # a file system without locks (ENOLCK, EOPNOTSUPP): a runtime failure, exit 1
+        raise OSError(e.errno, f"cannot lock the output folder ({e.strerror}): choose an --out on a local "
+                               "file system") from None
     return True
 
 
