@@ -9,7 +9,9 @@ A run directory stands for its ``model.zip`` (with ``model_card.json`` and
 ``shimmy-env evaluate`` (:mod:`shimmy_env.evaluation`): the controllers are the baselines
 (passive 50/100/150/200, scheduled, on-off, clipped-optimal) followed by the given models;
 every other option (``--speeds``, ``--free-play``, ``--t-end``, ``--json``, ...) is passed on
-unchanged.
+unchanged, through ``shimmy-env``'s own entry point (:func:`shimmy_env.cli.main.main`), so
+errors follow its contract: one line on stderr, exit 2 for a bad argument or model file, 1 for
+a runtime failure, no traceback.
 """
 
 from __future__ import annotations
@@ -70,11 +72,11 @@ def cli(argv: Sequence[str] | None = None) -> int:
     try:
         full = build_argv(models, args, baselines=baselines, out=out)
     except (FileNotFoundError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(" ".join(f"error: {exc}".split()), file=sys.stderr)
         return 2
-    from shimmy_env.cli.evaluate import main as evaluation_main
+    from shimmy_env.cli.main import main as shimmy_env_main
 
-    return evaluation_main(full)
+    return shimmy_env_main(full)  # the CLI's error contract: one line, exit 2 / 1 / 130
 
 
 if __name__ == "__main__":

@@ -2,6 +2,9 @@
 
 * validators that name the value and its allowed range: :func:`check_real`,
   :func:`check_int`, :func:`check_reals`;
+* the strict reading of a number typed on a command line: :func:`plain_number` (plain ASCII,
+  no ``_`` digit separators) and :func:`parse_int`, used by every command-line parser
+  (``shimmy_env.cli.args`` and ``shimmy_env.train.cli``);
 * JSON conversion: :func:`to_jsonable` (numpy scalars and arrays, dataclasses, mappings,
   sequences, non-finite floats -> ``None``), used by every JSON writer of the package;
 * constants: :data:`ENV_ID` (the registered environment id).
@@ -23,7 +26,22 @@ import numpy as np
 
 from . import ENV_ID
 
-__all__ = ["ENV_ID", "check_int", "check_real", "check_reals", "to_jsonable"]
+__all__ = ["ENV_ID", "check_int", "check_real", "check_reals", "parse_int", "plain_number", "to_jsonable"]
+
+
+def plain_number(text: str) -> bool:
+    """True unless ``text`` has what Python's ``float`` / ``int`` take but a number on a
+    command line should not: ``_`` digit separators (``1_00``) and non-ASCII characters
+    (full-width or other scripts' digits)."""
+    return text.isascii() and "_" not in text
+
+
+def parse_int(text: str) -> int:
+    """``text`` as an int (plain ASCII digits with an optional sign, :func:`plain_number`);
+    ValueError otherwise."""
+    if not plain_number(text):
+        raise ValueError(text)
+    return int(text)
 
 
 def _range_text(lo: float | None, hi: float | None, lo_strict: bool, hi_strict: bool) -> str:

@@ -11,20 +11,31 @@ refuse what the machine cannot do with one line naming the value and the limit.
   tiny control period is refused: :data:`STEP_OVERHEAD_SUBSTEPS`);
 * limits on the size of a command-line input before it is built: :data:`MAX_LIST_VALUES`
   (the values a list or range may expand to) and :func:`check_nesting` (the bracket depth of
-  a JSON / YAML text, :data:`MAX_NESTING`; the parsers would recurse past Python's stack).
+  a JSON / YAML text, :data:`MAX_NESTING`; the parsers would recurse past Python's stack);
+  of a YAML config file: :data:`MAX_CONFIG_BYTES`, :data:`MAX_YAML_NODES` (and no aliases,
+  :mod:`shimmy_env.train.config_file`);
+* training: :func:`train_cost` (the bytes a training config allocates: envs, rollout or
+  replay buffer, minibatch, demonstrations), :data:`MAX_TRAIN_TIMESTEPS`,
+  :data:`MAX_TRAIN_ENVS` and :data:`MAX_FRAME_STACK` (also a model card's).
 
-``--no-limits`` on the command line (``enabled=False`` here) skips the checks.  Standard
-library only (the physics layout sizes are imported lazily).
+``--no-limits`` on the command line (``enabled=False`` here, or the :func:`disabled` context
+for a call that checks deeper down, as training's config validation) skips the checks.
+Standard library only (the physics layout sizes are imported lazily).
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 
-__all__ = ["MAX_LIST_VALUES", "MAX_NESTING", "STEP_OVERHEAD_SUBSTEPS", "WORK_BUDGET", "Cost", "LimitError",
-           "available_memory", "check", "check_nesting", "evaluate_cost", "simulate_cost", "sweep_cost"]
+__all__ = ["MAX_CONFIG_BYTES", "MAX_FRAME_STACK", "MAX_LIST_VALUES", "MAX_NESTING", "MAX_TRAIN_ENVS",
+           "MAX_TRAIN_TIMESTEPS", "MAX_YAML_NODES", "STEP_OVERHEAD_SUBSTEPS", "WORK_BUDGET", "Cost", "LimitError",
+           "available_memory", "check", "check_nesting", "disabled", "enabled", "evaluate_cost", "simulate_cost",
+           "sweep_cost", "train_cost"]
 
 #: Most integrator substeps (summed over all runs / episodes) one request may take [-].
 WORK_BUDGET = 1e11
@@ -38,8 +49,20 @@ STEP_OVERHEAD_SUBSTEPS = 500.0
 MAX_LIST_VALUES = 100_000
 #: Deepest bracket nesting ``[`` / ``{`` of a JSON or YAML input text [-].
 MAX_NESTING = 100
-#: Bytes per float64.
+#: Largest YAML config file [bytes] (the packaged and study configs are a few kB).
+MAX_CONFIG_BYTES = 1_000_000
+#: Most nodes (scalars, lists, mappings) of one YAML config file [-].
+MAX_YAML_NODES = 100_000
+#: Largest training budget ``n_timesteps`` [env-steps]: about five days of PPO at the
+#: 24,300 env-steps/s of ``studies/v0_seeds`` on this 2-core machine.
+MAX_TRAIN_TIMESTEPS = 10**10
+#: Most training envs ``n_envs`` [-] (evaluate's default vector env holds 12,000).
+MAX_TRAIN_ENVS = 100_000
+#: Most stacked observations ``frame_stack`` of a training config or a model card [-].
+MAX_FRAME_STACK = 64
+#: Bytes per float64 / float32.
 _F8 = 8
+_F4 = 4
 #: Fraction of the available memory a request may use.
 _MEMORY_FRACTION = 0.8
 #: Rough bytes held per env of a vector env (state, RNG, accumulators, observations) and per
@@ -48,8 +71,32 @@ _ENV_BYTES = 4096
 _ROW_BYTES = 1024
 
 
+#: False inside :func:`disabled` (``--no-limits`` of a command whose checks run deeper down).
+_ENABLED: contextvars.ContextVar[bool] = contextvars.ContextVar("shimmy_env_limits", default=True)
+#: Bytes per minibatch sample of the networks' activations and gradients (a deliberately
+#: generous estimate: two 256-wide hidden layers, actor and critic, forward and backward).
+_SAMPLE_BYTES = 16_384
+
+
 class LimitError(ValueError):
     """A request past the machine's memory or the work budget (a bad argument: exit 2)."""
+
+
+def enabled() -> bool:
+    """False inside :func:`disabled`, else True."""
+    return _ENABLED.get()
+
+
+@contextlib.contextmanager
+def disabled(off: bool = True) -> Iterator[None]:
+    """Context in which :func:`enabled` is False (``off=False``: no change): ``--no-limits``
+    for checks that run inside a library call (training's config validation)."""
+    token = _ENABLED.set(False) if off else None
+    try:
+        yield
+    finally:
+        if token is not None:
+            _ENABLED.reset(token)
 
 
 @dataclass(frozen=True)
@@ -99,13 +146,13 @@ def check(cost: Cost, *, enabled: bool = True, work_budget: float = WORK_BUDGET,
     ----------
     cost : Cost
     enabled : bool
-        False (``--no-limits``): no check.
+        False (``--no-limits``): no check (nor inside :func:`disabled`).
     work_budget : float
         Most substeps [-] (default :data:`WORK_BUDGET`).
     memory_bytes : float, optional
         Memory limit [bytes] (default 80 % of :func:`available_memory`).
     """
-    if not enabled:
+    if not enabled or not _ENABLED.get():
         return
     limit = _MEMORY_FRACTION * available_memory() if memory_bytes is None else float(memory_bytes)
     if not math.isfinite(cost.memory_bytes) or cost.memory_bytes > limit:
@@ -166,6 +213,42 @@ def evaluate_cost(n_points: int, n_controllers: int, n_steps: int, n_sub: int, m
     rollouts = max(1.0, math.ceil(episodes / max(1.0, float(max_envs))))
     work = episodes * n_steps * (n_sub + 1) + rollouts * n_steps * STEP_OVERHEAD_SUBSTEPS
     return Cost(memory_bytes=mem, work=work, what=what)
+
+
+def train_cost(*, n_envs: int, obs_size: int, frame_stack: int = 1, action_size: int = 1, on_policy: bool = True,
+               n_steps: int = 2048, batch_size: int = 64, buffer_size: int = 1_000_000, lstm_hidden: int = 0,
+               demo_env_steps: int = 0, sec: str = "config", what: str = "the training config") -> Cost:
+    """Memory of the arrays a training config allocates (float32 observations, as SB3 stores them).
+
+    The parts: the envs (``n_envs`` x (:data:`_ENV_BYTES` + stacked and normalised
+    observations)); the on-policy rollout buffer (``n_steps`` x ``n_envs`` samples of the
+    stacked observation, the action and six scalars, twice: SB3 flattens a copy for the
+    minibatches; ``lstm_hidden`` > 0 adds the four LSTM states per sample) or the
+    off-policy replay buffer (``buffer_size`` transitions: two observations, the action
+    and three scalars); a minibatch (``batch_size`` samples of :data:`_SAMPLE_BYTES`
+    activations); the imitation warm start's demonstrations (``demo_env_steps`` samples).
+
+    ``what`` of the result names the config and its largest part with its keys (``sec`` is
+    the config section, e.g. ``"NLGShimmy-v0"``), for the message of :func:`check`.
+    """
+    obs = float(obs_size) * float(frame_stack) * _F4
+    per_sample = obs + _F4 * (action_size + 6)
+    parts = [(f"{sec}.n_envs = {n_envs} envs", float(n_envs) * (_ENV_BYTES + 3.0 * obs))]
+    if on_policy:
+        lstm = 4.0 * _F4 * lstm_hidden
+        parts.append((f"{sec}.n_steps = {n_steps} x n_envs = {n_envs}: the rollout buffer",
+                      2.0 * float(n_steps) * float(n_envs) * (per_sample + lstm)))
+    else:
+        parts.append((f"{sec}.buffer_size = {buffer_size}: the replay buffer",
+                      float(max(buffer_size, n_envs)) * (2.0 * obs + _F4 * (action_size + 3))))
+    parts.append((f"{sec}.batch_size = {batch_size}: a minibatch", float(batch_size) * (obs + _SAMPLE_BYTES)))
+    if demo_env_steps:
+        parts.append((f"shimmy_env.pretrain.env_steps = {demo_env_steps}: the demonstrations",
+                      2.0 * float(demo_env_steps) * per_sample))
+    if frame_stack > 1:
+        parts = [(f"{label} (frame_stack = {frame_stack})", b) for label, b in parts]
+    label, _ = max(parts, key=lambda p: p[1])
+    return Cost(memory_bytes=sum(b for _, b in parts), work=0.0, what=f"{what} ({label})")
 
 
 def check_nesting(text: str, what: str, limit: int = MAX_NESTING) -> None:

@@ -32,7 +32,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, NoReturn
 
-from ..common import to_jsonable
+from ..common import parse_int, plain_number, to_jsonable
 
 __all__ = [
     "PROG",
@@ -89,17 +89,10 @@ class Parser(argparse.ArgumentParser):
 
 
 # ---------------------------------------------------------------------- argument types
-def _plain(text: str) -> bool:
-    """True unless ``text`` has what Python's ``float`` / ``int`` take but a number on a
-    command line should not: ``_`` digit separators (``1_00``) and non-ASCII characters
-    (full-width or other scripts' digits)."""
-    return text.isascii() and "_" not in text
-
-
 def number(text: str, what: str, unit: str) -> float:
     """``text`` as a finite float; ``what`` and ``unit`` (e.g. ``" [km/h]"``) name it in errors."""
     try:
-        if not _plain(text):
+        if not plain_number(text):
             raise ValueError
         x = float(text)
     except ValueError:
@@ -111,10 +104,9 @@ def number(text: str, what: str, unit: str) -> float:
 
 
 def integer(text: str) -> int:
-    """``text`` as an int (plain ASCII digits with an optional sign); ValueError otherwise."""
-    if not _plain(text):
-        raise ValueError(text)
-    return int(text)
+    """``text`` as an int (plain ASCII digits with an optional sign); ValueError otherwise
+    (:func:`shimmy_env.common.parse_int`)."""
+    return parse_int(text)
 
 
 def _range(low: float | None, high: float | None, strict: bool, u: str) -> str:

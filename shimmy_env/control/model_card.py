@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import ENV_ID, REALISTIC_ENV_ID
+from ..limits import MAX_FRAME_STACK
 
 __all__ = [
     "ENV_IDS",
@@ -258,7 +259,8 @@ class ModelCard:
     env_kwargs : dict
         Keyword arguments of the training env (``gymnasium.make(env_id, **env_kwargs)``).
     frame_stack : int
-        Number of stacked observations (1: none; SB3's VecFrameStack over VecNormalize).
+        Number of stacked observations, in [1, :data:`~shimmy_env.limits.MAX_FRAME_STACK`]
+        (1: none; SB3's VecFrameStack over VecNormalize).
     normalization : NormalizationSpec or None
         Observation normalisation (None: the model sees raw observations).
     n_timesteps : int or None
@@ -305,6 +307,9 @@ class ModelCard:
             if not isinstance(self.residual, ResidualSpec):
                 raise _type_error("ModelCard", "residual", self.residual, "a ResidualSpec or None")
             object.__setattr__(self, "format", RESIDUAL_CARD_FORMAT)
+        fs = self.frame_stack
+        if isinstance(fs, bool) or not isinstance(fs, int) or not 1 <= fs <= MAX_FRAME_STACK:
+            raise _type_error("ModelCard", "frame_stack", fs, f"an integer in [1, {MAX_FRAME_STACK}]")
         for name in ("env_steps", "demo_env_steps"):
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
@@ -354,6 +359,8 @@ class ModelCard:
         known = {"format", "algo", "policy", "env_id", "env_kwargs", "frame_stack", "normalization", "n_timesteps",
                  "seed", "package_version", "git_sha", "config_name", "env_steps", "demo_env_steps", "residual"}
         frame_stack = _get_int(d, "frame_stack", source, low=1) if "frame_stack" in d else 1
+        if frame_stack is not None and frame_stack > MAX_FRAME_STACK:
+            raise _type_error(source, "frame_stack", frame_stack, f"an integer in [1, {MAX_FRAME_STACK}]")
         algo = _get_str(d, "algo", source)
         assert algo is not None and frame_stack is not None
         return cls(

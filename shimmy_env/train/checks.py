@@ -8,7 +8,12 @@ the key, the value and the allowed range.
 * :func:`check_policy`: ``policy`` is one of the algorithm's policy names, and ``policy_kwargs``
   are keywords of that policy class;
 * :func:`check_algo_values`: numeric algorithm keywords (``batch_size``, ``learning_rate``, ...)
-  have the right type and range.
+  have the right type and range;
+* :func:`check_normalize`: the ``normalize`` kwargs pass the model card's own check
+  (:meth:`~shimmy_env.control.model_card.NormalizationSpec.from_dict`) and VecNormalize's ranges;
+* :func:`check_budget`: ``n_timesteps``, ``n_envs`` and the memory of what the config allocates
+  (:func:`shimmy_env.limits.train_cost`) against the limits of :mod:`shimmy_env.limits`
+  (skipped inside :func:`shimmy_env.limits.disabled`, the ``--no-limits`` of ``train``).
 """
 
 from __future__ import annotations
@@ -17,7 +22,8 @@ import inspect
 import math
 from typing import Any
 
-__all__ = ["CheckFailed", "check_algo_values", "check_env_values", "check_eval_points", "check_policy"]
+__all__ = ["CheckFailed", "check_algo_values", "check_budget", "check_env_values", "check_eval_points",
+           "check_normalize", "check_policy", "check_timesteps"]
 
 #: name -> (integer?, low, high, low strict?) of numeric algorithm keywords.
 ALGO_RANGES: dict[str, tuple[bool, float, float, bool]] = {
@@ -114,3 +120,75 @@ def check_policy(hp: dict[str, Any], algo_cls: Any, policy_kwargs: Any, source: 
     for k in policy_kwargs:
         if k not in allowed:
             _fail(source, f"unknown key {sec}.policy_kwargs.{k} for {name}; allowed: {sorted(allowed)}")
+
+
+#: VecNormalize's defaults (stable-baselines3), filled in before the card's check.
+_VECNORMALIZE_DEFAULTS = {"training": True, "norm_obs": True, "norm_reward": True, "clip_obs": 10.0,
+                          "clip_reward": 10.0, "gamma": 0.99, "epsilon": 1e-8}
+
+
+def check_normalize(norm: dict[str, Any], source: str, sec: str) -> None:
+    """``normalize`` kwargs (keys already checked against VecNormalize) that the run's model card
+    will accept: ``norm_obs`` / ``norm_reward`` / ``training`` bools, ``clip_obs`` and
+    ``epsilon`` finite and > 0 (the card's own validator), ``clip_reward`` finite and > 0,
+    ``gamma`` in [0, 1], ``norm_obs_keys`` null (the observation is a Box)."""
+    from shimmy_env.control.model_card import NORMALIZATION_FILE, ModelCardError, NormalizationSpec
+
+    kw = {**_VECNORMALIZE_DEFAULTS, **norm}
+    try:
+        NormalizationSpec.from_dict({"file": NORMALIZATION_FILE, **{k: kw[k] for k in
+                                     ("norm_obs", "norm_reward", "clip_obs", "epsilon")}}, f"{sec}.normalize")
+    except ModelCardError as e:
+        _fail(source, str(e).replace("normalize: normalization: ", "normalize."))
+    if not isinstance(kw["training"], bool):
+        _fail(source, f"{sec}.normalize.training = {kw['training']!r} must be true or false")
+    for key, lo, hi, strict in (("clip_reward", 0.0, math.inf, True), ("gamma", 0.0, 1.0, False)):
+        v = kw[key]
+        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi
+        if not ok or (strict and v <= lo):
+            _fail(source, f"{sec}.normalize.{key} = {v!r} must be a finite number "
+                          + ("> 0" if strict else f"in [{lo:g}, {hi:g}]"))
+    if norm.get("norm_obs_keys") is not None:
+        _fail(source, f"{sec}.normalize.norm_obs_keys = {norm['norm_obs_keys']!r} must be null (a Box observation)")
+
+
+def check_timesteps(n: int, source: str, key: str) -> None:
+    """A training budget ``n`` [env-steps] <= :data:`~shimmy_env.limits.MAX_TRAIN_TIMESTEPS` (``key``
+    names it; nothing checked inside :func:`shimmy_env.limits.disabled`)."""
+    from shimmy_env import limits
+
+    if limits.enabled() and n > limits.MAX_TRAIN_TIMESTEPS:
+        shown = n if n < 1e15 else format(float(n), ".3g")
+        _fail(source, f"{key} = {shown} is past the limit {limits.MAX_TRAIN_TIMESTEPS:.3g} env-steps "
+                      "(pass --no-limits to train anyway)")
+
+
+def check_budget(hp: dict[str, Any], settings: Any, env: Any, policy_kwargs: Any, on_policy: bool, source: str,
+                 sec: str) -> None:
+    """``n_timesteps`` <= :data:`~shimmy_env.limits.MAX_TRAIN_TIMESTEPS`, ``n_envs`` <=
+    :data:`~shimmy_env.limits.MAX_TRAIN_ENVS`, and the memory of :func:`~shimmy_env.limits.train_cost`
+    within the machine's (``hp`` after the type checks; ``env`` the EnvConfig; nothing
+    checked inside :func:`shimmy_env.limits.disabled`; ``policy_kwargs`` the parsed dict or None)."""
+    from shimmy_env import limits
+    from shimmy_env.envs.layout import N_OBS
+
+    if not limits.enabled():
+        return
+    check_timesteps(hp["n_timesteps"], source, f"{sec}.n_timesteps")
+    if hp["n_envs"] > limits.MAX_TRAIN_ENVS:
+        _fail(source, f"{sec}.n_envs = {hp['n_envs']!r} is past the limit {limits.MAX_TRAIN_ENVS} "
+                      "(pass --no-limits to train anyway)")
+    lstm = (policy_kwargs or {}).get("lstm_hidden_size", 256) if settings.algo == "ppo_lstm" else 0
+    if isinstance(lstm, bool) or not isinstance(lstm, int) or not 0 <= lstm <= 1_000_000:
+        _fail(source, f"{sec}.policy_kwargs.lstm_hidden_size = {lstm!r} must be an integer in [1, 1000000]")
+    pre = settings.pretrain
+    cost = limits.train_cost(
+        n_envs=int(hp["n_envs"]), obs_size=N_OBS[env.observation_mode], frame_stack=int(hp.get("frame_stack", 1)),
+        on_policy=on_policy, n_steps=int(hp.get("n_steps", 2048)),
+        batch_size=int(hp.get("batch_size", 64 if on_policy else 256)),
+        buffer_size=int(hp.get("buffer_size", 1_000_000)), lstm_hidden=lstm,
+        demo_env_steps=int(pre.env_steps) if pre.controller is not None else 0, sec=sec, what=source)
+    try:
+        limits.check(cost)
+    except limits.LimitError as e:
+        _fail(source, str(e).replace(f"{source} (", "the config (", 1))

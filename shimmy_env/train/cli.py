@@ -4,8 +4,13 @@
 Usage::
 
     python -m shimmy_env.train --config ppo [--n-timesteps N] [--seed S] [--run-dir DIR] [--no-progress]
+                               [--no-limits]
     python -m shimmy_env.train --config my_config.yaml
     python -m shimmy_env.train --resume runs/NLGShimmy-v0__ppo__0__20261213-140000
+
+Numbers are plain ASCII integers (``1_000`` is refused, as by ``shimmy-env``'s other commands).
+The config's budgets (``n_timesteps``, ``n_envs``, the memory of its buffers,
+:mod:`shimmy_env.limits`) are checked before anything is built; ``--no-limits`` skips them.
 
 Exit status: 0 done, 2 bad argument or config, 1 runtime failure, 130 interrupted (the model
 so far is saved; continue with ``--resume``).
@@ -21,6 +26,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from shimmy_env.common import parse_int
 from shimmy_env.resources import CONFIG_NAMES
 
 __all__ = ["DESCRIPTION", "add_arguments", "main", "run"]
@@ -31,7 +37,7 @@ EXIT_OK, EXIT_FAILURE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the training options to ``parser`` (``--config``, ``--resume``, ``--run-dir``,
-    ``--n-timesteps``, ``--seed``, ``--no-progress``)."""
+    ``--n-timesteps``, ``--seed``, ``--no-progress``, ``--no-limits``)."""
     names = ", ".join(CONFIG_NAMES) or "none"
     parser.add_argument("--config", help=f"a packaged config name ({names}) or a YAML file "
                                          "(rl-zoo3 layout + shimmy_env section)")
@@ -42,13 +48,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "[env-steps], >= 1 (with --resume: the new total)")
     parser.add_argument("--seed", type=_int_in("--seed", 0, 2**32 - 1), help="override the seed, in [0, 2**32 - 1]")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-limits", action="store_true", help="skip the budget checks (n_timesteps, n_envs, "
+                        "the memory of the buffers against this machine's)")
 
 
 def _int_in(option: str, lo: int, hi: int) -> Any:
-    """Argument type: an integer in [lo, hi] (the message names ``option`` and the range)."""
+    """Argument type: a plain integer in [lo, hi] (:func:`shimmy_env.common.parse_int`: no
+    ``1_000``; the message names ``option`` and the range)."""
     def conv(text: str) -> int:
         try:
-            v = int(text)
+            v = parse_int(text)
         except ValueError:
             v = None
         if v is None or not lo <= v <= hi:
@@ -73,6 +82,8 @@ def _line(text: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Train with parsed options; print the run directory; return the exit status."""
+    from shimmy_env import limits
+
     from .config import ConfigError
     from .core import train
 
@@ -80,8 +91,9 @@ def run(args: argparse.Namespace) -> int:
         print("error: give --config NAME_OR_FILE or --resume RUN_DIR", file=sys.stderr)
         return EXIT_USAGE
     try:
-        result = train(args.config, run_dir=args.run_dir, resume=args.resume, n_timesteps=args.n_timesteps,
-                       seed=args.seed, progress_bar=False if args.no_progress else None)
+        with limits.disabled(getattr(args, "no_limits", False)):
+            result = train(args.config, run_dir=args.run_dir, resume=args.resume, n_timesteps=args.n_timesteps,
+                           seed=args.seed, progress_bar=False if args.no_progress else None)
     except ConfigError as exc:
         print(_line(f"error: {exc}"), file=sys.stderr)
         return EXIT_USAGE

@@ -47,9 +47,10 @@ from typing import Any
 from shimmy_env import ENV_ID
 from shimmy_env.control.activations import ACTIVATIONS
 from shimmy_env.control.activations import activation_name as _activation_name
+from shimmy_env.limits import MAX_FRAME_STACK, LimitError, check_nesting
 
 from . import checks
-from .config_file import ConfigError, merge, read_yaml, resolve_base
+from .config_file import ConfigError, merge, read_config, read_yaml
 from .residual import ResidualSettings, check_residual
 
 __all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "PretrainSettings", "TrainConfig",
@@ -389,7 +390,10 @@ def _literal(value: Any, key: str, src: str) -> Any:
     if not isinstance(value, str):
         return value
     try:
+        check_nesting(value, f"{src}: {key}")
         node = ast.parse(value.strip(), mode="eval").body
+    except LimitError as e:
+        raise ConfigError(str(e)) from None
     except (SyntaxError, ValueError, MemoryError, RecursionError):
         raise ConfigError(f"{src}: {key} = {value!r} is not a literal dict / bool") from None
     return _safe_value(node, key, src)
@@ -427,8 +431,8 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
     if "frame_stack" in hp:
         # rl-zoo3's key: VecFrameStack(n) on top of VecNormalize (the last n observations)
         hp["frame_stack"] = _num(hp["frame_stack"], f"{sec}.frame_stack", source, integer=True, low=1)
-        if hp["frame_stack"] > 64:
-            raise ConfigError(f"{source}: {sec}.frame_stack = {hp['frame_stack']} must be in [1, 64]")
+        if hp["frame_stack"] > MAX_FRAME_STACK:
+            raise ConfigError(f"{source}: {sec}.frame_stack = {hp['frame_stack']} must be in [1, {MAX_FRAME_STACK}]")
     if "normalize" in hp:
         norm = _literal(hp["normalize"], f"{sec}.normalize", source)
         if not isinstance(norm, (bool, dict)):
@@ -440,6 +444,7 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
             bad = sorted(set(norm) - allowed)
             if bad:
                 raise ConfigError(f"{source}: unknown key {sec}.normalize.{bad[0]}; allowed: {sorted(allowed)}")
+            _checked(checks.check_normalize, norm, source, sec)
     pk = None
     if "policy_kwargs" in hp:
         pk = _literal(hp["policy_kwargs"], f"{sec}.policy_kwargs", source)
@@ -480,10 +485,8 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
             except ValueError:
                 continue
             _num(hp[k], f"{sec}.{k}", source)  # a number written as a string: ConfigError with the hint
-    try:
-        checks.check_algo_values(hp, source, sec)
-    except checks.CheckFailed as e:
-        raise ConfigError(str(e)) from None
+    _checked(checks.check_algo_values, hp, source, sec)
+    _checked(checks.check_budget, hp, settings, env_cfg, pk, settings.algo in ON_POLICY, source, sec)
     if settings.algo == "ppo_lstm" and hp.get("frame_stack", 1) > 1:
         raise ConfigError(f"{source}: {sec}.frame_stack = {hp['frame_stack']} with algo ppo_lstm: the LSTM "
                           "keeps the history; use one or the other")
@@ -506,6 +509,14 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
                 f"{source}: {sec}.batch_size = {hp['batch_size']} must divide n_steps * n_envs = {total}"
             )
     return TrainConfig(hyperparams=hp, settings=settings, source=source)
+
+
+def _checked(check: Any, *args: Any) -> None:
+    """``check(*args)`` of :mod:`~shimmy_env.train.checks`, its CheckFailed re-raised as ConfigError."""
+    try:
+        check(*args)
+    except checks.CheckFailed as e:
+        raise ConfigError(str(e)) from None
 
 
 def _is_schedule(value: str) -> bool:
@@ -532,14 +543,7 @@ def load(path: str | Path) -> TrainConfig:
     ConfigError
         The file does not exist or the config is invalid (the message names the key).
     """
-    from shimmy_env.resources import CONFIG_NAMES, config_path
-
-    try:
-        file = config_path(path)
-    except FileNotFoundError:
-        raise ConfigError(f"config file {str(path)!r} does not exist (packaged configs: "
-                          f"{', '.join(CONFIG_NAMES) or 'none'})") from None
-    raw = resolve_base(read_yaml(file), file)
+    file, raw = read_config(path)
     cfg = validate(raw, str(file))
     return dataclasses.replace(cfg, name=file.stem)
 
@@ -631,6 +635,7 @@ def with_overrides(cfg: TrainConfig, *, n_timesteps: int | None = None, seed: in
     settings = cfg.settings
     if n_timesteps is not None:
         hp["n_timesteps"] = _num(n_timesteps, "--n-timesteps", "override", integer=True, low=1)
+        _checked(checks.check_timesteps, hp["n_timesteps"], "override", "--n-timesteps")
     if seed is not None:
         settings = dataclasses.replace(settings, seed=_num(seed, "--seed", "override", integer=True, low=0))
         if settings.seed > MAX_SEED:

@@ -1,7 +1,11 @@
-"""Reading a training config file: YAML that refuses duplicate keys, and ``base:`` deltas.
+"""Reading a training config file: bounded YAML that refuses duplicate keys, and ``base:`` deltas.
 
 A key repeated in one mapping of a config file is an error naming both lines (PyYAML's
-SafeLoader would keep the last one silently).
+SafeLoader would keep the last one silently).  The input is bounded before it is built: at
+most :data:`~shimmy_env.limits.MAX_CONFIG_BYTES` bytes, :data:`~shimmy_env.limits.MAX_YAML_NODES`
+nodes, nested at most :data:`~shimmy_env.limits.MAX_NESTING` deep, and no aliases (``*name``:
+no config needs them, and a few nested aliases expand to billions of values, the "billion
+laughs"); each is a :class:`ConfigError` naming the line.
 
 A config file can be a *delta* over a packaged config (:data:`shimmy_env.resources.CONFIG_NAMES`):
 a top-level ``base: <name>`` next to the sections it changes::
@@ -31,7 +35,9 @@ from typing import Any
 
 import yaml
 
-__all__ = ["ConfigError", "merge", "read_yaml", "resolve_base"]
+from shimmy_env.limits import MAX_CONFIG_BYTES, MAX_NESTING, MAX_YAML_NODES
+
+__all__ = ["ConfigError", "merge", "read_config", "read_yaml", "resolve_base"]
 
 
 class ConfigError(ValueError):
@@ -39,7 +45,32 @@ class ConfigError(ValueError):
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):
-    """PyYAML's SafeLoader that refuses a key repeated in one mapping (SafeLoader keeps the last)."""
+    """PyYAML's SafeLoader that refuses a key repeated in one mapping (SafeLoader keeps the last),
+    an alias, more than :data:`MAX_YAML_NODES` nodes and nesting deeper than :data:`MAX_NESTING`
+    (while composing, before anything is built)."""
+
+    def __init__(self, stream: Any) -> None:
+        super().__init__(stream)
+        self._depth = 0
+        self._nodes = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:  # noqa: D102
+        event = self.peek_event()
+        problem = None
+        if isinstance(event, yaml.AliasEvent):
+            problem = f"alias *{event.anchor} (a config file takes no aliases: write the value out)"
+        elif self._depth >= MAX_NESTING:
+            problem = f"nested more than {MAX_NESTING} deep"
+        elif self._nodes >= MAX_YAML_NODES:
+            problem = f"more than {MAX_YAML_NODES} values"
+        if problem is not None:
+            raise yaml.composer.ComposerError(None, None, problem, event.start_mark)
+        self._depth += 1
+        self._nodes += 1
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
 
 def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> Any:
@@ -69,11 +100,14 @@ def read_yaml(file: Path) -> Any:
     Raises
     ------
     ConfigError
-        Not UTF-8, unreadable, malformed YAML, a Python tag, or a key repeated in one mapping
-        (the message gives the line).
+        Not UTF-8, unreadable, malformed YAML, a Python tag, a key repeated in one mapping, an
+        alias, too large or too deep (the message gives the line).
     """
 
     try:
+        size = file.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{file}: {size} bytes is more than a config file may hold ({MAX_CONFIG_BYTES})")
         with file.open(encoding="utf-8") as f:
             return yaml.load(f, Loader=_UniqueKeyLoader)  # noqa: S506 - SafeLoader subclass, no object tags
     except UnicodeDecodeError:
@@ -85,6 +119,30 @@ def read_yaml(file: Path) -> Any:
         raise ConfigError(" ".join(f"{file}: invalid YAML{where}: {problem}".split())) from None
     except OSError as e:
         raise ConfigError(f"{file}: cannot read ({e.strerror or e})") from None
+
+
+def read_config(path: str | Path) -> tuple[Path, Any]:
+    """The file of a packaged config name or a path, and its data (:func:`read_yaml`, then
+    :func:`resolve_base`).
+
+    Raises
+    ------
+    ConfigError
+        No such config (the message lists the packaged names), a path the system refuses
+        (too long, ...), or the file's own errors.
+    """
+    from shimmy_env.resources import CONFIG_NAMES, config_path
+
+    text = str(path)
+    short = text if len(text) <= 80 else f"{text[:60]}...({len(text)} characters)"
+    try:
+        file = config_path(path)
+    except FileNotFoundError:
+        raise ConfigError(f"config file {short!r} does not exist (packaged configs: "
+                          f"{', '.join(CONFIG_NAMES) or 'none'})") from None
+    except OSError as e:
+        raise ConfigError(f"config file {short!r}: cannot read ({e.strerror or type(e).__name__})") from None
+    return file, resolve_base(read_yaml(file), file)
 
 
 def merge(base: dict[str, Any], delta: dict[str, Any]) -> dict[str, Any]:
