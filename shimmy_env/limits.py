@@ -49,10 +49,11 @@ STEP_OVERHEAD_SUBSTEPS = 500.0
 MAX_LIST_VALUES = 100_000
 #: Deepest bracket nesting ``[`` / ``{`` of a JSON or YAML input text [-].
 MAX_NESTING = 100
-#: Largest YAML config file [bytes] (the packaged and study configs are a few kB).
-MAX_CONFIG_BYTES = 1_000_000
-#: Most nodes (scalars, lists, mappings) of one YAML config file [-].
-MAX_YAML_NODES = 100_000
+#: Largest YAML config file [bytes] (the packaged and study configs are at most 6 kB; PyYAML
+#: reads about 1 MB/s, so a refused file costs no more than a tenth of a second).
+MAX_CONFIG_BYTES = 100_000
+#: Most nodes (scalars, lists, mappings) of one YAML config file [-] (about 0.3 s of PyYAML).
+MAX_YAML_NODES = 10_000
 #: Largest training budget ``n_timesteps`` [env-steps]: about five days of PPO at the
 #: 24,300 env-steps/s of ``studies/v0_seeds`` on this 2-core machine.
 MAX_TRAIN_TIMESTEPS = 10**10

@@ -47,6 +47,10 @@ THETA_REF_FLOOR = 1e-5
 #: Largest ``measurement_delay_steps`` [control steps] and ``mr_saturation`` kappa [-].
 MAX_DELAY_STEPS = 10
 MAX_MR_SATURATION = 20.0
+#: Smallest nonzero ``mr_saturation`` kappa [-]: below it the curve is within kappa / 8 < 1.3e-7
+#: of the span of linear (write 0), and at kappa < ~1e-308 the curve's 1 / (1 - exp(-kappa))
+#: overflows (5e-324 gave NaN observations).
+MIN_MR_SATURATION = 1e-6
 
 
 # ---------------------------------------------------------------------------- validators
@@ -360,7 +364,7 @@ class EnvConfig:
         that acts on the previous sample.
     mr_saturation : float
         Saturation index kappa of a magnetorheological damper's coefficient-current curve
-        [-], in [0, 20].  With kappa > 0 the action commands the normalised coil current
+        [-], 0 or in [1e-6, 20] (:data:`MIN_MR_SATURATION`).  With kappa > 0 the action commands the normalised coil current
         u = (a + 1) / 2; the lag (``actuator_tau_s``) and the rate limit act on the current,
         and the applied coefficient is ``c_min + (c_max - c_min) (1 - exp(-kappa u)) /
         (1 - exp(-kappa))``, concave as the fluid's magnetisation saturates.  0 (default):
@@ -462,6 +466,9 @@ class EnvConfig:
         put("measurement_delay_steps", _check_int("measurement_delay_steps", self.measurement_delay_steps, 0,
                                                   MAX_DELAY_STEPS, str(MAX_DELAY_STEPS)))
         put("mr_saturation", check_real("mr_saturation", self.mr_saturation, 0.0, MAX_MR_SATURATION, ""))
+        if 0.0 < self.mr_saturation < MIN_MR_SATURATION:
+            raise ValueError(f"mr_saturation = {self.mr_saturation!r} is out of range: must be 0 (linear) or in "
+                             f"[{MIN_MR_SATURATION:g}, {MAX_MR_SATURATION:g}]")
         put("cost_hub_accel_limit_g", check_real("cost_hub_accel_limit_g", self.cost_hub_accel_limit_g, 0.0, 100.0,
                                                  "g", lo_strict=True))
         if self.profile_accel_mps2 is not None:

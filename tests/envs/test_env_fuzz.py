@@ -1,5 +1,5 @@
-"""Hypothesis fuzzing of NLGShimmy-v0: constructor arguments, reset options and action
-sequences.  The only exception allowed is the documented ValueError (bad argument, bad
+"""Hypothesis fuzzing of NLGShimmy-v0 and NLGShimmyRealistic-v0: constructor arguments, reset
+options and action sequences.  The only exception allowed is the documented ValueError (bad argument, bad
 option, non-finite action); observations and rewards are always finite and inside the
 observation space."""
 
@@ -15,6 +15,8 @@ from hypothesis import strategies as st
 
 import shimmy_env  # noqa: F401
 from shimmy_env.envs import NLGShimmyEnv, NLGShimmyVectorEnv
+from shimmy_env.envs.config import MAX_MR_SATURATION, MIN_MR_SATURATION
+from shimmy_env.envs.realistic import NLGShimmyRealisticEnv
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -136,3 +138,82 @@ LONG = settings(SETTINGS, max_examples=10_000)
 @given(kwargs=ctor_kwargs, options=reset_options, acts=actions, seed=st.integers(0, 2**31))
 def test_fuzz_single_env_10000_episodes(kwargs: dict, options: dict, acts: list[float], seed: int) -> None:
     test_fuzz_single_env.hypothesis.inner_test(kwargs, options, acts, seed)  # type: ignore[attr-defined]
+
+
+# ----------------------------------------------------------------- both envs (issue #26)
+
+#: Saturation indices from denormal to past the bound (5e-324 gave NaN observations).
+kappas = st.one_of(st.sampled_from([0.0, 5e-324, 1e-310, 1e-300, 1e-12, MIN_MR_SATURATION, 2.5, 5.0, 20.0,
+                                    20.000000000000004, 1e300]),
+                   st.floats(0.0, 2 * MIN_MR_SATURATION), st.floats(0.0, 25.0))
+
+#: Constructor arguments of the realistic env on top of its preset (delay, curve, encoder, track).
+realistic_kwargs = st.fixed_dictionaries({}, optional={
+    "mr_saturation": kappas, "measurement_delay_steps": st.integers(0, 10), "encoder_bits": st.integers(0, 32),
+    "track_rms_m": st.floats(0.0, 1e-3), "track_length_m": st.floats(0.01, 100.0),
+    "actuator_tau_s": st.floats(0.0, 0.1), "rate_limit": st.floats(10.0, 1e6), "c_min": st.floats(0.0, 50.0),
+    "speed_profile": st.sampled_from([None, "constant", "takeoff", "landing"]),
+})
+
+
+def _run_realistic(kwargs: dict, acts: list[float], seed: int) -> None:
+    """Either a ValueError naming the value, or finite, in-space observations, rewards and infos."""
+    try:
+        env = NLGShimmyRealisticEnv(**kwargs)
+    except ValueError as e:
+        event("realistic: constructor ValueError")
+        assert "=" in str(e) and "\n" not in str(e), str(e)
+        return
+    event("realistic: ran")
+    obs, _ = env.reset(seed=seed)
+    assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
+    for a in acts:
+        obs, r, term, _, info = env.step(np.array([a], dtype=np.float32))
+        _check_step(env, obs, r, info)
+        if term:
+            obs, _ = env.reset()
+            assert np.all(np.isfinite(obs))
+
+
+@SETTINGS
+@given(kappa=kappas, acts=actions, seed=st.integers(0, 2**31))
+def test_mr_saturation_tiny_or_huge_gives_no_nan(kappa: float, acts: list[float], seed: int) -> None:
+    """Any kappa is refused (0 < kappa < MIN_MR_SATURATION, or > MAX) or runs finite."""
+    refused = 0.0 < kappa < MIN_MR_SATURATION or kappa > MAX_MR_SATURATION
+    try:
+        env = NLGShimmyRealisticEnv(mr_saturation=kappa)
+    except ValueError as e:
+        assert refused and "mr_saturation" in str(e), (kappa, str(e))
+        return
+    assert not refused, kappa
+    env.reset(seed=seed)
+    for a in [-1.0, 1.0, *acts]:  # the ends of the curve (u = 0 was 0 * inf = NaN) and the fuzzed actions
+        obs, r, _, _, info = env.step(np.array([a], dtype=np.float32))
+        _check_step(env, obs, r, info)
+        assert env.c_min <= info["C_Sh"] <= env.c_max
+
+
+def test_mr_saturation_denormal_is_refused() -> None:
+    for kappa in (5e-324, 1e-310, 1e-9):
+        with pytest.raises(ValueError, match="mr_saturation"):
+            NLGShimmyRealisticEnv(mr_saturation=kappa)
+        with pytest.raises(ValueError, match="mr_saturation"):
+            gym.make("NLGShimmyRealistic-v0", mr_saturation=kappa)
+
+
+@SETTINGS
+@given(kwargs=realistic_kwargs, acts=actions, seed=st.integers(0, 2**31))
+def test_fuzz_realistic_env(kwargs: dict, acts: list[float], seed: int) -> None:
+    _run_realistic(kwargs, acts, seed)
+
+
+@pytest.mark.slow
+@LONG
+@given(env=st.sampled_from(["NLGShimmy-v0", "NLGShimmyRealistic-v0"]), kwargs=ctor_kwargs,
+       extra=realistic_kwargs, acts=actions, seed=st.integers(0, 2**31))
+def test_fuzz_both_envs_10000_episodes(env: str, kwargs: dict, extra: dict, acts: list[float], seed: int) -> None:
+    """10,000 episodes over both envs' constructor arguments (issue #26): no NaN anywhere."""
+    if env == "NLGShimmy-v0":
+        test_fuzz_single_env.hypothesis.inner_test({**kwargs, **extra}, {}, acts, seed)  # type: ignore[attr-defined]
+    else:
+        _run_realistic({**kwargs, **extra}, acts, seed)
