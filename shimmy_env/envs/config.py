@@ -364,8 +364,8 @@ class EnvConfig:
         that acts on the previous sample.
     mr_saturation : float
         Saturation index kappa of a magnetorheological damper's coefficient-current curve
-        [-], 0 or in [1e-6, 20] (:data:`MIN_MR_SATURATION`).  With kappa > 0 the action commands the normalised coil current
-        u = (a + 1) / 2; the lag (``actuator_tau_s``) and the rate limit act on the current,
+        [-], 0 or in [1e-6, 20] (:data:`MIN_MR_SATURATION`).  With kappa > 0 the action
+        commands the normalised coil current u = (a + 1) / 2; the lag (``actuator_tau_s``) and the rate limit act on the current,
         and the applied coefficient is ``c_min + (c_max - c_min) (1 - exp(-kappa u)) /
         (1 - exp(-kappa))``, concave as the fluid's magnetisation saturates.  0 (default):
         the coefficient is linear in the command (the ideal model).

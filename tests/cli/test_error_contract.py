@@ -231,3 +231,94 @@ def test_bad_input_is_one_line_exit_2(argv: list[str], needle: str, tmp_path: Pa
     assert not caught, [str(w.message) for w in caught]
     assert needle in err, err
     assert not captured.out, captured.out  # nothing computed, nothing printed
+
+
+# =============================================================================================
+# Training budgets and bounded config files (issue #26, item 5): ``train``'s numbers, and bad
+# config files written into the test's folder.  Own cases and tests (the corpus above is
+# parametrised before this block); the same contract.
+# =============================================================================================
+#: (id, extra argv after ``train --config ppo --run-dir {tmp}/run``, needle).
+TRAIN_CASES: list[tuple[str, list[str], str]] = [
+    *((f"train{_opt}={_name}", [_opt, _text], _opt)
+      for _opt in ("--n-timesteps", "--seed") for _name, _text in NOT_NUMBERS.items()),
+    ("train--n-timesteps=past-limit", ["--n-timesteps", "100000000000"], "--n-timesteps"),
+    ("train--n-timesteps=1e308", ["--n-timesteps", "1e308"], "--n-timesteps"),
+    ("train--config=name-too-long", ["--config", "a" * 5000 + ".yaml"], "File name too long"),
+]
+
+
+def _bomb_yaml() -> str:
+    rows = ["  policy_kwargs:", "    a0: &a0 [x, x, x, x, x, x, x, x, x]"]
+    rows += [f"    a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 9)]
+    return "base: ppo\nNLGShimmy-v0:\n" + "\n".join(rows) + "\n"
+
+
+def _deep_block_yaml(depth: int = 300) -> str:
+    return "base: ppo\nNLGShimmy-v0:\n" + "".join("  " * (i + 1) + f"k{i}:\n" for i in range(depth)) + \
+        "  " * (depth + 1) + "1\n"
+
+
+#: (id, config file text, needle): each refused before any env or model is built.
+CONFIG_CASES: list[tuple[str, str, str]] = [
+    ("n_timesteps-1e308", "base: ppo\nNLGShimmy-v0:\n  n_timesteps: 1.0e+308\n", "n_timesteps"),
+    ("n_envs-1e7", "base: ppo\nNLGShimmy-v0:\n  n_envs: 10000000\n", "n_envs"),
+    ("n_steps-1e7", "base: ppo\nNLGShimmy-v0:\n  n_steps: 10000000\n  batch_size: 320\n", "n_steps"),
+    ("buffer_size-1e10", "base: sac\nNLGShimmy-v0:\n  buffer_size: 10000000000\n", "buffer_size"),
+    ("frame_stack-1e9", "base: ppo\nNLGShimmy-v0:\n  frame_stack: 1000000000\n", "frame_stack"),
+    ("clip_obs-negative", "base: ppo\nNLGShimmy-v0:\n  normalize: \"{'clip_obs': -5}\"\n", "clip_obs"),
+    ("epsilon-0", "base: ppo\nNLGShimmy-v0:\n  normalize: \"{'epsilon': 0.0}\"\n", "epsilon"),
+    ("clip_reward-negative", "base: ppo\nNLGShimmy-v0:\n  normalize: \"{'clip_reward': -1.0}\"\n", "clip_reward"),
+    ("mr_saturation-denormal", "base: ppo\nNLGShimmy-v0:\n  env_kwargs: {mr_saturation: 5.0e-324}\n", "mr_saturation"),
+    ("alias-bomb", _bomb_yaml(), "alias"),
+    ("alias", "base: ppo\nNLGShimmy-v0:\n  env_kwargs: &e {}\n  policy_kwargs: *e\n", "alias"),
+    ("deep-flow", "base: ppo\nNLGShimmy-v0:\n  env_kwargs: " + "[" * 20000 + "]" * 20000 + "\n", "nested"),
+    ("deep-block", _deep_block_yaml(), "nested"),
+    ("deep-literal", "base: ppo\nNLGShimmy-v0:\n  policy_kwargs: \"" + "[" * 5000 + "]" * 5000 + "\"\n", "nests"),
+    ("too-many-values", "NLGShimmy-v0:\n  x: [" + ", ".join(["1"] * 20000) + "]\n", "values"),
+    ("too-large", "base: ppo\n" + "#" * 200_000 + "\n", "bytes"),
+]
+CATEGORIES.update({"train-number": sum(c[0].startswith(("train--n-timesteps=", "train--seed=")) for c in TRAIN_CASES),
+                   "train-config": len(CONFIG_CASES) + 1})
+
+
+def _contract(argv: list[str], needle: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """The corpus's assertions for one command line."""
+    with warnings.catch_warnings(record=True) as caught:
+        _quiet_as_python()
+        code = main(argv)
+    captured = capsys.readouterr()
+    err = captured.err
+    assert "Traceback" not in err, err
+    assert len(err.splitlines()) == 1 and err.endswith("\n"), err
+    assert code == 2, err
+    assert not caught, [str(w.message) for w in caught]
+    assert needle in err, err
+    assert not captured.out, captured.out
+
+
+@pytest.mark.parametrize("extra,needle", [c[1:] for c in TRAIN_CASES], ids=[c[0] for c in TRAIN_CASES])
+def test_train_bad_number_is_one_line_exit_2(extra: list[str], needle: str, tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    _contract([a.replace("{tmp}", str(tmp_path)) for a in [*BASE["train"], *extra]], needle, capsys)
+
+
+@pytest.mark.parametrize("text,needle", [c[1:] for c in CONFIG_CASES], ids=[c[0] for c in CONFIG_CASES])
+def test_train_bad_config_is_one_line_exit_2(text: str, needle: str, tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    import time
+
+    pytest.importorskip("stable_baselines3")
+    from shimmy_env.train.config import load
+
+    load("ppo")  # the imports (SB3, torch) are not what is timed
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    t0 = time.perf_counter()
+    _contract(["train", "--config", str(f), "--run-dir", str(tmp_path / "run")], needle, capsys)
+    assert time.perf_counter() - t0 < 1.0  # refused before anything is built
+    assert not (tmp_path / "run").exists()
+
+
+def test_train_config_path_too_long_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _contract(["train", "--config", str(tmp_path / ("b" * 300 + ".yaml"))], "File name too long", capsys)

@@ -104,7 +104,8 @@ def test_train_cost_counts_the_rollout_buffer() -> None:
 # ------------------------------------------------------------------------------ normalize
 @pytest.mark.parametrize("norm,key", [
     ("{'clip_obs': -5}", "clip_obs"), ("{'clip_obs': 0}", "clip_obs"), ("{'epsilon': 0.0}", "epsilon"),
-    ("{'clip_obs': float('nan')}", "normalize"), ("{'norm_obs': 1}", "norm_obs"), ("{'norm_reward': 'yes'}", "norm_reward"),
+    ("{'clip_obs': float('nan')}", "normalize"), ("{'norm_obs': 1}", "norm_obs"),
+    ("{'norm_reward': 'yes'}", "norm_reward"),
     ("{'clip_reward': -1}", "clip_reward"), ("{'gamma': 2.0}", "gamma"), ("{'training': 0}", "training"),
     ("{'norm_obs_keys': ['a']}", "norm_obs_keys"),
 ])
