@@ -365,10 +365,11 @@ class EnvConfig:
     mr_saturation : float
         Saturation index kappa of a magnetorheological damper's coefficient-current curve
         [-], 0 or in [1e-6, 20] (:data:`MIN_MR_SATURATION`).  With kappa > 0 the action
-        commands the normalised coil current u = (a + 1) / 2; the lag (``actuator_tau_s``) and the rate limit act on the current,
-        and the applied coefficient is ``c_min + (c_max - c_min) (1 - exp(-kappa u)) /
-        (1 - exp(-kappa))``, concave as the fluid's magnetisation saturates.  0 (default):
-        the coefficient is linear in the command (the ideal model).
+        commands the normalised coil current u = (a + 1) / 2; the lag (``actuator_tau_s``)
+        and the rate limit act on the current, and the applied coefficient is
+        ``c_min + (c_max - c_min) (1 - exp(-kappa u)) / (1 - exp(-kappa))``, concave as the
+        fluid's magnetisation saturates.  0 (default): the coefficient is linear in the
+        command (the ideal model).
     cost_hub_accel_limit_g : float
         Hub lateral acceleration [g] above which a step pays the ``hub_accel_excess`` cost
         (``info["cost_hub_accel_excess"] = clip(max|hub accel| / limit - 1, 0, 1)``), in
