@@ -307,9 +307,6 @@ class ModelCard:
             if not isinstance(self.residual, ResidualSpec):
                 raise _type_error("ModelCard", "residual", self.residual, "a ResidualSpec or None")
             object.__setattr__(self, "format", RESIDUAL_CARD_FORMAT)
-        fs = self.frame_stack
-        if isinstance(fs, bool) or not isinstance(fs, int) or not 1 <= fs <= MAX_FRAME_STACK:
-            raise _type_error("ModelCard", "frame_stack", fs, f"an integer in [1, {MAX_FRAME_STACK}]")
         for name in ("env_steps", "demo_env_steps"):
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):

@@ -26,14 +26,16 @@ def _one_line(err: str) -> str:
 
 
 @pytest.mark.parametrize("value", [1e9, 10**9, MAX_FRAME_STACK + 1])
-def test_card_frame_stack_past_the_limit_is_refused(value: float) -> None:
+def test_card_frame_stack_past_the_limit_is_refused(value: float, tmp_path: Path) -> None:
     d = ModelCard(algo="ppo", policy="MlpPolicy", env_id="NLGShimmy-v0").to_dict()
     d["frame_stack"] = value
     bound = rf"card.json: frame_stack = .* must be an integer in \[1, {MAX_FRAME_STACK}\]"
     with pytest.raises(ModelCardError, match=bound):
         ModelCard.from_dict(d, "card.json")
-    with pytest.raises(ModelCardError, match="frame_stack"):
-        ModelCard(algo="ppo", policy="MlpPolicy", env_id="NLGShimmy-v0", frame_stack=int(value))
+    with pytest.raises(ModelCardError, match="frame_stack"):  # nor written (the writer checks as the reader)
+        ModelCard(algo="ppo", policy="MlpPolicy", env_id="NLGShimmy-v0", frame_stack=int(value)).write(
+            tmp_path / "card.json")
+    assert not (tmp_path / "card.json").exists()
     d["frame_stack"] = MAX_FRAME_STACK
     assert ModelCard.from_dict(d).frame_stack == MAX_FRAME_STACK
 
