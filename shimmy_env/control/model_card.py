@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import ENV_ID, REALISTIC_ENV_ID
+from ..limits import MAX_FRAME_STACK
 
 __all__ = [
     "ENV_IDS",
@@ -258,7 +259,8 @@ class ModelCard:
     env_kwargs : dict
         Keyword arguments of the training env (``gymnasium.make(env_id, **env_kwargs)``).
     frame_stack : int
-        Number of stacked observations (1: none; SB3's VecFrameStack over VecNormalize).
+        Number of stacked observations, in [1, :data:`~shimmy_env.limits.MAX_FRAME_STACK`]
+        (1: none; SB3's VecFrameStack over VecNormalize).
     normalization : NormalizationSpec or None
         Observation normalisation (None: the model sees raw observations).
     n_timesteps : int or None
@@ -354,6 +356,8 @@ class ModelCard:
         known = {"format", "algo", "policy", "env_id", "env_kwargs", "frame_stack", "normalization", "n_timesteps",
                  "seed", "package_version", "git_sha", "config_name", "env_steps", "demo_env_steps", "residual"}
         frame_stack = _get_int(d, "frame_stack", source, low=1) if "frame_stack" in d else 1
+        if frame_stack is not None and frame_stack > MAX_FRAME_STACK:
+            raise _type_error(source, "frame_stack", frame_stack, f"an integer in [1, {MAX_FRAME_STACK}]")
         algo = _get_str(d, "algo", source)
         assert algo is not None and frame_stack is not None
         return cls(
