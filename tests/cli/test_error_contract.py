@@ -220,17 +220,7 @@ def _quiet_as_python() -> None:
 def test_bad_input_is_one_line_exit_2(argv: list[str], needle: str, tmp_path: Path,
                                       capsys: pytest.CaptureFixture[str]) -> None:
     (tmp_path / "afile").write_text("x")
-    with warnings.catch_warnings(record=True) as caught:
-        _quiet_as_python()
-        code = main([a.replace("{tmp}", str(tmp_path)) for a in argv])
-    captured = capsys.readouterr()
-    err = captured.err
-    assert "Traceback" not in err, err
-    assert len(err.splitlines()) == 1 and err.endswith("\n"), err
-    assert code == 2, err
-    assert not caught, [str(w.message) for w in caught]
-    assert needle in err, err
-    assert not captured.out, captured.out  # nothing computed, nothing printed
+    _contract([a.replace("{tmp}", str(tmp_path)) for a in argv], needle, capsys)
 
 
 # =============================================================================================
@@ -294,7 +284,7 @@ def _contract(argv: list[str], needle: str, capsys: pytest.CaptureFixture[str]) 
     assert code == 2, err
     assert not caught, [str(w.message) for w in caught]
     assert needle in err, err
-    assert not captured.out, captured.out
+    assert not captured.out, captured.out  # nothing computed, nothing printed
 
 
 @pytest.mark.parametrize("extra,needle", [c[1:] for c in TRAIN_CASES], ids=[c[0] for c in TRAIN_CASES])

@@ -10,31 +10,25 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 pytest.importorskip("stable_baselines3")
 
 from shimmy_env.control import ControllerConfig, SB3Controller, make_controller  # noqa: E402
 from shimmy_env.envs.core import NLGShimmyCore  # noqa: E402
-from shimmy_env.resources import config_dir  # noqa: E402
 from shimmy_env.train import config as cfgmod  # noqa: E402
 from shimmy_env.train import train  # noqa: E402
 from shimmy_env.train.config import ConfigError  # noqa: E402
 from shimmy_env.train.envs import build_train_env  # noqa: E402
 from shimmy_env.train.pretrain import actor_parameters, behaviour_clone, collect_demonstrations  # noqa: E402
+from tests.train.tiny_config import tiny_realistic_raw  # noqa: E402
 
 SPEC = "onoff:threshold=0.02"
 
 
 def _raw(n_timesteps: int = 512, **pretrain: object) -> dict:
     """The packaged ppo_realistic config (sensor frames x 4) as a tiny run with a warm start."""
-    raw = yaml.safe_load((config_dir() / "ppo_realistic.yaml").read_text())
-    hp = raw["NLGShimmy-v0"]
-    hp.update(n_timesteps=n_timesteps, n_envs=4, n_steps=64, batch_size=128, n_epochs=2,
-              policy_kwargs="dict(net_arch=[32, 32], log_std_init=-1.0)")
+    raw = tiny_realistic_raw(n_timesteps)
     s = raw["shimmy_env"]
-    s.update(checkpoint_freq=None, progress_bar=False, max_episode_steps=200, max_wall_time_s=0.0)
-    s["eval"] = {"freq": None}
     s["pretrain"] = {"controller": SPEC, "env_steps": 2000, "epochs": 3, "batch_size": 256,
                      "critic_env_steps": 256, **pretrain}
     return raw

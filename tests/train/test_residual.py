@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 pytest.importorskip("stable_baselines3")
 
@@ -25,11 +24,11 @@ from shimmy_env.control.residual import (  # noqa: E402
 )
 from shimmy_env.envs.realistic import preset_kwargs  # noqa: E402
 from shimmy_env.envs.sb3_vec import NLGShimmySB3VecEnv  # noqa: E402
-from shimmy_env.resources import config_dir  # noqa: E402
 from shimmy_env.train import config as cfgmod  # noqa: E402
 from shimmy_env.train import train  # noqa: E402
 from shimmy_env.train.config import ConfigError  # noqa: E402
 from shimmy_env.train.envs import build_eval_env, build_train_env  # noqa: E402
+from tests.train.tiny_config import tiny_realistic_raw  # noqa: E402
 
 LAW = "ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200"
 KW = preset_kwargs(REALISTIC_ENV_ID)
@@ -37,15 +36,10 @@ KW = preset_kwargs(REALISTIC_ENV_ID)
 
 def _raw(n_timesteps: int = 512, **residual: object) -> dict:
     """The packaged ppo_realistic config (sensor frames x 4) as a tiny residual run."""
-    raw = yaml.safe_load((config_dir() / "ppo_realistic.yaml").read_text())
-    hp = raw["NLGShimmy-v0"]
-    hp.update(n_timesteps=n_timesteps, n_envs=4, n_steps=64, batch_size=128, n_epochs=2,
-              policy_kwargs="dict(net_arch=[32, 32], log_std_init=-1.0)")
+    raw = tiny_realistic_raw(n_timesteps)
     s = raw["shimmy_env"]
-    s.update(checkpoint_freq=None, progress_bar=False, max_episode_steps=200, max_wall_time_s=0.0)
     s.pop("init_action")
     s.pop("pretrain")
-    s["eval"] = {"freq": None}
     s["residual"] = {"controller": LAW, "scale": 0.3, **residual}
     return raw
 
