@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import pickle
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -53,7 +54,11 @@ _ZooLoader.add_constructor(_ORDERED_DICT_TAG, _ordered_dict)
 def read_zoo_yaml(path: str | Path) -> dict[str, Any]:
     """An rl-zoo3 ``config.yml`` / ``args.yml`` as a plain dict (no python object is built)."""
     with open(path) as f:
-        data = yaml.load(f, Loader=_ZooLoader)  # noqa: S506 - SafeLoader subclass with one data-only tag
+        try:
+            data = yaml.load(f, Loader=_ZooLoader)  # noqa: S506 - SafeLoader subclass with one data-only tag
+        except yaml.YAMLError as exc:  # e.g. a python tag other than OrderedDict's: refused, never built
+            first = " ".join(str(exc).split())[:300]
+            raise ValueError(f"{path}: not an rl-zoo3 hyperparameter file this reader accepts ({first})") from None
     if not isinstance(data, dict):
         raise ValueError(f"{path}: not an rl-zoo3 hyperparameter file (a mapping)")
     return data
@@ -132,7 +137,12 @@ def convert_zoo_run(run_dir: str | Path, *, trust_pickle: bool = False, model: s
         if not trust_pickle:
             raise ValueError(f"{pkl} is a pickle (unpickling runs code stored in the file): pass --trust-pickle "
                              "(trust_pickle=True) to convert it, only for a run you made or otherwise trust")
-        stats = NormalizationStats.from_pickle(pkl)
+        try:
+            stats = NormalizationStats.from_pickle(pkl)
+        except (pickle.UnpicklingError, EOFError, AttributeError, TypeError, ImportError, IndexError,
+                KeyError) as exc:  # a torn file, or a pickle of something other than a VecNormalize
+            raise ValueError(f"{pkl}: not a VecNormalize pickle ({type(exc).__name__}: "
+                             f"{' '.join(str(exc).split())[:200]})") from None
     name = f"rl-zoo3:{zip_path.parent.name}"
     return write_model_card(zip_path.parent, dataclasses.replace(cfg, name=name), stats, sha=None,
                             env_steps=saved_num_timesteps(zip_path), demo_env_steps=0)
@@ -151,8 +161,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         card = convert_zoo_run(args.run_dir, trust_pickle=args.trust_pickle, model=args.model)
-    except (ConfigError, ValueError, FileNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except (ConfigError, ValueError, OSError) as exc:
+        print(f"{parser.prog}: error: {' '.join(str(exc).split())}", file=sys.stderr)  # one line
         return 2
     print(card)
     return 0

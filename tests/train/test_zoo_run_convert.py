@@ -86,5 +86,28 @@ def test_converted_run_loads_without_pickle_like_rl_zoo3_normalises(zoo_run: Pat
 def test_read_zoo_yaml_refuses_other_python_tags(tmp_path: Path) -> None:
     bad = tmp_path / "config.yml"
     bad.write_text("!!python/object/apply:os.system ['true']\n")
-    with pytest.raises(yaml.YAMLError):
+    with pytest.raises(ValueError, match="not an rl-zoo3 hyperparameter file"):
         read_zoo_yaml(bad)
+
+
+@pytest.mark.parametrize("damage", ["config_tag", "pickle_of_an_int", "torn_pickle"])
+def test_converter_on_a_malformed_run_is_one_line_exit_2(zoo_run: Path, tmp_path: Path, damage: str,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    import pickle
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(zoo_run, run)
+    (run / "model_card.json").unlink(missing_ok=True)  # an earlier test converted the shared run
+    params = run / "NLGShimmy-v0"
+    if damage == "config_tag":
+        (params / "config.yml").write_text("!!python/object/apply:os.system ['true']\n")
+    elif damage == "pickle_of_an_int":
+        (params / "vecnormalize.pkl").write_bytes(pickle.dumps(3))
+    else:
+        data = (params / "vecnormalize.pkl").read_bytes()
+        (params / "vecnormalize.pkl").write_bytes(data[: len(data) // 2])
+    assert main([str(run), "--trust-pickle"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err and "error:" in err, err
+    assert not (run / "model_card.json").exists()
