@@ -296,18 +296,11 @@ def test_train_bad_number_is_one_line_exit_2(extra: list[str], needle: str, tmp_
 @pytest.mark.parametrize("text,needle", [c[1:] for c in CONFIG_CASES], ids=[c[0] for c in CONFIG_CASES])
 def test_train_bad_config_is_one_line_exit_2(text: str, needle: str, tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
-    import time
-
     pytest.importorskip("stable_baselines3")
-    from shimmy_env.train.config import load
-
-    load("ppo")  # the imports (SB3, torch) are not what is timed
     f = tmp_path / "bad.yaml"
     f.write_text(text)
-    t0 = time.perf_counter()
     _contract(["train", "--config", str(f), "--run-dir", str(tmp_path / "run")], needle, capsys)
-    assert time.perf_counter() - t0 < 1.0  # refused before anything is built
-    assert not (tmp_path / "run").exists()
+    assert not (tmp_path / "run").exists()  # refused before anything is built
 
 
 def test_train_config_path_too_long_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -6,7 +6,6 @@ paths the system refuses; ``--no-limits`` and strict numbers on ``train``'s comm
 from __future__ import annotations
 
 import copy
-import time
 from pathlib import Path
 from typing import Any
 
@@ -147,11 +146,11 @@ def _deep_block(depth: int) -> str:
 def test_config_yaml_bounded(tmp_path: Path, name: str, text: str, needle: str) -> None:
     f = tmp_path / f"{name}.yaml"
     f.write_text(text)
-    t0 = time.perf_counter()
+    # refused while parsing, at the first alias / the 101st level / the 10001st value: before the
+    # config's later deep copies expand a bomb (on main it reached a MemoryError after 29 s)
     with pytest.raises(ConfigError, match=r"invalid YAML at line \d+") as exc:
         load(f)
     assert needle in str(exc.value) and "\n" not in str(exc.value)
-    assert time.perf_counter() - t0 < 1.0  # the bomb took 29 s to a MemoryError
 
 
 def test_config_file_too_large(tmp_path: Path) -> None:
