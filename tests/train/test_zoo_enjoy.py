@@ -8,14 +8,12 @@ from __future__ import annotations
 import importlib.metadata as md
 import importlib.util
 import json
-import os
 import subprocess
 import sys
 import tomllib
 from pathlib import Path
 
 import pytest
-import yaml
 
 pytest.importorskip("stable_baselines3")
 # rl_zoo3 is run in subprocesses only (importing it patches Gymnasium's TimeLimit for later tests)
@@ -24,8 +22,8 @@ if importlib.util.find_spec("rl_zoo3") is None:
 
 from packaging.requirements import Requirement  # noqa: E402
 
-from shimmy_env.resources import config_path  # noqa: E402
 from shimmy_env.train.zoo import main as zoo_main  # noqa: E402
+from tests.train.tiny_config import tiny_zoo_run, zoo_env  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 POLICY_KWARGS = "dict(net_arch=dict(pi=[8], vf=[8]), log_std_init=-1.0)"
@@ -63,25 +61,10 @@ finally:
 """
 
 
-def _env() -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
-            "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
-
-
 @pytest.fixture(scope="module")
 def converted_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    tmp = tmp_path_factory.mktemp("zoo_enjoy")
-    raw = yaml.safe_load(config_path("ppo").read_text())
-    raw["NLGShimmy-v0"].update(n_timesteps=64, n_envs=1, n_steps=64, batch_size=64, n_epochs=1,
-                               policy_kwargs=POLICY_KWARGS)
-    conf = tmp / "tiny.yaml"
-    conf.write_text(yaml.safe_dump(raw))
-    proc = subprocess.run([sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "NLGShimmy-v0",
-                           "--gym-packages", "shimmy_env", "--conf-file", str(conf), "-f", str(tmp / "logs"),
-                           "--eval-freq", "-1", "--seed", "1"], cwd=tmp, env=_env(), capture_output=True, text=True,
-                          timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    (run,) = (tmp / "logs" / "ppo").iterdir()
+    run = tiny_zoo_run(tmp_path_factory.mktemp("zoo_enjoy"), seed=1, n_envs=1, n_timesteps=64,
+                       policy_kwargs=POLICY_KWARGS)
     assert zoo_main([str(run), "--trust-pickle"]) == 0
     assert (run / "model_card.json").is_file() and (run / "vecnormalize.npz").is_file()
     return run
@@ -133,7 +116,7 @@ def test_enjoy_runs_headless_with_only_the_declared_distributions(converted_run:
     exp_id = converted_run.name.rsplit("_", 1)[1]
     proc = subprocess.run([sys.executable, "-c", ENJOY, json.dumps(_undeclared_modules()), "--algo", "ppo", "--env",
                            "NLGShimmy-v0", "--gym-packages", "shimmy_env", "-f", str(logs), "--exp-id", exp_id,
-                           "-n", "50", "--no-render", "--deterministic"], cwd=converted_run.parent, env=_env(),
+                           "-n", "50", "--no-render", "--deterministic"], cwd=converted_run.parent, env=zoo_env(),
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert f"Loading {logs}" in proc.stdout or "Loading" in proc.stdout, proc.stdout[-2000:]

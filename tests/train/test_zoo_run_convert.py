@@ -6,14 +6,10 @@ and the npz, after which the run loads without any pickle."""
 from __future__ import annotations
 
 import importlib.util
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 pytest.importorskip("stable_baselines3")
 # rl_zoo3 is run in subprocesses only: importing it here would patch Gymnasium's TimeLimit
@@ -22,29 +18,16 @@ if importlib.util.find_spec("rl_zoo3") is None:
     pytest.skip("the [zoo] extra (rl_zoo3) is not installed", allow_module_level=True)
 
 from shimmy_env.control import SB3Controller  # noqa: E402
-from shimmy_env.resources import config_path  # noqa: E402
 from shimmy_env.train.zoo import convert_zoo_run, main, read_zoo_yaml  # noqa: E402
+from tests.train.tiny_config import tiny_zoo_run  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[2]
 POLICY_KWARGS = "dict(activation_fn=nn.Tanh, net_arch=dict(pi=[16], vf=[16]), log_std_init=-1.0)"
 
 
 @pytest.fixture(scope="module")
 def zoo_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    tmp = tmp_path_factory.mktemp("zoo")
-    raw = yaml.safe_load(config_path("ppo").read_text())
-    raw["NLGShimmy-v0"].update(n_timesteps=128, n_envs=2, n_steps=64, batch_size=64, n_epochs=1,
-                               policy_kwargs=POLICY_KWARGS)
-    conf = tmp / "tiny.yaml"
-    conf.write_text(yaml.safe_dump(raw))
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
-           "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
-    proc = subprocess.run([sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "NLGShimmy-v0",
-                           "--gym-packages", "shimmy_env", "--conf-file", str(conf), "-f", str(tmp / "logs"),
-                           "--eval-freq", "-1", "--seed", "3"], cwd=tmp, env=env, capture_output=True, text=True,
-                          timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    (run,) = (tmp / "logs" / "ppo").iterdir()
+    run = tiny_zoo_run(tmp_path_factory.mktemp("zoo"), seed=3, n_envs=2, n_timesteps=128,
+                       policy_kwargs=POLICY_KWARGS)
     assert (run / "NLGShimmy-v0.zip").is_file() and (run / "NLGShimmy-v0" / "vecnormalize.pkl").is_file()
     return run
 
