@@ -68,8 +68,8 @@ def run(args: argparse.Namespace) -> int:
         if row["status"] == "ok":
             msg = (f"suppression {100 * row['suppression_rate']:.1f} %, effort {row['mean_effort']:.3f}, "
                    f"{row['wall_time_s']:.0f} s")
-        else:
-            msg = f"FAILED: {row['error']}"
+        else:  # FAILED, INTERRUPTED
+            msg = f"{str(row['status']).upper()}: {row['error']}"
         print(f"[study] {row['trial']}: {msg}", file=sys.stderr, flush=True)
 
     kw: dict[str, Any] = {"overrides": args.overrides, "n_timesteps": args.n_timesteps, "grid": grid,
@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{r['trial']:<32} suppression {100 * r['suppression_rate']:6.2f} %  effort "
                       f"{r['mean_effort']:.4f}  {r['wall_time_s']:7.1f} s")
             else:
-                print(f"{r['trial']:<32} FAILED {r.get('error', '')}")
+                print(f"{r['trial']:<32} {str(r['status']).upper()} {r.get('error', '')}")
         print(f"study: {sum(r['status'] == 'ok' for r in rows)} / {len(rows)} trials ok; {args.out}/study.csv, "
               "study_summary.json, study.png")
     return 0 if all(r["status"] == "ok" for r in rows) else 1

@@ -19,8 +19,11 @@ training reached the budget and its evaluation completed.  A re-run skips the tr
 ``trial.json`` of status ``ok``; the others (``failed``, ``interrupted``) run again from the
 start, in a clean trial folder.  A failed trial is recorded with its error and the study goes
 on; Ctrl-C records the running trial as ``interrupted`` and stops the study (the command
-exits 130).  On a cluster ``OUT`` must be on storage every node shares (the tasks write the
-run directories).
+exits 130).  On Ray, the driver's Ctrl-C cancels the running trials, which record themselves
+``interrupted``; a trial whose worker is interrupted (a SIGTERM after Ray's retries, a
+cancel) is recorded ``interrupted`` too and the study goes on (a Ray worker ignores SIGINT).
+On a cluster ``OUT`` must be on storage every node shares (the tasks write the run
+directories).
 """
 
 from __future__ import annotations
@@ -236,7 +239,12 @@ def _ray_trial(trial: Trial, token: str) -> dict[str, Any]:
     died with its node (or worker) mid-trial and may have left a half-written run directory,
     checkpoint, evaluation or ``trial.json`` (the nodes share the study folder), so the folder
     is removed and the trial starts clean.  The marker (token, attempt, host, pid) is then
-    written atomically, and removed once :func:`run_trial` has returned.
+    written atomically, and removed once :func:`run_trial` has returned.  The trial's
+    ``trial.json`` of an earlier run is removed too (the driver submits only trials that are
+    not ``ok``), so the one the driver reads after a failed task is this submission's: an
+    attempt stopped by an interrupt (the driver's cancel: KeyboardInterrupt; SIGTERM:
+    SystemExit) records ``interrupted`` there, and the driver keeps that status
+    (:func:`_ray_row`).
     """
     import os
     import socket
@@ -256,10 +264,42 @@ def _ray_trial(trial: Trial, token: str) -> dict[str, Any]:
     tmp.write_text(json.dumps({"token": token, "attempt": attempt, "host": socket.gethostname(),
                                "pid": os.getpid()}) + "\n")
     os.replace(tmp, marker)
+    (folder / "trial.json").unlink(missing_ok=True)
     try:
         return run_trial(trial)
     finally:  # not reached when the node dies: the marker tells the retry
         marker.unlink(missing_ok=True)
+
+
+#: How long the driver waits for a cancelled trial to record itself [s] (training saves the
+#: model so far first).
+CANCEL_WAIT_S = 120.0
+
+
+def _ray_row(ray: Any, ref: Any, trial: Trial, *, cancelled: bool = False) -> dict[str, Any]:
+    """The row of a trial's Ray task ``ref``: its result, or the record of a task that raised.
+
+    A task stopped by an interrupt is ``interrupted`` (the next run trains it again), not
+    ``failed``: the driver cancelled it (``cancelled``, Ctrl-C of the driver; Ray raises
+    ``TaskCancelledError``), a KeyboardInterrupt ended it, or its last attempt recorded
+    ``interrupted`` in ``trial.json`` (a SIGTERM in the worker: Ray's handler raises
+    SystemExit, the worker exits, and Ray retries the task up to :data:`NODE_RETRIES` times
+    before reporting ``WorkerCrashedError``).  Any other exception (retries used up after a
+    lost node, ...) is ``failed``.
+    """
+    try:
+        return dict(ray.get(ref, timeout=CANCEL_WAIT_S if cancelled else None))
+    except Exception as e:  # noqa: BLE001 - recorded, the study goes on
+        last = _recorded(trial)  # _ray_trial removed an older one: this is the last attempt's
+        if last is not None and last.get("status") == "interrupted":
+            return last
+        row: dict[str, Any] = {"trial": trial.trial_id, "variant": trial.variant, "overrides": trial.overrides,
+                               "seed": trial.seed, "run_dir": str(Path(trial.trial_dir) / "run")}
+        if cancelled or isinstance(e, ray.exceptions.TaskCancelledError):
+            row.update(status="interrupted", error=f"interrupted ({type(e).__name__})")
+        else:
+            row.update(status="failed", error=f"{type(e).__name__}: {e}".splitlines()[0][:500])
+        return row
 
 
 class _Interrupted(KeyboardInterrupt):
@@ -428,17 +468,18 @@ def run_study(config: str | Path, seeds: Sequence[int], out_dir: str | Path, *, 
         task = ray.remote(_ray_trial).options(**task_options(max_retries=NODE_RETRIES))
         token = uuid.uuid4().hex
         refs = {task.remote(t, token): t for t in todo}
-        while refs:
-            ready, _ = ray.wait(list(refs), num_returns=1)
-            for ref in ready:
-                t = refs.pop(ref)
-                try:
-                    row = ray.get(ref)
-                except Exception as e:  # noqa: BLE001 - retries used up, ...: recorded, the study goes on
-                    row = {"trial": t.trial_id, "variant": t.variant, "overrides": t.overrides, "seed": t.seed,
-                           "status": "failed", "error": f"{type(e).__name__}: {e}".splitlines()[0][:500],
-                           "run_dir": str(Path(t.trial_dir) / "run")}
-                record(row)
+        try:
+            while refs:
+                ready, _ = ray.wait(list(refs), num_returns=1)
+                for ref in ready:
+                    t = refs.pop(ref)
+                    record(_ray_row(ray, ref, t))
+        except (KeyboardInterrupt, SystemExit):  # Ctrl-C: the running trials record themselves interrupted
+            for ref in refs:
+                ray.cancel(ref)  # a KeyboardInterrupt inside each running trial
+            for ref, t in refs.items():
+                record(_ray_row(ray, ref, t, cancelled=True))
+            raise
     elif executor == "local":
         for t in todo:
             try:
