@@ -18,9 +18,11 @@ Each worker is one Ray task (1 CPU, one thread) running ``study.optimize`` again
 shared Optuna storage; Ray only places the workers.  The storage is the single source of
 truth, so (1) a study interrupted or crashed continues where it stopped (same ``--storage``
 and study name; a trial stopped by Ctrl-C is marked ``interrupted``, is not counted, and
-runs again with the same parameters), and workers can be added at any time from any
-machine; (2) pruning is Optuna's own (``trial.report`` / ``should_prune``, seen by every worker through the storage)
-instead of a Tune scheduler beside an ``OptunaSearch`` searcher, whose reporting API
+runs again with the same parameters; so is a trial left ``RUNNING`` by a process that was
+killed, found by the next run from the trial's recorded PID, host and output folder), and
+workers can be added at any time from any machine; (2) pruning is Optuna's own
+(``trial.report`` / ``should_prune``, seen by every worker through the storage) instead of
+a Tune scheduler beside an ``OptunaSearch`` searcher, whose reporting API
 (``tune.report`` / ``ray.train.report``) moved between Ray releases; (3) the same code runs
 without Ray (``--executor local``: one worker in this process).  The trials are minutes
 long, so the storage round trip per trial costs nothing.
@@ -54,6 +56,8 @@ import dataclasses
 import json
 import logging
 import math
+import os
+import socket
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -62,6 +66,7 @@ from typing import Any
 import yaml
 
 from ..common import ENV_ID, to_jsonable
+from ..outlock import output_lock
 from .cluster import ScaleError, require_ray, restored_threads, single_thread, task_options
 from .study import apply_overrides, parse_overrides, yaml_value
 
@@ -92,6 +97,11 @@ _TYPES = ("float", "int", "categorical")
 INTERRUPTED = "interrupted"
 #: User attribute of such a re-run: the number of the interrupted trial.
 RERUN_OF = "rerun_of"
+#: User attribute of a trial, set when it starts: who runs it, ``{"pid", "host", "out"}`` (the
+#: worker process, its host, the resolved output folder), so that the next :func:`run_tune`
+#: can tell a trial left ``RUNNING`` by a process that died (``kill -9``, a crash, a lost
+#: machine) from one that another process is still running (:func:`_fail_stale`).
+OWNER = "owner"
 
 
 def _interrupted(trial: Any) -> bool:
@@ -109,6 +119,59 @@ def _n_finished(study: Any) -> int:
 
     states = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL)
     return sum(not _interrupted(t) for t in study.get_trials(deepcopy=False, states=states))
+
+
+def _owner(out_dir: str | Path) -> dict[str, Any]:
+    """The :data:`OWNER` record of a trial started by this process for ``out_dir``."""
+    return {"pid": os.getpid(), "host": socket.gethostname(), "out": str(Path(out_dir).resolve())}
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists on this host (signal 0: nothing is sent)."""
+    try:
+        os.kill(pid, 0)
+    except (ProcessLookupError, OverflowError):  # no such process (or no such PID at all)
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def _stale(owner: Any, out: str, host: str) -> bool:
+    """Whether a ``RUNNING`` trial of this :data:`OWNER` record has no live process.
+
+    Either it ran for the output folder ``out``, whose lock the caller holds (so the process
+    that wrote there has ended: a kernel lock is released when its holder dies), or it ran on
+    this host in a process that no longer exists.  A trial without the record (started by
+    an older release) or run by a live process elsewhere is left alone.
+    """
+    if not isinstance(owner, dict):
+        return False
+    pid = owner.get("pid")
+    dead_here = (owner.get("host") == host and isinstance(pid, int) and not isinstance(pid, bool) and pid > 0
+                 and not _alive(pid))
+    return owner.get("out") == out or dead_here
+
+
+def _fail_stale(study: Any, storage: Any, out_dir: str | Path) -> int:
+    """Mark every ``RUNNING`` trial whose process is gone (:func:`_stale`) as interrupted
+    (Optuna ``FAIL`` with the :data:`INTERRUPTED` attribute), so that it is not counted and
+    :func:`_requeue_interrupted` runs its parameters again; their number.
+
+    Optuna itself would leave such a trial ``RUNNING`` for ever in a journal file (its
+    heartbeat, which fails stale trials, exists for RDB storages only).  Call it holding the
+    lock of ``out_dir`` (:func:`shimmy_env.outlock.output_lock`).
+    """
+    from optuna.trial import TrialState
+
+    out, host = str(Path(out_dir).resolve()), socket.gethostname()
+    n = 0
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        if _stale(t.user_attrs.get(OWNER), out, host):
+            storage.set_trial_user_attr(t._trial_id, INTERRUPTED, True)
+            storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
+            n += 1
+    return n
 
 
 def _requeue_interrupted(study: Any) -> int:
@@ -273,6 +336,7 @@ def _objective(s: TuneSettings) -> Any:
         from ..evaluation import evaluate
         from ..train import train, validate
 
+        trial.set_user_attr(OWNER, _owner(s.out_dir))  # for the next run, should this process die
         params = _suggest(trial, s.space)
         raw = apply_overrides(s.base, params)
         step = _rollout_steps(raw)
@@ -444,19 +508,20 @@ def run_tune(config: str | Path, n_trials: int, storage: str, out_dir: str | Pat
                             seed=int(seed), parallel=workers > 1)
     store = make_storage(settings.storage, parallel=settings.parallel)
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # no INFO lines (the study's creation) on stderr
-    study0 = optuna.create_study(study_name=name, storage=store, direction="maximize", load_if_exists=True)
-    _requeue_interrupted(study0)
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    if executor == "ray":
-        ray = require_ray()
-        task = ray.remote(run_worker).options(**task_options())
-        ray.get([task.remote(settings, k) for k in range(workers)])
-    else:
-        with restored_threads():
-            run_worker(settings, 0)
-    study = optuna.load_study(study_name=name, storage=store)
-    return _write_outputs(study, settings, raw, base_cfg, Path(out_dir), time.perf_counter() - t0, workers)
+    with output_lock(out_dir, "shimmy-env tune"):  # taken once with the command's own lock
+        study0 = optuna.create_study(study_name=name, storage=store, direction="maximize", load_if_exists=True)
+        _fail_stale(study0, store, out_dir)  # left RUNNING by a process that died: interrupted
+        _requeue_interrupted(study0)
+        t0 = time.perf_counter()
+        if executor == "ray":
+            ray = require_ray()
+            task = ray.remote(run_worker).options(**task_options())
+            ray.get([task.remote(settings, k) for k in range(workers)])
+        else:
+            with restored_threads():
+                run_worker(settings, 0)
+        study = optuna.load_study(study_name=name, storage=store)
+        return _write_outputs(study, settings, raw, base_cfg, Path(out_dir), time.perf_counter() - t0, workers)
 
 
 def _write_outputs(study: Any, s: TuneSettings, raw: dict[str, Any], base_cfg: Any, out: Path, wall: float,
