@@ -58,15 +58,25 @@ def run(args: argparse.Namespace) -> int:
     """Run the sweep, write ``sweep.csv``, ``sweep.json`` and figures; returns 0."""
     import numpy as np
 
-    from ..physics import CLASSES, KMH, sweep
+    from ..physics import CLASSES, KMH, substep, sweep
 
     p = params_from_args(args)
+    substep(p, dtau=args.dtau)  # the integrator's range of dtau, (0, 1], before any output (ValueError)
     fps = args.free_play if args.free_play is not None else [p.theta_fp]
     cs = args.c_sh if args.c_sh is not None else [p.C_Sh]
     for c in cs:  # each damper value inside NLGParams' range (ValueError naming it)
         p.replace(C_Sh=c)
+    for f in fps:  # each free play inside NLGParams' range [0, 1] rad, as simulate's (ValueError naming it)
+        p.replace(theta_fp=f)
     if args.ic_scales_with_free_play and any(f <= 0 for f in fps):
         raise UsageError(f"{PROG} sweep: error: argument --ic-scales-with-free-play: needs every --free-play > 0")
+    if args.ic_scales_with_free_play:  # the scaled initial conditions inside simulate's ranges
+        from ..physics import paper_initial_state
+        from .simulate import check_initial_state
+
+        x0 = paper_initial_state(p)
+        for f in fps:
+            check_initial_state(args, [float(v) * (f / 5e-4) for v in x0], p, "--ic-scales-with-free-play")
     out = Path(args.out)
     n_runs = len(args.speeds) * len(fps) * len(cs)
     from ..limits import sweep_cost

@@ -119,6 +119,26 @@ add("physical", "evaluate-env-kwargs-control-period-0.9", "evaluate", ["--env-kw
 add("physical", "critical-speed-param-m-huge", "critical-speed", ["--param", "m=1e300"], "NLGParams.m")
 add("physical", "lco-branches-c-sh-huge", "lco-branches", ["--c-sh", "1e5"], "--c-sh")
 add("physical", "coexistence-map-c-sh-huge", "coexistence-map", ["--c-sh", "1e5"], "--c-sh")
+# free play: NLGParams' range [0, 1] rad for simulate and sweep alike (sweep took any value)
+for _cmd, _opt in (("simulate", "--free-play"), ("sweep", "--free-play"), ("simulate", "--param"),
+                   ("sweep", "--param")):
+    for _name, _text in {"1e300": "1e300", "2": "2"}.items():
+        _arg = f"theta_fp={_text}" if _opt == "--param" else _text
+        add("physical", f"{_cmd}{_opt}-free-play-{_name}", _cmd, [_opt, _arg], "NLGParams.theta_fp")
+add("physical", "sweep-free-play-list-one-out", "sweep", ["--free-play", "5e-4,1e-3,5"], "theta_fp = 5.0")
+add("physical", "sweep-free-play-range-past-1", "sweep", ["--free-play", "0.5:1.5:0.5"], "theta_fp = 1.5")
+# the initial conditions --ic-scales-with-free-play makes (paper IC x theta_fp / 5e-4) within simulate's
+add("physical", "sweep-ic-scales-with-free-play-1", "sweep", ["--free-play", "1e-3,1", "--ic-scales-with-free-play"],
+    "--ic-scales-with-free-play")
+# damper and damping: NLGParams' ranges, through the option or --param
+for _cmd in ("simulate", "sweep", "critical-speed"):
+    add("physical", f"{_cmd}-c-sh-1e300", _cmd, ["--c-sh", "1e300"], "NLGParams.C_Sh")
+    add("physical", f"{_cmd}-param-damping-word", _cmd, ["--param", "damping=stiff"], "damping")
+    add("physical", f"{_cmd}-param-Cbar_S-huge", _cmd, ["--param", "Cbar_S=1e300"], "NLGParams.Cbar_S")
+add("physical", "lco-branches-free-play-1", "lco-branches", ["--free-play", "1"], "--free-play")
+add("physical", "lco-branches-speed-1e12", "lco-branches", ["--speeds", "1e12"], "--speeds")
+add("physical", "simulate-dtau-1e300", "simulate", ["--dtau", "1e300"], "dtau")
+add("physical", "sweep-dtau-1e300", "sweep", ["--dtau", "1e300"], "dtau")
 
 # ----------------------------------------------------------------------------- work and memory budgets
 add("budget", "evaluate-control-period-1e-9", "evaluate", ["--control-period", "1e-9"], "work budget")
