@@ -69,12 +69,23 @@ def task_options(num_cpus: float = 1.0, max_retries: int = 0) -> dict[str, Any]:
 
 
 def single_thread() -> None:
-    """Hold numba (and torch, when imported) to one thread in this process (task start)."""
+    """Hold numba (and torch, when imported) to one thread in this process (task start).
+
+    ``NUMBA_NUM_THREADS`` is set only while numba's thread pool is not launched yet (a fresh
+    worker): numba re-reads its environment at every compile and refuses one once the variable
+    disagrees with the pool it launched, so in a process whose pool runs already (the local
+    executor's, or a worker that compiled before) a kernel compiled after this call on a cold
+    cache would fail. There the pool keeps its size and ``numba.set_num_threads(1)`` limits the
+    work to one thread."""
     import sys
 
-    os.environ.update(TASK_ENV)
     import numba
+    from numba.np.ufunc import parallel
 
+    env = dict(TASK_ENV)
+    if parallel._is_initialized:
+        env["NUMBA_NUM_THREADS"] = str(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    os.environ.update(env)
     numba.set_num_threads(1)
     torch = sys.modules.get("torch")
     if torch is not None:
