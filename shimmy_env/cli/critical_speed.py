@@ -7,7 +7,7 @@ import argparse
 import math
 from typing import Any
 
-from .args import dump_json, model_options, params_from_args, real
+from .args import MAX_SPEED_KMH, dump_json, model_options, params_from_args, real
 
 __all__ = ["register", "run"]
 
@@ -21,8 +21,8 @@ def register(subparsers: Any) -> None:
                    help="shimmy damper [N m s/rad] (default: the parameter set's, 50)")
     p.add_argument("--steering-free", action="store_true",
                    help="report the steering-free (K_theta = 0) value as the main result")
-    p.add_argument("--v-max", type=real("v-max", "km/h", 0.0, strict=True), default=2000.0,
-                   help="search limit [km/h] (default 2000)")
+    p.add_argument("--v-max", type=real("v-max", "km/h", 0.0, strict=True, high=MAX_SPEED_KMH), default=MAX_SPEED_KMH,
+                   help="search limit [km/h], in (0, 2000] (default 2000)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 

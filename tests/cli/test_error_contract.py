@@ -102,6 +102,8 @@ for _name, _text in BAD_SEEDS.items():
 # ----------------------------------------------------------------------------- physical ranges
 add("physical", "simulate-speed-1e12", "simulate", ["--speed", "1e12"], "--speed")
 add("physical", "simulate-speed-2001", "simulate", ["--speed", "2001"], "--speed")
+add("physical", "critical-speed-v-max-1e12", "critical-speed", ["--v-max", "1e12"], "--v-max")
+add("physical", "critical-speed-v-max-2001", "critical-speed", ["--v-max", "2001"], "--v-max")
 add("physical", "simulate-speed-negative", "simulate", ["--speed=-1"], "--speed")
 add("physical", "sweep-speed-1e12", "sweep", ["--speeds", "1e12"], "--speeds")
 for _i, _name in enumerate(STATE_NAMES):  # the message names the entry as the physics' layout does
