@@ -23,19 +23,27 @@ deviation of 0.07). After each PPO update the callback takes Adam steps on the b
 epochs at PPO's learning rate, on the mean's parameters only, skipping the minibatches where
 it is zero (a policy inside the box is left as it is). It is the bounds loss of rl_games'
 continuous PPO, as separate steps instead of a term of the PPO loss.
+
+:class:`UpdateBoundary` (on-policy runs) is the callback list of a run that knows where its
+last *finished* update is, so that an interrupted run is saved there (:meth:`UpdateBoundary.rewind`)
+and not in the middle of a rollout: SB3 counts every env step of a rollout into
+``num_timesteps`` as it is collected, but trains on the rollout only once it is whole, so a
+model saved mid-rollout counts env steps it was never trained on, and a resumed run, which
+starts whole rollouts from there, would shift every later update and evaluation.
 """
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 
 from shimmy_env.evaluation import EvalGrid
 
-__all__ = ["DOMAIN_FILE", "ActionBoundsCallback", "DomainEvalCallback", "bounds_loss"]
+__all__ = ["DOMAIN_FILE", "ActionBoundsCallback", "DomainEvalCallback", "UpdateBoundary", "bounds_loss"]
 
 #: Beside ``evaluations.npz``: timesteps, suppression_rate, effort, mean_c_sh of each evaluation.
 DOMAIN_FILE = "domain.npz"
@@ -204,3 +212,121 @@ class ActionBoundsCallback(BaseCallback):
             m.policy.set_training_mode(False)
         self.logger.record("train/bounds_loss", self.last_loss)
         return self.last_loss
+
+
+class UpdateBoundary(CallbackList):
+    """A ``CallbackList`` that tracks the last finished update of an on-policy run.
+
+    An update is finished when its rollout has been trained on and the callbacks that act
+    after the update (:class:`ActionBoundsCallback`'s pull, at the next rollout start) have
+    run; it is then the state an uninterrupted run has before it collects the next rollout.
+    The list records, atomically, one of two phases:
+
+    * ``collecting`` (from the end of the children's ``on_rollout_start`` to the end of the
+      rollout): the policy is the finished one; only ``num_timesteps`` and the normalisation
+      statistics (VecNormalize's running means, updated on every env step) moved past it;
+    * ``updating`` (from the end of the rollout, through PPO's update and the next rollout
+      start's pulls): the policy may be partly updated, so a copy of what SB3 saves of the
+      model (its ``_get_torch_save_params``: policy and optimiser state) is taken at the end
+      of each rollout, before the update. It costs one copy of the network and optimiser
+      per update, nothing per env step, and changes nothing of an uninterrupted run.
+
+    :meth:`rewind` puts the model back at the last finished update: ``num_timesteps``, the
+    update counter, the progress of the schedules, the normalisation statistics and (while
+    updating) the parameters and optimiser state. The partially collected (or partially
+    trained) rollout is discarded; a resumed run collects it again. A run that stops itself
+    mid-rollout (the wall-time limit) is rewound before the end-of-training callbacks.
+
+    Parameters
+    ----------
+    callbacks : list of BaseCallback
+        The run's callbacks, in order.
+
+    Attributes
+    ----------
+    phase : str
+        ``collecting`` or ``updating``.
+    """
+
+    def __init__(self, callbacks: list[BaseCallback]) -> None:
+        super().__init__(callbacks)
+        # one attribute, replaced whole, so that an interrupt between two bytecodes never sees
+        # a phase with the other phase's data: ("collecting", point) or ("updating", (point, torch state)),
+        # a point being (num_timesteps, progress remaining, n_updates, normalisation statistics)
+        self._state: tuple[str, Any] = ("collecting", None)
+
+    @property
+    def phase(self) -> str:
+        """``collecting`` or ``updating`` (see the class)."""
+        return self._state[0]
+
+    def _point(self) -> tuple[int, float, int, Any]:
+        m = self.model
+        vn = m.get_vec_normalize_env()
+        norm = None if vn is None else (copy.deepcopy(vn.obs_rms), copy.deepcopy(vn.ret_rms))
+        return int(m.num_timesteps), float(m._current_progress_remaining), int(m._n_updates), norm
+
+    def _last_point(self) -> tuple[int, float, int, Any] | None:
+        phase, data = self._state
+        return data[0] if phase == "updating" else data
+
+    def _on_training_start(self) -> None:
+        super()._on_training_start()
+        self._state = ("collecting", self._point())
+
+    def _on_rollout_start(self) -> None:
+        super()._on_rollout_start()  # after the update's own callbacks (the bounds pull)
+        self._state = ("collecting", self._point())
+
+    def _on_rollout_end(self) -> None:
+        super()._on_rollout_end()
+        self._state = ("updating", (self._last_point(), self._torch_state()))
+
+    def _on_training_end(self) -> None:
+        if self.phase == "updating":  # the loop ended after an update: that update is finished
+            self._state = ("collecting", self._point())
+        elif self._state[1] is not None and self.model.num_timesteps != self._state[1][0]:
+            self.rewind()  # stopped mid-rollout (wall time): that rollout is never trained on
+        super()._on_training_end()
+
+    def _torch_state(self) -> dict[str, Any]:
+        from stable_baselines3.common.save_util import recursive_getattr
+
+        dicts, variables = self.model._get_torch_save_params()
+        out: dict[str, Any] = {name: copy.deepcopy(recursive_getattr(self.model, name).state_dict()) for name in dicts}
+        for name in variables:
+            out["var:" + name] = recursive_getattr(self.model, name).detach().clone()
+        return out
+
+    def finished_steps(self) -> int:
+        """``num_timesteps`` at the last finished update [env-steps]."""
+        point = self._last_point()
+        return int(self.model.num_timesteps) if point is None else point[0]
+
+    def rewind(self) -> int:
+        """Put the model back at its last finished update (see the class); returns the env
+        steps discarded [env-steps]."""
+        import torch
+        from stable_baselines3.common.save_util import recursive_getattr
+
+        m = self.model
+        phase, data = self._state
+        if data is None:
+            return 0
+        point = data[0] if phase == "updating" else data
+        if phase == "updating":
+            with torch.no_grad():
+                for name, value in data[1].items():
+                    if name.startswith("var:"):
+                        recursive_getattr(m, name[4:]).copy_(value)
+                    else:
+                        recursive_getattr(m, name).load_state_dict(value)
+        steps, progress, n_updates, norm = point
+        discarded = int(m.num_timesteps) - steps
+        m.num_timesteps, m._current_progress_remaining, m._n_updates = steps, progress, n_updates
+        vn = m.get_vec_normalize_env()
+        if vn is not None and norm is not None:
+            vn.obs_rms, vn.ret_rms = copy.deepcopy(norm[0]), copy.deepcopy(norm[1])
+        m._last_obs = None  # the env is mid-episode elsewhere: the next learn() resets it
+        self._state = ("collecting", point)
+        return discarded

@@ -97,10 +97,12 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
                remaining: int, show_bar: bool) -> Any:
     """Checkpoints, the validation EvalCallback (with the domain metrics and an end-of-run
     point, :class:`~shimmy_env.train.callbacks.DomainEvalCallback`), the wall-time limit and
-    (without a progress bar on a terminal) plain progress lines."""
+    (without a progress bar on a terminal) plain progress lines; for an on-policy algorithm
+    in an :class:`~shimmy_env.train.callbacks.UpdateBoundary` list. A resumed run (``start_steps``
+    > 0) keeps the checkpoints' and evaluations' points of an uninterrupted run."""
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
-    from .callbacks import DomainEvalCallback
+    from .callbacks import DomainEvalCallback, UpdateBoundary
 
     settings = cfg.settings
     n_envs = int(cfg.hyperparams["n_envs"])
@@ -161,12 +163,12 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
                      deterministic=True, verbose=0)]
     for cb in eval_cb:  # a resumed run keeps its earlier validation points and best model
         resmod.restore_eval_history(cb, run_path, start_steps)
-    return CallbackList([
-        *ckpt_cb,
-        *eval_cb,
-        WallTime(settings.max_wall_time_s),
-        *extra,
-    ])
+    periodic: list[BaseCallback] = [*ckpt_cb, *eval_cb]
+    for pcb in periodic:  # SB3 counts their period in calls: a resumed run keeps the run's phase
+        pcb.n_calls = start_steps // n_envs
+    listed = [*ckpt_cb, *eval_cb, WallTime(settings.max_wall_time_s), *extra]
+    # on-policy: an interrupt is saved at the last finished update (UpdateBoundary.rewind)
+    return UpdateBoundary(listed) if settings.algo in ON_POLICY else CallbackList(listed)
 
 
 #: Algorithms that collect whole rollouts of ``n_envs * n_steps`` env steps before each update.
@@ -266,6 +268,14 @@ def train(
 ) -> TrainResult:
     """Train (or resume) an agent and write its run directory.
 
+    Ctrl-C (SIGINT) and SIGTERM, from the moment the call starts, stop the run at its last
+    finished update (on-policy: the rollout in progress is discarded and collected again on
+    resume, :class:`~shimmy_env.train.callbacks.UpdateBoundary`) and save it: ``model.zip``,
+    the normalisation, the model card and the session in ``meta.json``. Before the model
+    exists (config, envs, imitation warm start) there is nothing to save: the session is
+    recorded as interrupted. SIGINT returns a result of status ``interrupted``; SIGTERM then
+    raises ``SystemExit(143)``.
+
     Parameters
     ----------
     config : str, Path, TrainConfig or dict
@@ -292,122 +302,207 @@ def train(
     ------
     ConfigError
         An invalid or missing config.
+    SystemExit
+        Status 143 after a SIGTERM (once the run directory is saved).
     """
-    import torch
-    from stable_baselines3.common.vec_env import unwrap_vec_normalize
-
-    torch.set_num_threads(1)
-    ckpt: tuple[Path, int] | None = None
-    prior_meta: dict[str, Any] = {}
-    if resume is not None:
-        run_path = Path(resume)
-        if not (run_path / "config.yaml").is_file():
-            raise ConfigError(f"--resume {str(run_path)!r}: no config.yaml in that run directory")
-        prior_meta = resmod.read_meta(run_path)
-        cfg = cfgmod.load(run_path / "config.yaml")
-        cfg = dataclasses.replace(cfg, name=prior_meta.get("config_name"))
-    else:
-        cfg = _resolve(config)
-    cfg = cfgmod.with_overrides(cfg, n_timesteps=n_timesteps, seed=seed, progress_bar=progress_bar)
-    settings, algo = cfg.settings, cfg.settings.algo
-    point: resmod.ResumePoint | None = None
-    if resume is not None:
-        point = resmod.resume_point(run_path, prior_meta, artifacts.checkpoints(run_path),
-                                    artifacts.checkpoint_vecnormalize, artifacts.checkpoint_replay_buffer,
-                                    int(cfg.hyperparams["n_timesteps"]),
-                                    normalizes=cfgmod.normalize_kwargs(cfg) is not None)
-        for torn, why in point.skipped:
-            print(f"resume: passing over the torn checkpoint {torn.name} ({why})", file=sys.stderr)
-        ckpt = (point.path, point.steps)
-    if resume is None:
-        stamp = time.strftime("%Y%m%d-%H%M%S")
-        run_path = Path(run_dir) if run_dir is not None else Path(settings.runs_dir) / (
-            f"{ENV_ID}__{algo}__{settings.seed}__{stamp}")
-        try:
-            run_path.mkdir(parents=True, exist_ok=True)
-            with (run_path / "config.yaml").open("w") as f:
-                yaml.safe_dump(cfg.to_dict(), f, sort_keys=False)
-            resmod.mark_started(run_path, {"env_id": ENV_ID, "algo": algo, "seed": settings.seed,
-                                           "config_name": cfg.name})
-        except OSError as e:
-            raise ConfigError(f"--run-dir {str(run_path)!r}: cannot write there "
-                              f"({e.strerror or type(e).__name__})") from None
-
-    from shimmy_env.warmup import ensure_compiled
-
-    ensure_compiled()  # a cold numba cache: say so and compile before the progress output starts
-    AlgoCls: Any = cfgmod._algo_class(algo)
-    venv = build_train_env(cfg, settings.seed, point.vecnormalize_pkl if point is not None else None)
-    if point is not None and point.from_final_model:
-        resmod.load_npz_normalization(venv, run_path)
-    eval_env, n_eval = build_eval_env(cfg, settings.seed)
-    start_steps = 0
-    pretrain_record: dict[str, Any] = {}
-    if ckpt is not None:
-        path, start_steps = ckpt
-        model = AlgoCls.load(str(path), env=venv, device="cpu")
-        start_steps = int(model.num_timesteps) if point is not None and point.from_final_model else start_steps
-        rb = point.replay_buffer if point is not None else None
-        if rb is not None and hasattr(model, "load_replay_buffer"):
-            model.load_replay_buffer(str(rb))
-        print(f"resuming {run_path} from {path.name} ({start_steps} steps)", file=sys.stderr)
-    else:
-        kwargs = cfgmod.algo_kwargs(cfg)
-        policy = str(cfg.hyperparams.get("policy", "MlpPolicy"))  # a zoo key: not among the algo kwargs
-        noise = cfgmod.action_noise(cfg, int(np.prod(venv.action_space.shape)))
-        if noise is not None:
-            kwargs["action_noise"] = noise
-        model = AlgoCls(policy, venv, seed=settings.seed, device="cpu", verbose=0,
-                        tensorboard_log=str(run_path / "tb"), **kwargs)
-        if settings.init_action is not None:
-            _init_action(model, settings.init_action)
-        if settings.residual.controller is not None:  # step 0 is the law: the correction's output is zero
-            from shimmy_env.control.residual import zero_action_output
-
-            zero_action_output(model)
-            pretrain_record["residual"] = {"controller": settings.residual.controller,
-                                           "scale": settings.residual.scale,
-                                           "critic_env_steps": settings.residual.critic_env_steps}
-            print(f"[train] residual policy: {settings.residual.controller} + {settings.residual.scale:g} x "
-                  "policy (output layer zeroed)", file=sys.stderr, flush=True)
-        if settings.pretrain.controller is not None:
-            from .pretrain import pretrain
-
-            if settings.pretrain.critic_env_steps >= int(cfg.hyperparams["n_timesteps"]):
-                # the config check refuses this; an --n-timesteps override (a quick run) gets here
-                print(f"[train] warning: n_timesteps = {int(cfg.hyperparams['n_timesteps']):,} is within the "
-                      f"critic warm-up (pretrain.critic_env_steps = {settings.pretrain.critic_env_steps:,}): "
-                      "the actor stays the cloned law", file=sys.stderr, flush=True)
-
-            print(f"[train] imitation warm start: {settings.pretrain.controller}, "
-                  f"{settings.pretrain.env_steps:,} demonstration env-steps", file=sys.stderr, flush=True)
-            pretrain_record["pretrain"] = pretrain(model, venv, settings.pretrain, env_kwargs(cfg), settings.seed)
-
-    total = int(cfg.hyperparams["n_timesteps"])
-    remaining = max(0, total - start_steps)
-    show_bar = settings.progress_bar and sys.stderr.isatty()
-    callbacks = _callbacks(cfg, run_path, eval_env, n_eval, start_steps, remaining, show_bar)
-    t0 = time.perf_counter()
-    steps0 = model.num_timesteps
-    status = "completed"
-    stopped_by: str | None = None
     term = _SigtermAsInterrupt()
     try:
-        with term.raising():
+        return _train(term, config, n_timesteps=n_timesteps, seed=seed, run_dir=run_dir, resume=resume,
+                      progress_bar=progress_bar)
+    finally:
+        term.restore()
+
+
+def _before_training(e: KeyboardInterrupt, stage: str, run_path: Path | None, cfg: TrainConfig | None,
+                     prior_meta: dict[str, Any], resumed: bool, start_steps: int, wall: float) -> TrainResult:
+    """An interrupt before the model exists: nothing to save; one line, and the session in
+    ``meta.json`` when the run directory exists. SIGINT returns status ``interrupted`` (or
+    re-raises before the run directory exists); SIGTERM raises ``SystemExit(143)``."""
+    sigterm = isinstance(e, Terminated)
+    what = "terminated (SIGTERM)" if sigterm else "interrupted"
+    if run_path is None or cfg is None or not (run_path / "meta.json").is_file():
+        if not sigterm:
+            raise e  # the caller's one line ("interrupted", status 130)
+        print(f"{what} while {stage}, before training started: nothing to save", file=sys.stderr, flush=True)
+        raise SystemExit(EXIT_SIGTERM)
+    prior = prior_meta.get("status")
+    artifacts.update_meta(run_path, {"status": prior if resumed and prior == "completed" else "interrupted"}, {
+        "started_from_steps": int(start_steps), "env_steps": 0, "wall_time_s": wall, "env_steps_per_s": None,
+        "ended": time.strftime("%Y-%m-%dT%H:%M:%S"), "stopped_by": "SIGTERM" if sigterm else "SIGINT",
+        "stopped_while": stage})
+    if resumed:
+        print(f"{what} while {stage}, before training resumed: nothing new to save, {run_path} is as it was "
+              "(resume with --resume)", file=sys.stderr, flush=True)
+    else:
+        print(f"{what} while {stage}, before training started: no model yet, nothing to save; the session is "
+              f"recorded in {run_path / 'meta.json'} (start again with --config)", file=sys.stderr, flush=True)
+    if sigterm:
+        raise SystemExit(EXIT_SIGTERM)
+    return TrainResult(run_dir=run_path, status="interrupted", num_timesteps=int(start_steps), env_steps=0,
+                       wall_time_s=wall, config=cfg)
+
+
+def _train(term: _SigtermAsInterrupt, config: str | Path | TrainConfig | dict[str, Any] | None, *,
+           n_timesteps: int | None, seed: int | None, run_dir: str | Path | None, resume: str | Path | None,
+           progress_bar: bool | None) -> TrainResult:
+    """:func:`train` with its SIGTERM handling ``term`` installed."""
+    from .callbacks import UpdateBoundary
+
+    t_call = time.perf_counter()
+    stage = "reading the config"
+    run_path: Path | None = None
+    cfg: TrainConfig | None = None
+    model: Any = None  # set once the model is whole (loaded, or built and warm-started)
+    callbacks: Any = None
+    learning = False
+    ckpt: tuple[Path, int] | None = None
+    prior_meta: dict[str, Any] = {}
+    start_steps = 0
+    pretrain_record: dict[str, Any] = {}
+    status = "completed"
+    stopped_by: str | None = None
+    discarded = 0
+    t0 = time.perf_counter()
+    steps0 = 0
+    try:
+        with term.raising():  # a SIGTERM from here on raises Terminated, as Ctrl-C raises KeyboardInterrupt
+            import torch
+
+            torch.set_num_threads(1)
+            if resume is not None:
+                if not (Path(resume) / "config.yaml").is_file():
+                    raise ConfigError(f"--resume {str(resume)!r}: no config.yaml in that run directory")
+                prior_meta = resmod.read_meta(Path(resume))
+                cfg = cfgmod.load(Path(resume) / "config.yaml")
+                cfg = dataclasses.replace(cfg, name=prior_meta.get("config_name"))
+            else:
+                cfg = _resolve(config)
+            cfg = cfgmod.with_overrides(cfg, n_timesteps=n_timesteps, seed=seed, progress_bar=progress_bar)
+            settings, algo = cfg.settings, cfg.settings.algo
+            n_envs = int(cfg.hyperparams["n_envs"])
+            point: resmod.ResumePoint | None = None
+            if resume is not None:
+                run_path = Path(resume)
+                on_policy = algo in ON_POLICY
+                point = resmod.resume_point(
+                    run_path, prior_meta, artifacts.checkpoints(run_path), artifacts.checkpoint_vecnormalize,
+                    artifacts.checkpoint_replay_buffer, int(cfg.hyperparams["n_timesteps"]),
+                    normalizes=cfgmod.normalize_kwargs(cfg) is not None,
+                    rollout=n_envs * int(cfg.hyperparams.get("n_steps", 2048)) if on_policy else None,
+                    replay=None if on_policy else n_envs)
+                for torn, why in point.skipped:
+                    print(f"resume: passing over the torn checkpoint {torn.name} ({why})", file=sys.stderr)
+                ckpt = (point.path, point.steps)
+            else:
+                stamp = time.strftime("%Y%m%d-%H%M%S")
+                new_path = Path(run_dir) if run_dir is not None else Path(settings.runs_dir) / (
+                    f"{ENV_ID}__{algo}__{settings.seed}__{stamp}")
+                try:
+                    new_path.mkdir(parents=True, exist_ok=True)
+                    with (new_path / "config.yaml").open("w") as f:
+                        yaml.safe_dump(cfg.to_dict(), f, sort_keys=False)
+                    resmod.mark_started(new_path, {"env_id": ENV_ID, "algo": algo, "seed": settings.seed,
+                                                   "config_name": cfg.name})
+                except OSError as e:
+                    raise ConfigError(f"--run-dir {str(new_path)!r}: cannot write there "
+                                      f"({e.strerror or type(e).__name__})") from None
+                run_path = new_path
+
+            from shimmy_env.warmup import ensure_compiled
+
+            stage = "compiling the kernels"
+            ensure_compiled()  # a cold numba cache: say so and compile before the progress output starts
+            stage = "building the envs"
+            AlgoCls: Any = cfgmod._algo_class(algo)
+            venv = build_train_env(cfg, settings.seed, point.vecnormalize_pkl if point is not None else None)
+            if point is not None and point.from_final_model:
+                resmod.load_npz_normalization(venv, run_path)
+            eval_env, n_eval = build_eval_env(cfg, settings.seed)
+            if ckpt is not None:
+                stage = "loading the model"
+                path, start_steps = ckpt
+                m = AlgoCls.load(str(path), env=venv, device="cpu")
+                rb = point.replay_buffer if point is not None else None
+                if rb is not None and hasattr(m, "load_replay_buffer"):
+                    m.load_replay_buffer(str(rb))
+                m.num_timesteps = start_steps  # the last finished update (resmod.resume_point)
+                m._last_obs = None  # the envs are new: learn() resets them and starts a whole rollout
+                saved = point.saved_steps if point is not None else None
+                at = "" if saved is None else f": its last finished update; the file counts {saved}"
+                print(f"resuming {run_path} from {path.name} ({start_steps} steps{at})", file=sys.stderr)
+            else:
+                stage = "building the model"
+                kwargs = cfgmod.algo_kwargs(cfg)
+                policy = str(cfg.hyperparams.get("policy", "MlpPolicy"))  # a zoo key: not among the algo kwargs
+                noise = cfgmod.action_noise(cfg, int(np.prod(venv.action_space.shape)))
+                if noise is not None:
+                    kwargs["action_noise"] = noise
+                m = AlgoCls(policy, venv, seed=settings.seed, device="cpu", verbose=0,
+                            tensorboard_log=str(run_path / "tb"), **kwargs)
+                if settings.init_action is not None:
+                    _init_action(m, settings.init_action)
+                if settings.residual.controller is not None:  # step 0 is the law: the correction's output is zero
+                    from shimmy_env.control.residual import zero_action_output
+
+                    zero_action_output(m)
+                    pretrain_record["residual"] = {"controller": settings.residual.controller,
+                                                   "scale": settings.residual.scale,
+                                                   "critic_env_steps": settings.residual.critic_env_steps}
+                    print(f"[train] residual policy: {settings.residual.controller} + {settings.residual.scale:g} "
+                          "x policy (output layer zeroed)", file=sys.stderr, flush=True)
+                if settings.pretrain.controller is not None:
+                    from .pretrain import pretrain
+
+                    if settings.pretrain.critic_env_steps >= int(cfg.hyperparams["n_timesteps"]):
+                        # the config check refuses this; an --n-timesteps override (a quick run) gets here
+                        print(f"[train] warning: n_timesteps = {int(cfg.hyperparams['n_timesteps']):,} is within "
+                              f"the critic warm-up (pretrain.critic_env_steps = "
+                              f"{settings.pretrain.critic_env_steps:,}): the actor stays the cloned law",
+                              file=sys.stderr, flush=True)
+
+                    print(f"[train] imitation warm start: {settings.pretrain.controller}, "
+                          f"{settings.pretrain.env_steps:,} demonstration env-steps", file=sys.stderr, flush=True)
+                    stage = "the imitation warm start"
+                    pretrain_record["pretrain"] = pretrain(m, venv, settings.pretrain, env_kwargs(cfg),
+                                                           settings.seed)
+            model = m  # whole from here: an interrupt saves it
+            stage = "training"
+            t0 = time.perf_counter()
+            steps0 = int(model.num_timesteps)
+            total = int(cfg.hyperparams["n_timesteps"])
+            remaining = max(0, total - start_steps)
+            show_bar = settings.progress_bar and sys.stderr.isatty()
+            callbacks = _callbacks(cfg, run_path, eval_env, n_eval, start_steps, remaining, show_bar)
             if remaining > 0:
+                learning = True
                 model.learn(total_timesteps=remaining, callback=callbacks, progress_bar=show_bar,
                             reset_num_timesteps=ckpt is None, tb_log_name="run")
     except KeyboardInterrupt as e:
+        if model is None:
+            return _before_training(e, stage, run_path, cfg, prior_meta, resume is not None, start_steps,
+                                    time.perf_counter() - t_call)
+        assert run_path is not None and cfg is not None
         status = "interrupted"
         stopped_by = "SIGTERM" if isinstance(e, Terminated) else "SIGINT"
         what = "terminated (SIGTERM)" if stopped_by == "SIGTERM" else "interrupted"
-        print(f"{what} at {int(model.num_timesteps):,} env-steps: saving the model so far to {run_path} (resume "
-              "with --resume)", file=sys.stderr, flush=True)
+        at_steps = int(model.num_timesteps)
+        if isinstance(callbacks, UpdateBoundary):
+            discarded = callbacks.rewind()
+        where = (f"saving the model at {int(model.num_timesteps):,}, its last finished update (the rollout in "
+                 f"progress is collected again on resume), to {run_path}") if discarded else \
+            f"saving the model so far to {run_path}"
+        print(f"{what} at {at_steps:,} env-steps: {where} (resume with --resume)", file=sys.stderr, flush=True)
     except Exception:
-        term.restore()
-        model.save(str(run_path / "model_at_failure.zip"))  # keep the work; not resumed from
+        if learning and run_path is not None:
+            term.restore()
+            model.save(str(run_path / "model_at_failure.zip"))  # keep the work; not resumed from
         raise
+    assert run_path is not None and cfg is not None
+    settings, algo = cfg.settings, cfg.settings.algo
+    total = int(cfg.hyperparams["n_timesteps"])
     try:  # a SIGTERM now waits until the run directory is complete
+        from stable_baselines3.common.vec_env import unwrap_vec_normalize
+
         wall = time.perf_counter() - t0
         steps = model.num_timesteps - steps0
         model.save(str(run_path / "model.zip"))
@@ -420,6 +515,8 @@ def train(
                                    demo_env_steps=demo_steps)
         if status == "completed":
             print(step_record(algo, cfg, total, rl_steps, demo_steps), file=sys.stderr, flush=True)
+        import torch
+
         artifacts.update_meta(run_path, {
             "env_id": ENV_ID, "algo": algo, "seed": settings.seed, "config_name": cfg.name, "git_sha": sha,
             "versions": artifacts.versions(), "n_timesteps_target": total, "num_timesteps": rl_steps,
@@ -429,7 +526,8 @@ def train(
             **pretrain_record,
         }, {"started_from_steps": int(steps0), "env_steps": int(steps), "wall_time_s": wall,
             "env_steps_per_s": steps / wall if wall > 0 else None, "ended": time.strftime("%Y-%m-%dT%H:%M:%S"),
-            **({"stopped_by": stopped_by} if stopped_by is not None else {})})
+            **({"stopped_by": stopped_by} if stopped_by is not None else {}),
+            **({"discarded_env_steps": int(discarded)} if discarded else {})})
         artifacts.plot_learning_curve(run_path)
         venv.close()
         eval_env.close()

@@ -6,12 +6,19 @@ pickles (``checkpoints/ckpt_vecnormalize_<N>_steps.pkl``, the replay buffer) amo
 **resume only run directories you wrote yourself** (unpickling a file runs its code).
 
 * :func:`resume_point`: the newer of the last checkpoint and the ``model.zip`` saved when the
-  run stopped (at its true step count; the checkpoint on a tie); refuses a completed run unless more steps are asked
-  for, and a directory with nothing to resume.  A checkpoint torn by a kill while it was written
-  (:func:`torn_file`: a zip without its directory or whose CRCs fail, a pickle without its end)
-  is passed over for the one before it; a checkpoint (or ``model.zip``) of a normalising run
-  whose normalisation file is missing is refused (resuming would restart the statistics the
-  model was trained with);
+  run stopped; refuses a completed run unless more steps are asked for, and a directory with
+  nothing to resume.  It continues from the last *finished* update.  An on-policy checkpoint
+  is taken on an env step inside a rollout, with the policy of the update before, so it
+  continues from that update's step count and the rollout is collected again (the
+  ``model.zip`` of an interrupted run is saved at its last finished update already,
+  :class:`~shimmy_env.train.callbacks.UpdateBoundary`, and wins a tie).  An off-policy run
+  (SAC, TD3) continues only from a checkpoint, with its replay buffer, one vector step back
+  (the step the checkpoint was taken on is neither stored nor trained on): its ``model.zip``
+  holds no replay buffer.  A checkpoint torn by a kill while it was written (:func:`torn_file`:
+  a zip without its directory or whose CRCs fail, a pickle without its end) is passed over for
+  the one before it; a checkpoint (or ``model.zip``) of a normalising run whose normalisation
+  file (or, off-policy, replay buffer) is missing is refused (resuming would restart the
+  statistics the model was trained with);
 * :func:`checkpoint_interval`: ``checkpoint_freq`` with ``"auto"`` resolved (a tenth of the
   run, at most 1e6 env-steps) and ``None`` kept (no checkpoints);
 * :func:`restore_eval_history`: the EvalCallback of a resumed run starts from the earlier
@@ -48,7 +55,7 @@ class ResumePoint:
     path : Path
         The model zip to load (a checkpoint or the run's ``model.zip``).
     steps : int
-        Its env-steps.
+        The env-steps to continue from: those of its last finished update (see the module).
     vecnormalize_pkl : Path or None
         The checkpoint's VecNormalize pickle (None when resuming from ``model.zip``).
     replay_buffer : Path or None
@@ -57,6 +64,8 @@ class ResumePoint:
         True when continuing from ``model.zip``.
     skipped : tuple of (Path, str)
         Newer checkpoints passed over as torn, with the reason.
+    saved_steps : int or None
+        The env-steps the file itself counts, when they differ from ``steps`` (None: the same).
     """
 
     path: Path
@@ -65,6 +74,7 @@ class ResumePoint:
     replay_buffer: Path | None
     from_final_model: bool
     skipped: tuple[tuple[Path, str], ...] = ()
+    saved_steps: int | None = None
 
 
 #: Entries every SB3 model zip holds.
@@ -121,7 +131,7 @@ def mark_started(run_path: Path, fields: dict[str, Any]) -> None:
 
 def resume_point(run_path: Path, meta: dict[str, Any], checkpoints: list[tuple[Path, int]],
                  ckpt_vecnormalize: Any, ckpt_replay_buffer: Any, target: int, *,
-                 normalizes: bool = False) -> ResumePoint:
+                 normalizes: bool = False, rollout: int | None = None, replay: int | None = None) -> ResumePoint:
     """The newer of the last whole checkpoint and the final ``model.zip`` (see the module docstring).
 
     Parameters
@@ -138,23 +148,38 @@ def resume_point(run_path: Path, meta: dict[str, Any], checkpoints: list[tuple[P
     normalizes : bool
         The run's config normalises observations: a checkpoint needs its VecNormalize file,
         ``model.zip`` its ``vecnormalize.npz``.
+    rollout : int, optional
+        An on-policy run's env-steps per rollout (``n_envs * n_steps``): a checkpoint at N
+        continues from ``((N - 1) // rollout) * rollout``, ``model.zip`` at N from
+        ``(N // rollout) * rollout``, and ``model.zip`` wins a tie.
+    replay : int, optional
+        An off-policy run's env-steps per vector step (``n_envs``): only a checkpoint with its
+        replay buffer is a resume point, at N - ``replay``.
 
     Raises
     ------
     ConfigError
         A completed run without more steps asked for, nothing (whole) to resume from, or a
-        resume point without its normalisation file.
+        resume point without its normalisation file (or, off-policy, its replay buffer).
     """
     done = int(meta.get("num_timesteps") or 0)
     model = run_path / "model.zip"
     if meta.get("status") == "completed" and done >= target:
         raise ConfigError(f"--resume {str(run_path)!r}: the run is complete at {done} env-steps; ask for more with "
                           f"--n-timesteps N (N > {done})")
-    final_ok = model.is_file() and meta.get("status") in ("interrupted", "completed")
+    final_ok = model.is_file() and meta.get("status") in ("interrupted", "completed") and replay is None
+
+    def ckpt_start(n: int) -> int:
+        if rollout is not None:
+            return max(0, (n - 1) // rollout * rollout)
+        return max(0, n - replay) if replay is not None else n
+
+    final_start = done // rollout * rollout if rollout is not None else done
     skipped: list[tuple[Path, str]] = []
     for ckpt in checkpoints:
-        if final_ok and done > ckpt[1]:  # model.zip is newer (a tie: the checkpoint, with its pickles)
-            break
+        start = ckpt_start(ckpt[1])
+        if final_ok and (final_start >= start if rollout is not None else final_start > start):
+            break  # model.zip is newer (a tie: on-policy model.zip, saved at the update; else the checkpoint)
         vn, rb = ckpt_vecnormalize(ckpt), ckpt_replay_buffer(ckpt)
         why = next((w for w in (torn_file(f) for f in (ckpt[0], vn, rb) if f is not None) if w is not None), None)
         if why is not None:
@@ -165,7 +190,11 @@ def resume_point(run_path: Path, meta: dict[str, Any], checkpoints: list[tuple[P
                               f"(ckpt_vecnormalize_{ckpt[1]}_steps.pkl); resuming would restart the statistics the "
                               "model was trained with. Restore the file, or move the checkpoint away to resume "
                               "from an earlier one")
-        return ResumePoint(ckpt[0], ckpt[1], vn, rb, False, tuple(skipped))
+        if replay is not None and rb is None:
+            raise ConfigError(f"--resume {str(run_path)!r}: checkpoint {ckpt[0].name} has no replay buffer "
+                              f"(ckpt_replay_buffer_{ckpt[1]}_steps.pkl); resuming would restart it. Restore the "
+                              "file, or move the checkpoint away to resume from an earlier one")
+        return ResumePoint(ckpt[0], start, vn, rb, False, tuple(skipped), None if start == ckpt[1] else ckpt[1])
     passed = "".join(f"; passed over {p.name} ({why})" for p, why in skipped)
     if final_ok:
         why = torn_file(model)
@@ -175,7 +204,13 @@ def resume_point(run_path: Path, meta: dict[str, Any], checkpoints: list[tuple[P
         if normalizes and not (run_path / "vecnormalize.npz").is_file():
             raise ConfigError(f"--resume {str(run_path)!r}: model.zip has no vecnormalize.npz beside it; resuming "
                               "would restart the statistics the model was trained with. Restore the file")
-        return ResumePoint(model, done, None, None, True, tuple(skipped))
+        return ResumePoint(model, final_start, None, None, True, tuple(skipped),
+                           None if final_start == done else done)
+    if replay is not None and model.is_file():
+        raise ConfigError(f"--resume {str(run_path)!r}: an off-policy run continues from a checkpoint, which holds "
+                          f"its replay buffer, and there is no whole one{passed}; model.zip holds no replay buffer "
+                          "(resuming from it would restart the buffer). Start a new run with --config, with "
+                          "checkpoint_freq set")
     raise ConfigError(f"--resume {str(run_path)!r}: nothing to resume (no whole checkpoint and no model.zip"
                       f"{passed}); start a new run with --config")
 
