@@ -462,7 +462,7 @@ def _train(term: _SigtermAsInterrupt, config: str | Path | TrainConfig | dict[st
 
                     print(f"[train] imitation warm start: {settings.pretrain.controller}, "
                           f"{settings.pretrain.env_steps:,} demonstration env-steps", file=sys.stderr, flush=True)
-                    stage = "the imitation warm start"
+                    stage = "running the imitation warm start"
                     pretrain_record["pretrain"] = pretrain(m, venv, settings.pretrain, env_kwargs(cfg),
                                                            settings.seed)
             model = m  # whole from here: an interrupt saves it

@@ -74,7 +74,9 @@ def test_sigterm_saves_the_run_and_exits_143(tmp_path: Path) -> None:
     meta = json.loads((run / "meta.json").read_text())
     assert meta["status"] == "interrupted" and len(meta["sessions"]) == 1
     session = meta["sessions"][0]
-    assert session["stopped_by"] == "SIGTERM" and session["env_steps"] == meta["num_timesteps"] > 0
+    # saved at its last finished update: whole rollouts of 2 x 64 env-steps (maybe none yet)
+    assert session["stopped_by"] == "SIGTERM" and session["env_steps"] == meta["num_timesteps"]
+    assert meta["num_timesteps"] % 128 == 0
     # and the run resumes from what was saved
     done = meta["num_timesteps"]
     raw = _raw(10**7, None)
@@ -128,9 +130,11 @@ def test_resume_passes_over_a_truncated_newest_checkpoint(checkpointed_run: Path
     assert result.status == "completed" and result.num_timesteps == 512
     err = capsys.readouterr().err
     assert "passing over the torn checkpoint ckpt_384_steps.zip" in err
-    assert "from ckpt_256_steps.zip (256 steps)" in err
+    # ckpt_256 was taken on the last env step of the 2nd rollout, before its update: it continues
+    # from the update before (128 env-steps) and collects that rollout again
+    assert "from ckpt_256_steps.zip (128 steps: its last finished update; the file counts 256)" in err
     meta = json.loads((run / "meta.json").read_text())
-    assert meta["sessions"][-1]["started_from_steps"] == 256
+    assert meta["sessions"][-1]["started_from_steps"] == 128
 
 
 def test_resume_refuses_a_checkpoint_without_its_normalisation(checkpointed_run: Path, tmp_path: Path) -> None:
