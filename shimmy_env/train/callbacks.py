@@ -328,5 +328,7 @@ class UpdateBoundary(CallbackList):
         if vn is not None and norm is not None:
             vn.obs_rms, vn.ret_rms = copy.deepcopy(norm[0]), copy.deepcopy(norm[1])
         m._last_obs = None  # the env is mid-episode elsewhere: the next learn() resets it
+        for cb in (self, *self.callbacks):  # their copy of the count (the end-of-run evaluation reads it)
+            cb.num_timesteps = steps
         self._state = ("collecting", point)
         return discarded

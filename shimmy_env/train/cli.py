@@ -12,8 +12,9 @@ Numbers are plain ASCII integers (``1_000`` is refused, as by ``shimmy-env``'s o
 The config's budgets (``n_timesteps``, ``n_envs``, the memory of its buffers,
 :mod:`shimmy_env.limits`) are checked before anything is built; ``--no-limits`` skips them.
 
-Exit status: 0 done, 2 bad argument or config, 1 runtime failure, 130 interrupted (the model
-so far is saved; continue with ``--resume``).
+Exit status: 0 done, 2 bad argument or config, 1 runtime failure, 130 interrupted (Ctrl-C) and
+143 terminated (SIGTERM): the run is saved at its last finished update (continue with
+``--resume``), or, before the model exists, its session is recorded in ``meta.json``; one line.
 
 Nothing here imports stable-baselines3 until a run starts, so the parser can be built
 without the [train] extra.

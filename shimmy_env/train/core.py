@@ -491,7 +491,8 @@ def _train(term: _SigtermAsInterrupt, config: str | Path | TrainConfig | dict[st
         where = (f"saving the model at {int(model.num_timesteps):,}, its last finished update (the rollout in "
                  f"progress is collected again on resume), to {run_path}") if discarded else \
             f"saving the model so far to {run_path}"
-        print(f"{what} at {at_steps:,} env-steps: {where} (resume with --resume)", file=sys.stderr, flush=True)
+        how = "--resume" if algo in ON_POLICY else "--resume: from the last checkpoint, which holds the replay buffer"
+        print(f"{what} at {at_steps:,} env-steps: {where} (resume with {how})", file=sys.stderr, flush=True)
     except Exception:
         if learning and run_path is not None:
             term.restore()

@@ -236,6 +236,34 @@ def test_interrupted_and_resumed_run_trains_as_an_uninterrupted_one(
         assert [int(t) for t in z["timesteps"]] == uninterrupted[1]
 
 
+def test_a_run_that_stops_itself_mid_rollout_is_saved_at_its_last_update(
+        uninterrupted: tuple[int, list[int], int], shorter_run: Any, tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A callback that ends training inside a rollout (the wall-time limit does so): SB3 never
+    trains on that rollout, so the run is saved at the update before, with its end-of-run
+    validation point there."""
+    class Stop(BaseCallback):
+        def _on_step(self) -> bool:
+            return self.model.num_timesteps != 3 * ROLLOUT + 50
+
+    make = core._callbacks
+
+    def with_stop(*args: Any, **kwargs: Any) -> Any:
+        cbs = make(*args, **kwargs)
+        cbs.callbacks.append(Stop())
+        return cbs
+
+    monkeypatch.setattr(core, "_callbacks", with_stop)
+    run = tmp_path / "run"
+    assert train(copy.deepcopy(_ppo()), run_dir=run).num_timesteps == 3 * ROLLOUT
+    monkeypatch.undo()
+    _same_state(run, shorter_run(3 * ROLLOUT))
+    assert _record(run)[1] == [320, 384]  # the end-of-run point at the saved step
+    train(resume=run)
+    n_updates, evals, steps = uninterrupted
+    assert _record(run) == (n_updates, sorted([*evals, 384]), steps)
+
+
 def test_resume_from_a_checkpoint_inside_a_rollout(uninterrupted: tuple[int, list[int], int],
                                                    tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A run killed (no model.zip) after its checkpoint at 500 env-steps, inside the 4th rollout:
@@ -400,7 +428,10 @@ def test_interrupt_in_the_imitation_warm_start_saves_no_half_cloned_model(
     raw["shimmy_env"]["pretrain"] = {"controller": "onoff:threshold=0.02", "env_steps": 256, "epochs": 1,
                                      "batch_size": 128, "critic_env_steps": 256}
     run = tmp_path / "run"
-    result = train(raw, run_dir=run)
+    try:
+        result = train(raw, run_dir=run)
+    except KeyboardInterrupt:
+        pytest.fail("the Ctrl-C left train() without a word on the run")
     assert result.status == "interrupted" and result.env_steps == 0
     assert not (run / "model.zip").exists()
     err = capsys.readouterr().err
