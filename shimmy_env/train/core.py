@@ -197,8 +197,9 @@ EXIT_SIGTERM = 143
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM during ``model.learn``: handled as Ctrl-C is (the model so far, its normalisation
-    and the session are saved), after which :func:`train` exits with status 143."""
+    """SIGTERM during :func:`train` (before the run directory is being saved): handled as Ctrl-C
+    is (the model at its last finished update, its normalisation and the session are saved; before
+    the model exists, the session), after which :func:`train` exits with status 143."""
 
 
 class _SigtermAsInterrupt:
