@@ -27,7 +27,9 @@ runs real workloads, each in a fresh subprocess with ``PYTHONPATH`` set to A (th
 checkout) or B (this one): the vector env's step (``NLGShimmyVectorEnv``, a fixed
 chattering on-off action pattern, default thread policy) at B = 1, 8, 64, 127, 200 and 1024 envs,
 and a default-grid ``shimmy-env evaluate`` (four baseline controllers, passive sweep 0 and
-200, no plots).  A and B
+200, no plots); with ``--ab-recorded``, the recorded runs instead (``AB_RECORDED``: one
+20 s ``simulate``, ``simulate_batch`` of 8, 64 and 200 runs, the Fig. 7 ``sweep``; each a
+median of 5 after a warm-up).  A and B
 alternate within each repeat (ABBA order over repeats), and each repeat gives a ratio
 B / A of two runs measured back to back, so a load change on a shared machine hits both
 sides of most ratios; the median ratio per workload is reported (> 1: B is slower).
@@ -165,8 +167,8 @@ def bench_fig7(repeats: int = 3) -> dict[str, float]:
 
 
 # ------------------------------------------------------------------------------------ A/B
-#: Env batch sizes of the A/B: one env, and both sides of the thresholds of the driver choice
-#: (BLOCK_MIN_BATCH = 128, PARALLEL_MIN_BATCH = 64).
+#: Env batch sizes of the A/B: one env, and both sides of a block (64) and of the threaded
+#: driver's threshold (BLOCK_MIN_BATCH = 128).
 AB_BATCHES = (1, 8, 64, 127, 200, 1024)
 #: Controllers of the A/B evaluation (default grid, passive reference sweep 0 and 200).
 AB_EVAL_CONTROLLERS = "passive:100,scheduled,onoff,clipped"
@@ -192,11 +194,50 @@ def env_step_seconds(B: int, n_steps: int) -> float:
     return float(np.median(times))
 
 
+#: Recorded-run workloads of ``--ab-recorded``: one long ``simulate`` (every substep recorded),
+#: ``simulate_batch`` over B runs (1 s tail recorded), the Fig. 7 ``sweep`` (345 runs).
+AB_RECORDED = ("simulate", "batch:8", "batch:64", "batch:200", "sweep")
+
+
+def recorded_seconds(kind: str, arg: str, repeats: int = 5) -> float:
+    """Median wall time [s] of a recorded workload (after a warm-up): ``simulate`` (paper
+    case, 20 s, every substep), ``batch`` with ``arg`` = B (``simulate_batch``, speeds
+    60-320 km/h and five free plays, 5 s each, default 1 s tail every 4th substep) or
+    ``sweep`` (:func:`bench_fig7`'s grid, 20 s)."""
+    from shimmy_env.physics import KMH, NLGParams, simulate, simulate_batch, sweep
+
+    p = NLGParams(theta_fp=5e-4)
+    if kind == "simulate":
+        def once() -> object:
+            return simulate(p, 150 * KMH, 20.0, C_Sh=50.0)
+    elif kind == "batch":
+        B = int(arg)
+        V = np.linspace(60.0, 320.0, B) * KMH
+        fp = np.resize([5e-4, 1e-3, 2e-3, 5e-3, 1e-2], B)
+
+        def once() -> object:
+            return simulate_batch(p, V, 5.0, C_Sh=50.0, theta_fp=fp)
+    else:
+        Vs = np.arange(10.0, 350.0 + 1e-9, 5.0) * KMH
+
+        def once() -> object:
+            return sweep(NLGParams(), Vs, [5e-4, 1e-3, 2e-3, 5e-3, 1e-2], [50.0], t_end=20.0)
+    once()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        once()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
 def _ab_worker(kind: str, arg: str) -> None:
     """One A/B measurement in this process; prints {"seconds": ...} as JSON."""
     if kind == "step":
         B = int(arg)
         sec = env_step_seconds(B, max(200, 200_000 // max(B, 1) // 10))
+    elif kind in ("simulate", "batch", "sweep"):
+        sec = recorded_seconds(kind, arg)
     else:  # "evaluate": wall time of a default-grid evaluation into the folder ``arg``
         from shimmy_env.cli.main import main as cli_main
 
@@ -269,6 +310,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ab-repeats", type=int, default=5, help="repeats of each A/B pair (median of the ratios)")
     ap.add_argument("--ab-workloads", default=",".join([f"step:{b}" for b in AB_BATCHES] + ["evaluate"]),
                     help="comma-separated A/B workloads: step:B (env step at B envs) and evaluate")
+    ap.add_argument("--ab-recorded", action="store_true",
+                    help="with --ab: the recorded-run workloads (simulate, simulate_batch, sweep) instead")
     ap.add_argument("--ab-worker", nargs=2, metavar=("KIND", "ARG"), default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.ab_worker is not None:
@@ -277,7 +320,8 @@ def main(argv: list[str] | None = None) -> int:
     if a.ab is not None:
         print(f"A/B: A = {os.path.abspath(a.ab)}, B = {os.path.abspath(a.ab_b) if a.ab_b else 'this checkout'}; "
               f"{a.ab_repeats} interleaved repeats", flush=True)
-        res = run_ab(a.ab, a.ab_repeats, a.ab_workloads.split(","), a.ab_b)
+        workloads = list(AB_RECORDED) if a.ab_recorded else a.ab_workloads.split(",")
+        res = run_ab(a.ab, a.ab_repeats, workloads, a.ab_b)
         print()
         print(f"{'workload':<12} {'median A':>12} {'median B':>12} {'median B/A':>11} {'min..max B/A':>14}")
         for w, r in res.items():

@@ -5,7 +5,7 @@ reinforcement learning (a test enforces it).
 
 Modules: :mod:`.params` (parameters, presets), :mod:`.model` (eqs. 1-5, matrices, packed
 coefficients), :mod:`.layout` (named columns of the batched arrays), :mod:`.newmark`
-(the Newmark-beta step), :mod:`.drivers` (element and block drivers), :mod:`.windows`
+(the Newmark-beta step), :mod:`.drivers` (the block driver), :mod:`.windows`
 (``run_windows``, ``bind_windows``), :mod:`.threads` (thread policy), :mod:`.simulation`
 (``simulate``, ``simulate_batch``, ``sweep``), :mod:`.results`, :mod:`.analysis`
 (eigenvalues, critical speeds, envelopes); limit cycles: the subpackage :mod:`.lco`
@@ -83,7 +83,7 @@ from .params import KMH, KMH_PER_MPS, PRESETS, NLGParams, preset
 from .results import BatchResult, SimulationResult, SteadyMetrics, SweepResult
 from .simulation import DEFAULT_DTAU, simulate, simulate_batch, substep, sweep
 from .threads import get_num_threads, set_num_threads
-from .windows import BLOCK_MIN_BATCH, PARALLEL_MIN_BATCH, bind_windows, equilibrium_accel, run_windows
+from .windows import BLOCK_MIN_BATCH, bind_windows, equilibrium_accel, run_windows
 
 __all__ = [
     "CLASSES", "G0", "KMH", "KMH_PER_MPS", "PRESETS", "DEFAULT_DTAU",
@@ -92,7 +92,7 @@ __all__ = [
     "NLGParams", "preset", "CriticalSpeed", "ModalResult", "SteadyMetrics", "SimulationResult",
     "BatchResult", "SweepResult", "classify_envelope", "critical_speed", "dominant_frequency",
     "eigen_analysis", "max_growth_rate", "equilibrium_accel", "run_windows", "bind_windows", "entry_point",
-    "PARALLEL_MIN_BATCH", "BLOCK_MIN_BATCH", "dead_zone", "derivative", "hub_acceleration", "hub_accel",
+    "BLOCK_MIN_BATCH", "dead_zone", "derivative", "hub_acceleration", "hub_accel",
     "pack_coefficients", "paper_initial_state", "state_matrix", "simulate", "simulate_batch", "substep", "sweep",
     "threads", "set_num_threads", "get_num_threads",
     "lco_diagram", "fold_curves", "df_branch", "solve_orbit",

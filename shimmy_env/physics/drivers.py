@@ -1,63 +1,52 @@
-"""Drivers of the Newmark-beta step over windows and batches: element, block, replay.
+"""The driver of the Newmark-beta step over windows and batches: the block driver.
 
 The step itself is :mod:`.newmark`'s.  A *window* is ``n_sub`` substeps with constant
 forward speed V and damper C_Sh; a call advances a batch of B elements over W windows
-(:func:`shimmy_env.physics.run_windows`).  Two drivers:
+(:func:`shimmy_env.physics.run_windows`).  There is one driver, :func:`_integrate_block`:
+it advances BK = 64 elements ("slots") of a work array together, one substep of every
+slot per pass (:func:`_block_pass`: branch-free with a compile-time row stride, so LLVM
+vectorises it over the slots; throughput-bound).  A batch of fewer than BK elements is
+one partial block (its unused slots repeat an element and are never written out); larger
+batches are several blocks, on the calling thread or in threads (:func:`_run_blocks`,
+:func:`_run_blocks_serial`).
 
-* the **element driver** (:func:`_integrate_element`) runs one element through all its
-  windows, substep after substep (latency-bound), checks the bounds after every substep
-  and records samples;
-* the **block driver** (:func:`_integrate_block`) advances BK = 64 elements ("slots") of
-  a work array together, one substep of every slot per pass (throughput-bound: the pass
-  is branch-free with a compile-time row stride, so LLVM vectorises it over the slots).
-  It records nothing and checks the bounds once per window; a slot that failed in a
-  window is then *replayed* (:func:`_replay_window`).
+One answer per element
+----------------------
+Every number an element gets comes from the same compiled instructions, whatever its
+batch, block, slot, thread, and whether samples are recorded:
 
-What is shared
---------------
-* :func:`_window` is the one per-window routine of one element: the substep loop with
-  the bounds check after every substep, the window statistics and the recording.  The
-  element driver calls it for each window; the failure replay is the very same routine
-  applied to the failed slot, from its saved window-start state, so it stops at the
-  same substep with the last good state and the statistics up to it.  Two arguments
-  set the variant: ``branchless`` (the element driver's branchy region search, or the
-  vector pass's branch-free selection, which the replay continues; the two agree to
-  round-off) and ``rec`` (an array of zero samples records nothing).
-* The window set-up (equilibrium accelerations :func:`~.newmark._equilibrium`, then the
-  step maps :func:`~.newmark._maps_into`), the coefficient unpacking
-  (:func:`~.newmark._coef_tuple`), the substep (:func:`~.newmark._substep`), the maxima
-  update (:func:`_maxima`) and the hub acceleration (:func:`~.newmark.hub_accel`) are
-  the same functions in both drivers.  (The block driver calls the two set-up functions
-  itself, as it stores the accelerations of live slots between them: keeping that order
-  keeps its compiled code, and so its results, bit-identical to the previous layout.)
+* the state, accelerations and window statistics of every substep come from
+  :func:`_block_pass`, the one compiled loop over the BK slots (the per-slot arithmetic of
+  a vectorised loop does not depend on the slot or on the other slots' values);
+* recorded samples (``rec``) are copied out of the work rows between passes (the pass
+  stores each substep's hub acceleration in a row for this), so recording changes no
+  arithmetic: a recorded run's final state, statistics and failures equal the same run
+  unrecorded, bit for bit, and its last good sample is its final state;
+* a slot that failed in a window is found after the window (:func:`_window_failed`) and
+  the window is *replayed* by the same :func:`_block_pass`, one substep at a time, from
+  the saved window-start lanes (:func:`_replay_window`): the replay retraces the failed
+  slot's path exactly and stops it at its first failing substep, with the last good
+  state and the statistics up to it.
 
-Why the block driver's substep pass is not :func:`_window`: the pass must run *one*
-substep of all BK slots before the next substep (the vector loop is the loop over slots,
-innermost, so consecutive iterations are independent lanes), whereas :func:`_window` runs
-all substeps of *one* element (each iteration depends on the previous one).  Calling
-:func:`_window` per slot would make the block driver latency-bound like the element
-driver.  The pass therefore carries each slot's state and statistics in work rows
-(:func:`_lane_substep`: :func:`~.newmark._substep` + :func:`_maxima`), without a bounds
-check and with the cheapest form of the theta'^2 integral: a running sum of theta'^2
-(one multiply-add per substep, :func:`_lane_substep`) closed by the trapezoid end
-correction after the window (:func:`_trapezoid_close`).  The element window accumulates
-the trapezoid term by term (:func:`_trapezoid_add`, three operations per substep, which
-the latency-bound element driver hides).  Both are the trapezoidal rule; they differ by
-round-off only, and the element form is kept so that single runs stay bit-identical.
+(Before issue #26 a scalar *element driver* ran recorded runs and the failure replay:
+element-major, one element through all its windows, bounds checked after every substep.
+Its scalar code equalled the vector pass only to round-off, ~1e-15 relative, as the
+compiler contracts multiply-adds into FMAs differently in scalar and vectorised code and
+its region search and trapezoid differed in form; on-off control amplifies that into
+different episodes.  It was ~5x faster for one recorded element, and recorded batches
+of >= BK elements ran ~3x slower on it; it was dropped so that there is one answer.)
 
-Which driver runs (:mod:`.windows`): the block driver for every unrecorded call, whatever
-the batch size (a batch of fewer than BK elements is one partial block), so that an
-element's result does not depend on its batch: the vector pass runs the same instructions
-for every slot of every block.  The element driver's scalar code equals it only to
-round-off (the compiler contracts multiply-adds into FMAs differently in scalar and
-vectorised code, and the region search and the trapezoid differ in form), so it runs only
-where samples are recorded.
+The window statistics' theta'^2 integral is the trapezoidal rule in its cheapest form: a
+running sum of theta'^2 over the substep ends (one multiply-add per substep, in the pass)
+closed by the end correction after the window (:func:`_trapezoid_close`).
 
 Failure handling: a non-finite value, or |theta| or |y| beyond the given (finite, > 0)
 limits at a substep end, stops that batch element, keeps its last good state and reports
 the substep index in ``fail_step`` (``-1`` means it ran to the end).  No NaN is written
-to the state.  The block driver finds the slots that failed in a window exactly, from
-the window maxima of |y| and |theta| and the end state (:func:`_window_failed`).
+to the state; the samples after the failing substep are NaN.  The pass carries no
+per-substep bounds check (failures are rare: the episode or run ends); the slots that
+failed in a window are found exactly, from the window maxima of |y| and |theta| and the
+end state (:func:`_window_failed`), and their window is replayed.
 
 Kernel outputs per window (``stats[b, w, :]``, ``STAT_NAMES``): max |y|, max |theta|,
 max |Delta|, max |hub acceleration| over the window's substep ends, and the integral of
@@ -74,7 +63,6 @@ from .jit import JIT, _prefer_wide_vectors
 from .layout import (
     A_THETA,
     A_Y,
-    C_L,
     N_ACC,
     N_COEF,
     N_REC,
@@ -86,8 +74,6 @@ from .layout import (
     R_THETADOT,
     R_Y,
     R_YDOT,
-    S_DELTA,
-    S_HUB,
     S_THETA,
     S_THETADOT_SQ,
     S_Y,
@@ -111,8 +97,10 @@ _L_AY = N_STATE + A_Y
 _L_AT = N_STATE + A_THETA
 _W_STATS = _N_LSTATE
 _N_LANE = _N_LSTATE + N_STATS
+#: Hub acceleration at the slot's last substep end (written by the pass, read by the recording).
+_W_HUB = _N_LANE
 #: Failing substep of the slot (-1: alive; dead slots of a partial block 0).
-_W_FAIL = _N_LANE
+_W_FAIL = _W_HUB + 1
 #: The slot's coefficients (``COEF_NAMES``), then V and C_Sh of the current window.
 _W_COEF = _W_FAIL + 1
 _W_V = _W_COEF + N_COEF
@@ -121,16 +109,22 @@ _W_CSH = _W_V + 1
 _W_MAP = _W_CSH + 1
 #: The slot's lane state (7 rows) at the start of the current window.
 _W_XS0 = _W_MAP + N_MAP
+#: 1.0 if the slot failed in the current window (found by :func:`_window_failed`), else 0.0.
+_W_HIT = _W_XS0 + _N_LSTATE
+#: The replay's lanes (12 rows each): before its current substep, and at the window's end
+#: (for a failed slot: its last good lane).
+_W_PREV = _W_HIT + 1
+_W_END = _W_PREV + _N_LANE
 #: Floats of one block's work array.
-_WK_LEN = (_W_XS0 + _N_LSTATE) * BK
+_WK_LEN = (_W_END + _N_LANE) * BK
 
 
 @nb.njit(inline="always", **JIT)
 def _maxima(s_y, s_t, s_D, s_a, y, th, D, hub):  # type: ignore[no-untyped-def]
     """Window maxima of |y|, |theta|, |Delta|, |hub acceleration| updated with a substep end.
 
-    ``m if m > s else s`` keeps the old maximum if m is NaN (the block driver's pass does
-    not stop at a non-finite state; the element window never passes one).
+    ``m if m > s else s`` keeps the old maximum if m is NaN (the pass does not stop at a
+    non-finite state).
     """
     m_y = abs(y)
     m_t = abs(th)
@@ -141,146 +135,10 @@ def _maxima(s_y, s_t, s_D, s_a, y, th, D, hub):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(inline="always", **JIT)
-def _trapezoid_add(s, gg, v0, v1):  # type: ignore[no-untyped-def]
-    """Running trapezoid of theta'^2 dt: s + h/2 (v0^2 + v1^2), gg = h/2 [s]."""
-    return s + gg * (v0 * v0 + v1 * v1)
-
-
-@nb.njit(inline="always", **JIT)
 def _trapezoid_close(gg, sum_sq, v0, vn):  # type: ignore[no-untyped-def]
     """Trapezoid of theta'^2 dt over a window from the sum of theta'^2 at its substep ends:
     h/2 (v0^2 + 2 (v1^2 + ... + v(n-1)^2) + vn^2) = h/2 (2 sum_1..n vk^2 + v0^2 - vn^2)."""
     return gg * ((2.0 * sum_sq + v0 * v0) - vn * vn)
-
-
-@nb.njit(inline="always", **JIT)
-def _record(rec, b, k, rec_start, rec_every, y, th, vy, vt, D, hub):  # type: ignore[no-untyped-def]
-    """Sample after substep k (counted from 1) into ``rec[b]`` if k is a recorded substep."""
-    n_rec = rec.shape[1]
-    if k >= rec_start and n_rec > 0:
-        jr = k - rec_start
-        if jr % rec_every == 0:
-            jr //= rec_every
-            if jr < n_rec:
-                rec[b, jr, R_Y] = y
-                rec[b, jr, R_THETA] = th
-                rec[b, jr, R_YDOT] = vy
-                rec[b, jr, R_THETADOT] = vt
-                rec[b, jr, R_DELTA] = D
-                rec[b, jr, R_HUB] = hub
-
-
-@nb.njit(inline="always", **JIT)
-def _window(s, wk, mo, L, h, n_sub, k, branchless, theta_limit, y_limit, rec, b, rec_start,
-            rec_every):  # type: ignore[no-untyped-def]
-    """One window of one element: ``n_sub`` substeps, bounds checked after each.
-
-    Parameters
-    ----------
-    s : tuple of 7 floats
-        y [m], theta [rad], y' [m/s], theta' [rad/s], Delta [m], y'' [m/s^2],
-        theta'' [rad/s^2] at the window start (accelerations from
-        :func:`~.newmark._equilibrium`).
-    wk, mo : the element's step maps, at ``wk[mo + r * BK]``.
-    L : float
-        Caster length [m] (hub acceleration).
-    h : float
-        Substep [s].
-    n_sub, k : int
-        Substeps in the window, substeps done before it (fail index base).
-    branchless : bool
-        Form of the region selection (:func:`~.newmark._substep`).
-    theta_limit, y_limit : float
-        Bounds [rad], [m].
-    rec, b, rec_start, rec_every
-        Samples after substep ``rec_start + j rec_every`` (counted from 1 by ``k``) go to
-        ``rec[b, j]``; a ``rec`` of zero samples records nothing.
-
-    Returns
-    -------
-    state : tuple of 7 floats
-        The last good state and accelerations.
-    stats : tuple of 5 floats
-        Window statistics up to the last good substep (``STAT_NAMES``).
-    k : int
-        Substeps done, this window included.
-    fail : int
-        Index of the failing substep (-1: none): the substep is not taken.
-    """
-    y, th, vy, vt, D, ay, at = s
-    bb = 0.25 * h * h  # Newmark beta h^2
-    gg = 0.5 * h  # Newmark gamma h
-    s_y = 0.0
-    s_t = 0.0
-    s_D = 0.0
-    s_a = 0.0
-    s_int = 0.0
-    fail = -1
-    for _ in range(n_sub):
-        y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg, branchless)
-        if not _ok(y1, th1, theta_limit, y_limit):
-            fail = k
-            break
-        s_int = _trapezoid_add(s_int, gg, vt, vt1)
-        y = y1
-        th = th1
-        vy = vy1
-        vt = vt1
-        D = D1
-        ay = ay1
-        at = at1
-        k += 1
-        hub = hub_accel(ay, at, L)
-        s_y, s_t, s_D, s_a = _maxima(s_y, s_t, s_D, s_a, y, th, D, hub)
-        _record(rec, b, k, rec_start, rec_every, y, th, vy, vt, D, hub)
-    return (y, th, vy, vt, D, ay, at), (s_y, s_t, s_D, s_a, s_int), k, fail
-
-
-@nb.njit(**JIT)
-def _integrate_element(
-    b, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
-    theta_limit, y_limit, wk,
-):  # type: ignore[no-untyped-def]
-    """Element-major driver: all windows of element b (latency-bound, records samples).
-
-    ``wk`` is a work array of ``_WK_LEN`` floats (only slot 0 of the map rows is used; it
-    is written before it is read), passed in so a caller stepping often allocates nothing.
-    """
-    c = _coef_tuple(coef[b], 0, 1)
-    L = c[C_L]
-    mo = _W_MAP * BK
-    y = x[b, X_Y]
-    th = x[b, X_THETA]
-    vy = x[b, X_YDOT]
-    vt = x[b, X_THETADOT]
-    D = x[b, X_DELTA]
-    ay = 0.0
-    at = 0.0
-    fail_step[b] = -1
-    k = 0  # substeps completed in this call
-    for w in range(V.shape[1]):
-        # Accelerations re-derived from equilibrium with this window's V and C_Sh.
-        ay, at = _equilibrium(c, V[b, w], csh[b, w], y, th, vy, vt, D)
-        _maps_into(c, V[b, w], csh[b, w], h, wk, mo)
-        st, sw, k, fail = _window((y, th, vy, vt, D, ay, at), wk, mo, L, h, n_sub, k, False, theta_limit,
-                                  y_limit, rec, b, rec_start, rec_every)
-        y, th, vy, vt, D, ay, at = st
-        s_y, s_t, s_D, s_a, s_int = sw
-        stats[b, w, S_Y] = s_y
-        stats[b, w, S_THETA] = s_t
-        stats[b, w, S_DELTA] = s_D
-        stats[b, w, S_HUB] = s_a
-        stats[b, w, S_THETADOT_SQ] = s_int
-        if fail >= 0:
-            fail_step[b] = fail
-            break
-    x[b, X_Y] = y
-    x[b, X_THETA] = th
-    x[b, X_YDOT] = vy
-    x[b, X_THETADOT] = vt
-    x[b, X_DELTA] = D
-    acc_out[b, A_Y] = ay
-    acc_out[b, A_THETA] = at
 
 
 @nb.njit(inline="always", **JIT)
@@ -292,13 +150,15 @@ def _lane_load(wk, j):  # type: ignore[no-untyped-def]
 
 @nb.njit(inline="always", **JIT)
 def _lane_store(wk, j, ln):  # type: ignore[no-untyped-def]
-    for r in range(_N_LANE):
+    """Slot j's lane and hub acceleration (rows 0-12) from :func:`_lane_substep`'s tuple."""
+    for r in range(_N_LANE + 1):
         wk[r * BK + j] = ln[r]
 
 
 @nb.njit(inline="always", **JIT)
 def _lane_substep(ln, wk, j, h, bb, gg):  # type: ignore[no-untyped-def]
-    """One branch-free substep of slot j and its window statistics (see :func:`_lane_load`).
+    """One branch-free substep of slot j and its window statistics (see :func:`_lane_load`);
+    returns the new lane and the hub acceleration at the substep end.
 
     The theta'^2 row accumulates the sum of theta'^2 over the substep ends; the window's
     trapezoidal integral follows from it and the end points after the window
@@ -307,12 +167,30 @@ def _lane_substep(ln, wk, j, h, bb, gg):  # type: ignore[no-untyped-def]
     No bounds check here: a slot that leaves the bounds keeps integrating (its lanes are
     independent of the others).  :func:`_window_failed` finds it after the window from
     the maxima of |y| and |theta| and the end state, and :func:`_replay_window` then
-    recomputes that window up to its first failing substep.
+    retraces that window up to its first failing substep.
     """
     y, th, vy, vt, D, ay, at, s_y, s_t, s_D, s_a, s_i = ln
-    y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, _W_MAP * BK + j, h, bb, gg, True)
-    s_y, s_t, s_D, s_a = _maxima(s_y, s_t, s_D, s_a, y1, th1, D1, hub_accel(ay1, at1, wk[(_W_MAP + _M_L) * BK + j]))
-    return y1, th1, vy1, vt1, D1, ay1, at1, s_y, s_t, s_D, s_a, s_i + vt1 * vt1
+    y1, th1, vy1, vt1, D1, ay1, at1 = _substep(y, th, vy, vt, D, ay, at, wk, _W_MAP * BK + j, h, bb, gg)
+    hub = hub_accel(ay1, at1, wk[(_W_MAP + _M_L) * BK + j])
+    s_y, s_t, s_D, s_a = _maxima(s_y, s_t, s_D, s_a, y1, th1, D1, hub)
+    return y1, th1, vy1, vt1, D1, ay1, at1, s_y, s_t, s_D, s_a, s_i + vt1 * vt1, hub
+
+
+@nb.njit(**JIT)
+def _block_pass(wk, n, h, bb, gg):  # type: ignore[no-untyped-def]
+    """n substeps of every slot of a block's work array, one substep of all BK slots per pass.
+
+    The one compiled loop that integrates (the window pass and the failure replay both
+    call it; it is a function of its own so that both run the same machine code).  The
+    inner loop runs over a fixed BK slots with compile-time row stride and is branch-free,
+    so LLVM vectorises it over the slots.  (Two substeps per pass, which keeps a slot in
+    registers between them, measured 12-25 % slower: the longer dependency chain per
+    iteration and the register pressure cost more than the halved memory traffic.)
+    """
+    _prefer_wide_vectors()
+    for _k in range(n):
+        for j in range(BK):
+            _lane_store(wk, j, _lane_substep(_lane_load(wk, j), wk, j, h, bb, gg))
 
 
 @nb.njit(inline="always", **JIT)
@@ -330,51 +208,104 @@ def _window_failed(wk, j, theta_limit, y_limit):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(**JIT)
-def _replay_window(wk, j, k0, n_sub, h, theta_limit, y_limit):  # type: ignore[no-untyped-def]
-    """Slot j's window again, by the element driver's window routine (:func:`_window`),
-    from its saved start state: stops at the first failing substep, with the last good
-    state, the statistics up to it and the failing substep index (-1 if the replay finds
-    none: the vector pass's verdict is re-derived; they agree but for round-off)."""
-    o = _W_XS0 * BK + j
-    s0 = (wk[o], wk[o + BK], wk[o + 2 * BK], wk[o + 3 * BK], wk[o + 4 * BK], wk[o + 5 * BK], wk[o + 6 * BK])
-    no_rec = np.empty((1, 0, N_REC))
-    st, sw, _, fail = _window(s0, wk, _W_MAP * BK + j, wk[(_W_MAP + _M_L) * BK + j], h, n_sub, k0, True,
-                              theta_limit, y_limit, no_rec, 0, 1, 1)
-    for r in range(_N_LSTATE):
-        wk[r * BK + j] = st[r]
-    for r in range(N_STATS):
-        wk[(_W_STATS + r) * BK + j] = sw[r]
-    wk[_W_FAIL * BK + j] = float(fail)
+def _replay_window(wk, k0, n_sub, h, bb, gg, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+    """The window again for the slots marked in the ``_W_HIT`` row, stopping each at its
+    first failing substep.
+
+    The end-of-window lanes of every slot are saved (``_W_END``); the lanes go back to the
+    window start (``_W_XS0``, statistics zeroed) and :func:`_block_pass` retraces the
+    window one substep at a time, the bounds (:func:`~.newmark._ok`) of the marked slots
+    checked after each.  At a marked slot's first failing substep its lane before that
+    substep (``_W_PREV``) replaces its saved end lane and the substep index k0 + i goes to
+    ``_W_FAIL``; after the last marked slot is found the saved lanes are restored.  The
+    pass being the window pass itself, the replay's path is the window's, bit for bit (a
+    marked slot is therefore always found; one that were not would keep its end lane).
+    """
+    lane = _N_LANE * BK
+    for i in range(lane):
+        wk[_W_END * BK + i] = wk[i]
+    for i in range(_N_LSTATE * BK):
+        wk[i] = wk[_W_XS0 * BK + i]
+    for i in range(_W_STATS * BK, lane):
+        wk[i] = 0.0
+    left = 0
+    for j in range(BK):
+        if wk[_W_HIT * BK + j] > 0.0:
+            left += 1
+    for i in range(n_sub):
+        if left == 0:
+            break
+        for r in range(lane):
+            wk[_W_PREV * BK + r] = wk[r]
+        _block_pass(wk, 1, h, bb, gg)
+        for j in range(BK):
+            if wk[_W_HIT * BK + j] > 0.0 and wk[_W_FAIL * BK + j] < 0.0 \
+                    and not _ok(wk[X_Y * BK + j], wk[X_THETA * BK + j], theta_limit, y_limit):
+                wk[_W_FAIL * BK + j] = float(k0 + i)
+                for r in range(_N_LANE):
+                    wk[(_W_END + r) * BK + j] = wk[(_W_PREV + r) * BK + j]
+                left -= 1
+    for i in range(lane):
+        wk[i] = wk[_W_END * BK + i]
+
+
+@nb.njit(inline="always", **JIT)
+def _next_record(k, rec_start, rec_every, n_rec):  # type: ignore[no-untyped-def]
+    """(substep, sample index) of the first recorded substep after substep k (both counted
+    from 1 within the call); sample index n_rec if there is none."""
+    if n_rec == 0:
+        return 0, n_rec
+    if k < rec_start:
+        jr = 0
+    else:
+        jr = (k - rec_start) // rec_every + 1
+    return rec_start + jr * rec_every, jr
+
+
+@nb.njit(inline="always", **JIT)
+def _record_rows(wk, lo, n, rec, jr):  # type: ignore[no-untyped-def]
+    """Sample jr of elements lo..lo+n-1 from the work rows (NaN for a slot failed before
+    the window: its lane holds a frozen state's retrace)."""
+    for j in range(n):
+        b = np.uint64(lo + j)
+        if wk[_W_FAIL * BK + j] < 0.0:
+            rec[b, jr, R_Y] = wk[X_Y * BK + j]
+            rec[b, jr, R_THETA] = wk[X_THETA * BK + j]
+            rec[b, jr, R_YDOT] = wk[X_YDOT * BK + j]
+            rec[b, jr, R_THETADOT] = wk[X_THETADOT * BK + j]
+            rec[b, jr, R_DELTA] = wk[X_DELTA * BK + j]
+            rec[b, jr, R_HUB] = wk[_W_HUB * BK + j]
+        else:
+            for c in range(N_REC):
+                rec[b, jr, c] = np.nan
 
 
 @nb.njit(**JIT)
-def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit,
-                     wk):  # type: ignore[no-untyped-def]
-    """Block-major driver: elements lo..hi-1 (at most BK) advanced together, substep by substep.
+def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
+                     theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
+    """Elements lo..hi-1 (at most BK) advanced together over all windows, substep by substep.
 
     ``wk`` is a work array of ``_WK_LEN`` floats, private to this call (its contents on
     entry do not matter: every row is written before it is read), best 64-byte aligned
     (:func:`shimmy_env.physics.windows._block_work`); callers running blocks in threads
     give each block its own.
 
-    The inner loop runs over a fixed BK slots (unused slots are dead: they repeat element
-    lo and are never written out) of one work array with compile-time row stride, and is
-    branch-free, so LLVM vectorises it over elements: throughput-bound instead of
-    latency-bound.  It records no samples.  The substep arithmetic is
-    :func:`~.newmark._substep`'s, so the result equals the element-major driver's to
-    round-off (~1e-15 relative: the compiler may contract multiply-adds differently in the
-    vectorised loop), with failures at the same substep.  Failures are rare (the episode
-    or run ends), so the vector loop carries no per-substep bounds check: after each
-    window, :func:`_window_failed` finds the slots that failed in it, and their window is
-    replayed (:func:`_replay_window`), which stops at the first failing substep; slots
-    dead before the window are reset to their frozen state.  Work rows: the module's
-    ``_W_*`` layout.
+    Per window: the set-up of every slot (equilibrium accelerations
+    :func:`~.newmark._equilibrium`, step maps :func:`~.newmark._maps_into`), then
+    :func:`_block_pass` up to each recorded substep in turn (samples ``rec[b, j]`` after
+    substep ``rec_start + j rec_every``, counted from 1 within the call; a ``rec`` of zero
+    samples records nothing and makes one pass call per window), the slots that failed in
+    the window found (:func:`_window_failed`) and replayed (:func:`_replay_window`), the
+    trapezoid closed, slots dead before the window reset to their frozen state.  Unused
+    slots of a partial block repeat element lo, are dead from the start and are never
+    written out.  Work rows: the module's ``_W_*`` layout.
     """
     _prefer_wide_vectors()
     n = hi - lo
     bb = 0.25 * h * h
     gg = 0.5 * h
     full = n == BK
+    n_rec = rec.shape[1]
     # Copies in and out run row by row over the slots (contiguous work rows, vectorised);
     # a partial block fills its dead slots with element lo.  Element indices are cast to
     # unsigned: numba wraps negative signed indices around, and as lo is unknown to the
@@ -419,26 +350,48 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
             wk[_W_XS0 * BK + i] = wk[i]
         for i in range(_W_STATS * BK, _N_LANE * BK):
             wk[i] = 0.0
-        # One substep per pass over the slots.  (Two per pass, which keeps a slot in
-        # registers between them, measured 12-25 % slower: the longer dependency chain per
-        # iteration and the register pressure cost more than the halved memory traffic.)
-        for _k in range(n_sub):
-            for j in range(BK):
-                _lane_store(wk, j, _lane_substep(_lane_load(wk, j), wk, j, h, bb, gg))
+        k0 = w * n_sub  # substeps done before this window
+        kw = 0
+        while kw < n_sub:  # the pass, in pieces that end at the recorded substeps
+            k_rec, jr = _next_record(k0 + kw, rec_start, rec_every, n_rec)
+            m = n_sub - kw
+            if jr < n_rec and k_rec - k0 - kw <= m:
+                m = k_rec - k0 - kw
+            else:
+                jr = n_rec
+            _block_pass(wk, m, h, bb, gg)
+            kw += m
+            if jr < n_rec:
+                _record_rows(wk, lo, n, rec, jr)
+        any_hit = False
+        for j in range(BK):  # (slots dead before the window are not looked at)
+            hit = (wk[_W_FAIL * BK + j] < 0.0) and _window_failed(wk, j, theta_limit, y_limit)
+            wk[_W_HIT * BK + j] = 1.0 if hit else 0.0
+            any_hit |= hit
+        if any_hit:
+            _replay_window(wk, k0, n_sub, h, bb, gg, theta_limit, y_limit)
         o = (_W_STATS + S_THETADOT_SQ) * BK
         for j in range(BK):
             v0 = wk[(_W_XS0 + X_THETADOT) * BK + j]
             vn = wk[X_THETADOT * BK + j]
             wk[o + j] = _trapezoid_close(gg, wk[o + j], v0, vn)
-        k0 = w * n_sub
         for j in range(BK):
-            if wk[_W_FAIL * BK + j] >= 0.0:  # dead before this window: back to its frozen state
+            if wk[_W_HIT * BK + j] > 0.0:  # failed in this window (replayed)
+                f = wk[_W_FAIL * BK + j]
+                if f == float(k0):  # at its first substep: nothing integrated
+                    wk[o + j] = 0.0
+                if (j < n) & (f >= 0.0) & (n_rec > 0):  # its samples after the failure
+                    k_rec, jr = _next_record(int(f), rec_start, rec_every, n_rec)
+                    while (jr < n_rec) & (k_rec <= k0 + n_sub):
+                        for c in range(N_REC):
+                            rec[np.uint64(lo + j), jr, c] = np.nan
+                        k_rec += rec_every
+                        jr += 1
+            elif wk[_W_FAIL * BK + j] >= 0.0:  # dead before this window: back to its frozen state
                 for r in range(_N_LSTATE):
                     wk[r * BK + j] = wk[(_W_XS0 + r) * BK + j]
                 for r in range(_W_STATS, _N_LANE):
                     wk[r * BK + j] = 0.0
-            elif _window_failed(wk, j, theta_limit, y_limit):  # failed in this window: replay it
-                _replay_window(wk, j, k0, n_sub, h, theta_limit, y_limit)
         for c in range(N_STATS):
             for j in range(n):
                 stats[np.uint64(lo + j), w, c] = wk[(_W_STATS + c) * BK + j]
@@ -453,7 +406,8 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_ste
 
 
 @nb.njit(parallel=True, **JIT)
-def _run_blocks(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
+def _run_blocks(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step, theta_limit,
+                y_limit, wk):  # type: ignore[no-untyped-def]
     """Blocks of BK elements in threads; wk is (n_blocks, _WK_LEN)."""
     B = x.shape[0]
     nblk = (B + BK - 1) // BK
@@ -461,37 +415,19 @@ def _run_blocks(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limi
         _prefer_wide_vectors()  # (the loop body is compiled as its own function)
         lo = ib * BK
         hi = min(B, lo + BK)
-        _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit,
-                         wk[ib])
-
-
-@nb.njit(**JIT)
-def _run_blocks_serial(x, coef, V, csh, h, n_sub, stats, acc_out, fail_step, theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
-    """:func:`_run_blocks` on the calling thread (the thread policy asked for one thread)."""
-    B = x.shape[0]
-    for ib in range((B + BK - 1) // BK):
-        lo = ib * BK
-        _integrate_block(lo, min(B, lo + BK), x, coef, V, csh, h, n_sub, stats, acc_out, fail_step,
+        _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
                          theta_limit, y_limit, wk[ib])
 
 
 @nb.njit(**JIT)
-def _run_serial(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
-                theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
-    """The element driver over all elements, on the calling thread."""
-    for b in range(x.shape[0]):
-        _integrate_element(b, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats,
-                           acc_out, fail_step, theta_limit, y_limit, wk)
-
-
-@nb.njit(parallel=True, **JIT)
-def _run_parallel(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
-                  theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
-    """The element driver, elements in threads."""
-    for b in nb.prange(x.shape[0]):
-        wk_b = np.empty_like(wk)  # one per element: the iterations run on different threads
-        _integrate_element(b, x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats,
-                           acc_out, fail_step, theta_limit, y_limit, wk_b)
+def _run_blocks_serial(x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats, acc_out, fail_step,
+                       theta_limit, y_limit, wk):  # type: ignore[no-untyped-def]
+    """:func:`_run_blocks` on the calling thread (the thread policy asked for one thread)."""
+    B = x.shape[0]
+    for ib in range((B + BK - 1) // BK):
+        lo = ib * BK
+        _integrate_block(lo, min(B, lo + BK), x, coef, V, csh, h, n_sub, rec_start, rec_every, rec, stats,
+                         acc_out, fail_step, theta_limit, y_limit, wk[ib])
 
 
 @nb.njit(**JIT)
@@ -500,3 +436,4 @@ def _equilibrium_batch(x, coef, V, csh, out):  # type: ignore[no-untyped-def]
     for b in range(x.shape[0]):
         out[b, A_Y], out[b, A_THETA] = _equilibrium(_coef_tuple(coef[b], 0, 1), V[b], csh[b], x[b, X_Y],
                                                     x[b, X_THETA], x[b, X_YDOT], x[b, X_THETADOT], x[b, X_DELTA])
+

@@ -40,8 +40,7 @@ Storage of the maps
 -------------------
 The maps of one element are ``N_MAP`` floats stored ``BK`` apart (``wk[mo + r * BK]``,
 row r): the block driver (:mod:`.drivers`) keeps the maps of BK elements in adjacent
-columns of one work array so that its substep loop vectorises over elements; the element
-driver uses the same layout with one column.  Rows: 0-13 the in-gap map P0 (rows 0-6
+columns of one work array so that its substep loop vectorises over elements.  Rows: 0-13 the in-gap map P0 (rows 0-6
 give y''1, rows 7-13 theta''1, from s = (y, theta, y', theta', Delta, y'', theta'')),
 then ``_M_CT0`` ... ``_M_FP`` (see :func:`_maps_into`).
 """
@@ -197,7 +196,7 @@ def _accel_map(wk, mo, y, th, vy, vt, D, ay, at):  # type: ignore[no-untyped-def
 
 
 @nb.njit(inline="always", **JIT)
-def _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg, branchless):  # type: ignore[no-untyped-def]
+def _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg):  # type: ignore[no-untyped-def]
     """One Newmark-beta substep of one element (maps at ``wk[mo + r * BK]``).
 
     Parameters: the state y [m], theta [rad], y' [m/s], theta' [rad/s], Delta [m] and
@@ -209,11 +208,9 @@ def _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg, branchless):  # type: 
     free-play region of eq. (3).  The step equation is monotone and continuous in theta1,
     so exactly one region's linear solution lands in its own region.  The in-gap
     solution a0 is one 2x7 map; an outer region's solution is a0 - uK g (rank-1 update,
-    see :func:`_maps_into`).  ``branchless=False`` (latency-bound single runs) starts
-    from the region of the predictor and moves to the region the solution lands in
-    (monotone: at most three tries, one almost always); ``branchless=True`` (blocks of
-    independent elements) forms both outer candidates and selects the consistent one.
-    Same result.
+    see :func:`_maps_into`).  Branch-free (it runs in the block driver's vector pass over
+    independent elements): both outer candidates are formed and the consistent one is
+    selected.
     """
     o = mo + _M_CT0 * BK
     ct0 = wk[o]
@@ -223,29 +220,14 @@ def _substep(y, th, vy, vt, D, ay, at, wk, mo, h, bb, gg, branchless):  # type: 
     fpp = wk[o + 4 * BK]
     hV2 = wk[o + 5 * BK]
     L = wk[o + 6 * BK]
-    fp = wk[o + 7 * BK]
     thh = th + h * vt + bb * at  # Newmark predictor of theta1
     ay0, at0 = _accel_map(wk, mo, y, th, vy, vt, D, ay, at)
     atK = ct0 * at0 + ctt * thh  # outer-region theta''1 without the +-theta_fp term
-    if branchless:
-        t0 = thh + bb * atK
-        plus = t0 > fpp  # theta1 > theta_fp is consistent
-        minus = t0 < -fpp  # theta1 < -theta_fp is consistent
-        at1 = (atK + ctr) if plus else ((atK - ctr) if minus else at0)
-        ay1 = ay0 + rho * (at1 - at0)  # (= ay0 exactly in the gap)
-    else:
-        r = 1 if thh > fp else (-1 if thh < -fp else 0)
-        at1 = at0
-        for _it in range(3):
-            at1 = at0 if r == 0 else atK + r * ctr
-            t1 = thh + bb * at1
-            new_r = 1 if t1 > fp else (-1 if t1 < -fp else 0)
-            if new_r == r:
-                break
-            r = new_r
-        # the same update, associated so that it does not wait for theta''1 (this
-        # driver is latency-bound)
-        ay1 = ay0 if r == 0 else ay0 + rho * ((atK - at0) + r * ctr)
+    t0 = thh + bb * atK
+    plus = t0 > fpp  # theta1 > theta_fp is consistent
+    minus = t0 < -fpp  # theta1 < -theta_fp is consistent
+    at1 = (atK + ctr) if plus else ((atK - ctr) if minus else at0)
+    ay1 = ay0 + rho * (at1 - at0)  # (= ay0 exactly in the gap)
     y1 = y + h * vy + bb * (ay + ay1)
     th1 = thh + bb * at1
     vy1 = vy + gg * (ay + ay1)

@@ -9,8 +9,7 @@ first to last:
 3. :data:`DEFAULT_NUM_THREADS`.
 
 A request of ``None`` (the default) is automatic: batches of at least
-``PARALLEL_MIN_BATCH`` (element driver) or ``BLOCK_MIN_BATCH`` (block driver) elements may
-run threaded with however many threads numba has (``NUMBA_NUM_THREADS``, all cores by
+``BLOCK_MIN_BATCH`` elements may run threaded with however many threads numba has (``NUMBA_NUM_THREADS``, all cores by
 default), smaller ones serially.  One-shot calls (:func:`run_windows`: ``simulate``,
 ``sweep``) run threaded; a bound stepper (:func:`bind_windows`: every environment step)
 times its threaded driver against the serial one while it runs and uses the faster
@@ -31,10 +30,9 @@ To change the default (e.g. serial physics when the caller already runs one proc
 core), set :data:`DEFAULT_NUM_THREADS` here, or ``SHIMMY_ENV_NUM_THREADS=1`` in the
 environment.  Results do not depend on the thread count (each element's arithmetic is
 the same on any thread): the serial and threaded block drivers run the same block
-routine, and every unrecorded batch, whatever its size, runs the block driver, so an
-env's episode is bit-identical for any batch size and thread count
-(``tests/physics/test_physics_drivers.py``, ``tests/evaluation/test_one_answer.py``).  The
-element driver (recorded runs) equals it to round-off.
+routine, and every call, recorded or not and whatever its size, runs it, so an env's
+episode or a ``simulate`` run is bit-identical for any batch size, thread count and
+recording (``tests/physics/test_physics_drivers.py``, ``tests/evaluation/test_one_answer.py``).
 """
 
 from __future__ import annotations

@@ -1,31 +1,23 @@
 """Python front of the integrator: advance a batch over windows (:func:`run_windows`), or
 bind the compiled driver to fixed buffers for repeated calls (:func:`bind_windows`).
 
-The numerical scheme is :mod:`.newmark`'s and the drivers are :mod:`.drivers`'; which
-driver runs is decided here, from the batch size, whether samples are recorded, and the
-thread policy (:mod:`.threads`):
+The numerical scheme is :mod:`.newmark`'s and the driver is :mod:`.drivers`' block
+driver, for every call: recorded or not, any batch size.  What is decided here is only
+whether its blocks run on the calling thread or in threads (thread policy,
+:mod:`.threads`: by default threaded from B >= BLOCK_MIN_BATCH, or as ``parallel=``
+says), which changes no result.
 
-==========================================  ============================================
-call                                        driver
-==========================================  ============================================
-records samples, or ``parallel=False``      element driver: threaded if the policy says
-                                            so (default from B >= PARALLEL_MIN_BATCH)
-nothing recorded (every env step)           block driver, whatever B: threaded if the
-                                            policy says so (default from B >=
-                                            BLOCK_MIN_BATCH), else on the calling thread
-==========================================  ============================================
-
-One episode, one answer: every unrecorded call runs the block driver, whose result for an
-element does not depend on the batch (its vector pass runs the same instructions for each
-of its BK slots, in every block, on any thread), so an env's episode is the same bit for
-bit whatever the batch size, ``--max-envs``, shard or thread count.  The element driver
-equals it only to round-off (~1e-15 relative: the compiler contracts multiply-adds
-differently in its scalar code), which on-off control amplifies into different episodes;
-it therefore runs only where samples are recorded (``simulate``) or on request.  Measured
+One episode, one answer: an element's result does not depend on its batch, block, slot
+or thread (the vector pass runs the same instructions for each of its BK slots, in every
+block, on any thread), nor on whether samples are recorded (they are copied out of the
+work rows between passes), so an env's episode, an evaluation row and a ``simulate`` run
+are the same bit for bit whatever the batch size, ``--max-envs``, shard, thread count or
+recording.  (Before issue #26 an element driver, equal to the block driver only to
+round-off, ran recorded runs and small batches.)  Measured
 (``benchmarks/bench_physics.py --ab``, env step, medians of 5 interleaved ratios): as fast
-as the element driver at 8 envs (ratio 1.00), 3.5x and 4.4x faster at 64 and 127 envs
-(the serial block against the element driver the policy chose), 1.44x slower for one env
-(7 to 10 us a step: a partial block computes all BK slots).
+as the element driver at 8 envs (ratio 1.00), 3.5x and 4.4x faster at 64 and 127 envs,
+1.44x slower for one env (7 to 10 us a step: a partial block computes all BK slots);
+recorded runs: ``benchmarks/bench_physics.py --ab-recorded``.
 """
 
 from __future__ import annotations
@@ -38,18 +30,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import threads
-from .drivers import _WK_LEN, _equilibrium_batch, _run_blocks, _run_blocks_serial, _run_parallel, _run_serial
+from .drivers import _WK_LEN, _equilibrium_batch, _run_blocks, _run_blocks_serial
 from .jit import entry_point
 from .layout import N_ACC, N_REC, N_STATS
 from .newmark import BK
 
-__all__ = ["run_windows", "bind_windows", "equilibrium_accel", "PARALLEL_MIN_BATCH", "BLOCK_MIN_BATCH"]
+__all__ = ["run_windows", "bind_windows", "equilibrium_accel", "BLOCK_MIN_BATCH"]
 
-#: Batch size from which the multi-threaded element driver is used (default policy; recorded
-#: runs only).
-PARALLEL_MIN_BATCH = 64
-#: Batch size from which the block driver runs threaded (default policy).  (Before issue #26
-#: smaller unrecorded batches ran the element driver.)
+#: Batch size from which the block driver runs threaded (default policy).
 BLOCK_MIN_BATCH = 128
 
 _EMPTY_REC = np.empty((1, 0, N_REC))
@@ -89,16 +77,11 @@ def _block_work(B: int, extra: int = 0) -> NDArray[np.float64]:
     return raw[off: off + nblk * row].reshape(nblk, row)
 
 
-def _driver(B: int, recording: bool, parallel: bool | None) -> tuple[Any, bool, int | None]:
-    """(kernel, block driver?, threads to set or None) for a call over B elements."""
-    if not recording and parallel is not False:  # every batch size: one answer per element
-        threaded, n = (True, None) if parallel else threads.plan(B, BLOCK_MIN_BATCH)
-        return (_run_blocks if threaded else _run_blocks_serial), True, (n if threaded else None)
-    if parallel is None:
-        threaded, n = threads.plan(B, PARALLEL_MIN_BATCH)
-    else:
-        threaded, n = parallel, None
-    return (_run_parallel if threaded else _run_serial), False, (n if threaded else None)
+def _driver(B: int, parallel: bool | None) -> tuple[Any, int | None]:
+    """(kernel, threads to set or None) for a call over B elements: the block driver,
+    threaded or on the calling thread."""
+    threaded, n = (parallel, None) if parallel is not None else threads.plan(B, BLOCK_MIN_BATCH)
+    return (_run_blocks, n) if threaded else (_run_blocks_serial, None)
 
 
 def run_windows(
@@ -135,7 +118,10 @@ def run_windows(
         Substeps per window.
     rec : ndarray, shape (B, R, 6), optional
         Receives samples ``REC_NAMES`` after substep ``rec_start + j * rec_every``
-        (counted from 1 within this call).
+        (counted from 1 within this call); NaN after an element's failing substep.
+        Recording changes no other output.
+    rec_start, rec_every : int
+        First recorded substep, and the substep interval between samples (>= 1).
     stats : ndarray, shape (B, W, 5), optional
         Receives the per-window statistics ``STAT_NAMES``.
     acc_out : ndarray, shape (B, 2), optional
@@ -146,9 +132,8 @@ def run_windows(
         Bounds [rad], [m] beyond which an element is stopped as failed; finite and > 0
         (ValueError otherwise).
     parallel : bool, optional
-        Force the threaded driver (``True``: the block driver unless recording) or the serial
-        element driver (``False``: equal to the block driver to round-off only); default by
-        the thread policy (:mod:`shimmy_env.physics.threads`).
+        Run the blocks in threads (``True``) or on the calling thread (``False``); default
+        by the thread policy (:mod:`shimmy_env.physics.threads`).  Results are the same.
 
     Returns
     -------
@@ -165,16 +150,13 @@ def run_windows(
         acc_out = np.empty((B, N_ACC))
     if fail_step is None:
         fail_step = np.empty(B, dtype=np.int64)
-    run, block, n_threads = _driver(B, rec.shape[1] > 0, parallel)
+    if rec_every < 1:
+        raise ValueError(f"rec_every = {rec_every} must be >= 1")
+    run, n_threads = _driver(B, parallel)
     if n_threads is not None:
         nb.set_num_threads(n_threads)
-    if block:
-        # many elements, nothing to record: the block-major (vectorised) driver
-        run(x, coef, V, c_sh, float(h), int(n_sub), stats, acc_out, fail_step, float(theta_limit), float(y_limit),
-            _block_work(B))
-    else:
-        run(x, coef, V, c_sh, float(h), int(n_sub), int(rec_start), int(rec_every), rec, stats, acc_out,
-            fail_step, float(theta_limit), float(y_limit), np.empty(_WK_LEN))
+    run(x, coef, V, c_sh, float(h), int(n_sub), int(rec_start), int(rec_every), rec, stats, acc_out, fail_step,
+        float(theta_limit), float(y_limit), _block_work(B))
     return stats, acc_out, fail_step
 
 
@@ -211,13 +193,8 @@ def bind_windows(
     B = x.shape[0]
     tl, yl = _check_limits(theta_limit, y_limit)
     h, n_sub = float(h), int(n_sub)
-    drv, block, n_threads = _driver(B, False, None)
-    args: tuple[Any, ...]
-    if block:
-        args = (x, coef, V, c_sh, h, n_sub, stats, acc_out, fail_step, tl, yl, _block_work(B))
-    else:
-        # the work array is allocated once here and reused by every call
-        args = (x, coef, V, c_sh, h, n_sub, 1, 1, _EMPTY_REC, stats, acc_out, fail_step, tl, yl, np.empty(_WK_LEN))
+    drv, n_threads = _driver(B, None)
+    args = (x, coef, V, c_sh, h, n_sub, 1, 1, _EMPTY_REC, stats, acc_out, fail_step, tl, yl, _block_work(B))
     fn = entry_point(drv, args)
     if drv in _SERIAL_OF and threads.automatic():
         # threaded by the default policy: measure it against the serial driver as it runs
@@ -316,7 +293,7 @@ class _AdaptiveStep:
 
 
 #: The serial driver with the threaded one's arguments.
-_SERIAL_OF = {_run_blocks: _run_blocks_serial, _run_parallel: _run_serial}
+_SERIAL_OF = {_run_blocks: _run_blocks_serial}
 
 
 def equilibrium_accel(

@@ -1,5 +1,5 @@
 """One episode, one answer (issue #26): an episode's float64 state, infos and evaluation row
-do not depend on the batch it runs in (element or block driver, thread count, ``--max-envs``).
+do not depend on the batch it runs in (block, slot, thread count, ``--max-envs``).
 
 On-off control is the hard case: it switches the damper on a threshold of theta', so a
 last-bit difference of the state changes a switching instant, and the episode diverges from
@@ -18,11 +18,13 @@ import pytest
 from shimmy_env.cli.evaluate import main
 from shimmy_env.control import make_controller
 from shimmy_env.envs.vector import NLGShimmyVectorEnv
-from shimmy_env.physics import BLOCK_MIN_BATCH, PARALLEL_MIN_BATCH, threads
+from shimmy_env.physics import BLOCK_MIN_BATCH, threads
+from shimmy_env.physics.newmark import BK
 
-#: Batch sizes on both sides of every driver threshold (serial element driver, threaded
-#: element driver, block driver with a full and a partial last block).
-SIZES = sorted({1, PARALLEL_MIN_BATCH - 1, PARALLEL_MIN_BATCH, BLOCK_MIN_BATCH - 1, BLOCK_MIN_BATCH, 200})
+#: Batch sizes on both sides of a block (BK elements) and of the threaded driver's threshold,
+#: with full and partial last blocks.  (Before issue #26 batches below 64 ran a scalar
+#: element driver.)
+SIZES = sorted({1, BK - 1, BK, BLOCK_MIN_BATCH - 1, BLOCK_MIN_BATCH, 200})
 N_STEPS = 400
 
 
@@ -60,8 +62,8 @@ def thread_policy() -> Any:
 @pytest.mark.parametrize("n_threads", [None, 1, 2])
 def test_onoff_episodes_are_bit_identical_in_every_batch(thread_policy: None, n_threads: int | None) -> None:
     """The float64 state after every step (not only the float32 observations), rewards and
-    infos of each env, for batch sizes on both sides of each driver threshold and 1, 2 or
-    automatic threads."""
+    infos of each env, for batch sizes on both sides of a block and of the threaded driver's
+    threshold, and 1, 2 or automatic threads."""
     threads.set_num_threads(n_threads)
     ref = _onoff_run(SIZES[-1])
     assert ref["done"].any()  # episodes end and restart (the autoreset path too)
@@ -85,8 +87,8 @@ def _episodes_csv(out: Path, max_envs: int | None) -> str:
 
 
 def test_evaluate_gives_the_same_episodes_whatever_max_envs(tmp_path: Path) -> None:
-    """``evaluate`` in one vector env (block driver) and with ``--max-envs`` small enough for
-    the threaded and the serial element drivers: the same episodes.csv, byte for byte."""
+    """``evaluate`` in one vector env and with ``--max-envs`` small enough for partial blocks
+    on the calling thread: the same episodes.csv, byte for byte."""
     ref = _episodes_csv(tmp_path / "default", None)
     rows = ref.splitlines()
     assert len(rows) == 1 + 4 * 9 * 2 * 6  # header + (2 controllers + 2 passive) x 9 speeds x 2 free plays x 6 ICs

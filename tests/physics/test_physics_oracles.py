@@ -15,7 +15,7 @@ Checks
 * nonlinear case: the integrator against (a) an independent implicit-trapezoid stepper
   (round-off) and (b) ``solve_ivp`` (DOP853, rtol 1e-11) restarted at every free-play
   crossing, and the measured convergence order;
-* the batched kernel, the serial/parallel drivers and the window/chunk split give the same
+* the batched kernel, the serial/threaded block driver and the window/chunk split give the same
   numbers as single runs.
 """
 
@@ -501,11 +501,12 @@ def test_serial_and_parallel_drivers_agree(B: int) -> None:
                                    stats=stats, theta_limit=0.02, parallel=par)
         out[par] = (x, stats.copy(), acc.copy(), fail.copy(), rec)
     xs, ss, as_, fs, rs = out[False]
-    xp, sp, ap, fpl, rp = out[True]
     assert fs[0] >= 0 and np.all(fs[1:] == -1)  # the failing element is caught, the rest run
-    np.testing.assert_array_equal(fs, fpl)
-    assert _rel(xp, xs) < 1e-12 and _rel(sp, ss) < 1e-12 and _rel(ap, as_) < 1e-12 and _rel(rp, rs) < 1e-12
+    for got, ref in zip(out[True], out[False]):  # the same block routine on any thread: bit for bit
+        np.testing.assert_array_equal(got, ref)
     assert np.all(np.isfinite(xs)) and abs(xs[0, 1]) <= 0.02
+    n_good = (fs[0] - 100) // 100 + 1 if fs[0] >= 100 else 0  # samples (substeps 100, 200, ...) before the failure
+    assert np.isfinite(rs[0, :n_good]).all() and np.isnan(rs[0, n_good:]).all() and np.isfinite(rs[1:]).all()
 
 
 def test_window_length_does_not_change_the_solution() -> None:
@@ -546,11 +547,11 @@ def test_hold_period_does_not_change_a_constant_input_run() -> None:
 
 
 @pytest.mark.parametrize("n_sub", [31, 32])  # odd and even windows
-def test_block_driver_matches_element_driver(n_sub: int) -> None:
-    """The block-major driver (B >= BLOCK_MIN_BATCH, nothing recorded; vectorised, bounds
-    checked once per window and failed windows replayed) gives the element-major driver's
-    numbers to round-off (the compiler may fuse multiply-adds differently in vector code),
-    failures at the same substep."""
+def test_an_element_is_the_same_alone_and_in_a_batch(n_sub: int) -> None:
+    """The block driver (vectorised over BK = 64 slots, bounds checked once per window and
+    failed windows replayed) gives each element of a threaded batch with a partial last
+    block the numbers of that element run alone (slot 0 of a partial block), bit for bit,
+    failures at the same substep (odd and even ones)."""
     from shimmy_env.physics import BLOCK_MIN_BATCH
 
     rng = np.random.default_rng(11)
@@ -562,28 +563,28 @@ def test_block_driver_matches_element_driver(n_sub: int) -> None:
     Vw = np.ascontiguousarray(rng.uniform(20, 340, size=(B, W)) * KPH)  # V and C_Sh change per window
     Cw = np.ascontiguousarray(rng.uniform(0, 200, size=(B, W)))
     x0 = np.ascontiguousarray(np.tile(paper_initial_state(p), (B, 1)) * rng.uniform(-40, 40, size=(B, 1)))
-    out = []
-    for par in (None, False):  # None: block driver (B >= threshold); False: serial element driver
-        x = x0.copy()
-        stats = np.zeros((B, W, 5))
-        _, acc, fail = run_windows(x, coef, Vw, Cw, 6.4e-5, n_sub, stats=stats, theta_limit=0.03,
-                                   y_limit=0.02, parallel=par)
-        out.append((x, stats, acc.copy(), fail.copy()))
-    (xb, sb, ab, fb), (xs, ss, as_, fs) = out
-    assert 0 < np.count_nonzero(fs >= 0) < B, "need failing and surviving elements"
-    assert np.any(fs % 2 == 1) and np.any((fs >= 0) & (fs % 2 == 0)), "failures at odd and even substeps"
-    np.testing.assert_array_equal(fb, fs)
-    assert _rel(xb, xs) < 1e-12 and _rel(ab, as_) < 1e-12
-    for b in range(B):  # windows after a failure are not written by the element driver
-        w_end = W if fs[b] < 0 else fs[b] // n_sub + 1
-        assert _rel(sb[b, :w_end], ss[b, :w_end]) < 1e-12, b
+    x = x0.copy()
+    stats = np.zeros((B, W, 5))
+    _, acc, fail = run_windows(x, coef, Vw, Cw, 6.4e-5, n_sub, stats=stats, theta_limit=0.03, y_limit=0.02,
+                               parallel=True)
+    assert 0 < np.count_nonzero(fail >= 0) < B, "need failing and surviving elements"
+    assert np.any(fail % 2 == 1) and np.any((fail >= 0) & (fail % 2 == 0)), "failures at odd and even substeps"
+    for b in range(0, B, 9):
+        xb = x0[b:b + 1].copy()
+        sb = np.zeros((1, W, 5))
+        _, ab, fb = run_windows(xb, coef[b:b + 1], Vw[b:b + 1], Cw[b:b + 1], 6.4e-5, n_sub, stats=sb,
+                                theta_limit=0.03, y_limit=0.02)
+        assert fb[0] == fail[b]
+        np.testing.assert_array_equal(xb[0], x[b])
+        np.testing.assert_array_equal(ab[0], acc[b])
+        np.testing.assert_array_equal(sb[0], stats[b])
 
 
 def test_block_driver_catches_an_excursion_inside_a_window() -> None:
     """The block driver checks the bounds once per window (from the window maxima and the
     end state).  An element that crosses theta_limit mid-window and is back inside by the
     window's end must still fail at the first substep beyond the bound, keeping the state
-    before it: the oracle is the element driver's recorded trajectory without bounds."""
+    before it: the oracle is the recorded trajectory without bounds, bit for bit."""
     from shimmy_env.physics import BLOCK_MIN_BATCH
 
     p = NLGParams(theta_fp=5e-4)
@@ -594,18 +595,17 @@ def test_block_driver_catches_an_excursion_inside_a_window() -> None:
     x0 = np.ascontiguousarray(np.tile(paper_initial_state(p, 20.0), (B, 1)))
     # the free trajectory of one element, every substep
     rec = np.zeros((1, n_sub, 6))
-    run_windows(x0[:1].copy(), coef[:1], Vw[:1], Cw[:1], h, n_sub, rec=rec, rec_start=1, rec_every=1,
-                parallel=False)
+    run_windows(x0[:1].copy(), coef[:1], Vw[:1], Cw[:1], h, n_sub, rec=rec, rec_start=1, rec_every=1)
     th = np.abs(rec[0, :, 1])
     limit = 0.5 * (th.max() + th[-1])
     assert th.max() > 1.05 * th[-1], "need an excursion that is over by the window's end"
     k_fail = int(np.argmax(th > limit))  # first substep beyond the bound (0-based)
     assert 0 < k_fail < n_sub - 1
-    for par in (None, False):  # block driver (B >= threshold) and serial element driver
+    for par in (True, False):  # threaded and serial
         x = x0.copy()
         _, _, fail = run_windows(x, coef, Vw, Cw, h, n_sub, theta_limit=limit, parallel=par)
         assert np.all(fail == k_fail), par
-        np.testing.assert_allclose(x, np.tile(rec[0, k_fail - 1, :5], (B, 1)), rtol=1e-12, atol=0)
+        np.testing.assert_array_equal(x, np.tile(rec[0, k_fail - 1, :5], (B, 1)))
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, math.inf, math.nan, "x"])
