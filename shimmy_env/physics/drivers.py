@@ -115,6 +115,9 @@ _W_HIT = _W_XS0 + _N_LSTATE
 #: (for a failed slot: its last good lane).
 _W_PREV = _W_HIT + 1
 _W_END = _W_PREV + _N_LANE
+#: Slots of a chunk of the pass (:func:`_block_pass`): one 512-bit vector of float64.
+_VL = 8
+assert BK % _VL == 0
 #: Floats of one block's work array.
 _WK_LEN = (_W_END + _N_LANE) * BK
 
@@ -177,20 +180,26 @@ def _lane_substep(ln, wk, j, h, bb, gg):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(**JIT)
-def _block_pass(wk, n, h, bb, gg):  # type: ignore[no-untyped-def]
-    """n substeps of every slot of a block's work array, one substep of all BK slots per pass.
+def _block_pass(wk, n, n_chunks, h, bb, gg):  # type: ignore[no-untyped-def]
+    """n substeps of slots 0 .. n_chunks * _VL - 1 of a block's work array, one substep of
+    all of them per pass.
 
     The one compiled loop that integrates (the window pass and the failure replay both
     call it; it is a function of its own so that both run the same machine code).  The
-    inner loop runs over a fixed BK slots with compile-time row stride and is branch-free,
-    so LLVM vectorises it over the slots.  (Two substeps per pass, which keeps a slot in
-    registers between them, measured 12-25 % slower: the longer dependency chain per
-    iteration and the register pressure cost more than the halved memory traffic.)
+    innermost loop runs over the ``_VL`` slots of a chunk, a compile-time trip count with
+    compile-time row stride, branch-free: LLVM vectorises it over the slots, so that every
+    slot of every chunk runs the same vector instructions, whatever the number of chunks
+    (a block of n elements passes ceil(n / _VL) chunks: one element costs one chunk, not
+    a block).  (Two substeps per pass, which keeps a slot in registers between them,
+    measured 12-25 % slower: the longer dependency chain per iteration and the register
+    pressure cost more than the halved memory traffic.)
     """
     _prefer_wide_vectors()
     for _k in range(n):
-        for j in range(BK):
-            _lane_store(wk, j, _lane_substep(_lane_load(wk, j), wk, j, h, bb, gg))
+        for c in range(n_chunks):
+            for i in range(_VL):
+                j = c * _VL + i
+                _lane_store(wk, j, _lane_substep(_lane_load(wk, j), wk, j, h, bb, gg))
 
 
 @nb.njit(inline="always", **JIT)
@@ -208,7 +217,7 @@ def _window_failed(wk, j, theta_limit, y_limit):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(**JIT)
-def _replay_window(wk, k0, n_sub, h, bb, gg, theta_limit, y_limit):  # type: ignore[no-untyped-def]
+def _replay_window(wk, k0, n_sub, n_chunks, h, bb, gg, theta_limit, y_limit):  # type: ignore[no-untyped-def]
     """The window again for the slots marked in the ``_W_HIT`` row, stopping each at its
     first failing substep.
 
@@ -237,7 +246,7 @@ def _replay_window(wk, k0, n_sub, h, bb, gg, theta_limit, y_limit):  # type: ign
             break
         for r in range(lane):
             wk[_W_PREV * BK + r] = wk[r]
-        _block_pass(wk, 1, h, bb, gg)
+        _block_pass(wk, 1, n_chunks, h, bb, gg)
         for j in range(BK):
             if wk[_W_HIT * BK + j] > 0.0 and wk[_W_FAIL * BK + j] < 0.0 \
                     and not _ok(wk[X_Y * BK + j], wk[X_THETA * BK + j], theta_limit, y_limit):
@@ -305,6 +314,7 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, rec_start, rec_every, re
     bb = 0.25 * h * h
     gg = 0.5 * h
     full = n == BK
+    n_chunks = (n + _VL - 1) // _VL
     n_rec = rec.shape[1]
     # Copies in and out run row by row over the slots (contiguous work rows, vectorised);
     # a partial block fills its dead slots with element lo.  Element indices are cast to
@@ -359,7 +369,7 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, rec_start, rec_every, re
                 m = k_rec - k0 - kw
             else:
                 jr = n_rec
-            _block_pass(wk, m, h, bb, gg)
+            _block_pass(wk, m, n_chunks, h, bb, gg)
             kw += m
             if jr < n_rec:
                 _record_rows(wk, lo, n, rec, jr)
@@ -369,7 +379,7 @@ def _integrate_block(lo, hi, x, coef, V, csh, h, n_sub, rec_start, rec_every, re
             wk[_W_HIT * BK + j] = 1.0 if hit else 0.0
             any_hit |= hit
         if any_hit:
-            _replay_window(wk, k0, n_sub, h, bb, gg, theta_limit, y_limit)
+            _replay_window(wk, k0, n_sub, n_chunks, h, bb, gg, theta_limit, y_limit)
         o = (_W_STATS + S_THETADOT_SQ) * BK
         for j in range(BK):
             v0 = wk[(_W_XS0 + X_THETADOT) * BK + j]

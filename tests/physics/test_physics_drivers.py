@@ -310,7 +310,7 @@ def _onoff_episodes(B: int, how: str) -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize("how, n_threads", [("bind", None), ("bind", 1), ("bind", 2), ("run", None), ("run", 1),
-                                             ("run", 2), ("rec1", None), ("rec1", 2), ("rec5", 1)])
+                                             ("run", 2), ("rec1", None), ("rec5", 1), ("rec5", 2)])
 def test_an_onoff_episode_is_bit_identical_whatever_its_batch_threads_and_recording(
         policy: None, how: str, n_threads: int | None) -> None:
     """One episode, one answer: the float64 state, accelerations, window statistics and
