@@ -3,12 +3,12 @@
 The step itself is :mod:`.newmark`'s.  A *window* is ``n_sub`` substeps with constant
 forward speed V and damper C_Sh; a call advances a batch of B elements over W windows
 (:func:`shimmy_env.physics.run_windows`).  There is one driver, :func:`_integrate_block`:
-it advances BK = 64 elements ("slots") of a work array together, one substep of every
-slot per pass (:func:`_block_pass`: branch-free with a compile-time row stride, so LLVM
-vectorises it over the slots; throughput-bound).  A batch of fewer than BK elements is
-one partial block (its unused slots repeat an element and are never written out); larger
-batches are several blocks, on the calling thread or in threads (:func:`_run_blocks`,
-:func:`_run_blocks_serial`).
+it advances up to BK = 64 elements ("slots") of a work array together, one substep of
+every slot per pass (:func:`_block_pass`: branch-free with a compile-time row stride, so
+LLVM vectorises it over the slots; throughput-bound).  The pass runs over the occupied
+chunks of ``_VL`` = 8 slots (one 512-bit vector of float64), so a batch of one element
+costs one chunk, not a block.  Larger batches are several blocks, on the calling thread
+or in threads (:func:`_run_blocks_serial`, :func:`_run_blocks`).
 
 One answer per element
 ----------------------
@@ -16,8 +16,10 @@ Every number an element gets comes from the same compiled instructions, whatever
 batch, block, slot, thread, and whether samples are recorded:
 
 * the state, accelerations and window statistics of every substep come from
-  :func:`_block_pass`, the one compiled loop over the BK slots (the per-slot arithmetic of
-  a vectorised loop does not depend on the slot or on the other slots' values);
+  :func:`_block_pass`, the one compiled loop that integrates: its innermost loop is the
+  8 slots of a chunk, vectorised, so every slot of every chunk runs the same vector
+  instructions (the per-slot arithmetic of a vectorised loop does not depend on the slot,
+  the chunk count or the other slots' values);
 * recorded samples (``rec``) are copied out of the work rows between passes (the pass
   stores each substep's hub acceleration in a row for this), so recording changes no
   arithmetic: a recorded run's final state, statistics and failures equal the same run
@@ -25,20 +27,25 @@ batch, block, slot, thread, and whether samples are recorded:
 * a slot that failed in a window is found after the window (:func:`_window_failed`) and
   the window is *replayed* by the same :func:`_block_pass`, one substep at a time, from
   the saved window-start lanes (:func:`_replay_window`): the replay retraces the failed
-  slot's path exactly and stops it at its first failing substep, with the last good
-  state and the statistics up to it.
+  slot's path exactly and stops it at its first failing substep, with that path's last
+  good state and the statistics up to it.
 
-(Before issue #26 a scalar *element driver* ran recorded runs and the failure replay:
-element-major, one element through all its windows, bounds checked after every substep.
-Its scalar code equalled the vector pass only to round-off, ~1e-15 relative, as the
-compiler contracts multiply-adds into FMAs differently in scalar and vectorised code and
-its region search and trapezoid differed in form; on-off control amplifies that into
-different episodes.  It was ~5x faster for one recorded element, and recorded batches
-of >= BK elements ran ~3x slower on it; it was dropped so that there is one answer.)
+History (issue #26): a scalar *element driver* (one element through all its windows,
+bounds checked after every substep) ran recorded runs, and its window routine was the
+failure replay.  Its scalar code equalled the vector pass only to round-off (~1e-15
+relative: the compiler contracts multiply-adds into FMAs differently in scalar and
+vectorised code, and its region search and trapezoid differed in form), which on-off
+control amplifies into different episodes; the replay's last good state differed from
+the pass's path in 29 of 210 failing elements of a test batch.  It was dropped, not made
+identical: with the chunked pass the block driver is as fast for one recorded run
+(``simulate``, 20 s: ratio 1.08, 0.82-1.47, medians of 5 interleaved A/B repeats,
+``benchmarks/bench_physics.py --ab MAIN --ab-recorded``) and faster for recorded batches
+(``simulate_batch`` of 8 / 64 / 200 runs: 0.46 / 0.17 / 0.36; the Fig. 7 ``sweep``: 0.25).
 
 The window statistics' theta'^2 integral is the trapezoidal rule in its cheapest form: a
 running sum of theta'^2 over the substep ends (one multiply-add per substep, in the pass)
-closed by the end correction after the window (:func:`_trapezoid_close`).
+closed by the end correction after the window (:func:`_trapezoid_close`); a slot that
+fails at a window's first substep integrated nothing there (0).
 
 Failure handling: a non-finite value, or |theta| or |y| beyond the given (finite, > 0)
 limits at a substep end, stops that batch element, keeps its last good state and reports
@@ -59,7 +66,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .jit import JIT, _prefer_wide_vectors
+from .jit import JIT, _never_inline, _prefer_wide_vectors
 from .layout import (
     A_THETA,
     A_Y,
@@ -185,16 +192,19 @@ def _block_pass(wk, n, n_chunks, h, bb, gg):  # type: ignore[no-untyped-def]
     all of them per pass.
 
     The one compiled loop that integrates (the window pass and the failure replay both
-    call it; it is a function of its own so that both run the same machine code).  The
+    call it).  The
     innermost loop runs over the ``_VL`` slots of a chunk, a compile-time trip count with
     compile-time row stride, branch-free: LLVM vectorises it over the slots, so that every
     slot of every chunk runs the same vector instructions, whatever the number of chunks
     (a block of n elements passes ceil(n / _VL) chunks: one element costs one chunk, not
     a block).  (Two substeps per pass, which keeps a slot in registers between them,
     measured 12-25 % slower: the longer dependency chain per iteration and the register
-    pressure cost more than the halved memory traffic.)
+    pressure cost more than the halved memory traffic.)  Never inlined (``noinline``):
+    both callers run this one machine code, and it runs 2x faster than inlined into the
+    window loop (measured, one chunk).
     """
     _prefer_wide_vectors()
+    _never_inline()
     for _k in range(n):
         for c in range(n_chunks):
             for i in range(_VL):
@@ -237,6 +247,7 @@ def _replay_window(wk, k0, n_sub, n_chunks, h, bb, gg, theta_limit, y_limit):  #
         wk[i] = wk[_W_XS0 * BK + i]
     for i in range(_W_STATS * BK, lane):
         wk[i] = 0.0
+    one = np.int64(1)  # (typed int64, not a literal 1: the window loop's compiled pass, not a copy for n = 1)
     left = 0
     for j in range(BK):
         if wk[_W_HIT * BK + j] > 0.0:
@@ -246,7 +257,7 @@ def _replay_window(wk, k0, n_sub, n_chunks, h, bb, gg, theta_limit, y_limit):  #
             break
         for r in range(lane):
             wk[_W_PREV * BK + r] = wk[r]
-        _block_pass(wk, 1, n_chunks, h, bb, gg)
+        _block_pass(wk, one, n_chunks, h, bb, gg)
         for j in range(BK):
             if wk[_W_HIT * BK + j] > 0.0 and wk[_W_FAIL * BK + j] < 0.0 \
                     and not _ok(wk[X_Y * BK + j], wk[X_THETA * BK + j], theta_limit, y_limit):

@@ -113,6 +113,24 @@ def _prefer_wide_vectors(typingctx):  # type: ignore[no-untyped-def]
     return sig, codegen
 
 
+@intrinsic
+def _never_inline(typingctx):  # type: ignore[no-untyped-def]
+    """Mark the enclosing compiled function ``noinline`` (LLVM function attribute).
+
+    For a kernel that must be one piece of machine code for all its callers: LLVM would
+    otherwise inline it into each caller and optimise each copy in its own context (the
+    block driver's pass, :func:`shimmy_env.physics.drivers._block_pass`, which the window
+    loop and the failure replay both call).  Private to the physics.
+    """
+    sig = nbtypes.void()
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        builder.function.attributes.add("noinline")
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
 def entry_point(kernel: Any, args: tuple[Any, ...]) -> Any:
     """The compiled entry point of a numba dispatcher for the types of ``args``.
 

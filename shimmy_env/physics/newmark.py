@@ -40,9 +40,10 @@ Storage of the maps
 -------------------
 The maps of one element are ``N_MAP`` floats stored ``BK`` apart (``wk[mo + r * BK]``,
 row r): the block driver (:mod:`.drivers`) keeps the maps of BK elements in adjacent
-columns of one work array so that its substep loop vectorises over elements.  Rows: 0-13 the in-gap map P0 (rows 0-6
-give y''1, rows 7-13 theta''1, from s = (y, theta, y', theta', Delta, y'', theta'')),
-then ``_M_CT0`` ... ``_M_FP`` (see :func:`_maps_into`).
+columns of one work array so that its substep loop vectorises over elements.  Rows: 0-13
+the in-gap map P0 (rows 0-6 give y''1, rows 7-13 theta''1, from
+s = (y, theta, y', theta', Delta, y'', theta'')), then ``_M_CT0`` ... ``_M_L`` (see
+:func:`_maps_into`).
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ __all__ = ["hub_accel", "BK", "N_MAP"]
 #: vectorise over slots.  Private to the physics.
 BK = 64
 #: Rows of one element's step maps.
-N_MAP = 22
+N_MAP = 21
 # Map rows after the in-gap map P0 (rows 0-13): the outer-region update (see _maps_into)
 _M_CT0 = 14
 _M_CTT = 15
@@ -69,7 +70,6 @@ _M_RHO = 17
 _M_FPP = 18
 _M_HV2 = 19  # h V / 2
 _M_L = 20  # caster length L
-_M_FP = 21  # theta_fp
 
 #: Order in which :func:`_equilibrium` and :func:`_maps_into` unpack a coefficient tuple.
 _COEF_ORDER = ("m", "I", "L", "L_cg", "K_S", "C_S", "K_theta", "C_theta", "K_Delta", "C_Delta", "theta_fp")
@@ -119,8 +119,7 @@ def _maps_into(c, V, csh, h, wk, mo):  # type: ignore[no-untyped-def]
     [N m s/rad], substep h [s]) into ``wk[mo + r * BK]``, r = 0..N_MAP-1.
 
     Rows 0-13 the in-gap map P0 (a1 = P0 s, s = (y, theta, y', theta', Delta, y'', theta'')),
-    rows 14-18 the outer-region update (ct0, ctt, ctr, rho, fpp below), 19 h V / 2, 20 L,
-    21 theta_fp.
+    rows 14-18 the outer-region update (ct0, ctt, ctr, rho, fpp below), 19 h V / 2, 20 L.
 
     Derivation (eqs. 1-5 at the end of the step).  With the Newmark predictors (a1 = 0)
     ``yh = y + h y' + h^2/4 y''``, ``vyh = y' + h/2 y''`` (same for theta), the end-of-step
@@ -180,7 +179,6 @@ def _maps_into(c, V, csh, h, wk, mo):  # type: ignore[no-untyped-def]
     wk[mo + _M_FPP * BK] = fp - bb * ctr  # fpp
     wk[mo + _M_HV2 * BK] = hV2
     wk[mo + _M_L * BK] = L
-    wk[mo + _M_FP * BK] = fp
 
 
 @nb.njit(inline="always", **JIT)

@@ -3,21 +3,18 @@ bind the compiled driver to fixed buffers for repeated calls (:func:`bind_window
 
 The numerical scheme is :mod:`.newmark`'s and the driver is :mod:`.drivers`' block
 driver, for every call: recorded or not, any batch size.  What is decided here is only
-whether its blocks run on the calling thread or in threads (thread policy,
-:mod:`.threads`: by default threaded from B >= BLOCK_MIN_BATCH, or as ``parallel=``
+whether its blocks run on the calling thread or in threads (the thread policy,
+:mod:`.threads`: by default threaded from B >= BLOCK_MIN_BATCH; or as ``parallel=``
 says), which changes no result.
 
 One episode, one answer: an element's result does not depend on its batch, block, slot
-or thread (the vector pass runs the same instructions for each of its BK slots, in every
-block, on any thread), nor on whether samples are recorded (they are copied out of the
-work rows between passes), so an env's episode, an evaluation row and a ``simulate`` run
-are the same bit for bit whatever the batch size, ``--max-envs``, shard, thread count or
-recording.  (Before issue #26 an element driver, equal to the block driver only to
-round-off, ran recorded runs and small batches.)  Measured
-(``benchmarks/bench_physics.py --ab``, env step, medians of 5 interleaved ratios): as fast
-as the element driver at 8 envs (ratio 1.00), 3.5x and 4.4x faster at 64 and 127 envs,
-1.44x slower for one env (7 to 10 us a step: a partial block computes all BK slots);
-recorded runs: ``benchmarks/bench_physics.py --ab-recorded``.
+or thread (the vector pass runs the same instructions for every slot, in every block, on
+any thread), nor on whether samples are recorded (they are copied out of the work rows
+between passes), so an env's episode, an evaluation row and a ``simulate`` run of the
+same inputs are the same bit for bit whatever the batch size, ``--max-envs``, shard,
+thread count or recording.  (Before issue #26 a scalar element driver, equal to the
+block driver only to round-off, ran recorded runs; its cost and the measurements that
+dropped it: :mod:`.drivers`.)
 """
 
 from __future__ import annotations
