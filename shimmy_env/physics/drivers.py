@@ -37,10 +37,13 @@ relative: the compiler contracts multiply-adds into FMAs differently in scalar a
 vectorised code, and its region search and trapezoid differed in form), which on-off
 control amplifies into different episodes; the replay's last good state differed from
 the pass's path in 29 of 210 failing elements of a test batch.  It was dropped, not made
-identical: with the chunked pass the block driver is as fast for one recorded run
-(``simulate``, 20 s: ratio 1.08, 0.82-1.47, medians of 5 interleaved A/B repeats,
-``benchmarks/bench_physics.py --ab MAIN --ab-recorded``) and faster for recorded batches
-(``simulate_batch`` of 8 / 64 / 200 runs: 0.46 / 0.17 / 0.36; the Fig. 7 ``sweep``: 0.25).
+identical.  Its cost, measured against it (medians of 5 interleaved A/B repeats,
+``benchmarks/bench_physics.py --ab MAIN --ab-recorded``; B/A < 1: the block driver is
+faster): one recorded ``simulate`` of 20 s 1.15 (1.06-1.21) end to end, its kernel alone
+about 3x slower (one 8-slot chunk, latency-bound, against the scalar element); recorded
+batches faster, ``simulate_batch`` of 8 / 64 / 200 runs 0.37 / 0.18 / 0.24 and the
+Fig. 7 ``sweep`` (345 runs of 20 s) 0.20; the env step unchanged or faster (1 and 8
+envs 0.85, 64 to 1024 envs 0.93-1.01).
 
 The window statistics' theta'^2 integral is the trapezoidal rule in its cheapest form: a
 running sum of theta'^2 over the substep ends (one multiply-add per substep, in the pass)
@@ -191,17 +194,16 @@ def _block_pass(wk, n, n_chunks, h, bb, gg):  # type: ignore[no-untyped-def]
     """n substeps of slots 0 .. n_chunks * _VL - 1 of a block's work array, one substep of
     all of them per pass.
 
-    The one compiled loop that integrates (the window pass and the failure replay both
-    call it).  The
-    innermost loop runs over the ``_VL`` slots of a chunk, a compile-time trip count with
-    compile-time row stride, branch-free: LLVM vectorises it over the slots, so that every
-    slot of every chunk runs the same vector instructions, whatever the number of chunks
-    (a block of n elements passes ceil(n / _VL) chunks: one element costs one chunk, not
-    a block).  (Two substeps per pass, which keeps a slot in registers between them,
-    measured 12-25 % slower: the longer dependency chain per iteration and the register
-    pressure cost more than the halved memory traffic.)  Never inlined (``noinline``):
-    both callers run this one machine code, and it runs 2x faster than inlined into the
-    window loop (measured, one chunk).
+    The one compiled loop that integrates: the window loop and the failure replay both
+    call it, with the same argument types, and it is never inlined (``noinline``), so both
+    run this one machine code.  The innermost loop runs over the ``_VL`` slots of a chunk,
+    a compile-time trip count with compile-time row stride, branch-free: LLVM vectorises
+    it over the slots (one 512-bit body, no scalar float operation), so that every slot of
+    every chunk runs the same vector instructions, whatever the number of chunks (a block
+    of n elements passes ceil(n / _VL) chunks: one element costs one chunk, not a block).
+    (Two substeps per pass, which keeps a slot in registers between them, measured
+    12-25 % slower: the longer dependency chain per iteration and the register pressure
+    cost more than the halved memory traffic.)
     """
     _prefer_wide_vectors()
     _never_inline()
