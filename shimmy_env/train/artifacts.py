@@ -185,10 +185,10 @@ def write_model_card(run_dir: Path, cfg: TrainConfig, vecnormalize: Any, *, sha:
 
 
 def demo_env_steps(meta: dict[str, Any]) -> int:
-    """Demonstration env steps recorded in a run's ``meta.json`` content (``pretrain.demo_env_steps``;
-    0 without an imitation warm start)."""
-    pre = meta.get("pretrain")
-    return int(pre.get("demo_env_steps", 0)) if isinstance(pre, dict) else 0
+    """Demonstration env steps recorded in a run's ``meta.json`` content (``pretrain.demo_env_steps``
+    plus DAgger's labelled ``dagger.demo_env_steps``; 0 without an imitation warm start)."""
+    recs = (meta.get("pretrain"), meta.get("dagger"))
+    return sum(int(r.get("demo_env_steps", 0)) for r in recs if isinstance(r, dict))
 
 
 def export_model_card(run_dir: str | Path, config_name: str | None = None) -> Path:

@@ -146,6 +146,10 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
         from .pretrain import freeze_actor
 
         extra.append(freeze_actor(settings.residual.critic_env_steps))  # the critic learns the law's returns
+    if settings.dagger.teacher is not None and settings.dagger.critic_env_steps > 0:
+        from .pretrain import freeze_actor
+
+        extra.append(freeze_actor(settings.dagger.critic_env_steps))  # the critic learns the student's returns
     if settings.bound_actions:
         from .callbacks import ActionBoundsCallback
 
@@ -382,8 +386,14 @@ def train(
             print(f"[train] imitation warm start: {settings.pretrain.controller}, "
                   f"{settings.pretrain.env_steps:,} demonstration env-steps", file=sys.stderr, flush=True)
             pretrain_record["pretrain"] = pretrain(model, venv, settings.pretrain, env_kwargs(cfg), settings.seed)
+        if settings.dagger.teacher is not None:  # the student is the teacher's, distilled (train/dagger.py)
+            from .dagger import dagger
 
-    total = int(cfg.hyperparams["n_timesteps"])
+            pretrain_record["dagger"] = dagger(model, venv, settings.dagger, env_kwargs(cfg), settings.seed)
+
+    # DAgger without fine-tuning runs no PPO (n_timesteps is not used)
+    total = 0 if settings.dagger.teacher is not None and not settings.dagger.finetune else int(
+        cfg.hyperparams["n_timesteps"])
     remaining = max(0, total - start_steps)
     show_bar = settings.progress_bar and sys.stderr.isatty()
     callbacks = _callbacks(cfg, run_path, eval_env, n_eval, start_steps, remaining, show_bar)

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["Demonstrations", "actor_mean", "actor_parameters", "behaviour_clone", "collect_demonstrations",
-           "demonstrator", "freeze_actor", "pretrain"]
+           "demonstrator", "freeze_actor", "policy_inputs", "pretrain"]
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,6 @@ def collect_demonstrations(venv: Any, controller: Any, env_steps: int) -> Demons
     Demonstrations
     """
     from stable_baselines3.common.vec_env import VecFrameStack
-    from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
 
     t0 = time.perf_counter()
     n = venv.num_envs
@@ -106,6 +105,33 @@ def collect_demonstrations(venv: Any, controller: Any, env_steps: int) -> Demons
         act[t] = np.asarray(a, dtype=np.float32).reshape(n, 1)
         stacked, _, done[t], _ = venv.step(act[t])
         start = done[t]
+    return Demonstrations(obs=policy_inputs(raw, done, vn, n_stack), actions=act.reshape(T * n, 1),
+                          wall_time_s=time.perf_counter() - t0)
+
+
+def policy_inputs(raw: NDArray[np.float32], done: NDArray[np.bool_], vn: Any, n_stack: int) -> NDArray[np.float32]:
+    """The policy inputs of recorded raw frames, as the training env stack would give them.
+
+    Parameters
+    ----------
+    raw : ndarray, shape (T, n, frame_dim)
+        Raw (unnormalised, single-frame) observations of ``n`` envs over ``T`` consecutive
+        vector steps, the first one just after a reset of every env.
+    done : ndarray, shape (T, n)
+        Whether step t ended env i's episode (so frame t + 1 is the first of the next one).
+    vn : VecNormalize or None
+        The normaliser whose current statistics are applied (None, or ``norm_obs`` off: none).
+    n_stack : int
+        Frames stacked (SB3's ``VecFrameStack``: zeroed after an episode's end), >= 1.
+
+    Returns
+    -------
+    ndarray, shape (T * n, frame_dim * n_stack)
+        Normalised, frame-stacked inputs, float32, in the order (t, i).
+    """
+    from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
+
+    T, n, frame_dim = raw.shape
     norm = raw if vn is None or not vn.norm_obs else vn.normalize_obs(raw.reshape(T * n, frame_dim)).reshape(raw.shape)
     obs = np.empty((T, n, frame_dim * n_stack), dtype=np.float32)
     if n_stack > 1:
@@ -120,8 +146,7 @@ def collect_demonstrations(venv: Any, controller: Any, env_steps: int) -> Demons
                 obs[t], _ = stacker.update(norm[t], done[t - 1], [{} for _ in range(n)])
     else:
         obs[:] = norm
-    return Demonstrations(obs=obs.reshape(T * n, -1), actions=act.reshape(T * n, 1),
-                          wall_time_s=time.perf_counter() - t0)
+    return obs.reshape(T * n, -1)
 
 
 def actor_parameters(model: Any, log_std: bool = True) -> list[Any]:
