@@ -43,6 +43,14 @@ makes :func:`~shimmy_env.train.train`, before learning, run :func:`dagger` on th
   normalisation statistics and SB3's frame stacking
   (:func:`~shimmy_env.train.pretrain.policy_inputs`), from the weights of the previous fit.
 
+Threads: ``mpc_oracle``'s planning core (n_envs x samples rows) runs the physics' threaded driver,
+numba's OpenMP pool, in the process whose torch then fits the student.  With OpenMP's default
+wait policy the pool's threads spin after each parallel region and the fits ran 15x slower (17 s
+against 1 s for 12,800 labels, 20 epochs); run with ``OMP_WAIT_POLICY=PASSIVE`` in the
+environment (read when the runtime starts, so it cannot be set from here; :func:`dagger` says so
+once when it is missing), or ``SHIMMY_ENV_NUM_THREADS=1`` (serial physics: fast fits, slower
+labels).
+
 The result is a plain SB3 PPO model with its VecNormalize statistics, saved as any training run
 (``model.zip``, ``model_card.json``, ``vecnormalize.npz``, ``meta.json`` with the record of every
 rollout under ``dagger``).  With ``finetune: false`` no PPO follows (``n_timesteps`` is not
@@ -308,6 +316,11 @@ def dagger(model: Any, venv: Any, settings: DaggerSettings, env_kwargs: dict[str
     n = venv.num_envs
     attach = getattr(teacher, "attach_env", None)
     if callable(attach):
+        import os
+
+        if os.environ.get("OMP_WAIT_POLICY", "").upper() != "PASSIVE":
+            print("[dagger] note: OMP_WAIT_POLICY=PASSIVE is not set: the planner's threaded physics can slow "
+                  "the student's fits many times (see shimmy_env/train/dagger.py)", file=out, flush=True)
         core = adapter_core(venv)
         if core is None:
             raise ValueError(f"the teacher {settings.teacher!r} reads the env core's state: use vec_env: batched")
