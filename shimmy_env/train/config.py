@@ -180,12 +180,9 @@ class TrainSettings:
     progress_bar : bool
         SB3's progress bar (tqdm + rich).
     eval : EvalSettings
-    pretrain : PretrainSettings
-        Imitation warm start (off unless ``pretrain.controller`` is set).
-    residual : ResidualSettings
-        Residual policy on a law (off unless ``residual.controller`` is set).
-    dagger : DaggerSettings
-        A teacher distilled into the policy by DAgger (off unless ``dagger.teacher`` is set).
+    pretrain, residual, dagger : PretrainSettings, ResidualSettings, DaggerSettings
+        Imitation of a law, a residual policy on a law, a teacher distilled by DAgger (each off
+        unless its ``pretrain.controller``, ``residual.controller``, ``dagger.teacher`` is set).
     """
 
     algo: str = "ppo"
