@@ -69,7 +69,8 @@ def rows_of(grid: str, summary: dict[str, Any]) -> list[dict[str, Any]]:
             continue
         peak, effort = float(s["peak_hub_accel_g"]), float(s["mean_effort"])
         f, law = front(front_laws, peak)
-        out.append({"grid": grid, "controller": name, "kind": "dagger",
+        run = f"runs/dagger/{m['variant']}/seed{m['seed']}/model.zip"  # the README's run folders
+        out.append({"grid": grid, "controller": run, "kind": "dagger",
                     "variant": VARIANTS.get(m["variant"], m["variant"]), "seed": int(m["seed"]),
                     "lco_free_rate": float(s["suppression_rate"]), "mean_effort": effort, "peak_hub_accel_g": peak,
                     "rms_hub_accel_g": float(s["rms_hub_accel_g"]), "front_effort": f, "front_law": law,
