@@ -148,6 +148,10 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
         from .pretrain import freeze_actor
 
         extra.append(freeze_actor(settings.residual.critic_env_steps))  # the critic learns the law's returns
+    if settings.dagger.teacher is not None and settings.dagger.critic_env_steps > 0:
+        from .pretrain import freeze_actor
+
+        extra.append(freeze_actor(settings.dagger.critic_env_steps))  # the critic learns the student's returns
     if settings.bound_actions:
         from .callbacks import ActionBoundsCallback
 
@@ -314,6 +318,14 @@ def train(
         term.restore()
 
 
+def _budget(cfg: TrainConfig) -> int:
+    """The run's PPO budget [env-steps]: ``n_timesteps``, or 0 for DAgger without fine-tuning
+    (the student is the distilled teacher; no PPO runs)."""
+    if cfg.settings.dagger.teacher is not None and not cfg.settings.dagger.finetune:
+        return 0
+    return int(cfg.hyperparams["n_timesteps"])
+
+
 def _before_training(e: KeyboardInterrupt, stage: str, run_path: Path | None, cfg: TrainConfig | None,
                      prior_meta: dict[str, Any], resumed: bool, start_steps: int, wall: float) -> TrainResult:
     """An interrupt before the model exists: nothing to save; one line, and the session in
@@ -466,11 +478,16 @@ def _train(term: _SigtermAsInterrupt, config: str | Path | TrainConfig | dict[st
                     stage = "running the imitation warm start"
                     pretrain_record["pretrain"] = pretrain(m, venv, settings.pretrain, env_kwargs(cfg),
                                                            settings.seed)
+                if settings.dagger.teacher is not None:  # the student is the teacher's, distilled (train/dagger.py)
+                    from .dagger import dagger
+
+                    stage = "distilling the DAgger teacher"
+                    pretrain_record["dagger"] = dagger(m, venv, settings.dagger, env_kwargs(cfg), settings.seed)
             model = m  # whole from here: an interrupt saves it
             stage = "training"
             t0 = time.perf_counter()
             steps0 = int(model.num_timesteps)
-            total = int(cfg.hyperparams["n_timesteps"])
+            total = _budget(cfg)
             remaining = max(0, total - start_steps)
             show_bar = settings.progress_bar and sys.stderr.isatty()
             callbacks = _callbacks(cfg, run_path, eval_env, n_eval, start_steps, remaining, show_bar)
@@ -501,7 +518,7 @@ def _train(term: _SigtermAsInterrupt, config: str | Path | TrainConfig | dict[st
         raise
     assert run_path is not None and cfg is not None
     settings, algo = cfg.settings, cfg.settings.algo
-    total = int(cfg.hyperparams["n_timesteps"])
+    total = _budget(cfg)
     try:  # a SIGTERM now waits until the run directory is complete
         from stable_baselines3.common.vec_env import unwrap_vec_normalize
 
