@@ -51,6 +51,7 @@ from shimmy_env.limits import MAX_FRAME_STACK, LimitError, check_nesting
 
 from . import checks
 from .config_file import ConfigError, merge, read_config, read_yaml
+from .constrained import ConstrainedSettings, check_constrained, parse_constrained
 from .residual import ResidualSettings, check_residual
 
 __all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "PretrainSettings", "TrainConfig",
@@ -183,6 +184,8 @@ class TrainSettings:
         Imitation warm start (off unless ``pretrain.controller`` is set).
     residual : ResidualSettings
         Residual policy on a law (off unless ``residual.controller`` is set).
+    constrained : ConstrainedSettings or None
+        Lagrange multipliers on the env's costs (:mod:`shimmy_env.train.constrained`); None: off.
     """
 
     algo: str = "ppo"
@@ -198,6 +201,7 @@ class TrainSettings:
     eval: EvalSettings = field(default_factory=EvalSettings)
     pretrain: PretrainSettings = field(default_factory=PretrainSettings)
     residual: ResidualSettings = field(default_factory=ResidualSettings)
+    constrained: ConstrainedSettings | None = None
 
 
 @dataclass(frozen=True)
@@ -289,7 +293,9 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
                                   "or an interval >= 1 [env-steps]")
             kwargs[name] = _num(value, key, src, integer=True, low=1)
             continue
-        if name == "controller":  # PretrainSettings: a controller spec, or null
+        if name == "constrained":  # its own nested layout (costs by name): train/constrained.py
+            kwargs[name] = parse_constrained(value, key, src, ConfigError)
+        elif name == "controller":  # PretrainSettings: a controller spec, or null
             if value is not None:
                 _check_controller(value, key, src)
             kwargs[name] = value
@@ -502,6 +508,7 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
         if not 1.0 <= pre.target_scale <= 3.0:
             raise ConfigError(f"{source}: shimmy_env.pretrain.target_scale = {pre.target_scale!r} must be in [1, 3]")
     check_residual(settings, hp["n_timesteps"], source, ConfigError)  # shimmy_env.residual's block
+    check_constrained(settings, source, ConfigError)  # shimmy_env.constrained's block
     if settings.algo in ON_POLICY and "batch_size" in hp and "n_steps" in hp:
         total = int(hp["n_steps"]) * hp["n_envs"]
         if total % int(hp["batch_size"]) != 0:

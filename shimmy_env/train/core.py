@@ -28,6 +28,7 @@ from . import artifacts
 from . import config as cfgmod
 from . import resume as resmod
 from .config import ConfigError, TrainConfig
+from .constrained import meta_record as constrained_meta
 from .envs import build_eval_env, build_train_env, env_kwargs
 
 __all__ = ["EXIT_SIGTERM", "ON_POLICY", "Terminated", "TrainResult", "step_record", "train"]
@@ -146,6 +147,10 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
         from .pretrain import freeze_actor
 
         extra.append(freeze_actor(settings.residual.critic_env_steps))  # the critic learns the law's returns
+    if settings.constrained is not None:  # the Lagrange multipliers' updates (train/constrained.py)
+        from .constrained import callback as constrained_callback
+
+        extra.append(constrained_callback(settings, run_path))
     if settings.bound_actions:
         from .callbacks import ActionBoundsCallback
 
@@ -426,7 +431,7 @@ def train(
             "demo_env_steps": demo_steps,
             "status": status, "vec_env": settings.vec_env, "n_envs": int(cfg.hyperparams["n_envs"]),
             "omp_num_threads": os.environ.get("OMP_NUM_THREADS"), "torch_threads": torch.get_num_threads(),
-            **pretrain_record,
+            **pretrain_record, **constrained_meta(model),
         }, {"started_from_steps": int(steps0), "env_steps": int(steps), "wall_time_s": wall,
             "env_steps_per_s": steps / wall if wall > 0 else None, "ended": time.strftime("%Y-%m-%dT%H:%M:%S"),
             **({"stopped_by": stopped_by} if stopped_by is not None else {})})

@@ -19,6 +19,7 @@ from shimmy_env import ENV_ID
 
 from . import config as cfgmod
 from .config import TrainConfig
+from .constrained import wrap_env as _constrained
 from .residual import wrap_env as _residual
 
 __all__ = ["FixedPointsCycle", "build_eval_env", "build_train_env", "validation_points"]
@@ -112,7 +113,9 @@ def build_train_env(cfg: TrainConfig, seed: int, vecnormalize: Path | None = Non
     VecEnv
         The batched adapter or DummyVecEnv, under VecMonitor / VecNormalize / VecFrameStack
         (a residual config: the :class:`~shimmy_env.control.residual.ResidualVecEnv` directly
-        over the adapter, so the law reads raw observations).
+        over the adapter, so the law reads raw observations; a constrained config: the
+        :class:`~shimmy_env.train.lagrangian.LagrangianVecEnv` over VecMonitor, the adapter
+        then putting the step's costs into its infos).
     """
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecMonitor
@@ -123,12 +126,13 @@ def build_train_env(cfg: TrainConfig, seed: int, vecnormalize: Path | None = Non
         from shimmy_env.envs.sb3_vec import NLGShimmySB3VecEnv
 
         venv: Any = NLGShimmySB3VecEnv(num_envs=n_envs, max_episode_steps=cfg.settings.max_episode_steps, seed=seed,
-                                       **kwargs)
+                                       step_info=cfg.settings.constrained is not None, **kwargs)
         venv = VecMonitor(_residual(venv, cfg.settings, kwargs))
     else:
         venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed,
                             env_kwargs={**kwargs, "max_episode_steps": cfg.settings.max_episode_steps})
         venv = _residual(venv, cfg.settings, kwargs)
+    venv = _constrained(venv, cfg.settings)  # reward - lambda . costs; the monitor keeps the env's reward
     return _wrap_obs(venv, cfg, cfgmod.normalize_kwargs(cfg), vecnormalize)
 
 
