@@ -160,7 +160,7 @@ class LagrangeCallback(BaseCallback):  # type: ignore[misc]
                 w = csv.DictWriter(f, fieldnames=list(row))
                 if new:
                     w.writeheader()
-                w.writerow({k: (int(v) if k == "num_timesteps" else f"{v:.9g}") for k, v in row.items()})
+                w.writerow({k: (int(v) if k == "num_timesteps" else repr(v)) for k, v in row.items()})
 
     def _store(self, updates: int) -> None:
         assert self.wrapper is not None
