@@ -15,15 +15,13 @@ A config file looks like::
       seed: 0
       ...
 
-Every key is checked: algorithm keywords against the SB3 constructor's signature,
-``env_kwargs`` against the environment constructor, the ``shimmy_env`` section against
-:class:`TrainSettings`.  Unknown keys raise :class:`ConfigError` naming the key and the
-file.  (PyYAML reads ``1e5`` as a string: write ``1.0e+5``; strings that look like
-numbers are rejected for numeric keys with that hint.)  Of rl-zoo3's own keys,
-``n_timesteps``, ``policy``, ``n_envs``, ``normalize``, ``env_kwargs``, ``policy_kwargs``,
-``frame_stack`` (VecFrameStack over VecNormalize, as rl-zoo3 does; the evaluation's
-:class:`~shimmy_env.control.SB3Controller` stacks frames the same way) and the
-off-policy ``noise_type`` / ``noise_std`` are implemented; the others are refused by name.
+Every key is checked: algorithm keywords against the SB3 constructor's signature, ``env_kwargs`` against the
+environment constructor, the ``shimmy_env`` section against :class:`TrainSettings`. Unknown keys raise
+:class:`ConfigError` naming the key and the file. (PyYAML reads ``1e5`` as a string: write ``1.0e+5``; strings
+that look like numbers are rejected for numeric keys with that hint.) Of rl-zoo3's own keys, ``n_timesteps``,
+``policy``, ``n_envs``, ``normalize``, ``env_kwargs``, ``policy_kwargs``, ``frame_stack`` (VecFrameStack over
+VecNormalize, as rl-zoo3 does; the evaluation's :class:`~shimmy_env.control.SB3Controller` stacks frames the
+same way) and the off-policy ``noise_type`` / ``noise_std`` are implemented; the others are refused by name.
 A key repeated in one mapping of the file is an error (plain YAML keeps the last one).
 
 A file can be a *delta* over a packaged config: a top-level ``base: <packaged config name>``
@@ -51,7 +49,7 @@ from shimmy_env.limits import MAX_FRAME_STACK, LimitError, check_nesting
 
 from . import checks
 from .config_file import ConfigError, merge, read_config, read_yaml
-from .constrained import ConstrainedSettings, check_constrained, parse_constrained
+from .constrained import ConstrainedSettings, parse_constrained
 from .residual import ResidualSettings, check_residual
 
 __all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "PretrainSettings", "TrainConfig",
@@ -294,7 +292,7 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
             kwargs[name] = _num(value, key, src, integer=True, low=1)
             continue
         if name == "constrained":  # its own nested layout (costs by name): train/constrained.py
-            kwargs[name] = parse_constrained(value, key, src, ConfigError)
+            kwargs[name] = parse_constrained(value, key, src, ConfigError, data.get("algo", "ppo") in ON_POLICY)
         elif name == "controller":  # PretrainSettings: a controller spec, or null
             if value is not None:
                 _check_controller(value, key, src)
@@ -508,7 +506,6 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
         if not 1.0 <= pre.target_scale <= 3.0:
             raise ConfigError(f"{source}: shimmy_env.pretrain.target_scale = {pre.target_scale!r} must be in [1, 3]")
     check_residual(settings, hp["n_timesteps"], source, ConfigError)  # shimmy_env.residual's block
-    check_constrained(settings, source, ConfigError)  # shimmy_env.constrained's block
     if settings.algo in ON_POLICY and "batch_size" in hp and "n_steps" in hp:
         total = int(hp["n_steps"]) * hp["n_envs"]
         if total % int(hp["batch_size"]) != 0:

@@ -34,7 +34,8 @@ makes :func:`~shimmy_env.train.train` (on-policy algorithms: ``ppo``, ``ppo_lstm
 The limits are rates (cost per step, the episode cost divided by its steps), so they do not
 depend on the episode length.  The evaluation does not change: the trained policy is a plain
 SB3 model of the env's observations (the multipliers only price its training reward), and
-the validation env is not wrapped (its ``eval/mean_reward`` is the env's reward).
+the validation env's wrapper keeps its multipliers at 0 (its ``eval/mean_reward`` is the env's
+reward).
 
 This module holds the settings and the update rule and imports neither stable-baselines3 nor
 torch (the config check needs it); the wrapper and the callback are
@@ -49,19 +50,18 @@ runs.  The bound ``lambda_max`` limits the overshoot instead.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from shimmy_env.common import check_real
 from shimmy_env.envs.layout import COST_KEYS
 
-__all__ = ["COST_NAMES", "CSV_FILE", "STATE_ATTR", "ConstrainedSettings", "CostLimit", "callback",
-           "check_constrained", "meta_record", "parse_constrained", "update_lambdas", "wrap_env"]
+__all__ = ["COST_NAMES", "CSV_FILE", "STATE_ATTR", "ConstrainedSettings", "CostLimit", "meta_record",
+           "parse_constrained", "update_lambdas"]
 
 #: Costs a multiplier can price: the env's total ``cost`` or its named terms (not both).
 COST_NAMES = ("cost", *COST_KEYS)
@@ -88,9 +88,7 @@ class CostLimit:
     limit: float
 
     def __post_init__(self) -> None:
-        if isinstance(self.limit, bool) or not isinstance(self.limit, (int, float)) or not math.isfinite(self.limit) \
-                or self.limit < 0:
-            raise ValueError(f"limit = {self.limit!r} must be a finite number >= 0")
+        check_real("limit", self.limit, 0.0, max(_MAX_RATE.values()), "per step")
 
 
 @dataclass(frozen=True)
@@ -122,17 +120,12 @@ class ConstrainedSettings:
                 raise ValueError(f"unknown cost {k!r}; allowed: {list(COST_NAMES)}")
             if not isinstance(c, CostLimit):
                 raise ValueError(f"costs.{k} must be a CostLimit")
-            if c.limit > _MAX_RATE[k]:
-                raise ValueError(f"costs.{k}.limit = {c.limit!r} must be in [0, {_MAX_RATE[k]:g}] (a rate per step)")
+            check_real(f"costs.{k}.limit", c.limit, 0.0, _MAX_RATE[k], "per step")
         if "cost" in self.costs and len(self.costs) > 1:
             raise ValueError("costs: 'cost' is the sum of the terms; price it or its terms, not both")
-        for name, low_strict in (("lr_lambda", True), ("lambda_max", True), ("lambda_init", False)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
-                    or (low_strict and v == 0):
-                raise ValueError(f"{name} = {v!r} must be a finite number {'> 0' if low_strict else '>= 0'}")
-        if self.lambda_init > self.lambda_max:
-            raise ValueError(f"lambda_init = {self.lambda_init!r} must be <= lambda_max = {self.lambda_max!r}")
+        check_real("lr_lambda", self.lr_lambda, 0.0, None, "per unit of rate", lo_strict=True)
+        check_real("lambda_max", self.lambda_max, 0.0, None, "per unit of cost", lo_strict=True)
+        check_real("lambda_init", self.lambda_init, 0.0, self.lambda_max, "per unit of cost")
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -145,12 +138,16 @@ class ConstrainedSettings:
         return np.array([c.limit for c in self.costs.values()], dtype=np.float64)
 
 
-def parse_constrained(value: Any, key: str, src: str,
-                      error: type[Exception] = ValueError) -> ConstrainedSettings | None:
+def parse_constrained(value: Any, key: str, src: str, error: type[Exception] = ValueError,
+                      on_policy: bool = True) -> ConstrainedSettings | None:
     """The ``shimmy_env.constrained`` block of a config file (a mapping, or null: off) as
-    :class:`ConstrainedSettings`; raise ``error`` with one line naming ``src`` and the key."""
+    :class:`ConstrainedSettings`; raise ``error`` with one line naming ``src`` and the key
+    (also when the config's algorithm is not ``on_policy``)."""
     if value is None:
         return None
+    if not on_policy:
+        raise error(f"{src}: {key} is for on-policy algorithms (ppo, ppo_lstm): a replay buffer would keep "
+                    "rewards priced with old multipliers")
     if not isinstance(value, Mapping):
         raise error(f"{src}: {key} must be a mapping (or null), got {type(value).__name__}")
     unknown = sorted(set(value) - set(_KEYS))
@@ -177,23 +174,13 @@ def parse_constrained(value: Any, key: str, src: str,
 
 
 def _number(value: Any, key: str, src: str, error: type[Exception]) -> float:
+    """A number of the block (a string gets PyYAML's hint), >= 0 (the ranges: the dataclasses)."""
     if isinstance(value, str):
         raise error(f"{src}: {key} = {value!r} is a string; PyYAML reads numbers like 1e5 as strings, write 1.0e+5")
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise error(f"{src}: {key} = {value!r} must be a finite number")
-    if value < 0:
-        raise error(f"{src}: {key} = {value!r} must be >= 0")
-    return float(value)
-
-
-def check_constrained(settings: Any, source: str, error: type[Exception] = ValueError) -> None:
-    """Check the ``constrained`` block of validated ``settings`` (a TrainSettings) against the
-    rest of the config: on-policy algorithms only."""
-    if getattr(settings, "constrained", None) is None:
-        return
-    if settings.algo not in ("ppo", "ppo_lstm"):
-        raise error(f"{source}: shimmy_env.constrained is for on-policy algorithms (ppo, ppo_lstm), got "
-                    f"{settings.algo!r}: a replay buffer would keep rewards priced with old multipliers")
+    try:
+        return check_real(key, value, 0.0)
+    except ValueError as e:
+        raise error(f"{src}: {e}") from None
 
 
 def update_lambdas(lambdas: NDArray[np.float64], rates: NDArray[np.float64], settings: ConstrainedSettings
@@ -201,29 +188,6 @@ def update_lambdas(lambdas: NDArray[np.float64], rates: NDArray[np.float64], set
     """One projected gradient-ascent step: ``clip(lambdas + lr_lambda * (rates - limits), 0, lambda_max)``."""
     step = np.asarray(lambdas, np.float64) + settings.lr_lambda * (np.asarray(rates, np.float64) - settings.limits)
     return np.clip(step, 0.0, settings.lambda_max)
-
-
-def wrap_env(venv: Any, settings: Any) -> Any:
-    """``venv`` in a :class:`~shimmy_env.train.lagrangian.LagrangianVecEnv` for a constrained
-    config (multipliers at ``lambda_init``; a resumed run's
-    :class:`~shimmy_env.train.lagrangian.LagrangeCallback` sets the saved ones); unchanged otherwise."""
-    con = getattr(settings, "constrained", None)
-    if con is None:
-        return venv
-    from .lagrangian import LagrangianVecEnv
-
-    return LagrangianVecEnv(venv, con.names, np.full(len(con.names), con.lambda_init))
-
-
-def callback(settings: Any, run_dir: Path | None) -> Any:
-    """The :class:`~shimmy_env.train.lagrangian.LagrangeCallback` of a constrained config, or
-    None without a ``constrained`` block."""
-    con = getattr(settings, "constrained", None)
-    if con is None:
-        return None
-    from .lagrangian import LagrangeCallback
-
-    return LagrangeCallback(con, settings.max_episode_steps, run_dir)
 
 
 def meta_record(model: Any) -> dict[str, Any]:

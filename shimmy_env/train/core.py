@@ -148,9 +148,9 @@ def _callbacks(cfg: TrainConfig, run_path: Path, eval_env: Any, n_eval: int, sta
 
         extra.append(freeze_actor(settings.residual.critic_env_steps))  # the critic learns the law's returns
     if settings.constrained is not None:  # the Lagrange multipliers' updates (train/constrained.py)
-        from .constrained import callback as constrained_callback
+        from .lagrangian import LagrangeCallback
 
-        extra.append(constrained_callback(settings, run_path))
+        extra.append(LagrangeCallback(settings.constrained, settings.max_episode_steps, run_path))
     if settings.bound_actions:
         from .callbacks import ActionBoundsCallback
 

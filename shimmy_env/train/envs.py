@@ -19,7 +19,6 @@ from shimmy_env import ENV_ID
 
 from . import config as cfgmod
 from .config import TrainConfig
-from .constrained import wrap_env as _constrained
 from .residual import wrap_env as _residual
 
 __all__ = ["FixedPointsCycle", "build_eval_env", "build_train_env", "validation_points"]
@@ -53,6 +52,16 @@ class FixedPointsCycle(gym.Wrapper):  # type: ignore[type-arg]
         if options:
             opts.update(options)
         return self.env.reset(seed=seed, options=opts)
+
+
+def _constrained(venv: Any, settings: Any, price: bool = True) -> Any:
+    """``venv`` under the Lagrange multipliers of a constrained config
+    (:func:`shimmy_env.train.lagrangian.wrap_env`; stable-baselines3 is imported only then)."""
+    if settings.constrained is None:
+        return venv
+    from .lagrangian import wrap_env
+
+    return wrap_env(venv, settings, price)
 
 
 def validation_points(cfg: TrainConfig) -> list[dict[str, Any]]:
@@ -149,7 +158,9 @@ def build_eval_env(cfg: TrainConfig, seed: int) -> tuple[Any, int]:
     Returns
     -------
     venv : VecEnv
-        DummyVecEnv, normalised (statistics frozen, reward raw) and stacked as training is.
+        DummyVecEnv, normalised (statistics frozen, reward raw) and stacked as training is (a
+        constrained config: with a :class:`~shimmy_env.train.lagrangian.LagrangianVecEnv` whose
+        multipliers stay 0, so the reward is the env's own and the wrapper stacks match).
     n_points : int
         Number of validation episodes (one pass over the set).
     """
@@ -170,5 +181,6 @@ def build_eval_env(cfg: TrainConfig, seed: int) -> tuple[Any, int]:
     if batched:
         # same wrapper stack as the training env, so VecNormalize statistics can be synced
         venv = VecMonitor(venv)
+    venv = _constrained(venv, cfg.settings, price=False)  # the same depth; its multipliers stay 0
     venv = _wrap_obs(venv, cfg, cfgmod.normalize_kwargs(cfg), training=False, norm_reward=False)
     return venv, len(points)

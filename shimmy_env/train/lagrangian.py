@@ -17,7 +17,7 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from .constrained import CSV_FILE, STATE_ATTR, ConstrainedSettings, update_lambdas
 
-__all__ = ["LagrangeCallback", "LagrangianVecEnv", "find_wrapper"]
+__all__ = ["LagrangeCallback", "LagrangianVecEnv", "find_wrapper", "wrap_env"]
 
 
 class LagrangianVecEnv(VecEnvWrapper):  # type: ignore[misc]
@@ -60,6 +60,8 @@ class LagrangianVecEnv(VecEnvWrapper):  # type: ignore[misc]
                            "step_info=True)") from None
         self._sum += costs.sum(axis=0)
         self._steps += len(infos)
+        if not self.lambdas.any():  # nothing to price (the validation env): the env's reward object
+            return obs, rewards, dones, infos
         priced = (np.asarray(rewards, np.float64) - costs @ self.lambdas).astype(np.asarray(rewards).dtype)
         return obs, priced, dones, infos
 
@@ -168,3 +170,15 @@ class LagrangeCallback(BaseCallback):  # type: ignore[misc]
             "lambdas": {k: float(v) for k, v in zip(self.settings.names, self.wrapper.lambdas)},
             "limits": {k: float(v) for k, v in zip(self.settings.names, self.settings.limits)},
             "updates": int(updates), "window": [list(r) for r in self.history]})
+
+
+def wrap_env(venv: Any, settings: Any, price: bool = True) -> Any:
+    """``venv`` in a :class:`~shimmy_env.train.lagrangian.LagrangianVecEnv` for a constrained
+    config, unchanged otherwise.  ``price``: multipliers at ``lambda_init`` (the training env; a
+    resumed run's :class:`~shimmy_env.train.lagrangian.LagrangeCallback` sets the saved ones);
+    False: at 0 for good (the validation env, whose wrapper stack must match the training env's
+    for SB3's normalisation sync, and whose reward stays the env's own)."""
+    con = getattr(settings, "constrained", None)
+    if con is None:
+        return venv
+    return LagrangianVecEnv(venv, con.names, np.full(len(con.names), con.lambda_init if price else 0.0))

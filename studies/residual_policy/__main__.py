@@ -44,14 +44,16 @@ def front(laws: dict[str, dict[str, float]], peak: float) -> tuple[float, str]:
     return best, name
 
 
-def rows_of(grid: str, summary: dict[str, Any]) -> list[dict[str, Any]]:
-    """One row per controller of an evaluate --json output."""
+def rows_of(grid: str, summary: dict[str, Any], seed_re: re.Pattern[str] = SEED_RE,
+            method: str = "residual") -> list[dict[str, Any]]:
+    """One row per controller of an evaluate --json output (kind ``method`` for the study's
+    seeds, the model paths ``seed_re`` matches with its ``variant`` and ``seed`` groups)."""
     ctrl = summary["controllers"]
     laws = {n: ctrl[n] for n in LAWS}
     out = []
     for name, s in ctrl.items():
-        m = SEED_RE.search(name)
-        kind = "law" if name in LAWS else ("residual" if m else "learned")
+        m = seed_re.search(name)
+        kind = "law" if name in LAWS else (method if m else "learned")
         peak, effort = float(s["peak_hub_accel_g"]), float(s["mean_effort"])
         f, law = front(laws, peak)
         out.append({"grid": grid, "controller": name, "kind": kind, "variant": m["variant"] if m else "",
@@ -61,7 +63,7 @@ def rows_of(grid: str, summary: dict[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-def variant_table(rows: list[dict[str, Any]], grid: str) -> list[str]:
+def variant_table(rows: list[dict[str, Any]], grid: str, method: str = "residual") -> list[str]:
     """Markdown rows: per variant mean (min-max) over seeds, then each seed."""
     lines = ["| controller | LCO-free | mean effort | steady peak [g] | target ratio |", "|---|---|---|---|---|"]
 
@@ -71,14 +73,15 @@ def variant_table(rows: list[dict[str, Any]], grid: str) -> list[str]:
         return f"{f(mean)} ({f(min(vals))}–{f(max(vals))})" if len(vals) > 1 else f(mean)
 
     for r in rows:
-        if r["grid"] == grid and r["kind"] != "residual" and r["controller"] in (BASE, "passive:200", "ppo_realistic"):
+        if r["grid"] == grid and r["kind"] != method and r["controller"] in (BASE, "passive:200", "ppo_realistic"):
             lines.append(f"| `{r['controller']}` | {100 * r['lco_free_rate']:.1f} % | {r['mean_effort']:.3f} | "
                          f"{r['peak_hub_accel_g']:.3f} | {r['target_ratio']:.3f} |")
-    for v in sorted({r["variant"] for r in rows if r["kind"] == "residual"}):
-        sel = sorted((r for r in rows if r["grid"] == grid and r["variant"] == v), key=lambda r: r["seed"])
+    for v in sorted({r["variant"] for r in rows if r["kind"] == method}):
+        sel = sorted((r for r in rows if r["grid"] == grid and r["kind"] == method and r["variant"] == v),
+                     key=lambda r: r["seed"])
         if not sel:
             continue
-        lines.append(f"| **residual {v}**, {len(sel)} seeds: mean (min–max) | "
+        lines.append(f"| **{method} {v}**, {len(sel)} seeds: mean (min–max) | "
                      f"{fmt([r['lco_free_rate'] for r in sel], pct=True)} | {fmt([r['mean_effort'] for r in sel])} | "
                      f"{fmt([r['peak_hub_accel_g'] for r in sel])} | {fmt([r['target_ratio'] for r in sel])} |")
         for r in sel:
@@ -87,16 +90,16 @@ def variant_table(rows: list[dict[str, Any]], grid: str) -> list[str]:
     return lines
 
 
-def choice(rows: list[dict[str, Any]]) -> str:
-    """The README's rule on the tuning grid."""
+def choice(rows: list[dict[str, Any]], method: str = "residual") -> str:
+    """The README's rule on the tuning grid (the seeds of kind ``method``)."""
     tun = [r for r in rows if r["grid"] == "tuning"]
     passive = next(r for r in tun if r["controller"] == "passive:200")
     base = next(r for r in tun if r["controller"] == BASE)
     lines = [f"base law on the tuning grid: target ratio {base['target_ratio']:.3f}; passive:200 LCO-free "
              f"{100 * passive['lco_free_rate']:.1f} %"]
     best: tuple[float, str] | None = None
-    for v in sorted({r["variant"] for r in tun if r["kind"] == "residual"}):
-        sel = [r for r in tun if r["variant"] == v]
+    for v in sorted({r["variant"] for r in tun if r["kind"] == method}):
+        sel = [r for r in tun if r["kind"] == method and r["variant"] == v]
         ok = all(r["lco_free_rate"] >= passive["lco_free_rate"] for r in sel)
         ratio = sum(r["target_ratio"] for r in sel) / len(sel)
         lines.append(f"{v}: {len(sel)} seeds, every seed LCO-free wherever passive C_max is: {ok}; "
@@ -104,14 +107,15 @@ def choice(rows: list[dict[str, Any]]) -> str:
         if ok and (best is None or ratio < best[0]):
             best = (ratio, v)
     if best is None or not best[0] < base["target_ratio"]:
-        lines.append("choice: no residual (no qualifying variant's mean ratio is below the base law's)")
+        lines.append(f"choice: no {method} (no qualifying variant's mean ratio is below the base law's)")
     else:
-        sel = sorted((r for r in tun if r["variant"] == best[1]), key=lambda r: r["target_ratio"])
+        sel = sorted((r for r in tun if r["kind"] == method and r["variant"] == best[1]),
+                     key=lambda r: r["target_ratio"])
         lines.append(f"choice: {best[1]}; median seed by tuning-grid target ratio: {sel[len(sel) // 2]['seed']}")
     return "\n".join(lines)
 
 
-def figure(rows: list[dict[str, Any]], path: Path) -> None:
+def figure(rows: list[dict[str, Any]], path: Path, method: str = "residual") -> None:
     """Effort against steady peak on the held-out grid: the laws, their front, the seeds."""
     import matplotlib.pyplot as plt
 
@@ -131,11 +135,11 @@ def figure(rows: list[dict[str, Any]], path: Path) -> None:
     ax.step(xs + [x_end], ys + [ys[-1]], where="post", color="0.4", lw=1.0, label="laws' front")
     ax.step(xs + [x_end], [0.9 * y for y in ys + [ys[-1]]], where="post", color="0.4", lw=0.8, ls=":",
             label="0.9 x front (target)")
-    variants = sorted({r["variant"] for r in held if r["kind"] == "residual"})
+    variants = sorted({r["variant"] for r in held if r["kind"] == method})
     for c, v in zip(series_colors(len(variants) + 1), variants):
-        sel = [r for r in held if r["variant"] == v]
+        sel = [r for r in held if r["kind"] == method and r["variant"] == v]
         ax.scatter([r["peak_hub_accel_g"] for r in sel], [r["mean_effort"] for r in sel], color=c,
-                   label=f"residual {v} (seeds)", zorder=4)
+                   label=f"{method} {v} (seeds)", zorder=4)
     for r in held:
         if r["kind"] == "learned":
             ax.scatter([r["peak_hub_accel_g"]], [r["mean_effort"]], marker="^", color="k", label=r["controller"],

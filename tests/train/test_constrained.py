@@ -22,7 +22,7 @@ from shimmy_env.train import config as cfgmod  # noqa: E402
 from shimmy_env.train import train  # noqa: E402
 from shimmy_env.train.config import ConfigError  # noqa: E402
 from shimmy_env.train.constrained import CSV_FILE, STATE_ATTR, update_lambdas  # noqa: E402
-from shimmy_env.train.envs import build_train_env  # noqa: E402
+from shimmy_env.train.envs import build_eval_env, build_train_env  # noqa: E402
 from shimmy_env.train.lagrangian import LagrangianVecEnv, find_wrapper  # noqa: E402
 from tests.train.tiny_config import tiny_realistic_raw  # noqa: E402
 
@@ -56,18 +56,19 @@ def test_constrained_config_is_strict() -> None:
     bad_cases = [
         ({"gain": 1.0}, "unknown key shimmy_env.constrained.gain"),
         ({"costs": {"cost_contact": {"limit": -0.1}}}, "shimmy_env.constrained.costs.cost_contact.limit = -0.1 "
-                                                       "must be >= 0"),
+                                                       "is out of range: must be >= 0"),
         ({"costs": {"cost_speed": {"limit": 0.1}}}, "unknown cost shimmy_env.constrained.costs.cost_speed"),
         ({"costs": {"cost_contact": {"limit": 0.1, "lambda": 2.0}}},
          "unknown key shimmy_env.constrained.costs.cost_contact.lambda"),
         ({"costs": {"cost_contact": 0.1}}, "costs.cost_contact must be \\{limit: L\\}"),
         ({"costs": {}}, "costs must be a non-empty mapping"),
-        ({"costs": {"cost_contact": {"limit": 1.5}}}, "limit = 1.5 must be in \\[0, 1\\]"),
+        ({"costs": {"cost_contact": {"limit": 1.5}}},
+         "costs.cost_contact.limit = 1.5 per step is out of range: must be in \\[0, 1\\]"),
         ({"costs": {"cost": {"limit": 0.1}, "cost_contact": {"limit": 0.1}}}, "price it or its terms, not both"),
         ({"costs": {"cost_contact": {"limit": "1e-3"}}}, "write 1.0e\\+5"),
-        ({"lr_lambda": 0.0}, "lr_lambda = 0.0 must be a finite number > 0"),
-        ({"lambda_max": -1.0}, "lambda_max = -1.0 must be >= 0"),
-        ({"lambda_init": 60.0}, "lambda_init = 60.0 must be <= lambda_max = 50.0"),
+        ({"lr_lambda": 0.0}, "lr_lambda = 0.0 per unit of rate is out of range: must be > 0"),
+        ({"lambda_max": -1.0}, "lambda_max = -1.0 is out of range: must be >= 0"),
+        ({"lambda_init": 60.0}, "lambda_init = 60.0 per unit of cost is out of range: must be in \\[0, 50\\]"),
     ]
     for block, match in bad_cases:
         with pytest.raises(ConfigError, match=match) as e:
@@ -134,15 +135,22 @@ def test_train_env_stack() -> None:
     raw["shimmy_env"].pop("constrained")
     plain = build_train_env(cfgmod.validate(raw, "c"), 0)
     assert find_wrapper(plain) is None and not plain.venv.venv.step_info  # without the block: as before
+    ev, _ = build_eval_env(cfgmod.validate(_raw(), "c"), 0)
+    w = find_wrapper(ev)
+    assert w is not None and not w.lambdas.any()  # the validation reward stays the env's own
+    depth = [type(v).__name__ for v in (con, con.venv, con.venv.venv)]
+    assert depth == [type(v).__name__ for v in (ev, ev.venv, ev.venv.venv)]  # SB3's normalisation sync
 
 
 def test_multipliers_follow_their_limits_and_survive_a_resume(tmp_path: Path) -> None:
     from stable_baselines3 import PPO
 
     raw = _raw(512)
+    raw["shimmy_env"]["eval"] = {"freq": 256, "speeds_kmh": [100.0], "free_plays_rad": [1.0e-3], "ic_scales": [1.0]}
     con = cfgmod.validate(raw, "c").settings.constrained
     assert con is not None
     first = train(copy.deepcopy(raw), run_dir=tmp_path / "run", progress_bar=False)
+    assert (first.run_dir / "eval" / "evaluations.npz").is_file()  # the validation env synced and ran
     rows = _rows(first.run_dir)
     assert len(rows) == 2  # 512 env-steps of 4 envs x 64-step rollouts
     prev = np.array([0.5, 0.5])
