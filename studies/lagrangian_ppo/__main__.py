@@ -72,15 +72,47 @@ def multipliers(runs: Path) -> list[dict[str, Any]]:
     """Per seed run under ``runs/<variant>/seed<S>``: the last multipliers and rates, the
     number of updates and the training wall time [s] (meta.json, constrained.csv)."""
     out = []
-    for meta_path in sorted(runs.glob("*/seed*/meta.json")):
-        run = meta_path.parent
-        meta = json.loads(meta_path.read_text())
+    for card in sorted(runs.glob("*/seed*/model_card.json")):  # the finished runs
+        run = card.parent
+        meta = json.loads((run / "meta.json").read_text())
         with (run / "constrained.csv").open() as f:
             last = list(csv.DictReader(f))[-1]
         out.append({"variant": run.parent.name, "seed": int(run.name.removeprefix("seed")),
                     "updates": meta["constrained"]["updates"], "wall_time_s": meta["wall_time_s_total"],
                     **{k: float(v) for k, v in last.items() if k != "num_timesteps"}})
     return out
+
+
+def multipliers_figure(runs: Path, path: Path) -> None:
+    """The multipliers and the cost rates against the env-steps, every seed run of ``runs``."""
+    import matplotlib.pyplot as plt
+
+    from shimmy_env.plotstyle import save, series_colors
+
+    fig, axes = plt.subplots(2, 2, figsize=(9.0, 5.6), sharex=True)
+    csvs = sorted(f.parent / "constrained.csv" for f in runs.glob("*/seed*/model_card.json"))
+    for c, f in zip(series_colors(len(csvs)), csvs):
+        with f.open() as fh:
+            rows = list(csv.DictReader(fh))
+        x = [int(r["num_timesteps"]) / 1e6 for r in rows]
+        label = f"{f.parent.parent.name} {f.parent.name}"
+        for j, cost in enumerate(("cost_contact", "cost_hub_accel_excess")):
+            axes[0, j].plot(x, [float(r[f"lambda_{cost}"]) for r in rows], color=c, lw=0.9, label=label)
+            axes[1, j].plot(x, [float(r[f"rate_{cost}"]) for r in rows], color=c, lw=0.7)
+    for j, (cost, limits) in enumerate((("cost_contact", (2.5e-3, 3.0e-3)),
+                                        ("cost_hub_accel_excess", (1.2e-2, 1.4e-2)))):
+        axes[0, j].set_title(f"lambda of {cost}")
+        axes[1, j].set_title(f"rate of {cost} [per step]")
+        for lim in limits:
+            axes[1, j].axhline(lim, color="0.3", ls=":", lw=0.8)  # the two variants' limits
+        axes[1, j].set_ylim(0.0, 2.5 * max(limits))  # the first updates' windows hold only initial transients
+        axes[1, j].set_xlabel("env-steps [1e6] (critic warm-up, actor frozen, to 1)")
+    axes[0, 0].legend(fontsize=7)
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save(fig, path)
+    plt.close(fig)
 
 
 def main() -> None:
@@ -112,6 +144,7 @@ def main() -> None:
     for g in ("tuning", "heldout"):
         print(f"\n{g}:")
         print("\n".join(variant_table(rows, g, METHOD)))
+    multipliers_figure(args.runs, args.out / "multipliers.png")
     print("\nmultipliers at the end of training (last update), training wall time:")
     for m in multipliers(args.runs):
         print(f"{m['variant']} seed {m['seed']}: {m['updates']} updates, lambda_contact "
