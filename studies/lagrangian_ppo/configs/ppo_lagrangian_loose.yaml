@@ -1,4 +1,5 @@
 # Constrained PPO (Lagrange multipliers on the env's two costs), limits: loose.
+# Dropped unrun (the study README's amendment): kept as the record of the rule.
 # Study: studies/lagrangian_ppo/README.md (the rule was written before any run of it).
 # Train:    shimmy-env train --config studies/lagrangian_ppo/configs/ppo_lagrangian_loose.yaml --seed S
 # Evaluate: shimmy-env evaluate --env NLGShimmyRealistic-v0 --grid tuning --controllers RUN/model.zip
@@ -19,7 +20,8 @@
 # * learning_rate 1.0e-4 (ppo_realistic: 2.5e-5): with fixed weights 1e-4 gave up LCO-freedom for
 #   effort (90.3 % on the tuning grid, ppo_realistic's notes); the multipliers are what should
 #   hold the limits at that step size.
-# Everything else (the imitation warm start and critic warm-up, init_action, 4 sensor frames,
+# A delta over the packaged ppo_realistic config (shimmy_env/configs/ppo_realistic.yaml):
+# everything else (the imitation warm start and critic warm-up, init_action, 4 sensor frames,
 # gamma 0.998, 5-s episodes, 2.5e6 env-steps) is ppo_realistic's.
 base: ppo_realistic
 NLGShimmy-v0:
