@@ -15,15 +15,13 @@ A config file looks like::
       seed: 0
       ...
 
-Every key is checked: algorithm keywords against the SB3 constructor's signature,
-``env_kwargs`` against the environment constructor, the ``shimmy_env`` section against
-:class:`TrainSettings`.  Unknown keys raise :class:`ConfigError` naming the key and the
-file.  (PyYAML reads ``1e5`` as a string: write ``1.0e+5``; strings that look like
-numbers are rejected for numeric keys with that hint.)  Of rl-zoo3's own keys,
-``n_timesteps``, ``policy``, ``n_envs``, ``normalize``, ``env_kwargs``, ``policy_kwargs``,
-``frame_stack`` (VecFrameStack over VecNormalize, as rl-zoo3 does; the evaluation's
-:class:`~shimmy_env.control.SB3Controller` stacks frames the same way) and the
-off-policy ``noise_type`` / ``noise_std`` are implemented; the others are refused by name.
+Every key is checked: algorithm keywords against the SB3 constructor's signature, ``env_kwargs`` against the
+environment constructor, the ``shimmy_env`` section against :class:`TrainSettings`. Unknown keys raise
+:class:`ConfigError` naming the key and the file. (PyYAML reads ``1e5`` as a string: write ``1.0e+5``; strings
+that look like numbers are rejected for numeric keys with that hint.) Of rl-zoo3's own keys, ``n_timesteps``,
+``policy``, ``n_envs``, ``normalize``, ``env_kwargs``, ``policy_kwargs``, ``frame_stack`` (VecFrameStack over
+VecNormalize, as rl-zoo3 does; the evaluation's :class:`~shimmy_env.control.SB3Controller` stacks frames the
+same way) and the off-policy ``noise_type`` / ``noise_std`` are implemented; the others are refused by name.
 A key repeated in one mapping of the file is an error (plain YAML keeps the last one).
 
 A file can be a *delta* over a packaged config: a top-level ``base: <packaged config name>``
@@ -51,7 +49,9 @@ from shimmy_env.limits import MAX_FRAME_STACK, LimitError, check_nesting
 
 from . import checks
 from .config_file import ConfigError, merge, read_config, read_yaml
+from .constrained import ConstrainedSettings, parse_constrained
 from .dagger import DaggerSettings, check_dagger
+from .pretrain import check_pretrain
 from .residual import ResidualSettings, check_residual
 
 __all__ = ["ACTIVATIONS", "ALGOS", "ENV_ID", "ConfigError", "EvalSettings", "PretrainSettings", "TrainConfig",
@@ -183,6 +183,8 @@ class TrainSettings:
     pretrain, residual, dagger : PretrainSettings, ResidualSettings, DaggerSettings
         Imitation of a law, a residual policy on a law, a teacher distilled by DAgger (each off
         unless its ``pretrain.controller``, ``residual.controller``, ``dagger.teacher`` is set).
+    constrained : ConstrainedSettings or None
+        Lagrange multipliers on the env's costs (:mod:`shimmy_env.train.constrained`); None: off.
     """
 
     algo: str = "ppo"
@@ -199,6 +201,7 @@ class TrainSettings:
     pretrain: PretrainSettings = field(default_factory=PretrainSettings)
     residual: ResidualSettings = field(default_factory=ResidualSettings)
     dagger: DaggerSettings = field(default_factory=DaggerSettings)
+    constrained: ConstrainedSettings | None = None
 
 
 @dataclass(frozen=True)
@@ -290,7 +293,9 @@ def _strict_dataclass(cls: type, data: Any, src: str, prefix: str) -> Any:
                                   "or an interval >= 1 [env-steps]")
             kwargs[name] = _num(value, key, src, integer=True, low=1)
             continue
-        if name in ("controller", "teacher"):  # a controller spec (pretrain, residual, dagger), or null
+        if name == "constrained":  # its own nested layout (costs by name): train/constrained.py
+            kwargs[name] = parse_constrained(value, key, src, ConfigError, data.get("algo", "ppo") in ON_POLICY)
+        elif name in ("controller", "teacher"):  # a controller spec (pretrain, residual, dagger), or null
             if value is not None:
                 _check_controller(value, key, src)
             kwargs[name] = value
@@ -494,17 +499,7 @@ def validate(raw: dict[str, Any], source: str = "<dict>") -> TrainConfig:
     if settings.algo == "ppo_lstm" and hp.get("frame_stack", 1) > 1:
         raise ConfigError(f"{source}: {sec}.frame_stack = {hp['frame_stack']} with algo ppo_lstm: the LSTM "
                           "keeps the history; use one or the other")
-    pre = settings.pretrain
-    if pre.controller is not None:
-        if settings.algo != "ppo":
-            raise ConfigError(f"{source}: shimmy_env.pretrain is for algo ppo (got {settings.algo!r})")
-        if pre.critic_env_steps >= hp["n_timesteps"]:
-            raise ConfigError(f"{source}: shimmy_env.pretrain.critic_env_steps = {pre.critic_env_steps} must be "
-                              f"below n_timesteps = {hp['n_timesteps']} (the actor would never train)")
-        if pre.learning_rate <= 0:
-            raise ConfigError(f"{source}: shimmy_env.pretrain.learning_rate must be > 0")
-        if not 1.0 <= pre.target_scale <= 3.0:
-            raise ConfigError(f"{source}: shimmy_env.pretrain.target_scale = {pre.target_scale!r} must be in [1, 3]")
+    check_pretrain(settings, hp["n_timesteps"], source, ConfigError)  # shimmy_env.pretrain's block
     check_residual(settings, hp["n_timesteps"], source, ConfigError)  # shimmy_env.residual's block
     check_dagger(settings, hp["n_envs"], hp["n_timesteps"], source, ConfigError)  # shimmy_env.dagger's block
     if settings.algo in ON_POLICY and "batch_size" in hp and "n_steps" in hp:

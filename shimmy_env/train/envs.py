@@ -54,6 +54,16 @@ class FixedPointsCycle(gym.Wrapper):  # type: ignore[type-arg]
         return self.env.reset(seed=seed, options=opts)
 
 
+def _constrained(venv: Any, settings: Any, price: bool = True) -> Any:
+    """``venv`` under the Lagrange multipliers of a constrained config
+    (:func:`shimmy_env.train.lagrangian.wrap_env`; stable-baselines3 is imported only then)."""
+    if settings.constrained is None:
+        return venv
+    from .lagrangian import wrap_env
+
+    return wrap_env(venv, settings, price)
+
+
 def validation_points(cfg: TrainConfig) -> list[dict[str, Any]]:
     """The fixed validation set: speeds x free plays x IC scales, as reset options.
 
@@ -112,7 +122,9 @@ def build_train_env(cfg: TrainConfig, seed: int, vecnormalize: Path | None = Non
     VecEnv
         The batched adapter or DummyVecEnv, under VecMonitor / VecNormalize / VecFrameStack
         (a residual config: the :class:`~shimmy_env.control.residual.ResidualVecEnv` directly
-        over the adapter, so the law reads raw observations).
+        over the adapter, so the law reads raw observations; a constrained config: the
+        :class:`~shimmy_env.train.lagrangian.LagrangianVecEnv` over VecMonitor, the adapter
+        then putting the step's costs into its infos).
     """
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecMonitor
@@ -123,12 +135,13 @@ def build_train_env(cfg: TrainConfig, seed: int, vecnormalize: Path | None = Non
         from shimmy_env.envs.sb3_vec import NLGShimmySB3VecEnv
 
         venv: Any = NLGShimmySB3VecEnv(num_envs=n_envs, max_episode_steps=cfg.settings.max_episode_steps, seed=seed,
-                                       **kwargs)
+                                       step_info=cfg.settings.constrained is not None, **kwargs)
         venv = VecMonitor(_residual(venv, cfg.settings, kwargs))
     else:
         venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed,
                             env_kwargs={**kwargs, "max_episode_steps": cfg.settings.max_episode_steps})
         venv = _residual(venv, cfg.settings, kwargs)
+    venv = _constrained(venv, cfg.settings)  # reward - lambda . costs; the monitor keeps the env's reward
     return _wrap_obs(venv, cfg, cfgmod.normalize_kwargs(cfg), vecnormalize)
 
 
@@ -145,7 +158,9 @@ def build_eval_env(cfg: TrainConfig, seed: int) -> tuple[Any, int]:
     Returns
     -------
     venv : VecEnv
-        DummyVecEnv, normalised (statistics frozen, reward raw) and stacked as training is.
+        DummyVecEnv, normalised (statistics frozen, reward raw) and stacked as training is (a
+        constrained config: with a :class:`~shimmy_env.train.lagrangian.LagrangianVecEnv` whose
+        multipliers stay 0, so the reward is the env's own and the wrapper stacks match).
     n_points : int
         Number of validation episodes (one pass over the set).
     """
@@ -166,5 +181,6 @@ def build_eval_env(cfg: TrainConfig, seed: int) -> tuple[Any, int]:
     if batched:
         # same wrapper stack as the training env, so VecNormalize statistics can be synced
         venv = VecMonitor(venv)
+    venv = _constrained(venv, cfg.settings, price=False)  # the same depth; its multipliers stay 0
     venv = _wrap_obs(venv, cfg, cfgmod.normalize_kwargs(cfg), training=False, norm_reward=False)
     return venv, len(points)

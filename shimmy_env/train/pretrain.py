@@ -36,8 +36,25 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Demonstrations", "actor_mean", "actor_parameters", "behaviour_clone", "collect_demonstrations",
-           "demonstrator", "freeze_actor", "policy_inputs", "pretrain"]
+__all__ = ["Demonstrations", "actor_mean", "actor_parameters", "behaviour_clone", "check_pretrain",
+           "collect_demonstrations", "demonstrator", "freeze_actor", "policy_inputs", "pretrain"]
+
+
+def check_pretrain(settings: Any, n_timesteps: int, source: str, error: type[Exception] = ValueError) -> None:
+    """Check the ``shimmy_env.pretrain`` block of validated ``settings`` (a TrainSettings)
+    against the rest of the config; raise ``error`` naming the key (the config's ConfigError)."""
+    pre = settings.pretrain
+    if pre.controller is None:
+        return
+    if settings.algo != "ppo":
+        raise error(f"{source}: shimmy_env.pretrain is for algo ppo (got {settings.algo!r})")
+    if pre.critic_env_steps >= n_timesteps:
+        raise error(f"{source}: shimmy_env.pretrain.critic_env_steps = {pre.critic_env_steps} must be "
+                    f"below n_timesteps = {n_timesteps} (the actor would never train)")
+    if pre.learning_rate <= 0:
+        raise error(f"{source}: shimmy_env.pretrain.learning_rate must be > 0")
+    if not 1.0 <= pre.target_scale <= 3.0:
+        raise error(f"{source}: shimmy_env.pretrain.target_scale = {pre.target_scale!r} must be in [1, 3]")
 
 
 @dataclass(frozen=True)
