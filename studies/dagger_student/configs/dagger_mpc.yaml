@@ -1,4 +1,4 @@
-# mpc_oracle (its defaults) distilled by DAgger into a sensor-history student (4 sensor frames).
+# mpc_oracle (its defaults when the study ran, written out) distilled by DAgger into a sensor-history student (4 sensor frames).
 # Study: studies/dagger_student/README.md (the rule was written before any run of it).
 # Train:    shimmy-env train --config studies/dagger_student/configs/dagger_mpc.yaml --seed S
 # Evaluate: shimmy-env evaluate --env NLGShimmyRealistic-v0 --grid tuning --controllers RUN/model.zip
@@ -20,7 +20,7 @@ shimmy_env:
   init_action: null
   pretrain: null
   dagger:
-    teacher: "mpc_oracle"
+    teacher: "mpc_oracle:horizon=50,samples=32,iterations=2"  # the planner's defaults of 2026-12-24 14:16
     iterations: 5
     steps_per_iteration: 6.4e+4
     beta0: 1.0
