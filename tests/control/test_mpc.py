@@ -77,3 +77,30 @@ def test_plans_on_the_nominal_model_without_the_future_track() -> None:
     assert plan_cfg == dataclasses.replace(core.config, track_rms_m=0.0, disturbance_rate_hz=0.0)
     with pytest.raises(ValueError, match="attached to 1 envs"):
         ctrl.predict(np.zeros((2, 5), np.float32))
+
+
+def test_issue_interface_prints_the_planner_row(tmp_path, capsys) -> None:
+    """Issue 25's interface: ``shimmy-env evaluate --env NLGShimmyRealistic-v0 --controllers
+    ...,mpc_oracle:... --speeds LIST --free-play LIST --json`` prints per controller the
+    suppression rate, mean effort, rms and steady-peak hub acceleration and the mean episode
+    cost (the sum of its two terms), the planner's row under the spec it was given."""
+    import json
+    import math
+
+    from shimmy_env.cli.evaluate import main
+
+    ramp = "ramp:deadband=0.0175,saturation=0.0325"
+    argv = ["--env", "NLGShimmyRealistic-v0", "--controllers", f"{ramp},{SMALL}", "--speeds", "200,285",
+            "--free-play", "1e-3", "--initial-conditions", "1", "--t-end", "1", "--passive-sweep", "200", "--json",
+            "--no-plots", "--no-traces", "--no-progress", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    d = json.loads(capsys.readouterr().out)["controllers"]
+    assert set(d) == {ramp, SMALL}
+    for c in d.values():
+        assert c["n_episodes"] == 2
+        for key in ("suppression_rate", "mean_effort", "rms_hub_accel_g", "peak_hub_accel_g", "cost"):
+            assert isinstance(c[key], float) and math.isfinite(c[key]), key
+        assert set(c["cost_terms"]) == {"cost_contact", "cost_hub_accel_excess"}
+        assert c["cost"] == pytest.approx(sum(c["cost_terms"].values()), rel=1e-12)
+    assert d[SMALL]["spec"] == make_controller(SMALL).spec
+    assert d[SMALL]["mean_effort"] != d[ramp]["mean_effort"]
