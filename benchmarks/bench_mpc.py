@@ -4,12 +4,12 @@ on the same episodes in the same run.
 Usage (time nothing while others do: take the machine's benchmark lock)::
 
     OMP_NUM_THREADS=1 flock /work/exp/bench.lock python benchmarks/bench_mpc.py \\
-        [--mpc SPEC] [--rounds 2] [--speeds 55,135,215,295] [--free-play 1.5e-3,7e-3]
+        [--mpc SPEC] [--rounds 1] [--speeds 135,295] [--free-play 1.5e-3,7e-3]
 
 The episodes are points of the realistic held-out grid (seed 200001, its first IC; 5-s episodes,
-default 4 speeds x 2 free plays = 8 episodes, run as one batch as the evaluation runs them).
-Each controller is evaluated once untimed (kernels loaded, caches warm), then ``--rounds``
-times alternately; the minimum over rounds is kept.  Prints seconds per episode of each and the
+default 2 speeds x 2 free plays = 4 episodes, run as one batch as the evaluation runs them).
+Each controller is first evaluated untimed on 1-s episodes (kernels loaded, caches warm), then
+``--rounds`` times alternately; the minimum over rounds is kept.  Prints seconds per episode of each and the
 ratio mpc_oracle / ramp law (the number to compare across machines).
 """
 
@@ -21,14 +21,14 @@ import time
 
 RAMP = "ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200"
 #: The study's reference setting (studies/mpc_oracle/README.md).
-MPC = "mpc_oracle:horizon=50,samples=32,iterations=2,limit_g=0.15"
+MPC = "mpc_oracle:horizon=100,samples=128,iterations=2,limit_g=0.15"
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--mpc", default=MPC, help=f"planner spec (default {MPC})")
-    ap.add_argument("--rounds", type=int, default=2)
-    ap.add_argument("--speeds", default="55,135,215,295", help="speeds [km/h]")
+    ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--speeds", default="135,295", help="speeds [km/h]")
     ap.add_argument("--free-play", default="1.5e-3,7e-3", help="free plays [rad]")
     args = ap.parse_args(argv)
 
@@ -40,8 +40,9 @@ def main(argv: list[str] | None = None) -> int:
                                n_initial_conditions=1, passive_sweep=(200.0,))
     n = len(grid.speeds_kmh) * len(grid.free_plays_rad)
     best = {RAMP: float("inf"), args.mpc: float("inf")}
+    warm = dataclasses.replace(grid, t_end_s=1.0, steady_window_s=0.5)
     for spec in best:
-        evaluate([spec], grid, traces=False)  # untimed: kernels and caches warm
+        evaluate([spec], warm, traces=False)  # untimed: kernels and caches warm
     for _ in range(args.rounds):
         for spec in best:
             t = time.perf_counter()

@@ -44,11 +44,13 @@ SAMPLES = (16, 32, 64, 128)
 DEFAULTS = (50, 32, 2)  # MPCOracle's horizon, samples, iterations before the study
 LIMIT = 0.15
 LIMITS = (0.1, 0.15, 0.2, 0.25, 0.3)
+#: The amended rule's order of the chosen setting's limits on the held-out subset, as time allows.
+CHOSEN_ORDER = (0.15, 0.25, 0.1, 0.2, 0.3)
 SEEDS_GLOB = "/work/exp/seeds/*/seed*/model.zip"
 SHIPPED = "ppo_realistic"
 METRICS = ("lco_free_rate", "mean_effort", "peak_hub_accel_g", "rms_hub_accel_g", "cost")
 SWEEP_FIELDS = ("horizon", "samples", "iterations", "limit_g", "spec", *METRICS)
-HELD_FIELDS = ("controller", "kind", "method", "seed", "limit_g", *METRICS, "front_effort", "front_law",
+HELD_FIELDS = ("controller", "kind", "method", "seed", "setting", "limit_g", *METRICS, "front_effort", "front_law",
                "target_ratio", "mpc_front_effort", "gap_closed")
 
 
@@ -162,28 +164,34 @@ def chosen_from_csv() -> tuple[int, int, int]:
     return H, S, (3 if pays(res[H, S, 3], res[H, S, 2]) else 2)
 
 
-def run_heldout(chosen: tuple[int, int, int]) -> Path:
-    """Laws, ppo_realistic and the limit_g front on the held-out subset; writes heldout.csv."""
+def run_heldout(chosen: tuple[int, int, int], chosen_limits: Sequence[float]) -> Path:
+    """Laws, ppo_realistic and the planner on the held-out subset (the amended rule: the limit_g
+    front at (H*, 32, 2), the chosen setting at ``chosen_limits``); writes heldout.csv."""
     H, S, it = chosen
     base = evaluate("heldout", "laws", [*LAWS, SHIPPED])
-    mpc = {lim: evaluate("heldout", tag(H, S, it, lim), [spec(H, S, it, lim)])[spec(H, S, it, lim)]
-           for lim in LIMITS}
+    mpc: dict[str, tuple[str, float, dict[str, float]]] = {}
+    for h, s, i, lim in [*((H, 32, 2, lim) for lim in LIMITS), *((H, S, it, lim) for lim in chosen_limits)]:
+        sp = spec(h, s, i, lim)
+        if sp not in mpc:
+            mpc[sp] = (f"h{h}_s{s}_i{i}", lim, evaluate("heldout", tag(h, s, i, lim), [sp])[sp])
     return write_heldout(base, mpc)
 
 
-def write_heldout(base: Mapping[str, dict[str, float]], mpc: Mapping[float, dict[str, float]]) -> Path:
-    """heldout.csv: the laws, ppo_realistic and the planner's limit_g points with their fronts."""
+def write_heldout(base: Mapping[str, dict[str, float]],
+                  mpc: Mapping[str, tuple[str, float, dict[str, float]]]) -> Path:
+    """heldout.csv: the laws, ppo_realistic and the planner's points with their fronts."""
     laws = {n: base[n] for n in LAWS}
-    pts = [(m["peak_hub_accel_g"], m["mean_effort"]) for m in mpc.values() if m["lco_free_rate"] == 1.0]
+    pts = [(m["peak_hub_accel_g"], m["mean_effort"]) for _, _, m in mpc.values() if m["lco_free_rate"] == 1.0]
     rows = []
-    for name, m in [*base.items(), *((f"limit_g={lim:g}", m) for lim, m in mpc.items())]:
+    for name, setting, lim, m in [*((n, "", math.nan, m) for n, m in base.items()),
+                                  *((n, st, lim, m) for n, (st, lim, m) in mpc.items())]:
         f, law = front(laws, m["peak_hub_accel_g"])
-        kind = "law" if name in LAWS else ("mpc" if name.startswith("limit_g=") else "learned")
+        kind = "law" if name in LAWS else ("mpc" if setting else "learned")
         pf = mpc_front(pts, m["peak_hub_accel_g"])
         rows.append({"controller": name, "kind": kind, "method": SHIPPED if kind == "learned" else "",
-                     "seed": 0 if kind == "learned" else "", "limit_g": name[8:] if kind == "mpc" else "", **m,
-                     "front_effort": f, "front_law": law, "target_ratio": m["mean_effort"] / f if f == f else math.nan,
-                     "mpc_front_effort": pf,
+                     "seed": 0 if kind == "learned" else "", "setting": setting,
+                     "limit_g": lim if setting else "", **m, "front_effort": f, "front_law": law,
+                     "target_ratio": m["mean_effort"] / f if f == f else math.nan, "mpc_front_effort": pf,
                      "gap_closed": gap_closed(f, pf, m["mean_effort"]) if kind == "learned" else math.nan})
     return write_csv_rows(HERE / "heldout.csv", HELD_FIELDS, rows)
 
@@ -220,10 +228,16 @@ def run_figure(models: Sequence[str] | None) -> list[str]:
     pts = [(r["peak_hub_accel_g"], r["mean_effort"]) for r in held if r["kind"] == "mpc" and r["lco_free_rate"] == 1.0]
     rows = [r for r in held if r["kind"] == "learned"]
     for method, seed, z in seed_models(models):
-        m = evaluate("heldout", f"seeds/{method}_seed{seed}", [str(z)])[str(z)]
+        try:
+            m = evaluate("heldout", f"seeds/{method}_seed{seed}", [str(z)])[str(z)]
+        except subprocess.CalledProcessError as e:  # e.g. a policy of another env: skipped, said why
+            why = (e.stderr or "").strip().splitlines()
+            print(f"skipped {z}: {why[-1] if why else e}", file=sys.stderr)
+            continue
         f, law = front(laws, m["peak_hub_accel_g"])
         pf = mpc_front(pts, m["peak_hub_accel_g"])
-        rows.append({"controller": str(z), "kind": "learned", "method": method, "seed": seed, "limit_g": "", **m,
+        rows.append({"controller": str(z), "kind": "learned", "method": method, "seed": seed, "setting": "",
+                     "limit_g": "", **m,
                      "front_effort": f, "front_law": law, "target_ratio": m["mean_effort"] / f if f == f else math.nan,
                      "mpc_front_effort": pf, "gap_closed": gap_closed(f, pf, m["mean_effort"])})
     write_csv_rows(HERE / "seeds.csv", HELD_FIELDS, rows)
@@ -278,12 +292,14 @@ def figure(held: Sequence[Mapping[str, Any]], learned: Sequence[Mapping[str, Any
     pts = [(r["peak_hub_accel_g"], r["mean_effort"]) for r in ok]
     if pts:
         gx = sorted({p for p, _ in pts} | {x_hi})
-        ax.plot(gx, [mpc_front(pts, x) for x in gx], color="C3", lw=1.2, label="mpc_oracle front (limit_g)")
-    ax.scatter([r["peak_hub_accel_g"] for r in mpc], [r["mean_effort"] for r in mpc], marker="D", color="C3",
-               zorder=4)
-    for r in mpc:
-        ax.annotate(f"{float(r['limit_g']):g} g", (r["peak_hub_accel_g"], r["mean_effort"]),
-                    textcoords="offset points", xytext=(4, -10), fontsize=7, color="C3")
+        ax.plot(gx, [mpc_front(pts, x) for x in gx], color="C3", lw=1.2, label="mpc_oracle front (its LCO-free points)")
+    for marker, setting in zip("D*o", dict.fromkeys(r["setting"] for r in mpc)):
+        sel = [r for r in mpc if r["setting"] == setting]
+        ax.scatter([r["peak_hub_accel_g"] for r in sel], [r["mean_effort"] for r in sel], marker=marker, color="C3",
+                   s=60 if marker == "*" else 30, label=f"mpc_oracle {setting.replace('_', ' ')}", zorder=4)
+        for r in sel:
+            ax.annotate(f"{float(r['limit_g']):g} g", (r["peak_hub_accel_g"], r["mean_effort"]),
+                        textcoords="offset points", xytext=(4, -10), fontsize=7, color="C3")
     methods = list(dict.fromkeys(r["method"] for r in learned))
     for c, method in zip(series_colors(max(len(methods), 1)), methods):
         sel = [r for r in learned if r["method"] == method]
@@ -330,7 +346,7 @@ def show() -> str:
                                                       "gap_closed") else v) for k, v in r.items()}
                              for r in read_csv_rows(HERE / "seeds.csv", HELD_FIELDS)) if r["controller"] != SHIPPED]
     for r in rows:
-        name = f"mpc_oracle {r['controller']}" if r["kind"] == "mpc" else (
+        name = r["controller"] if r["kind"] == "mpc" else (
             f"{r['method']} seed {r['seed']}" if r["kind"] == "learned" and r["controller"] != SHIPPED
             else r["controller"])
         out.append(f"| `{name}` | {100 * r['lco_free_rate']:.1f} % | {r['mean_effort']:.3f} | "
@@ -345,6 +361,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run the evaluations (kept JSONs reused) and write the CSVs")
     r.add_argument("--stage", choices=("sweep", "heldout", "all"), default="all")
+    r.add_argument("--chosen-limits", type=lambda t: tuple(float(v) for v in t.split(",")), default=CHOSEN_ORDER,
+                   help="limit_g values [g] of the chosen setting on the held-out subset (default "
+                        f"{','.join(f'{v:g}' for v in CHOSEN_ORDER)})")
     fg = sub.add_parser("figure", help="evaluate the learned seeds, write seeds.csv and the figure")
     fg.add_argument("--models", nargs="*", help=f"seed folders or model.zip files (default {SEEDS_GLOB})")
     sub.add_parser("show", help="print the tables")
@@ -355,7 +374,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 chosen, lines = run_sweep()
                 print("\n".join(lines))
             if args.stage in ("heldout", "all"):
-                print(f"wrote {run_heldout(chosen_from_csv())}")
+                print(f"wrote {run_heldout(chosen_from_csv(), args.chosen_limits)}")
         elif args.cmd == "figure":
             print("gap closed: " + "; ".join(run_figure(args.models)))
             print(f"wrote {HERE / 'seeds.csv'} and {HERE / 'effort_vs_peak.png'}")
