@@ -33,20 +33,26 @@ avoid, and otherwise uses as little damping as it can.
 
 The limit, default 0.15 g, is below the steady peaks it is meant to reach: the planner prices
 the accelerations of the *nominal* model (no future track), and the track's unforeseen forcing
-adds to them.  A first look, not a sweep: on 4 episodes of the realistic held-out grid (105 and
-245 km/h, 7e-4 and 3e-3 rad, IC 2, 5 s) the defaults gave effort 0.450 at a 0.259 g steady peak
-(rms 0.086 g), against 0.469 at 0.268 g for the speed-scheduled ramp
-(``ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200``) and 0.462 at
-0.285 g for ``onoff:threshold=0.02,speed_exponent=0.5``: a few per cent ahead of the laws, not
-the 10 % the learning targets ask for.  In a draft with another sampling stream, limits of
-0.25 g and 0.1 g gave 0.428 at 0.350 g and 0.483 at 0.229 g (lower ``limit_g`` traces a front
-of effort against steady peak); 64 samples and 3 iterations 0.438 at 0.272 g, a 100-step
-horizon 0.457 at 0.296 g, 2-step blocks 0.499 at 0.254 g.  Whether more samples or a longer
-horizon still lower its effort needs the sweep the issue asks for.
+adds to them.
 
-Defaults: ``horizon=50`` steps (0.1 s, two cycles of the ~20 Hz shimmy), ``samples=32``,
-``iterations=2``, ``replan=5`` steps, ``block=5`` steps: 32 * 50 * 2 / 5 = 640 simulated env
-steps per real step (3.1 s of wall time for the 4 episodes above, planned together).
+Measured (``studies/mpc_oracle/README.md``: a sweep on 24 episodes of the realistic tuning grid,
+the report on 64 episodes of the held-out grid, rules written before the runs): a 100-step
+horizon is enough (200 steps cost 8 % more effort; 50 steps, the first default, let one
+300-km/h, 1e-2-rad episode reach a 4 g steady peak), but more samples still lowered the effort
+at 128, the sweep's largest (0.453 against 0.468 at 64, horizon 50): the claim that more
+samples no longer lower it is *not* shown, so its front is an upper bound of what a controller
+could reach.  Three iterations lowered the effort 1.4 % at a higher peak.  Held out, the defaults
+give effort 0.399 at a 0.316 g steady peak, LCO-free on every episode: 0.82 x the laws' front at
+that peak (0.485, ``onoff:threshold=0.02,speed_exponent=2,ref_speed_kmh=150,max_threshold=0.02``
+at 0.300 g) and 0.89 x the speed-scheduled ramp
+(``ramp:deadband=0.0175,saturation=0.0325,speed_exponent=4,ref_speed_kmh=200``, 0.449 at
+0.329 g); the shipped ``ppo_realistic`` is at 0.478 and 0.310 g on the same episodes.  Lower
+``limit_g`` trades effort for a lower steady peak (the study's front).
+
+Defaults (the study's choice): ``horizon=100`` steps (0.2 s, four cycles of the ~20 Hz shimmy),
+``samples=128``, ``iterations=2``, ``replan=5`` steps, ``block=5`` steps: 128 * 100 * 2 / 5 =
+5120 simulated env steps per real step; the time per episode against the ramp law's is
+``benchmarks/bench_mpc.py``.
 
 Use: the evaluation attaches it to its vector env (``attach_env(core, rows)``) before the
 first step; in a loop of your own, ``ctrl.attach_env(env.unwrapped.core, [0])`` after each
@@ -104,7 +110,7 @@ class MPCOracle(Controller):
     kind = "mpc_oracle"
     measures = ()  # it reads the env's state, not the observation (privileged)
 
-    def __init__(self, horizon: float = 50, samples: float = 32, iterations: float = 2, replan: float = 5,
+    def __init__(self, horizon: float = 100, samples: float = 128, iterations: float = 2, replan: float = 5,
                  block: float = 5, w_contact: float = 10.0, w_hub: float = 10.0, limit_g: float = 0.15,
                  seed: float = 0, config: ControllerConfig | None = None) -> None:
         super().__init__(config)

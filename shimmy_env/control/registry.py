@@ -43,7 +43,7 @@ CONTROLLER_KINDS: dict[str, tuple[type[Controller], tuple[str, ...], str]] = {
     "clipped_kf": (ClippedKalmanController, ("q", "proc", "r_scale", "lead_s", "tau_s"),
                    "clipped_kf[:q=0.1,proc=1,r_scale=1,lead_s=0.008]  (clipped-optimal on a Kalman estimate "
                    "from the sensors; sensor mode)"),
-    "mpc_oracle": (MPCOracle, ("horizon", "samples", "iterations", "replan", "block", "w_contact", "w_hub", "limit_g", "seed"), "mpc_oracle[:horizon=50,samples=32,iterations=2,replan=5,block=5,w_contact=10,w_hub=10,limit_g=0.15,seed=0]  (privileged CEM planner on copies of the env's true state; a reference, not a law)"),  # noqa: E501
+    "mpc_oracle": (MPCOracle, ("horizon", "samples", "iterations", "replan", "block", "w_contact", "w_hub", "limit_g", "seed"), "mpc_oracle[:horizon=100,samples=128,iterations=2,replan=5,block=5,w_contact=10,w_hub=10,limit_g=0.15,seed=0]  (privileged CEM planner on copies of the env's true state; a reference, not a law)"),  # noqa: E501
 }
 
 

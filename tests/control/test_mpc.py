@@ -20,7 +20,7 @@ def test_spec_round_trip_and_validation() -> None:
     c = make_controller(SMALL)
     assert isinstance(c, MPCOracle) and (c.horizon, c.samples, c.block) == (30, 16, 5)
     assert make_controller(c.spec).spec == c.spec
-    for bad in ("mpc_oracle:horizon=0", "mpc_oracle:samples=2.5", "mpc_oracle:replan=60",
+    for bad in ("mpc_oracle:horizon=0", "mpc_oracle:samples=2.5", "mpc_oracle:replan=101",
                 "mpc_oracle:w_contact=-1"):
         with pytest.raises(ValueError, match="mpc_oracle"):
             make_controller(bad)

@@ -56,3 +56,14 @@ def test_seed_folders_are_labelled_by_method(tmp_path) -> None:
     assert [(m, s) for m, s, _ in got] == [("residual", 2), ("dagger", 1)]
     with pytest.raises(ValueError, match="no model.zip"):
         seed_models([str(tmp_path)])
+
+
+def test_the_planners_defaults_are_the_studys_choice() -> None:
+    """A bare ``mpc_oracle`` is the measured reference: its horizon, samples and iterations are
+    the ones the study's rule picks from its sweep.csv, at the sweep's limit."""
+    from shimmy_env.control.mpc import MPCOracle
+    from studies.mpc_oracle.__main__ import LIMIT, chosen_from_csv
+
+    c = MPCOracle()
+    assert (c.horizon, c.samples, c.iterations) == chosen_from_csv()
+    assert c.limit_g == LIMIT
