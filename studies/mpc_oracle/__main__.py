@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import glob
+import hashlib
 import json
 import math
 import subprocess
@@ -229,14 +230,17 @@ def run_figure(models: Sequence[str] | None) -> list[str]:
     rows = [r for r in held if r["kind"] == "learned"]
     for method, seed, z in seed_models(models):
         try:
-            m = evaluate("heldout", f"seeds/{method}_seed{seed}", [str(z)])[str(z)]
+            # keyed by the model's bytes: a seed folder retrained in place is evaluated again
+            digest = hashlib.sha256(z.read_bytes()).hexdigest()[:12]
+            m = evaluate("heldout", f"seeds/{method}_seed{seed}_{digest}", [str(z)])[str(z)]
         except subprocess.CalledProcessError as e:  # e.g. a policy of another env: skipped, said why
             why = (e.stderr or "").strip().splitlines()
             print(f"skipped {z}: {why[-1] if why else e}", file=sys.stderr)
             continue
         f, law = front(laws, m["peak_hub_accel_g"])
         pf = mpc_front(pts, m["peak_hub_accel_g"])
-        rows.append({"controller": str(z), "kind": "learned", "method": method, "seed": seed, "setting": "",
+        rows.append({"controller": f"{method}/seed{seed}", "kind": "learned", "method": method, "seed": seed,
+                     "setting": "",
                      "limit_g": "", **m,
                      "front_effort": f, "front_law": law, "target_ratio": m["mean_effort"] / f if f == f else math.nan,
                      "mpc_front_effort": pf, "gap_closed": gap_closed(f, pf, m["mean_effort"])})
@@ -247,12 +251,15 @@ def run_figure(models: Sequence[str] | None) -> list[str]:
 
 
 def _mean_range(vals: Sequence[float], nd: int = 2) -> str:
-    ok = [v for v in vals if v == v]
+    """mean (and with several values: median, min–max and how many are defined) of the defined values."""
+    ok = sorted(v for v in vals if v == v)
     if not ok:
         return "undefined"
     s = f"{sum(ok) / len(ok):.{nd}f}"
     if len(vals) > 1:
-        s += f" ({min(ok):.{nd}f}–{max(ok):.{nd}f}, {len(ok)} of {len(vals)} seeds defined)"
+        mid = len(ok) // 2
+        med = ok[mid] if len(ok) % 2 else (ok[mid - 1] + ok[mid]) / 2
+        s += f" (median {med:.{nd}f}, {ok[0]:.{nd}f}–{ok[-1]:.{nd}f}, {len(ok)} of {len(vals)} seeds defined)"
     return s
 
 
@@ -293,11 +300,12 @@ def figure(held: Sequence[Mapping[str, Any]], learned: Sequence[Mapping[str, Any
     if pts:
         gx = sorted({p for p, _ in pts} | {x_hi})
         ax.plot(gx, [mpc_front(pts, x) for x in gx], color="C3", lw=1.2, label="mpc_oracle front (its LCO-free points)")
-    for marker, setting in zip("D*o", dict.fromkeys(r["setting"] for r in mpc)):
+    settings = sorted(dict.fromkeys(r["setting"] for r in mpc), key=lambda st: -int(st.split("_s")[1].split("_")[0]))
+    for marker, setting in zip("*Do", settings):  # the most samples (the chosen setting): stars
         sel = [r for r in mpc if r["setting"] == setting]
         ax.scatter([r["peak_hub_accel_g"] for r in sel], [r["mean_effort"] for r in sel], marker=marker, color="C3",
                    s=60 if marker == "*" else 30, label=f"mpc_oracle {setting.replace('_', ' ')}", zorder=4)
-        for r in sel:
+        for r in sel if marker == "*" else ():  # the limits of the chosen setting only (legibility)
             ax.annotate(f"{float(r['limit_g']):g} g", (r["peak_hub_accel_g"], r["mean_effort"]),
                         textcoords="offset points", xytext=(4, -10), fontsize=7, color="C3")
     methods = list(dict.fromkeys(r["method"] for r in learned))
@@ -313,6 +321,10 @@ def figure(held: Sequence[Mapping[str, Any]], learned: Sequence[Mapping[str, Any
     ax.set_ylim(y_lo, y_hi)
     if x_hi / x_lo > 4:
         ax.set_xscale("log")
+        ticks = [t for t in (0.2, 0.25, 0.3, 0.4, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 5.0, 10.0) if x_lo <= t <= x_hi]
+        ax.set_xticks(ticks)
+        ax.set_xticklabels([f"{t:g}" for t in ticks])
+        ax.xaxis.set_minor_formatter(plt.NullFormatter())
     ax.set_xlabel("steady peak hub acceleration [g]")
     ax.set_ylabel("mean effort [-]")
     ax.set_title(f"{ENV}, held-out subset (64 episodes)")

@@ -67,3 +67,26 @@ def test_the_planners_defaults_are_the_studys_choice() -> None:
     c = MPCOracle()
     assert (c.horizon, c.samples, c.iterations) == chosen_from_csv()
     assert c.limit_g == LIMIT
+
+
+def test_the_held_out_csv_follows_its_own_fronts() -> None:
+    """heldout.csv's fronts, target ratios and gaps are the README's definitions applied to its
+    own rows: the laws' front of its eleven law rows and the planner's of its LCO-free points."""
+    from studies.mpc_oracle.__main__ import LAWS, front, load_heldout
+
+    rows = load_heldout()
+    laws = {r["controller"]: r for r in rows if r["kind"] == "law"}
+    assert set(laws) == set(LAWS)
+    pts = [(r["peak_hub_accel_g"], r["mean_effort"]) for r in rows if r["kind"] == "mpc" and r["lco_free_rate"] == 1]
+    assert pts
+    for r in rows:
+        f, law = front(laws, r["peak_hub_accel_g"])
+        assert r["front_law"] == law
+        for got, want in ((r["front_effort"], f), (r["target_ratio"], r["mean_effort"] / f),
+                          (r["mpc_front_effort"], mpc_front(pts, r["peak_hub_accel_g"]))):
+            assert (math.isnan(got) and math.isnan(want)) or got == pytest.approx(want, rel=1e-5)
+        if r["kind"] == "learned":
+            # the CSV holds 6 significant digits and a gap's denominator can be ~1e-3: 1e-2 relative
+            want = gap_closed(f, mpc_front(pts, r["peak_hub_accel_g"]), r["mean_effort"])
+            got = r["gap_closed"]
+            assert (math.isnan(got) and math.isnan(want)) or got == pytest.approx(want, rel=1e-2)
