@@ -1,9 +1,9 @@
 """Time per episode of the privileged planner ``mpc_oracle`` against the speed-scheduled ramp law
 on the same episodes in the same run.
 
-Usage (time nothing while others do: take the machine's benchmark lock)::
+Usage (on a quiet machine: time one thing at a time)::
 
-    OMP_NUM_THREADS=1 flock /work/exp/bench.lock python benchmarks/bench_mpc.py \\
+    OMP_NUM_THREADS=1 python benchmarks/bench_mpc.py \\
         [--mpc SPEC] [--rounds 1] [--speeds 135,295] [--free-play 1.5e-3,7e-3]
 
 The episodes are points of the realistic held-out grid (seed 200001, its first IC; 5-s episodes,

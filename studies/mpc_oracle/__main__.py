@@ -9,7 +9,7 @@ and reused when it exists (delete it to re-run)::
     python -m studies.mpc_oracle run --stage heldout   # held-out subset: laws, ppo_realistic,
                                                        # the limit_g front -> heldout.csv
     python -m studies.mpc_oracle figure [--models DIR ...]
-        # every learned seed (default: /work/exp/seeds/<method>/seed<S>/model.zip) on the
+        # every learned seed (default: runs/seeds/<method>/seed<S>/model.zip) on the
         # held-out subset -> seeds.csv, effort_vs_peak.png and the gap-closed line
     python -m studies.mpc_oracle show                  # the tables from the CSVs
 """
@@ -47,7 +47,8 @@ LIMIT = 0.15
 LIMITS = (0.1, 0.15, 0.2, 0.25, 0.3)
 #: The amended rule's order of the chosen setting's limits on the held-out subset, as time allows.
 CHOSEN_ORDER = (0.15, 0.25, 0.1, 0.2, 0.3)
-SEEDS_GLOB = "/work/exp/seeds/*/seed*/model.zip"
+#: Where the learned seeds' run folders are looked for: runs/seeds/<method>/seed<S>/ of the checkout.
+SEEDS_GLOB = str(Path(__file__).resolve().parents[2] / "runs" / "seeds" / "*" / "seed*" / "model.zip")
 SHIPPED = "ppo_realistic"
 METRICS = ("lco_free_rate", "mean_effort", "peak_hub_accel_g", "rms_hub_accel_g", "cost")
 SWEEP_FIELDS = ("horizon", "samples", "iterations", "limit_g", "spec", *METRICS)
@@ -208,7 +209,7 @@ def load_heldout() -> list[dict[str, Any]]:
 
 def seed_models(models: Sequence[str] | None) -> list[tuple[str, int, Path]]:
     """(method, seed, model.zip) of every seed folder given (DIR or DIR/model.zip) or found under
-    /work/exp/seeds/<method>/seed<S>/."""
+    runs/seeds/<method>/seed<S>/."""
     paths = [Path(m) for m in models] if models else [Path(p) for p in sorted(glob.glob(SEEDS_GLOB))]
     out = []
     for p in paths:
