@@ -233,7 +233,9 @@ def run_figure(models: Sequence[str] | None) -> list[str]:
         try:
             # keyed by the model's bytes: a seed folder retrained in place is evaluated again
             digest = hashlib.sha256(z.read_bytes()).hexdigest()[:12]
-            m = evaluate("heldout", f"seeds/{method}_seed{seed}_{digest}", [str(z)])[str(z)]
+            res = evaluate("heldout", f"seeds/{method}_seed{seed}_{digest}", [str(z)])
+            # the kept JSON names the model by the path it was evaluated from: the same bytes moved
+            m = res[str(z)] if str(z) in res else next(v for k, v in res.items() if k.endswith("model.zip"))
         except subprocess.CalledProcessError as e:  # e.g. a policy of another env: skipped, said why
             why = (e.stderr or "").strip().splitlines()
             print(f"skipped {z}: {why[-1] if why else e}", file=sys.stderr)
