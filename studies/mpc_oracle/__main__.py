@@ -32,6 +32,8 @@ from studies.residual_policy.__main__ import LAWS, front
 
 HERE = Path(__file__).resolve().parent
 RUNS = REPO / "runs" / "mpc_oracle"
+#: The figure as the docs site shows it (the docs cannot link into studies/).
+DOCS_FIGURE = REPO / "docs" / "results" / "realistic" / "planner_front.png"
 ENV = "NLGShimmyRealistic-v0"
 #: The README's subsets, as ``shimmy-env evaluate`` options.
 SUBSETS: dict[str, tuple[str, ...]] = {
@@ -250,6 +252,7 @@ def run_figure(models: Sequence[str] | None) -> list[str]:
     write_csv_rows(HERE / "seeds.csv", HELD_FIELDS, rows)
     lines = gap_lines(rows)
     figure(held, rows, lines, HERE / "effort_vs_peak.png")
+    figure(held, rows, lines, DOCS_FIGURE)  # the results page's copy (docs/results/realistic.md)
     return lines
 
 
