@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 __all__ = ["MAX_CONFIG_BYTES", "MAX_FRAME_STACK", "MAX_LIST_VALUES", "MAX_NESTING", "MAX_TRAIN_ENVS",
            "MAX_TRAIN_TIMESTEPS", "MAX_YAML_NODES", "STEP_OVERHEAD_SUBSTEPS", "WORK_BUDGET", "Cost", "LimitError",
+           "check_total_training",
            "available_memory", "check", "check_nesting", "disabled", "enabled", "evaluate_cost", "simulate_cost",
            "sweep_cost", "train_cost"]
 
@@ -250,6 +251,31 @@ def train_cost(*, n_envs: int, obs_size: int, frame_stack: int = 1, action_size:
         parts = [(f"{label} (frame_stack = {frame_stack})", b) for label, b in parts]
     label, _ = max(parts, key=lambda p: p[1])
     return Cost(memory_bytes=sum(b for _, b in parts), work=0.0, what=f"{what} ({label})")
+
+
+def check_total_training(n_trials: int, total: int, what: str, *, limit: int = MAX_TRAIN_TIMESTEPS) -> None:
+    """Refuse a study or tuning run whose trials together train more than one run may
+    (:data:`MAX_TRAIN_TIMESTEPS` env-steps), before anything is trained.
+
+    Parameters
+    ----------
+    n_trials : int
+        Trials of the command (variants x seeds, or tuning trials) [-].
+    total : int
+        Their training budgets summed [env-steps].
+    what : str
+        The command, for the message.
+    limit : int
+        Most env-steps of the whole command [-].
+
+    Raises
+    ------
+    LimitError
+        Over the limit (and the limits enabled).
+    """
+    if enabled() and int(total) > limit:
+        raise LimitError(f"{what}: {int(n_trials):,} trials training {int(total):.3g} env-steps in all, more than "
+                         f"one command may ask ({limit:.0e}); use fewer trials or a smaller budget")
 
 
 def check_nesting(text: str, what: str, limit: int = MAX_NESTING) -> None:

@@ -309,25 +309,29 @@ class _Interrupted(KeyboardInterrupt):
 def _prepare(config: str | Path, seeds: Sequence[int], overrides: Sequence[str], out: Path,
              n_timesteps: int | None, grid: Mapping[str, Any]) -> list[Trial]:
     """The trials (variants x seeds), every variant's config validated (ScaleError naming it)."""
+    from ..limits import check_total_training
     from ..train import load, validate
 
     base = load(config)
     raw0 = base.to_dict()
     trials = []
+    total = 0
     texts = list(overrides) or [""]
     if len(set(texts)) != len(texts):
         raise ValueError(f"--set {texts!r}: the same variant is given twice")
     for i, text in enumerate(texts):
         raw = apply_overrides(raw0, parse_overrides(text)) if text else raw0
         try:
-            validate(copy.deepcopy(raw), f"--set {text!r}")
+            cfg = validate(copy.deepcopy(raw), f"--set {text!r}")
         except ValueError as e:
             raise ScaleError(str(e)) from None
+        total += int(n_timesteps or cfg.hyperparams["n_timesteps"]) * len(seeds)
         name = _variant_name(i, text)
         for seed in seeds:
             tid = f"{name}__seed{seed}"
             trials.append(Trial(tid, name, text, int(seed), raw, base.name, n_timesteps, dict(grid),
                                 str(out / "trials" / tid)))
+    check_total_training(len(trials), total, "study")  # trials x budget, before anything trains
     return trials
 
 

@@ -502,6 +502,9 @@ def run_tune(config: str | Path, n_trials: int, storage: str, out_dir: str | Pat
         workers = 1
     name = study_name or f"tune-{base_cfg.name}"
     budget = int(n_timesteps or cfg.hyperparams["n_timesteps"])
+    from ..limits import check_total_training
+
+    check_total_training(int(n_trials), int(n_trials) * budget, "tune")  # trials x budget, before anything trains
     settings = TuneSettings(base=raw, config_name=base_cfg.name, space=sp, storage=str(storage), study_name=name,
                             n_trials=int(n_trials), n_timesteps=budget, n_stages=int(n_stages),
                             grid=dict(grid or {}), effort_weight=float(effort_weight), out_dir=str(out_dir),

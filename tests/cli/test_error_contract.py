@@ -146,6 +146,8 @@ add("physical", "sweep-dtau-1e300", "sweep", ["--dtau", "1e300"], "dtau")
 add("budget", "evaluate-control-period-1e-9", "evaluate", ["--control-period", "1e-9"], "work budget")
 add("budget", "simulate-dtau-tiny", "simulate", ["--dtau", "1e-12"], "work budget")
 add("budget", "simulate-t-end-huge", "simulate", ["--t-end", "1e9", "--window", "1"], "memory")
+add("budget", "study-trials-x-budget", "study", ["--seeds", "0:1999", "--n-timesteps", "6000000"], "env-steps in all")
+add("budget", "tune-trials-x-budget", "tune", ["--n-trials", "2000", "--n-timesteps", "6000000"], "env-steps in all")
 add("budget", "sweep-t-end-huge", "sweep", ["--t-end", "1e9"], "memory")
 
 # ----------------------------------------------------------------------------- output paths
