@@ -30,6 +30,7 @@ NLGShimmy-v0:
   n_timesteps: 6.0e+6
   policy: MlpPolicy
   n_envs: 32
+  frame_stack: 4
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   n_steps: 256
   batch_size: 2048
@@ -49,6 +50,11 @@ NLGShimmy-v0:
       effort: 0.3
       deadband: 0.05
       cap: 20.0
+    focus:
+      fraction: 0.25
+      speed_range_kmh: [250.0, 310.0]
+      free_play_range_rad: [5.0e-4, 0.0015]
+      ic_scale_range: [2.0, 10.0]
 shimmy_env:
   algo: ppo
   seed: 0
@@ -56,7 +62,8 @@ shimmy_env:
   max_episode_steps: 1000
   init_action: 1.0
   checkpoint_freq: auto
-  max_wall_time_s: 880.0
+  max_wall_time_s: 1800.0
+  bound_actions: true
   eval:
     freq: 1000000
     speeds_kmh: [10.0, 150.0, 300.0]
