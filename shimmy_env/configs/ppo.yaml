@@ -1,6 +1,17 @@
-# PPO on NLGShimmy-v0: the default config (the shipped policy ppo_default, make demo); by name: --config ppo.
+# PPO on NLGShimmy-v0: the default config (make demo); by name: --config ppo.
 # rl-zoo3 layout: python -m rl_zoo3.train --algo ppo --env NLGShimmy-v0 --gym-packages shimmy_env --conf-file shimmy_env/configs/ppo.yaml
+# (rl-zoo3 reads the NLGShimmy-v0 section only: frame_stack and the focus, not the shimmy_env section's
+# init_action or bound_actions.)
 # Numbers in YAML: write 1.0e+6, not 1e6 (PyYAML reads 1e6 as a string).
+#
+# Since 2026-12-24 this is the former repository config configs/ppo_fs4_focus_bounded.yaml: the packaged
+# ppo config before it plus frame_stack 4, the reset focus and bound_actions (each below) and a 1800 s
+# wall-time cap (880 s).  The config before is the repository's studies/v0_seeds/configs/ppo_v7.yaml,
+# which trained the shipped policy ppo_default.
+# Its 8 seeds trained before the block driver ran for every batch size: held-out 99.6-100 % of
+# C_max's suppression, effort 0.325-0.401 (mean 0.364).  Seeds 0-7 with the code of 2026-12-24:
+# the rule is the repository's studies/v0_seeds/README.md, "Rule: the packaged ppo config and
+# ppo_default from 2026-12-24"; the results are in its docs/results/v0.md.
 #
 # Tuning notes (default evaluation grid, 900 episodes; see the repository's studies/v0_seeds/README.md):
 # * reward: the oscillation term must dominate wherever the wheel is outside the band,
@@ -19,13 +30,25 @@
 #   range rather than at its edge; with [10, 300] the policy held C_Sh ~ 185 instead of 200
 #   at 300 km/h and missed the two +-5 x IC points at theta_fp 5e-4 there (99.8 %); [10, 310]
 #   suppresses all 900 at effort 0.401; [10, 320] also 100 % but at effort 0.513 (more damping
-#   above 300 km/h than the grid needs).
+#   above 300 km/h than the grid needs).  (These three notes were measured without the frame
+#   stack, focus and bound_actions below.)
+# * frame_stack 4 (8 ms of history, from which contact and the in-gap motion can be told apart):
+#   without it every seed's misses were large limit cycles at high speed and small free play,
+#   where one observation does not tell a large free play with the wheel in the gap from a small
+#   one on the stops; 4 frames alone: default grid 100 / 99.1 / 100 % (seeds 0-2).
+# * focus: a quarter of the training episodes drawn from 250-310 km/h x 5e-4-1.5e-3 rad x ICs
+#   2-10x, the corner of every miss (about 1.5 % of the episodes without it); fraction 0.25 was
+#   the only one of 0.1, 0.25 and 0.25 with gamma 0.998 with every seed >= 99.5 % on the default grid.
+# * shimmy_env.bound_actions: pulls PPO's action mean back into [-1, 1] after every update;
+#   without it 2 of 8 seeds never left C_max (their mean sat at 1.5-1.7, every sample was clipped
+#   to C_max and the policy gradient was noise).  It costs 16-23 % more time while it acts.
 # * shimmy_env.init_action: 1.0 starts PPO from the passive C_max damper (suppresses
 #   everywhere) so the effort term pulls damping down from a safe policy (v5 -> v7 in the
 #   notes: 89.6 % -> 94.6 % suppression at 6e6 steps).
 # * 32 batched envs x 256 steps, gamma 0.99 (0.995 was no better), 2 s training episodes.
-# * 6e6 steps (~4 min here): 18e6 steps with a linearly decaying learning rate was not better
-#   (93.4 % vs 97.7 % suppression on the grid at effort 0.263 vs 0.280).
+# * 6e6 steps (286-313 s per seed, two runs sharing the 2 cores; max_wall_time_s 1800 leaves room on a loaded machine):
+#   18e6 steps with a linearly decaying learning rate was not better (without the frame stack,
+#   focus and bound_actions: 93.4 % vs 97.7 % suppression on the grid at effort 0.263 vs 0.280).
 NLGShimmy-v0:
   n_timesteps: 6.0e+6
   policy: MlpPolicy

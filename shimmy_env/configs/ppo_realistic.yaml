@@ -3,8 +3,9 @@
 # Evaluate with: shimmy-env evaluate --env NLGShimmyRealistic-v0 --grid heldout --controllers PATH/model.zip
 # Numbers in YAML: write 1.0e+6, not 1e6 (PyYAML reads 1e6 as a string).
 #
-# What differs from the v0 recipe (ppo.yaml) and why (the repository's docs/results/realistic.md
-# and studies/realistic_rounds/README.md):
+# What differs from the v0 recipe as it stood when this config was tuned (ppo.yaml until 2026-12-24;
+# since then ppo.yaml also stacks 4 frames, with a reset focus and bound_actions) and why (the
+# repository's docs/results/realistic.md and studies/realistic_rounds/README.md):
 # * env_kwargs: the NLGShimmyRealistic-v0 preset (shimmy_env/envs/realistic.py): MR damper lag
 #   15 ms, c_min 20, sensor observations (16-bit encoder, gyro, accelerometer noise), runway track
 #   irregularity 3e-5 m rms.  A test checks that these stay equal to the preset.

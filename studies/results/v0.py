@@ -8,8 +8,9 @@
   passive C_max, the speed schedule and the best classical law (``<!-- v0-summary -->``).
 
 ``heldout.csv`` holds a row per controller of the held-out evaluations (``shimmy-env evaluate
---grid heldout``, 696 episodes): a baseline or the shipped policy (``group`` empty) or one
-training seed of a config (``group`` = the config's name).  Columns: ``suppressed`` and
+--grid heldout``, 696 episodes): a baseline, the shipped policy or the policy shipped before it
+(``group`` empty; the shipped one has ``shipped`` 1, the earlier one a label starting with
+``ppo_default``) or one training seed of a config (``group`` = the config's name).  Columns: ``suppressed`` and
 ``episodes`` (counts), ``mean_effort`` [-], ``missed_vs_passive_max`` (episodes passive C_max
 suppresses and the controller does not), ``peak_hub_accel_g`` (worst steady peak [g]).
 
@@ -36,11 +37,14 @@ HELDOUT_COLUMNS = ("label", "group", "seed", "shipped", "suppressed", "episodes"
                    "missed_vs_passive_max", "peak_hub_accel_g")
 #: The shipped policy and the reference rows of the README's table.
 SHIPPED, PASSIVE_MAX, SCHEDULED = "ppo_default", "passive:200", "scheduled"
-#: The configs whose seeds the README's table shows: the shipped policy's and the one to train.
-README_CONFIGS = ("ppo", "ppo_fs4_focus_bounded")
+#: The configs whose seeds the README's table shows: the shipped policy's and the packaged ``ppo``.
+README_CONFIGS = ("ppo", "ppo_v7", "ppo_fs4_focus_bounded")
 #: How each config is named in the tables.
-TITLES = {"ppo": "packaged `ppo` config (trained `ppo_default`)", "ppo_fs4_focus": "`ppo_fs4_focus` config",
-          "ppo_fs4_focus_bounded": "`ppo_fs4_focus_bounded` config (the one to train)"}
+TITLES = {"ppo": "packaged `ppo` config (trained `ppo_default`)",
+          "ppo_v7": "`ppo_v7` config (the packaged `ppo` before 2026-12-24, trained `ppo_default`)",
+          "ppo_fs4_focus": "`ppo_fs4_focus` config",
+          "ppo_fs4_focus_bounded": "`ppo_fs4_focus_bounded` config (the packaged `ppo` since 2026-12-24; "
+                                   "these seeds trained before the block driver change)"}
 
 
 def results_table(summary: dict[str, Any]) -> str:
@@ -106,10 +110,10 @@ def heldout_table(rows: Sequence[dict[str, str]]) -> str:
 
 
 def best_law(rows: Sequence[dict[str, str]]) -> dict[str, str]:
-    """The classical law (a baseline, not passive, not the shipped policy) of least mean effort
-    among those that suppress as many episodes as passive C_max."""
+    """The classical law (a baseline, not passive, not a shipped policy of now or before) of least
+    mean effort among those that suppress as many episodes as passive C_max."""
     ref = next(r for r in rows if r["label"] == PASSIVE_MAX)
-    laws = [r for r in rows if not r["group"] and r["label"] != SHIPPED and not r["label"].startswith("passive")
+    laws = [r for r in rows if not r["group"] and not r["label"].startswith((SHIPPED, "passive"))
             and r["suppressed"] == ref["suppressed"]]
     if not laws:
         raise ValueError("no classical law suppresses what passive C_max suppresses")

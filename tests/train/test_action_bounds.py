@@ -30,7 +30,10 @@ def _raw(n_timesteps: int = 512, **settings: object) -> dict:
 
 
 def test_bound_actions_config_is_checked() -> None:
-    assert cfgmod.load("ppo").settings.bound_actions is False  # off by default
+    assert cfgmod.load("ppo").settings.bound_actions is True  # the packaged ppo config turns it on
+    off = _raw()
+    del off["shimmy_env"]["bound_actions"]
+    assert cfgmod.validate(off, "b").settings.bound_actions is False  # off by default
     assert cfgmod.validate(_raw(bound_actions=True), "b").settings.bound_actions is True
     with pytest.raises(ConfigError, match="bound_actions = 'yes' must be true or false"):
         cfgmod.validate(_raw(bound_actions="yes"), "b")

@@ -24,8 +24,11 @@ GIB = 2.0**30
 
 @pytest.fixture()
 def ppo() -> dict[str, Any]:
-    """The packaged ppo config, resolved, as a dict."""
-    return copy.deepcopy(read_config("ppo")[1])
+    """The packaged ppo config, resolved, as a dict, without its frame stack (the buffer sizes
+    below are of one 7-float observation; the frame-stack test adds one)."""
+    raw = copy.deepcopy(read_config("ppo")[1])
+    raw[SEC].pop("frame_stack")
+    return raw
 
 
 @pytest.fixture()

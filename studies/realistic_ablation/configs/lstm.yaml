@@ -2,6 +2,8 @@
 # ppo_realistic_from_cmax config (ppo_realistic before the warm start) as sb3-contrib's RecurrentPPO: policy MlpLstmPolicy (LSTM 64) instead of 4 stacked
 # frames, n_epochs 5 (10 in ppo_realistic_from_cmax).
 # Train: shimmy-env train --config studies/realistic_ablation/configs/lstm.yaml --seed S
+# The packaged ppo config gained frame_stack 4, a reset focus and bound_actions on 2026-12-24; this
+# delta sets them back (frame_stack: 1, focus: null, bound_actions: false) so that it trains what it trained before.
 # A delta over the packaged ppo config (shimmy_env/configs/ppo.yaml): `base` below, then
 # only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo
@@ -19,4 +21,6 @@ NLGShimmy-v0:
     track_rms_m: 3.0e-5
     track_length_m: 1.0
     reward: {accel_ref_g: 1.0, effort: 0.75, deadband: 0.5, cap: 3.0}
-shimmy_env: {algo: ppo_lstm, checkpoint_freq: 1000000, max_wall_time_s: 1800.0}
+    focus: null
+  frame_stack: 1
+shimmy_env: {algo: ppo_lstm, checkpoint_freq: 1000000, max_wall_time_s: 1800.0, bound_actions: false}

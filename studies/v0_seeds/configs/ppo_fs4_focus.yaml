@@ -10,15 +10,9 @@
 # configs/ppo_fs4_focus_bounded.yaml (this config plus shimmy_env.bound_actions) fixes that.
 # Not the packaged `ppo` config: the shipped ppo_default was trained by that one, and it stays.
 # Train: shimmy-env train --config studies/v0_seeds/configs/ppo_fs4_focus.yaml --seed S
+# The packaged ppo config gained frame_stack 4, a reset focus and bound_actions on 2026-12-24; this
+# delta sets them back (bound_actions: false) so that it trains what it trained before.
 # A delta over the packaged ppo config (shimmy_env/configs/ppo.yaml): `base` below, then
 # only what differs (merge rule: shimmy_env/train/config_file.py; the run's config.yaml is the resolved config).
 base: ppo
-NLGShimmy-v0:
-  frame_stack: 4
-  env_kwargs:
-    focus:
-      fraction: 0.25
-      speed_range_kmh: [250.0, 310.0]
-      free_play_range_rad: [5.0e-4, 0.0015]
-      ic_scale_range: [2.0, 10.0]
-shimmy_env: {max_wall_time_s: 1800.0}
+shimmy_env: {bound_actions: false}
