@@ -4,7 +4,7 @@
 # init_action or bound_actions.)
 # Numbers in YAML: write 1.0e+6, not 1e6 (PyYAML reads 1e6 as a string).
 #
-# Since 2026-12-24 this is the former repository config configs/ppo_fs4_focus_bounded.yaml: the packaged
+# Since 2026-12-24 this is the former repository config ppo_fs4_focus_bounded: the packaged
 # ppo config before it plus frame_stack 4, the reset focus and bound_actions (each below) and a 1800 s
 # wall-time cap (880 s).  The config before is the repository's studies/v0_seeds/configs/ppo_v7.yaml,
 # which trained the shipped policy ppo_default.

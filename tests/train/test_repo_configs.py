@@ -91,7 +91,7 @@ def test_a_delta_is_as_strict_as_a_full_config(tmp_path: Path) -> None:
         load(_write(tmp_path, "base: ppo\nshimmy_env:\n  nope: 1\n"))
 
 
-@pytest.mark.parametrize("base", ["nope", "configs/ppo_fs4_focus_bounded.yaml", "1", "[ppo]"])
+@pytest.mark.parametrize("base", ["nope", "studies/v0_seeds/configs/ppo_v7.yaml", "1", "[ppo]"])
 def test_base_must_be_a_packaged_config_name(tmp_path: Path, base: str) -> None:
     with pytest.raises(ConfigError, match="is not a packaged config name; allowed: .*'ppo_realistic'"):
         load(_write(tmp_path, f"base: {base}\n"))

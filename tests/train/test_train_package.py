@@ -116,7 +116,8 @@ def test_model_card_and_npz_written_and_reproduce_the_env(tmp_path: Path, monkey
                           "n_timesteps", "seed", "package_version", "git_sha", "config_name", "env_steps",
                           "demo_env_steps"]
     assert card["format"] == MODEL_CARD_FORMAT
-    assert (card["algo"], card["policy"], card["env_id"], card["frame_stack"]) == ("ppo", "MlpPolicy", ENV_ID, 1)
+    assert (card["algo"], card["policy"], card["env_id"]) == ("ppo", "MlpPolicy", ENV_ID)
+    assert card["frame_stack"] == raw[ENV_ID]["frame_stack"] == 4  # the packaged ppo config stacks 4 frames
     assert card["n_timesteps"] == 256 and card["seed"] == 0 and card["config_name"] is None
     import shimmy_env
 

@@ -61,7 +61,12 @@ def test_converted_run_loads_without_pickle_like_rl_zoo3_normalises(zoo_run: Pat
         vn: VecNormalize = pickle.load(f)  # noqa: S301 - the test's own file
     ref = PPO.load(zoo_run / "NLGShimmy-v0.zip", device="cpu")
     obs = np.random.default_rng(0).normal(size=(5, *ctrl.observation_shape)).astype(np.float32)
-    want, _ = ref.predict(vn.normalize_obs(obs), deterministic=True)
+    # the packaged ppo config stacks 4 frames; rl-zoo3's VecFrameStack (over VecNormalize) after a
+    # reset holds zeros and the normalised observation in the last slot
+    assert ctrl.frame_stack == 4 and ctrl.observation_shape == (7,)
+    norm = vn.normalize_obs(obs)
+    stacked = np.concatenate([np.zeros((5, 3 * norm.shape[1]), dtype=np.float32), norm], axis=1)
+    want, _ = ref.predict(stacked, deterministic=True)
     got, _ = ctrl.predict(obs, deterministic=True)
     np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
 

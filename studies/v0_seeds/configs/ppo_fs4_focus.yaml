@@ -7,7 +7,8 @@
 # held-out: 100 / 99.6 / 100 % (0 / 3 / 0 missed, effort 0.559 / 0.353 / 0.301).
 # Seeds 3-7, trained after the choice: 100 % on both grids, but seeds 5 and 6 never leave C_max
 # (effort 1.000; held-out effort of seeds 3 / 4 / 7: 0.348 / 0.344 / 0.386).
-# configs/ppo_fs4_focus_bounded.yaml (this config plus shimmy_env.bound_actions) fixes that.
+# ppo_fs4_focus_bounded (this config plus shimmy_env.bound_actions; the packaged ppo config since
+# 2026-12-24) fixes that.
 # Not the packaged `ppo` config: the shipped ppo_default was trained by that one, and it stays.
 # Train: shimmy-env train --config studies/v0_seeds/configs/ppo_fs4_focus.yaml --seed S
 # The packaged ppo config gained frame_stack 4, a reset focus and bound_actions on 2026-12-24; this
