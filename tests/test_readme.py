@@ -113,19 +113,23 @@ def test_shown_command_lines_parse(page: str) -> None:
 
 
 def test_readme_recommendations_follow_the_results() -> None:
-    """v0: the shipped policy beats every law held-out; realistic: the recommended law beats
-    every seed of the shipped config on effort and on peak (what the README says)."""
+    """v0: the shipped policy meets the seed target (>= 99.5 % of C_max's suppression) held-out
+    with less effort than every law; realistic: the recommended law beats every seed of the
+    shipped config on effort and on peak (what the README says)."""
     from studies.results import realistic, v0
 
     rows = v0.read_heldout()
     by = {r["label"]: r for r in rows}
     ship, cmax = by[v0.SHIPPED], by[v0.PASSIVE_MAX]
-    assert ship["suppressed"] == cmax["suppressed"]
-    laws = [r for r in rows if not r["group"] and r["label"] != v0.SHIPPED]
-    assert all(float(ship["mean_effort"]) < float(r["mean_effort"]) for r in laws)
+    missed = int(ship["missed_vs_passive_max"])
+    assert int(ship["suppressed"]) + missed == int(cmax["suppressed"]) and missed <= 0.005 * int(cmax["suppressed"])
+    laws = [r for r in rows if not r["group"] and not r["label"].startswith(v0.SHIPPED)]  # not a learned policy
+    assert laws and all(float(ship["mean_effort"]) < float(r["mean_effort"]) for r in laws)
     best = v0.best_law(rows)
     saving = 1 - float(ship["mean_effort"]) / float(best["mean_effort"])
     text = " ".join(README.read_text().split())
+    assert (f"({missed} of {cmax['suppressed']} missed)" if missed
+            else "suppresses every episode passive C_max suppresses") in text
     assert f"{round(100 * saving)} % less than the best classical law" in text
     assert f"{round(100 * (1 - float(ship['mean_effort'])))} % less damping than C_max" in text
 

@@ -1,4 +1,4 @@
-# PPO on NLGShimmy-v0: the default config (make demo); by name: --config ppo.
+# PPO on NLGShimmy-v0: the default config (the shipped policy ppo_default, make demo); by name: --config ppo.
 # rl-zoo3 layout: python -m rl_zoo3.train --algo ppo --env NLGShimmy-v0 --gym-packages shimmy_env --conf-file shimmy_env/configs/ppo.yaml
 # (rl-zoo3 reads the NLGShimmy-v0 section only: frame_stack and the focus, not the shimmy_env section's
 # init_action or bound_actions.)
@@ -7,11 +7,12 @@
 # Since 2026-12-24 this is the former repository config ppo_fs4_focus_bounded: the packaged
 # ppo config before it plus frame_stack 4, the reset focus and bound_actions (each below) and a 1800 s
 # wall-time cap (880 s).  The config before is the repository's studies/v0_seeds/configs/ppo_v7.yaml,
-# which trained the shipped policy ppo_default.
-# Its 8 seeds trained before the block driver ran for every batch size: held-out 99.6-100 % of
-# C_max's suppression, effort 0.325-0.401 (mean 0.364).  Seeds 0-7 with the code of 2026-12-24:
-# the rule is the repository's studies/v0_seeds/README.md, "Rule: the packaged ppo config and
-# ppo_default from 2026-12-24"; the results are in its docs/results/v0.md.
+# which trained the ppo_default shipped until 2026-12-24.
+# Seeds 0-7 with the code of 2026-12-24 (rule: the repository's studies/v0_seeds/README.md, "Rule:
+# the packaged ppo config and ppo_default from 2026-12-24"): held-out 99.7-100.0 % of C_max's
+# suppression (8 of 8 >= 99.5 %), effort 0.346-0.386 (mean 0.363); default grid
+# 99.7-100.0 %, effort 0.343-0.385.  The shipped ppo_default is seed 4, the median by
+# default-grid effort: held-out 99.7 % at effort 0.355.
 #
 # Tuning notes (default evaluation grid, 900 episodes; see the repository's studies/v0_seeds/README.md):
 # * reward: the oscillation term must dominate wherever the wheel is outside the band,
@@ -46,7 +47,8 @@
 #   everywhere) so the effort term pulls damping down from a safe policy (v5 -> v7 in the
 #   notes: 89.6 % -> 94.6 % suppression at 6e6 steps).
 # * 32 batched envs x 256 steps, gamma 0.99 (0.995 was no better), 2 s training episodes.
-# * 6e6 steps (286-313 s per seed, two runs sharing the 2 cores; max_wall_time_s 1800 leaves room on a loaded machine):
+# * 6e6 steps (286-313 s per seed before the driver change, two runs sharing otherwise idle 2 cores;
+#   257-2952 s on 2026-12-24 on a loaded machine, 2 runs past the 1800 s max_wall_time_s, resumed):
 #   18e6 steps with a linearly decaying learning rate was not better (without the frame stack,
 #   focus and bound_actions: 93.4 % vs 97.7 % suppression on the grid at effort 0.263 vs 0.280).
 NLGShimmy-v0:

@@ -37,8 +37,8 @@ HELDOUT_COLUMNS = ("label", "group", "seed", "shipped", "suppressed", "episodes"
                    "missed_vs_passive_max", "peak_hub_accel_g")
 #: The shipped policy and the reference rows of the README's table.
 SHIPPED, PASSIVE_MAX, SCHEDULED = "ppo_default", "passive:200", "scheduled"
-#: The configs whose seeds the README's table shows: the shipped policy's and the packaged ``ppo``.
-README_CONFIGS = ("ppo", "ppo_v7", "ppo_fs4_focus_bounded")
+#: The configs whose seeds the README's table shows: the shipped policy's, the packaged ``ppo``.
+README_CONFIGS = ("ppo",)
 #: How each config is named in the tables.
 TITLES = {"ppo": "packaged `ppo` config (trained `ppo_default`)",
           "ppo_v7": "`ppo_v7` config (the packaged `ppo` before 2026-12-24, trained `ppo_default`)",

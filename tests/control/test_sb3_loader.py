@@ -181,12 +181,17 @@ def test_packaged_policy_by_name(monkeypatch: pytest.MonkeyPatch) -> None:
     ctl = make_controller(SHIPPED)
     assert ctl.spec == SHIPPED and ctl.algo == "PPO" and ctl.path == policy_path(SHIPPED)
     card = ctl.model_card
-    assert card is not None and card.env_id == "NLGShimmy-v0" and card.frame_stack == 1
+    from shimmy_env.train.config import load
+
+    packaged = load("ppo").hyperparams  # the packaged ppo config trained the shipped policy
+    assert card is not None and card.env_id == "NLGShimmy-v0" and card.config_name == "ppo"
+    assert card.frame_stack == packaged["frame_stack"] and dict(card.env_kwargs) == packaged["env_kwargs"]
     assert ctl.train_env_kwargs == dict(card.env_kwargs) and "reward" in ctl.train_env_kwargs
     assert ctl.vecnormalize_path is not None and ctl.vecnormalize_path.name == "vecnormalize.npz"
     assert ctl.observation_shape == (7,) and ctl.fingerprint.startswith(f"{SHIPPED}#sha1:")
     a, state = ctl.predict(_obs_batch())
-    assert a.shape == (64, 1) and a.dtype == np.float32 and state is None and np.all(np.abs(a) <= 1.0)
+    assert a.shape == (64, 1) and a.dtype == np.float32 and np.all(np.abs(a) <= 1.0)
+    assert state is None if card.frame_stack == 1 else state.shape == (64, 7 * card.frame_stack)  # frame buffer
     # the same model by path and by folder
     by_path = make_controller(str(ctl.path))
     np.testing.assert_array_equal(by_path.predict(_obs_batch())[0], a)

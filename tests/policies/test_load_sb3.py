@@ -100,15 +100,16 @@ def test_load_sb3_around_a_gymnasium_env() -> None:
     float32 rounding only, because DummyVecEnv stores the rewards in a float32 buffer."""
     ctrl = make_controller("ppo_default")
     model, venv = load_sb3("ppo_default", env=gym.make(shimmy_env.ENV_ID, **ctrl.train_env_kwargs))
-    assert isinstance(venv.venv, DummyVecEnv)
+    assert isinstance((venv.venv.venv if ctrl.frame_stack > 1 else venv.venv), DummyVecEnv)
     venv.seed(5)
     obs = venv.reset()
     env = gym.make(shimmy_env.ENV_ID, **ctrl.train_env_kwargs)
     raw, _ = env.reset(seed=5)
     ret = ref_ret = ref_ret32 = 0.0
+    state = None  # the controller's frame buffer
     for _ in range(400):
         a, _ = model.predict(obs, deterministic=True)
-        b, _ = ctrl.predict(raw[None], deterministic=True)
+        b, state = ctrl.predict(raw[None], state=state, deterministic=True)
         np.testing.assert_array_equal(a, b)
         obs, r, d, _ = venv.step(a)
         raw, rr, te, tr, _ = env.step(b[0])

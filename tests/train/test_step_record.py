@@ -80,11 +80,18 @@ def test_step_record_of_off_policy_and_interrupted_runs() -> None:
 
 
 def test_old_cards_without_the_step_record_read_and_round_trip(tmp_path: Path) -> None:
-    for name in ("ppo_default", "ppo_realistic"):
-        src = ROOT / "shimmy_env" / "policies" / name / "model_card.json"
-        card = ModelCard.read(src)
-        assert card.env_steps is None and card.demo_env_steps is None
-        assert card.to_dict() == json.loads(src.read_text())  # the shipped cards are unchanged by a round trip
+    src = ROOT / "shimmy_env" / "policies" / "ppo_realistic" / "model_card.json"
+    card = ModelCard.read(src)
+    assert card.env_steps is None and card.demo_env_steps is None
+    assert card.to_dict() == json.loads(src.read_text())  # the shipped card is unchanged by a round trip
+
+
+def test_the_shipped_ppo_default_card_records_its_steps() -> None:
+    folder = ROOT / "shimmy_env" / "policies" / "ppo_default"
+    card = ModelCard.read(folder / "model_card.json")
+    meta = json.loads((folder / "meta.json").read_text())
+    assert card.env_steps == meta["num_timesteps"] >= card.n_timesteps and card.demo_env_steps == 0
+    assert card.to_dict() == json.loads((folder / "model_card.json").read_text())
 
 
 def test_help_says_the_budget_is_rounded_up() -> None:
