@@ -39,10 +39,16 @@ EVAL_FREQ = 320  # not a multiple of the rollout: evaluations fall inside rollou
 EVAL = {"freq": EVAL_FREQ, "speeds_kmh": [150.0], "free_plays_rad": [3.0e-3], "ic_scales": [1.0]}
 
 
-def _ppo(n_timesteps: int = BUDGET) -> dict[str, Any]:
+def _ppo(n_timesteps: int = BUDGET, bound_actions: bool = False) -> dict[str, Any]:
     """The packaged ppo config (normalising) as a tiny run: 10 rollouts of 2 x 64 env-steps,
-    one epoch of two minibatches, a validation episode every 320 env-steps."""
+    one epoch of two minibatches, a validation episode every 320 env-steps.
+
+    ``bound_actions`` off by default: its pull of the action mean runs at the start of the next
+    rollout, so a run that *ends* at an update has not pulled yet while an interrupted run
+    rewound to that update has; the bit-for-bit state comparisons below need the two equal.
+    With the pull on (the packaged config), see the last test."""
     raw = yaml.safe_load((config_dir() / "ppo.yaml").read_text())
+    raw["shimmy_env"]["bound_actions"] = bound_actions
     raw["NLGShimmy-v0"].update(n_timesteps=n_timesteps, n_envs=2, n_steps=64, batch_size=64, n_epochs=1,
                                policy_kwargs="dict(net_arch=[16], log_std_init=-1.0)")
     s = raw["shimmy_env"]
@@ -439,3 +445,22 @@ def test_interrupt_in_the_imitation_warm_start_saves_no_half_cloned_model(
     meta = json.loads((run / "meta.json").read_text())
     assert meta["status"] == "interrupted"
     assert meta["sessions"][0]["stopped_while"] == "running the imitation warm start"
+
+
+@pytest.mark.usefixtures("default_sigterm")
+def test_the_packaged_config_with_its_bounds_pull_resumes_with_the_same_updates(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The packaged ppo pulls the action mean into the box after every update
+    (``bound_actions``): interrupted in its 4th update and resumed, it does the updates and
+    evaluations of an uninterrupted run of the same config."""
+    clean = tmp_path / "clean"
+    train(copy.deepcopy(_ppo(bound_actions=True)), run_dir=clean)
+    reference = _record(clean)
+    assert reference[0] == BUDGET // ROLLOUT and reference[1] == [320, 640, 960, 1280], reference
+    run = tmp_path / "run"
+    _interrupt_in_update(monkeypatch, 4, "SIGINT")
+    assert train(copy.deepcopy(_ppo(bound_actions=True)), run_dir=run).status == "interrupted"
+    monkeypatch.undo()
+    assert PPO.load(str(run / "model.zip"), device="cpu")._n_updates == 3
+    assert train(resume=run).status == "completed"
+    assert _record(run) == reference
