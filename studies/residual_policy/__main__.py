@@ -13,12 +13,13 @@ its target ratio) and ``effort_vs_peak_heldout.png``, and prints the README's ta
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import re
 from pathlib import Path
 from typing import Any
+
+from studies.common import write_csv_rows
 
 HERE = Path(__file__).resolve().parent
 #: The laws of the front: the law rows of the README's realistic held-out table, tuned parameters.
@@ -174,11 +175,7 @@ def main() -> None:
     args = ap.parse_args()
     rows = [*rows_of("tuning", json.loads(args.tuning.read_text())),
             *rows_of("heldout", json.loads(args.heldout.read_text()))]
-    with (args.out / "results.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=FIELDS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_csv_rows(args.out / "results.csv", FIELDS, rows)
     figure(rows, args.out / "effort_vs_peak_heldout.png")
     print(choice(rows))
     for g in ("tuning", "heldout"):
