@@ -23,7 +23,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from studies.residual_policy.__main__ import FIELDS, choice, figure, rows_of, variant_table
+from studies.residual_policy.__main__ import FIELDS, report, rows_of
 
 HERE = Path(__file__).resolve().parent
 METHOD = "lagrangian"
@@ -134,16 +134,7 @@ def main() -> None:
         return
     rows = [*rows_of("tuning", json.loads(args.tuning.read_text()), SEED_RE, METHOD),
             *rows_of("heldout", json.loads(args.heldout.read_text()), SEED_RE, METHOD)]
-    with (args.out / "results.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=FIELDS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    figure(rows, args.out / "effort_vs_peak_heldout.png", METHOD)
-    print(choice(rows, METHOD))
-    for g in ("tuning", "heldout"):
-        print(f"\n{g}:")
-        print("\n".join(variant_table(rows, g, METHOD)))
+    report(rows, args.out, METHOD, FIELDS)
     multipliers_figure(args.runs, args.out / "multipliers.png")
     print("\nmultipliers at the end of training (last update), training wall time:")
     for m in multipliers(args.runs):
