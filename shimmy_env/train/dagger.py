@@ -239,12 +239,14 @@ def rollout(venv: Any, teacher: Any, student: Any, beta: float, T: int, rng: np.
     -------
     Rollout
     """
-    from stable_baselines3.common.vec_env import VecFrameStack, unwrap_vec_normalize
+    from stable_baselines3.common.vec_env import unwrap_vec_normalize
+
+    from .pretrain import frames_of
 
     t0 = time.perf_counter()
     n = venv.num_envs
     vn = unwrap_vec_normalize(venv)
-    n_stack = venv.stacked_obs.n_stack if isinstance(venv, VecFrameStack) else 1
+    n_stack = frames_of(venv)
     frame_dim = stacked.shape[-1] // n_stack
     raw = np.empty((T, n, frame_dim), dtype=np.float32)
     labels = np.empty((T, n, 1), dtype=np.float32)
@@ -306,9 +308,9 @@ def dagger(model: Any, venv: Any, settings: DaggerSettings, env_kwargs: dict[str
         teacher actions, the student's agreement with the labels on the rollout's states
         before the fit (fraction within 0.1 and rms), the fit's mse, the mean episode return.
     """
-    from stable_baselines3.common.vec_env import VecFrameStack, unwrap_vec_normalize
+    from stable_baselines3.common.vec_env import unwrap_vec_normalize
 
-    from .pretrain import Demonstrations, behaviour_clone, demonstrator, policy_inputs
+    from .pretrain import Demonstrations, behaviour_clone, demonstrator, frames_of, policy_inputs
 
     out = sys.stderr if log is None else log
     if teacher is None:
@@ -336,7 +338,7 @@ def dagger(model: Any, venv: Any, settings: DaggerSettings, env_kwargs: dict[str
     label_s = fit_s = 0.0
     t_run = time.perf_counter()
     vn = unwrap_vec_normalize(venv)
-    n_stack = venv.stacked_obs.n_stack if isinstance(venv, VecFrameStack) else 1
+    n_stack = frames_of(venv)
     for i, beta in enumerate(betas(settings)):
         ro = rollout(venv, teacher, model if beta < 1.0 else None, beta, T, rng, stacked, start)
         stacked, start = ro.stacked, ro.done[-1]

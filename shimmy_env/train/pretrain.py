@@ -37,7 +37,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["Demonstrations", "actor_mean", "actor_parameters", "behaviour_clone", "check_pretrain",
-           "collect_demonstrations", "demonstrator", "freeze_actor", "policy_inputs", "pretrain"]
+           "collect_demonstrations", "demonstrator", "frames_of", "freeze_actor", "policy_inputs",
+           "pretrain"]
 
 
 def check_pretrain(settings: Any, n_timesteps: int, source: str, error: type[Exception] = ValueError) -> None:
@@ -82,6 +83,14 @@ def _vecnormalize(venv: Any) -> Any:
     return unwrap_vec_normalize(venv)
 
 
+def frames_of(venv: Any) -> int:
+    """How many observations the policy input of the training env stack ``venv`` stacks (1
+    without a ``VecFrameStack`` on top)."""
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    return int(venv.stacked_obs.n_stack) if isinstance(venv, VecFrameStack) else 1
+
+
 def collect_demonstrations(venv: Any, controller: Any, env_steps: int) -> Demonstrations:
     """Run ``controller`` in the training VecEnv and record what the policy would observe.
 
@@ -101,12 +110,10 @@ def collect_demonstrations(venv: Any, controller: Any, env_steps: int) -> Demons
     -------
     Demonstrations
     """
-    from stable_baselines3.common.vec_env import VecFrameStack
-
     t0 = time.perf_counter()
     n = venv.num_envs
     vn = _vecnormalize(venv)
-    n_stack = venv.stacked_obs.n_stack if isinstance(venv, VecFrameStack) else 1
+    n_stack = frames_of(venv)
     stacked = venv.reset()
     frame_dim = stacked.shape[-1] // n_stack
     T = max(1, int(env_steps) // n)
