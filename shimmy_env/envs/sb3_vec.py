@@ -24,7 +24,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 
 from .config import EnvConfig
 from .core import CoreViews, NLGShimmyCore
-from .layout import F_TERM, F_TRUNC, INFO_KEYS, O_INFO, O_REW, O_TERMS, REWARD_TERM_KEYS
+from .layout import F_TERM, F_TRUNC, INFO_KEYS, O_INFO, O_REW, O_TERMS, OUT_INDEX, REWARD_TERM_KEYS
 from .nlg_env import NLGShimmyEnv
 
 __all__ = ["NLGShimmySB3VecEnv"]
@@ -55,7 +55,8 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         Put the single env's per-step info (``C_Sh``, ..., the costs ``cost``,
         ``cost_contact``, ``cost_hub_accel_excess``, ``reward_terms``) into every
         ``infos[i]`` (slower: one dict per env per step).  Default False: ``infos[i]``
-        is empty except at episode ends.
+        is empty except at episode ends; :meth:`step_values` reads named info values
+        of the last step without the dicts.
     **kwargs
         Constructor arguments of :class:`~shimmy_env.envs.nlg_env.NLGShimmyEnv`.
 
@@ -89,6 +90,7 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         self.max_episode_steps = int(max_episode_steps)
         self.core.time_limit = self.max_episode_steps
         self.step_info = bool(step_info)
+        self._info_values: NDArray[np.float64] | None = None  # the last step's info rows (step_values)
         self._actions: NDArray[np.float32] | None = None
         self._render_env: Any = None
         super().__init__(self.core.num_envs, self.core.observation_space, self.core.action_space)
@@ -136,6 +138,7 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         truncated = flags[F_TRUNC]
         dones = terminated | truncated
         rewards = out[O_REW].astype(np.float32)
+        self._info_values = out[O_INFO:O_TERMS].copy()  # before the resets below touch the core
         n = self.num_envs
         if self.step_info:
             infos = [self._info_of(out, i) for i in range(n)]
@@ -152,6 +155,25 @@ class NLGShimmySB3VecEnv(CoreViews, VecEnv):
         if self._render_env is not None:
             self._render_env.record()
         return obs, rewards, dones, infos
+
+    def step_values(self, keys: Sequence[str]) -> NDArray[np.float64]:
+        """The last step's info values ``keys`` (names of ``layout.INFO_KEYS``, e.g. the costs),
+        shape ``(num_envs, len(keys))``: what ``infos[i][key]`` holds with ``step_info=True``,
+        without building a dict per env (``step_info`` makes a 32-env step ~5x slower).
+
+        Raises
+        ------
+        KeyError
+            A key that is not an info key.
+        RuntimeError
+            Before the first step.
+        """
+        if self._info_values is None:
+            raise RuntimeError("step_values() called before a step")
+        bad = [k for k in keys if k not in INFO_KEYS]
+        if bad:
+            raise KeyError(bad[0])
+        return self._info_values[[OUT_INDEX[k] - O_INFO for k in keys]].T.copy()
 
     @staticmethod
     def _info_of(out: NDArray[np.float64], i: int) -> dict[str, Any]:

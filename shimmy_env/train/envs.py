@@ -135,7 +135,7 @@ def build_train_env(cfg: TrainConfig, seed: int, vecnormalize: Path | None = Non
         from shimmy_env.envs.sb3_vec import NLGShimmySB3VecEnv
 
         venv: Any = NLGShimmySB3VecEnv(num_envs=n_envs, max_episode_steps=cfg.settings.max_episode_steps, seed=seed,
-                                       step_info=cfg.settings.constrained is not None, **kwargs)
+                                       **kwargs)
         venv = VecMonitor(_residual(venv, cfg.settings, kwargs))
     else:
         venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed,

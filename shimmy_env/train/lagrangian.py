@@ -24,14 +24,15 @@ class LagrangianVecEnv(VecEnvWrapper):  # type: ignore[misc]
     """An SB3 ``VecEnvWrapper`` whose reward is priced by Lagrange multipliers.
 
     ``step_wait`` returns ``reward - costs @ lambdas`` (float64, cast back to the reward's dtype)
-    with ``costs[i, k] = infos[i][names[k]]``, and accumulates the costs for
+    with ``costs[i, k] = infos[i][names[k]]`` (read as arrays from the batched adapter), and accumulates the costs for
     :meth:`pop_sums`; observations, dones and infos pass unchanged.
 
     Parameters
     ----------
     venv : VecEnv
-        A VecEnv whose step infos hold the named costs (the batched adapter with
-        ``step_info=True``, or a DummyVecEnv of the env).
+        A VecEnv over the batched adapter (which gives the named costs as arrays,
+        :meth:`~shimmy_env.envs.sb3_vec.NLGShimmySB3VecEnv.step_values`), or one whose step
+        infos hold them (a DummyVecEnv of the env).
     names : sequence of str
         The priced info keys.
     lambdas : array_like
@@ -47,6 +48,11 @@ class LagrangianVecEnv(VecEnvWrapper):  # type: ignore[misc]
             raise ValueError(f"lambdas = {lambdas!r} must be {len(self.names)} finite numbers >= 0")
         self._sum = np.zeros(len(self.names))
         self._steps = 0
+        inner = venv
+        while isinstance(inner, VecEnvWrapper):
+            inner = inner.venv
+        # the batched adapter gives the costs as arrays (no info dict per env and step)
+        self._step_values = getattr(inner, "step_values", None)
 
     def reset(self) -> Any:
         return self.venv.reset()
@@ -54,10 +60,12 @@ class LagrangianVecEnv(VecEnvWrapper):  # type: ignore[misc]
     def step_wait(self) -> Any:
         obs, rewards, dones, infos = self.venv.step_wait()
         try:
-            costs = np.array([[info[k] for k in self.names] for info in infos], dtype=np.float64)
+            if self._step_values is not None:
+                costs = np.asarray(self._step_values(self.names), dtype=np.float64)
+            else:
+                costs = np.array([[info[k] for k in self.names] for info in infos], dtype=np.float64)
         except KeyError as e:
-            raise KeyError(f"LagrangianVecEnv: the step infos have no {e.args[0]!r} (the batched env needs "
-                           "step_info=True)") from None
+            raise KeyError(f"LagrangianVecEnv: the step infos have no {e.args[0]!r}") from None
         self._sum += costs.sum(axis=0)
         self._steps += len(infos)
         if not self.lambdas.any():  # nothing to price (the validation env): the env's reward object

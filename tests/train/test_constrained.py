@@ -10,6 +10,7 @@ import json
 import math
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -100,7 +101,8 @@ def test_update_rises_above_the_limit_and_falls_to_zero_below() -> None:
 def test_priced_reward_is_reward_minus_lambda_costs() -> None:
     kw = {**preset_kwargs(REALISTIC_ENV_ID), "max_episode_steps": 50}
     plain = NLGShimmySB3VecEnv(num_envs=3, seed=7, step_info=True, **kw)
-    priced = LagrangianVecEnv(NLGShimmySB3VecEnv(num_envs=3, seed=7, step_info=True, **kw), NAMES, [0.7, 3.1])
+    # priced reads the costs as arrays (step_values); plain's step infos are the oracle
+    priced = LagrangianVecEnv(NLGShimmySB3VecEnv(num_envs=3, seed=7, **kw), NAMES, [0.7, 3.1])
     lam = np.array([0.7, 3.1])
     assert np.array_equal(plain.reset(), priced.reset())
     rng = np.random.default_rng(0)
@@ -119,10 +121,16 @@ def test_priced_reward_is_reward_minus_lambda_costs() -> None:
     sums, n = priced.pop_sums()
     assert n == steps and np.array_equal(sums, total)
     assert priced.pop_sums()[1] == 0  # reset by the read
-    with pytest.raises(KeyError, match="step_info=True"):
-        bare = LagrangianVecEnv(NLGShimmySB3VecEnv(num_envs=2, seed=1, **kw), NAMES, [1.0, 1.0])
+    with pytest.raises(KeyError, match="cost_contact"):  # a VecEnv whose infos lack the costs
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        bare = LagrangianVecEnv(DummyVecEnv([lambda: gym.make("CartPole-v1")] * 2), NAMES, [1.0, 1.0])
         bare.reset()
-        bare.step(np.zeros((2, 1), np.float32))
+        bare.step(np.zeros(2, dtype=np.int64))
+    unknown = LagrangianVecEnv(NLGShimmySB3VecEnv(num_envs=2, seed=1, **kw), ("cost_nothing",), [1.0])
+    unknown.reset()
+    with pytest.raises(KeyError, match="cost_nothing"):
+        unknown.step(np.zeros((2, 1), np.float32))
 
 
 def test_train_env_stack() -> None:
@@ -130,7 +138,7 @@ def test_train_env_stack() -> None:
     w = find_wrapper(con)
     assert w is not None and w.names == NAMES and list(w.lambdas) == [0.5, 0.5]
     assert type(w.venv).__name__ == "VecMonitor"  # the monitor below keeps the env's own reward
-    assert w.venv.venv.step_info
+    assert not w.venv.venv.step_info and w._step_values is not None  # costs as arrays, no info dicts
     raw = _raw()
     raw["shimmy_env"].pop("constrained")
     plain = build_train_env(cfgmod.validate(raw, "c"), 0)
